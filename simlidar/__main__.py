@@ -1,0 +1,5 @@
+import sys
+
+from simlidar.cli import main
+
+sys.exit(main())
