@@ -1,0 +1,107 @@
+"""ST-GCN (Yan et al., AAAI 2018) on the SMPL kinematic tree, as LiDARCap's inverse-kinematics solver.
+
+Spatial-configuration partition with max hop 1 and the pelvis as centre, temporal kernel 5,
+blocks 1027->256 (no residual), 256->128 and 128->64 (dropout 0.5), learnable edge importance,
+then a 1x1 conv to 6D rotations per joint.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+import torch.nn as nn
+
+SMPL_PARENTS = (-1, 0, 0, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 9, 9, 12, 13, 14, 16, 17, 18, 19, 20, 21)
+
+
+def spatial_partition_adjacency(parents: tuple[int, ...] = SMPL_PARENTS) -> np.ndarray:
+    """(3, V, V) adjacency of the spatial-configuration partition (max hop 1, centre = root joint 0),
+    column-normalised.
+
+    Partitions (in the official order): the node itself; neighbours j farther from the centre than
+    node i; neighbours nearer to it. Entry [k, j, i] weights node j's contribution to node i.
+    """
+    v = len(parents)
+    a = np.eye(v)
+    for child, parent in enumerate(parents):
+        if parent >= 0:
+            a[child, parent] = a[parent, child] = 1.0
+    degree = a.sum(0)
+    norm = a / degree[None, :]  # A @ D^-1
+    hop = np.zeros(v, dtype=int)  # tree distance to the centre (the pelvis is joint 0)
+    for j in range(1, v):
+        hop[j] = hop[parents[j]] + 1
+    nbr = norm - np.diag(np.diag(norm))
+    farther = hop[:, None] > hop[None, :]  # [j, i]: j is farther from the centre than i
+    # on a tree neighbours never share a hop distance, so the three partitions are exact
+    return np.stack([np.diag(np.diag(norm)), np.where(farther, nbr, 0.0), np.where(~farther, nbr, 0.0)]).astype(
+        np.float32
+    )
+
+
+class GraphConv(nn.Module):
+    """x (N, C, T, V) -> sum_k (W_k x) A_k."""
+
+    def __init__(self, c_in: int, c_out: int, k: int):
+        super().__init__()
+        self.k = k
+        self.conv = nn.Conv2d(c_in, c_out * k, kernel_size=1)
+
+    def forward(self, x: torch.Tensor, a: torch.Tensor) -> torch.Tensor:
+        n, _, t, v = x.shape
+        x = self.conv(x).view(n, self.k, -1, t, v)
+        return torch.einsum("nkctv,kvw->nctw", x, a).contiguous()
+
+
+class STGCNBlock(nn.Module):
+    def __init__(self, c_in: int, c_out: int, k: int, t_kernel: int, dropout: float = 0.0, residual: bool = True):
+        super().__init__()
+        self.gcn = GraphConv(c_in, c_out, k)
+        self.tcn = nn.Sequential(
+            nn.BatchNorm2d(c_out),
+            nn.ReLU(inplace=True),
+            nn.Conv2d(c_out, c_out, (t_kernel, 1), padding=((t_kernel - 1) // 2, 0)),
+            nn.BatchNorm2d(c_out),
+            nn.Dropout(dropout),
+        )
+        if not residual:
+            self.residual = None
+        elif c_in == c_out:
+            self.residual = nn.Identity()
+        else:
+            self.residual = nn.Sequential(nn.Conv2d(c_in, c_out, 1), nn.BatchNorm2d(c_out))
+        self.relu = nn.ReLU(inplace=True)
+
+    def forward(self, x: torch.Tensor, a: torch.Tensor) -> torch.Tensor:
+        y = self.tcn(self.gcn(x, a))
+        if self.residual is not None:
+            y = y + self.residual(x)
+        return self.relu(y)
+
+
+class STGCN(nn.Module):
+    """(B, T, 24, C_in) joint features -> (B, T, 24, 6) 6D rotations."""
+
+    def __init__(self, in_channels: int = 3 + 1024, t_kernel: int = 5):
+        super().__init__()
+        a = torch.from_numpy(spatial_partition_adjacency())
+        self.register_buffer("A", a)
+        k, v = a.shape[0], a.shape[1]
+        self.data_bn = nn.BatchNorm1d(in_channels * v)
+        self.blocks = nn.ModuleList(
+            [
+                STGCNBlock(in_channels, 256, k, t_kernel, residual=False),
+                STGCNBlock(256, 128, k, t_kernel, dropout=0.5),
+                STGCNBlock(128, 64, k, t_kernel, dropout=0.5),
+            ]
+        )
+        self.edge_importance = nn.ParameterList([nn.Parameter(torch.ones_like(a)) for _ in self.blocks])
+        self.head = nn.Conv2d(64, 6, kernel_size=1)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        b, t, v, c = x.shape
+        x = self.data_bn(x.permute(0, 2, 3, 1).reshape(b, v * c, t))
+        x = x.reshape(b, v, c, t).permute(0, 2, 3, 1)  # (B, C, T, V)
+        for block, importance in zip(self.blocks, self.edge_importance):
+            x = block(x, self.A * importance)
+        return self.head(x).permute(0, 2, 3, 1)  # (B, T, V, 6)

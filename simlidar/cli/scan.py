@@ -1,0 +1,52 @@
+"""``simlidar scan``: one sweep of a sensor in a scene, written as .h5, .ply, .pcd or KITTI .bin."""
+
+from __future__ import annotations
+
+import argparse
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("scan", help="simulate one sweep of a sensor in a scene and write it to a point file")
+    p.add_argument("--sensor", default="lidarhuman26m", help="preset name or sensor YAML path (default: lidarhuman26m)")
+    p.add_argument("--scene", default="patio", help="scene name or scene YAML path (default: patio)")
+    p.add_argument("--out", required=True, help="output file: .h5 (everything), .ply, .pcd or .bin (KITTI)")
+    p.add_argument("--person-distance", type=float, default=None, metavar="M",
+                   help="put the open body, standing, this many metres in front of the sensor")
+    p.add_argument("--backend", default="default", help="ray-casting backend: embree, mitsuba or default")
+    p.add_argument("--seed", type=int, default=0, help="seed for noise and ray drop")
+    p.add_argument("--no-noise", action="store_true", help="turn range noise and ray drop off")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    import numpy as np
+
+    from simlidar.errors import fail
+    from simlidar.formats.points import FORMATS, write_points
+    from simlidar.scene import CLASS_NAMES, load_scene
+    from simlidar.sensor import load_sensor
+    from simlidar.simulate.sweep import cast_static, simulate_sweep
+
+    out = Path(args.out)
+    if out.suffix.lower() not in FORMATS:
+        raise fail("--out", str(out), f"expected a file ending in {', '.join(FORMATS)}")
+    sensor = load_sensor(args.sensor)
+    if args.no_noise:
+        sensor = sensor.with_overrides(noise_sigma_a_m=0.0, noise_sigma_b=0.0, drop_prob=0.0, weak_drop_intensity=0.0)
+    scene = load_scene(args.scene)
+    bodies = []
+    if args.person_distance is not None:
+        from simlidar.simulate.people import standing_person
+
+        bodies.append(standing_person(scene, args.person_distance))
+    static = cast_static(sensor, scene, backend=args.backend)
+    pts = simulate_sweep(static, bodies, 0.0, np.random.default_rng(args.seed), backend=args.backend)
+    attrs = {"sensor": sensor.name, "scene": scene.name, "seed": args.seed,
+             "world_from_sensor": static.world_from_sensor.tolist(), "frame": "sensor (x forward, y left, z up), metres"}
+    write_points(out, pts.fields, attrs)
+    labels, counts = np.unique(pts["label"], return_counts=True)
+    per = ", ".join(f"{CLASS_NAMES.get(int(l), l)} {c}" for l, c in zip(labels, counts))
+    print(f"{out}: {len(pts)} points from {sensor.name} in {scene.name} ({per})")
+    return 0

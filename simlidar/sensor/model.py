@@ -1,0 +1,115 @@
+"""The rotating-LiDAR description (``Sensor``) and the mount pose (world from sensor).
+
+Code units: metres, seconds, radians. Sensor frame: x forward, y left, z up; azimuth 0 on +x,
+counter-clockwise positive; elevation positive up. Per-beam arrays are in firing (laser) order.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+
+import numpy as np
+
+Mount = tuple[float, float, float, float, float, float]
+
+
+@dataclass(frozen=True, eq=False)
+class Sensor:
+    """A spinning multi-beam LiDAR. Build one with ``load_sensor``; change it with ``with_overrides``.
+
+    Per-beam arrays (length L = number of lasers) are indexed by laser id = firing order.
+    ``firing_offset_s[l]`` is the time of laser l's firing after the start of its column;
+    every offset is below ``column_period_s``. ``start_azimuth_rad`` is the encoder azimuth at
+    t = 0 (column 0); the encoder turns clockwise seen from above for ``direction == "cw"``.
+    """
+
+    name: str
+    elevation_rad: np.ndarray
+    azimuth_offset_rad: np.ndarray
+    beam_origin_offset_m: float
+    columns: int
+    rate_hz: float
+    direction: str
+    firing_offset_s: np.ndarray
+    min_range_m: float
+    max_range_m: float
+    noise_sigma_a_m: float
+    noise_sigma_b: float
+    drop_prob: float
+    weak_drop_intensity: float
+    weak_drop_softness: float
+    intensity_ref_range_m: float
+    intensity_falloff_exp: float
+    mount: Mount
+    source: str
+    start_azimuth_rad: float = np.pi
+
+    @property
+    def num_beams(self) -> int:
+        return int(self.elevation_rad.shape[0])
+
+    @property
+    def ring(self) -> np.ndarray:
+        """(L,) int: rank of each laser by elevation, 0 = lowest beam (ties broken by laser id)."""
+        order = np.argsort(self.elevation_rad, kind="stable")
+        ring = np.empty(self.num_beams, dtype=np.int64)
+        ring[order] = np.arange(self.num_beams)
+        return ring
+
+    @property
+    def vertical_fov_deg(self) -> float:
+        return float(np.degrees(self.elevation_rad.max() - self.elevation_rad.min()))
+
+    @property
+    def points_per_second(self) -> float:
+        """Rays fired per second (single return): beams x columns x rate."""
+        return float(self.num_beams * self.columns * self.rate_hz)
+
+    @property
+    def column_period_s(self) -> float:
+        """Time between two columns (firings) = 1 / (rate x columns), seconds."""
+        return 1.0 / (self.rate_hz * self.columns)
+
+    @property
+    def sweep_period_s(self) -> float:
+        return 1.0 / self.rate_hz
+
+    def with_overrides(self, **kw) -> Sensor:
+        """A validated copy with some fields replaced (code units: radians, seconds, metres).
+
+        Example: ``sensor.with_overrides(columns=512, mount=(0, 0, 5, 0, np.radians(10), 0))``.
+        Raises SimlidarError naming the field when a value is invalid.
+        """
+        from simlidar.sensor.config import build_sensor
+
+        fields = {f.name for f in dataclasses.fields(self)}
+        unknown = sorted(set(kw) - fields)
+        if unknown:
+            from simlidar.errors import fail
+
+            raise fail(f"sensor '{self.name}' overrides", unknown[0], f"unknown field; expected one of {sorted(fields)}")
+        values = {f: getattr(self, f) for f in fields}
+        values.update(kw)
+        return build_sensor(values, source=f"sensor '{self.name}' overrides")
+
+    def noiseless(self) -> Sensor:
+        """The same sensor with range noise, random drop and weak-return drop switched off."""
+        return self.with_overrides(noise_sigma_a_m=0.0, noise_sigma_b=0.0, drop_prob=0.0, weak_drop_intensity=0.0)
+
+
+def world_from_sensor(mount: Mount | np.ndarray) -> np.ndarray:
+    """(4,4) float64 pose of the sensor in the world from (x, y, z [m], roll, pitch, yaw [rad]).
+
+    R = Rz(yaw) @ Ry(pitch) @ Rx(roll) (right-handed; positive pitch tilts the sensor's +x axis down),
+    translation = (x, y, z). ``p_world = T[:3,:3] @ p_sensor + T[:3,3]``.
+    """
+    x, y, z, roll, pitch, yaw = (float(v) for v in np.asarray(mount, dtype=np.float64).reshape(6))
+    cr, sr, cp, sp, cy, sy = np.cos(roll), np.sin(roll), np.cos(pitch), np.sin(pitch), np.cos(yaw), np.sin(yaw)
+    rx = np.array([[1, 0, 0], [0, cr, -sr], [0, sr, cr]])
+    ry = np.array([[cp, 0, sp], [0, 1, 0], [-sp, 0, cp]])
+    rz = np.array([[cy, -sy, 0], [sy, cy, 0], [0, 0, 1]])
+    t = np.eye(4)
+    t[:3, :3] = rz @ ry @ rx
+    t[:3, 3] = (x, y, z)
+    return t

@@ -1,0 +1,195 @@
+"""One LiDAR sweep of a static scene plus moving bodies: cast, returns, labels.
+
+The static scene is cast once per (sensor, mount) and cached (the scene does not move); bodies
+are cast per frame only inside their angular window, posed per block of columns at the time
+those columns fire (rolling shutter). Points come out in the sensor frame (x forward, y left,
+z up), metres.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+
+from simlidar.raycast import Hits, make_raycaster
+from simlidar.scene import PERSON_CLASS, Scene
+from simlidar.sensor import Sensor, apply_returns, sweep_rays, world_from_sensor
+
+# Per-point fields of a sweep, with their dtypes (the HDF5 and PLY writers use this table).
+POINT_FIELDS: dict[str, str] = {
+    "x": "float32", "y": "float32", "z": "float32",
+    "range": "float32", "intensity": "float32",
+    "ring": "int16", "laser": "int16", "column": "int32", "time": "float32",
+    "label": "uint8", "instance": "uint16", "geom_id": "int32", "prim_id": "int32",
+    "body_part": "int8", "body_vertex": "int32",
+}
+
+
+@dataclass
+class SweepPoints:
+    """The returns of one sweep, sensor frame. ``time`` is seconds since the sweep's start.
+
+    ``label`` is the semantic class (``simlidar.scene.SEMANTIC_CLASSES``), ``instance`` 0 for the
+    background and 1..K for people, ``body_part`` the SMPL joint (0..23) of the hit triangle's
+    dominant skin weight (-1 off bodies), ``body_vertex`` the hit triangle's vertex nearest to the
+    hit point (-1 off bodies), ``geom_id`` the mesh id (scene meshes first, then people).
+    """
+
+    fields: dict[str, np.ndarray]
+
+    def __len__(self) -> int:
+        return len(self.fields["x"])
+
+    @property
+    def xyz(self) -> np.ndarray:
+        return np.stack([self.fields["x"], self.fields["y"], self.fields["z"]], axis=1)
+
+    def __getitem__(self, key: str) -> np.ndarray:
+        return self.fields[key]
+
+
+@dataclass
+class BodyInstance:
+    """A person to cast: ``pose_fn(times_s) -> vertices (len(times),V,3)`` world metres at those
+    absolute times; ``faces`` (F,3); ``face_parts`` (F,) SMPL joint per triangle."""
+
+    pose_fn: Callable[[np.ndarray], np.ndarray]
+    faces: np.ndarray
+    face_parts: np.ndarray
+    reflectivity: float = 0.5
+
+
+@dataclass
+class StaticScan:
+    """Static-scene hits for every ray of a sweep (cached across frames)."""
+
+    sensor: Sensor
+    world_from_sensor: np.ndarray
+    origins_w: np.ndarray
+    dirs_w: np.ndarray
+    rays: object
+    hits: Hits
+    reflectivity: np.ndarray          # (num_geoms,)
+    semantic: np.ndarray              # (num_geoms,) uint8
+    num_static: int = 0
+    _caster: object = field(default=None, repr=False)
+
+
+def cast_static(sensor: Sensor, scene: Scene, mount=None, backend: str = "default") -> StaticScan:
+    """Cast every ray of one sweep against the static scene, once. ``mount`` overrides the
+    scene's (x, y, z, roll, pitch, yaw in metres/radians)."""
+    T = world_from_sensor(mount if mount is not None else scene.sensor_mount)
+    rays = sweep_rays(sensor)
+    R, p = T[:3, :3], T[:3, 3]
+    origins_w = rays.origins @ R.T + p
+    dirs_w = rays.directions @ R.T
+    caster = make_raycaster(backend)
+    for m in scene.meshes:
+        caster.add_mesh(m.name, m.vertices, m.faces)
+    hits = caster.cast(origins_w, dirs_w, t_max=sensor.max_range_m * 1.5)
+    refl = np.array([m.reflectivity for m in scene.meshes], dtype=np.float32)
+    sem = np.array([m.semantic_id for m in scene.meshes], dtype=np.uint8)
+    return StaticScan(sensor, T, origins_w, dirs_w, rays, hits, refl, sem, len(scene.meshes), caster)
+
+
+def _angular_window(static: StaticScan, verts_w: np.ndarray, margin_m: float) -> np.ndarray:
+    """Column indices whose rays can reach the body whose vertices (any frames) are ``verts_w``."""
+    sensor = static.sensor
+    T = static.world_from_sensor
+    pts = (verts_w.reshape(-1, 3) - T[:3, 3]) @ T[:3, :3]  # sensor frame
+    az = np.arctan2(pts[:, 1], pts[:, 0])
+    dist = np.maximum(np.hypot(pts[:, 0], pts[:, 1]), 1e-3)
+    pad = margin_m / dist.min() + np.abs(sensor.azimuth_offset_rad).max() + sensor.beam_origin_offset_m / dist.min()
+    # azimuth of every column's encoder angle (beam 0 offset removed) — from the ray table
+    L = sensor.num_beams
+    col_az = static.rays.azimuth_rad.reshape(-1, L)[:, 0] - sensor.azimuth_offset_rad[0]
+    centre = np.angle(np.mean(np.exp(1j * az)))
+    half = np.max(np.abs(np.angle(np.exp(1j * (az - centre))))) + pad
+    diff = np.abs(np.angle(np.exp(1j * (col_az - centre))))
+    return np.nonzero(diff <= half + 2 * np.pi / sensor.columns)[0]
+
+
+def simulate_sweep(
+    static: StaticScan,
+    bodies: list[BodyInstance],
+    t0: float,
+    rng: np.random.Generator,
+    block_columns: int = 8,
+    backend: str = "default",
+    margin_m: float = 0.3,
+) -> SweepPoints:
+    """Simulate one sweep starting at absolute time ``t0`` (s) with people ``bodies``.
+
+    Each body is posed at the mid-time of every block of ``block_columns`` columns inside its
+    angular window and cast against that block's rays only; nearer hits replace static ones.
+    Returns the valid returns only (misses, out-of-range and dropped rays are removed).
+    """
+    sensor, rays, sh = static.sensor, static.rays, static.hits
+    L = sensor.num_beams
+    t = sh.t.astype(np.float32, copy=True)
+    geom = sh.geom_id.copy()
+    prim = sh.prim_id.copy()
+    normal = sh.normal.copy()
+    uv = sh.uv.copy()
+    instance = np.zeros(len(t), dtype=np.uint16)
+    part = np.full(len(t), -1, dtype=np.int8)
+    bvert = np.full(len(t), -1, dtype=np.int32)
+    refl_body = np.zeros(len(t), dtype=np.float32)
+    period = 1.0 / sensor.rate_hz
+    for k, body in enumerate(bodies, start=1):
+        ends = body.pose_fn(np.array([t0, t0 + period * 0.5, t0 + period]))
+        cols = _angular_window(static, ends, margin_m)
+        if len(cols) == 0:
+            continue
+        blocks = np.unique(cols // block_columns)
+        col_time = rays.time_s.reshape(-1, L)[:, 0]
+        t_blocks = []
+        for b in blocks:
+            c = cols[(cols // block_columns) == b]
+            t_blocks.append(0.5 * (col_time[c.min()] + col_time[c.max()]))
+        verts = body.pose_fn(t0 + np.asarray(t_blocks))
+        caster = make_raycaster(backend)
+        caster.add_mesh("body", verts[0], body.faces, dynamic=True)
+        for bi, b in enumerate(blocks):
+            c = cols[(cols // block_columns) == b]
+            idx = (c[:, None] * L + np.arange(L)[None, :]).ravel()
+            if bi > 0:
+                caster.set_vertices("body", verts[bi])
+            h = caster.cast(static.origins_w[idx], static.dirs_w[idx], t_max=sensor.max_range_m * 1.5)
+            closer = (h.geom_id >= 0) & (h.t < t[idx])
+            if not closer.any():
+                continue
+            j = idx[closer]
+            t[j] = h.t[closer]
+            prim[j] = h.prim_id[closer]
+            geom[j] = static.num_static + k - 1
+            normal[j] = h.normal[closer]
+            uv[j] = h.uv[closer]
+            instance[j] = k
+            f = h.prim_id[closer]
+            part[j] = body.face_parts[f]
+            w = np.stack([1.0 - h.uv[closer, 0] - h.uv[closer, 1], h.uv[closer, 0], h.uv[closer, 1]], axis=1)
+            bvert[j] = body.faces[f, np.argmax(w, axis=1)]
+            refl_body[j] = body.reflectivity
+    hit = geom >= 0
+    is_body = instance > 0
+    refl = np.where(is_body, refl_body, static.reflectivity[np.clip(geom, 0, static.num_static - 1)])
+    cos_inc = np.abs(np.einsum("ij,ij->i", normal, static.dirs_w.astype(np.float32)))
+    true_range = np.where(hit, t, np.inf).astype(np.float64)
+    ret = apply_returns(sensor, true_range, cos_inc, np.where(hit, refl, 0.0), rng)
+    v = ret.valid
+    r = ret.range_m[v].astype(np.float64)
+    # sensor-frame point: beam origin + range * beam direction
+    xyz = rays.origins[v] + r[:, None] * rays.directions[v]
+    label = np.where(is_body, PERSON_CLASS, static.semantic[np.clip(geom, 0, static.num_static - 1)]).astype(np.uint8)
+    f = {
+        "x": xyz[:, 0].astype(np.float32), "y": xyz[:, 1].astype(np.float32), "z": xyz[:, 2].astype(np.float32),
+        "range": ret.range_m[v].astype(np.float32), "intensity": ret.intensity[v].astype(np.float32),
+        "ring": rays.ring[v].astype(np.int16), "laser": rays.laser[v].astype(np.int16),
+        "column": rays.column[v].astype(np.int32), "time": rays.time_s[v].astype(np.float32),
+        "label": label[v], "instance": instance[v], "geom_id": geom[v].astype(np.int32),
+        "prim_id": prim[v].astype(np.int32), "body_part": part[v], "body_vertex": bvert[v],
+    }
+    return SweepPoints(f)
