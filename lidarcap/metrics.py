@@ -86,19 +86,20 @@ def accel_error(pred: np.ndarray, gt: np.ndarray, seq_ids: np.ndarray | None = N
 def summarise(
     pred_joints: np.ndarray,
     gt_joints: np.ndarray,
-    pred_vertices: np.ndarray | None,
-    gt_vertices: np.ndarray | None,
+    pve_frames: np.ndarray | None,
     seq_ids: np.ndarray | None,
     fps: float,
 ) -> dict[str, float]:
-    """The six metrics (mm, fractions, mm/frame^2 and m/s^2); PVE is NaN without vertices."""
+    """The six metrics (mm, fractions, mm/frame^2 and m/s^2) of per-frame joints (N, 24, 3).
+
+    ``pve_frames`` (N,) is ``pve(...)`` computed chunk by chunk (vertices are large); None gives NaN.
+    """
     acc = accel_error(pred_joints, gt_joints, seq_ids)
     acc_mm = float(acc.mean() * 1000.0) if acc.size else float("nan")
-    have_verts = pred_vertices is not None and gt_vertices is not None
     return {
         "mpjpe_mm": float(mpjpe(pred_joints, gt_joints).mean() * 1000.0),
         "pa_mpjpe_mm": float(pa_mpjpe(pred_joints, gt_joints).mean() * 1000.0),
-        "pve_mm": float(pve(pred_vertices, gt_vertices).mean() * 1000.0) if have_verts else float("nan"),
+        "pve_mm": float(np.mean(pve_frames) * 1000.0) if pve_frames is not None else float("nan"),
         "pck_0.3": pck(pred_joints, gt_joints, 0.3),
         "pck_0.5": pck(pred_joints, gt_joints, 0.5),
         "accel_mm_per_frame2": acc_mm,

@@ -15,16 +15,19 @@ import torch.nn as nn
 
 
 def farthest_point_sample(xyz: torch.Tensor, npoint: int) -> torch.Tensor:
-    """Indices (B, npoint) of ``npoint`` farthest points of each cloud ``xyz`` (B, N, 3), starting at 0."""
+    """Indices (B, npoint) of ``npoint`` farthest points of each cloud ``xyz`` (B, N, 3), starting at 0.
+
+    The (B, N, N) squared-distance matrix is computed once; each iteration is a row gather.
+    """
     b, n, _ = xyz.shape
+    d2 = torch.cdist(xyz, xyz, compute_mode="donot_use_mm_for_euclid_dist").pow_(2)
     idx = torch.zeros(b, npoint, dtype=torch.long, device=xyz.device)
     dist = torch.full((b, n), float("inf"), dtype=xyz.dtype, device=xyz.device)
     rows = torch.arange(b, device=xyz.device)
     farthest = torch.zeros(b, dtype=torch.long, device=xyz.device)
     for i in range(npoint):
         idx[:, i] = farthest
-        centre = xyz[rows, farthest].unsqueeze(1)  # (B, 1, 3)
-        dist = torch.minimum(dist, ((xyz - centre) ** 2).sum(-1))
+        dist = torch.minimum(dist, d2[rows, farthest])
         farthest = dist.argmax(-1)
     return idx
 
@@ -36,7 +39,7 @@ def ball_query(radius: float, nsample: int, xyz: torch.Tensor, centres: torch.Te
     Every centre is one of the points (FPS), so each ball holds at least its centre.
     """
     n = xyz.shape[1]
-    d2 = torch.cdist(centres, xyz).pow(2)  # (B, S, N)
+    d2 = torch.cdist(centres, xyz, compute_mode="donot_use_mm_for_euclid_dist").pow_(2)  # (B, S, N)
     order = torch.arange(n, device=xyz.device).expand_as(d2)
     keyed = torch.where(d2 < radius * radius, order, torch.full_like(order, n))
     first = keyed.topk(min(nsample, n), dim=-1, largest=False, sorted=True).values

@@ -128,14 +128,19 @@ def run(args: argparse.Namespace) -> int:
     for name in casters:
         caster = make_raycaster(name)
         caster.add_mesh("body", body_v + offsets[0], body_f, dynamic=True)
-        step = iter(range(10**9))
-        set_only = _best_time(lambda: caster.set_vertices("body", body_v + offsets[next(step) % 4]), args.repeat)
-
-        def call():
-            caster.set_vertices("body", body_v + offsets[next(step) % 4])
-            caster.cast(origin, aim)
-
-        per_call[name] = (_best_time(call, args.repeat), set_only)
+        caster.cast(origin, aim)  # warm-up
+        best = (np.inf, np.inf)
+        for _ in range(args.repeat):
+            t_set = t_cast = 0.0
+            for k in range(10):
+                t0 = time.perf_counter()
+                caster.set_vertices("body", body_v + offsets[k % 4])
+                t1 = time.perf_counter()
+                caster.cast(origin, aim)
+                t_set, t_cast = t_set + t1 - t0, t_cast + time.perf_counter() - t1
+            if t_set + t_cast < sum(best):
+                best = (t_set / 10, t_cast / 10)
+        per_call[name] = (sum(best), best[0])
     quickest = min(t for t, _ in per_call.values())
     print(f"{'backend':<10}{'ms/call':>9}{'of which set_vertices':>23}{'x fastest':>11}")
     for name, (t, set_only) in per_call.items():

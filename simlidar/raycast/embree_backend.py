@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import numpy as np
 from embreex import mesh_construction, rtcore_scene
 
 from simlidar.raycast.layered import LayeredCaster, Mesh

@@ -38,6 +38,7 @@ class SweepPoints:
     """
 
     fields: dict[str, np.ndarray]
+    person_time_s: np.ndarray = field(default_factory=lambda: np.zeros(0))  # (K,) absolute time each person was scanned
 
     def __len__(self) -> int:
         return len(self.fields["x"])
@@ -138,11 +139,13 @@ def simulate_sweep(
     bvert = np.full(len(t), -1, dtype=np.int32)
     refl_body = np.zeros(len(t), dtype=np.float32)
     period = 1.0 / sensor.rate_hz
+    person_time = np.full(len(bodies), t0 + 0.5 * period)
     for k, body in enumerate(bodies, start=1):
         ends = body.pose_fn(np.array([t0, t0 + period * 0.5, t0 + period]))
         cols = _angular_window(static, ends, margin_m)
         if len(cols) == 0:
             continue
+        person_time[k - 1] = t0 + _window_mid_time(rays.time_s.reshape(-1, L)[:, 0], cols, sensor.columns)
         blocks = np.unique(cols // block_columns)
         col_time = rays.time_s.reshape(-1, L)[:, 0]
         t_blocks = []
@@ -192,4 +195,14 @@ def simulate_sweep(
         "label": label[v], "instance": instance[v], "geom_id": geom[v].astype(np.int32),
         "prim_id": prim[v].astype(np.int32), "body_part": part[v], "body_vertex": bvert[v],
     }
-    return SweepPoints(f)
+    return SweepPoints(f, person_time)
+
+
+def _window_mid_time(col_time: np.ndarray, cols: np.ndarray, n_columns: int) -> float:
+    """Mid firing time of a (possibly wrapping) set of columns, seconds within the sweep."""
+    c = np.sort(cols)
+    gaps = np.diff(np.concatenate([c, [c[0] + n_columns]]))
+    start = c[(np.argmax(gaps) + 1) % len(c)]  # first column after the largest gap
+    span = (c - start) % n_columns
+    mid = (start + span.max() // 2) % n_columns
+    return float(col_time[mid])

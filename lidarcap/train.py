@@ -1,0 +1,161 @@
+"""Training loop: the paper's optimiser (Adam lr 1e-4, weight decay 1e-4, ReduceLROnPlateau factor
+0.9 / patience 1 / threshold 0.01 / min lr 3e-8 on the mean training rotation loss, as the official
+config), batch 8, checkpoints every epoch (atomic), resume, CSV (+ TensorBoard when installed).
+
+Run folder: ``last.pt`` (every epoch), ``best.pt`` (lowest validation MPJPE, or training loss
+without a test file), ``log.csv`` (one row per epoch), ``tb/`` (TensorBoard events, if available).
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import torch
+from torch.utils.data import DataLoader
+from tqdm import tqdm
+
+from simlidar.atomic import write_text_atomic
+from simlidar.body import load_body
+from simlidar.errors import fail
+from lidarcap.checkpoint import load_checkpoint, save_checkpoint
+from lidarcap.data import LiDARCapWindows, find_split
+from lidarcap.evaluate import evaluate_file
+from lidarcap.inference import mean_rotations
+from lidarcap.model import LiDARCap, LiDARCapLoss, ModelConfig
+
+
+@dataclass
+class TrainOptions:
+    epochs: int = 200
+    batch_size: int = 8
+    lr: float = 1e-4
+    weight_decay: float = 1e-4
+    device: str = "cpu"
+    workers: int = 0
+    augment: bool = False
+    resume: bool = False
+    init: str | None = None  # checkpoint whose weights start the run (fine-tuning)
+    seed: int = 0
+
+
+def tensorboard_writer(folder: Path):
+    """A SummaryWriter, or None when tensorboard is not installed (then only the CSV log)."""
+    try:
+        from torch.utils.tensorboard import SummaryWriter
+    except ImportError:
+        return None
+    return SummaryWriter(str(folder))
+
+
+def make_optimiser(model: torch.nn.Module, opts: TrainOptions):
+    opt = torch.optim.Adam(model.parameters(), lr=opts.lr, weight_decay=opts.weight_decay)
+    sched = torch.optim.lr_scheduler.ReduceLROnPlateau(opt, factor=0.9, patience=1, threshold=0.01, min_lr=3e-8)
+    return opt, sched
+
+
+def write_log(path: Path, rows: list[dict]) -> None:
+    keys = list(dict.fromkeys(k for r in rows for k in r))
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, fieldnames=keys)
+    w.writeheader()
+    w.writerows(rows)
+    write_text_atomic(path, buf.getvalue())
+
+
+def train_epoch(model, loss_fn, loader, opt, device, bar_desc: str) -> tuple[dict[str, float], float]:
+    """One pass over ``loader``; returns (mean loss parts, samples/s) where a sample is one window."""
+    model.train()
+    sums: dict[str, float] = {}
+    seen, t0 = 0, time.perf_counter()
+    bar = tqdm(loader, desc=bar_desc, leave=False, dynamic_ncols=True)
+    for batch in bar:
+        batch = {k: v.to(device) for k, v in batch.items()}
+        pred = model(batch["points"])
+        loss, parts = loss_fn(pred, batch)
+        opt.zero_grad(set_to_none=True)
+        loss.backward()
+        opt.step()
+        b = batch["points"].shape[0]
+        seen += b
+        for k, v in {"loss": float(loss.detach()), **parts}.items():
+            sums[k] = sums.get(k, 0.0) + v * b
+        rate = seen / (time.perf_counter() - t0)
+        bar.set_postfix(loss=f"{float(loss):.4f}", samples_s=f"{rate:.1f}")
+    if seen == 0:
+        raise fail("training data", None, "at least one full window of 16 frames inside one sequence")
+    return {k: v / seen for k, v in sums.items()}, seen / (time.perf_counter() - t0)
+
+
+def train(data_dir: str | Path, out_dir: str | Path, config: ModelConfig, opts: TrainOptions) -> Path:
+    """Train (or resume) a run in ``out_dir`` on ``data_dir``/lidarcap_{train,test}.hdf5; returns last.pt."""
+    out = Path(out_dir)
+    last, best = out / "last.pt", out / "best.pt"
+    torch.manual_seed(opts.seed)
+    device = torch.device(opts.device)
+    state = None
+    if opts.resume:
+        if not last.is_file():
+            raise fail(str(last), None, "a checkpoint to resume (none yet: drop --resume)")
+        state = load_checkpoint(last)
+        config = ModelConfig(**state["config"])
+    body = load_body(config.body, device="cpu")
+    train_set = LiDARCapWindows(find_split(data_dir, "train"), body, augment=opts.augment)
+    test_path = Path(data_dir) / "lidarcap_test.hdf5"
+    model = LiDARCap(config).to(device)
+    opt, sched = make_optimiser(model, opts)
+    mean_rot = mean_rotations(train_set.labels.pose)
+    rows: list[dict] = []
+    start_epoch, best_score = 0, float("inf")
+    if state is not None:
+        model.load_state_dict(state["model"])
+        opt.load_state_dict(state["optimizer"])
+        sched.load_state_dict(state["scheduler"])
+        start_epoch, best_score, rows = state["epoch"] + 1, state["best_score"], state["log"]
+    elif opts.init:
+        init = load_checkpoint(opts.init)
+        missing = model.load_state_dict(init["model"], strict=False)
+        if missing.unexpected_keys or [k for k in missing.missing_keys if not k.startswith("trans_head")]:
+            raise fail(opts.init, "model", f"weights of a {config.variant!r} model ({missing})")
+    body_dev = body.to(device)
+    loss_fn = LiDARCapLoss(body_dev, config)
+    loader = DataLoader(
+        train_set, batch_size=opts.batch_size, shuffle=True, num_workers=opts.workers, drop_last=False,
+        persistent_workers=opts.workers > 0,
+    )  # fmt: skip
+    writer = tensorboard_writer(out / "tb")
+    out.mkdir(parents=True, exist_ok=True)
+    for epoch in range(start_epoch, opts.epochs):
+        parts, rate = train_epoch(model, loss_fn, loader, opt, device, f"epoch {epoch + 1}/{opts.epochs}")
+        sched.step(parts.get("loss_rotmats", parts["loss"]))
+        row = {"epoch": epoch + 1, "lr": opt.param_groups[0]["lr"], **parts, "train_samples_per_s": rate}
+        if test_path.is_file():
+            val = evaluate_file(model, body_dev, test_path, batch_size=opts.batch_size, device=str(device))["model"]
+            row.update({f"val_{k}": v for k, v in val.items()})
+            score = val["mpjpe_mm"]
+        else:
+            score = parts["loss"]
+        rows.append(row)
+        if writer is not None:
+            for k, v in row.items():
+                if k != "epoch" and np.isfinite(v):
+                    writer.add_scalar(k, v, epoch + 1)
+            writer.flush()
+        ckpt = {
+            "config": config.to_dict(), "model": model.state_dict(), "optimizer": opt.state_dict(),
+            "scheduler": sched.state_dict(), "epoch": epoch, "best_score": min(best_score, score), "log": rows,
+            "mean_rotmats": mean_rot, "train_data": str(Path(data_dir).resolve()),
+        }  # fmt: skip
+        if score < best_score:
+            best_score = score
+            save_checkpoint(best, ckpt)
+        save_checkpoint(last, ckpt)
+        write_log(out / "log.csv", rows)
+        tqdm.write(" ".join(f"{k}={v:.4g}" if isinstance(v, float) else f"{k}={v}" for k, v in row.items()))
+    if writer is not None:
+        writer.close()
+    return last

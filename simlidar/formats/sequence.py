@@ -1,0 +1,144 @@
+"""Sequence files (HDF5): ragged points per frame in CSR layout plus per-frame ground truth.
+
+Schema (``docs/FORMAT.md`` is the reference; bump ``FORMAT_VERSION`` when it changes):
+
+    /points/<field>            (P,)       every per-point field of ``simlidar.simulate.sweep.POINT_FIELDS``
+    /frames/offsets            (F+1,)     int64; frame f's points are rows offsets[f]:offsets[f+1]
+    /frames/time_s             (F,)       float64 sweep start time (s since sequence start)
+    /frames/world_from_sensor  (F,4,4)    float64 sensor pose
+    /people/<field>            (F,K,...)  per-frame ground truth per person (see ``PEOPLE_FIELDS``)
+    /people/betas              (K,B)      float64
+    attrs: format_version, config (JSON), sensor (YAML), scene, motions, body_model, seed, software
+
+Writes stream frame by frame into chunked, resizable datasets (memory stays flat) under a
+temporary name; the caller renames on success (``simlidar.atomic``). Files are byte-identical
+for identical input (no timestamps: ``track_times=False``, fixed chunking and compression).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+
+import h5py
+import numpy as np
+
+from simlidar.simulate.sweep import POINT_FIELDS
+
+FORMAT_VERSION = 1
+POINT_CHUNK = 65536
+
+# per-frame, per-person ground truth: name -> (trailing shape, dtype)
+PEOPLE_FIELDS: dict[str, tuple[tuple[int, ...], str]] = {
+    "pose": ((72,), "float64"),            # SMPL axis-angle, root in the world frame
+    "trans": ((3,), "float64"),            # SMPL translation, world frame, m
+    "pose_sensor": ((72,), "float64"),     # root converted into the sensor frame (DESIGN.md §3)
+    "trans_sensor": ((3,), "float64"),     # translation converted into the sensor frame
+    "joints_world": ((24, 3), "float32"),  # SMPL joints with the person's betas, world frame, m
+    "joints_sensor": ((24, 3), "float32"), # the same joints in the sensor frame
+    "num_points": ((), "int32"),           # returns labelled as this person in this frame
+    "time_s": ((), "float64"),             # time the ground truth is taken at (mid-time of the person's columns)
+}
+
+
+class SequenceWriter:
+    """Append frames to a new sequence file. Use as a context manager."""
+
+    def __init__(self, path: str | os.PathLike, num_people: int, betas: np.ndarray, attrs: dict,
+                 store_vertices: int = 0):
+        self.path = Path(path)
+        self.f = h5py.File(self.path, "w", libver=("earliest", "v110"), track_order=False)
+        self.num_people = num_people
+        kw = dict(compression="gzip", compression_opts=1, shuffle=True, track_times=False)
+        self.points = {}
+        g = self.f.create_group("points", track_order=False)
+        for name, dt in POINT_FIELDS.items():
+            self.points[name] = g.create_dataset(name, shape=(0,), maxshape=(None,), dtype=dt, chunks=(POINT_CHUNK,), **kw)
+        fr = self.f.create_group("frames")
+        self.frames_time = fr.create_dataset("time_s", shape=(0,), maxshape=(None,), dtype="float64", chunks=(1024,), track_times=False)
+        self.frames_pose = fr.create_dataset("world_from_sensor", shape=(0, 4, 4), maxshape=(None, 4, 4), dtype="float64",
+                                             chunks=(256, 4, 4), track_times=False)
+        self.offsets = [0]
+        pg = self.f.create_group("people")
+        pg.create_dataset("betas", data=np.asarray(betas, dtype=np.float64).reshape(num_people, -1), track_times=False)
+        self.people = {}
+        fields = dict(PEOPLE_FIELDS)
+        if store_vertices:
+            fields["vertices"] = ((store_vertices, 3), "float32")
+        for name, (shape, dt) in fields.items():
+            self.people[name] = pg.create_dataset(
+                name, shape=(0, num_people, *shape), maxshape=(None, num_people, *shape), dtype=dt,
+                chunks=(16, num_people, *shape), track_times=False, **({"compression": "gzip", "compression_opts": 1} if name == "vertices" else {}))
+        for k, v in attrs.items():
+            self.f.attrs[k] = v if isinstance(v, (int, float, str)) else json.dumps(v, sort_keys=True)
+        self.f.attrs["format_version"] = FORMAT_VERSION
+
+    def append(self, points: dict[str, np.ndarray], time_s: float, world_from_sensor: np.ndarray, people: dict[str, np.ndarray]) -> None:
+        """Append one frame: ``points`` (field -> (n,)), ``people`` (field -> (K, ...))."""
+        n = len(points["x"])
+        start = self.offsets[-1]
+        for name, ds in self.points.items():
+            ds.resize((start + n,))
+            if n:
+                ds[start:] = points[name]
+        self.offsets.append(start + n)
+        f = len(self.offsets) - 2
+        self.frames_time.resize((f + 1,))
+        self.frames_time[f] = time_s
+        self.frames_pose.resize((f + 1, 4, 4))
+        self.frames_pose[f] = world_from_sensor
+        for name, ds in self.people.items():
+            ds.resize((f + 1, *ds.shape[1:]))
+            ds[f] = people[name]
+
+    def close(self) -> None:
+        if self.f:
+            self.f["frames"].create_dataset("offsets", data=np.asarray(self.offsets, dtype=np.int64), track_times=False)
+            self.f.close()
+            self.f = None
+
+    def __enter__(self) -> "SequenceWriter":
+        return self
+
+    def __exit__(self, exc_type, exc, tb) -> None:
+        if exc_type is None:
+            self.close()
+        elif self.f:
+            self.f.close()
+            self.f = None
+
+
+class SequenceFile:
+    """Read a sequence file: ``len(seq)`` frames, ``seq.frame(f)`` -> dict of point arrays."""
+
+    def __init__(self, path: str | os.PathLike):
+        self.path = Path(path)
+        self.f = h5py.File(self.path, "r")
+        self.offsets = self.f["frames/offsets"][()]
+
+    def __len__(self) -> int:
+        return len(self.offsets) - 1
+
+    @property
+    def attrs(self) -> dict:
+        return dict(self.f.attrs)
+
+    def config(self) -> dict:
+        return json.loads(self.f.attrs["config"])
+
+    def frame(self, f: int, fields: list[str] | None = None) -> dict[str, np.ndarray]:
+        a, b = int(self.offsets[f]), int(self.offsets[f + 1])
+        return {k: self.f["points"][k][a:b] for k in (fields or self.f["points"].keys())}
+
+    def people(self, name: str) -> np.ndarray:
+        return self.f["people"][name][()]
+
+    def close(self) -> None:
+        self.f.close()
+
+    def __enter__(self) -> "SequenceFile":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()

@@ -1,0 +1,144 @@
+"""Run all shards of a generation config: in-process, on a local process pool, or as Ray tasks.
+
+The manifest (``manifest.json``) lists every finished shard with its SHA-256, in shard order,
+plus the config hash; it is rewritten atomically after each shard, so an interrupted run keeps
+every finished shard and ``--resume`` redoes only the rest. Shards are deterministic, so the
+bytes do not depend on the engine or the worker count.
+"""
+
+from __future__ import annotations
+
+import json
+import multiprocessing as mp
+import os
+import signal
+from pathlib import Path
+
+from tqdm import tqdm
+
+from simlidar import __version__
+from simlidar.atomic import write_text_atomic
+from simlidar.errors import fail
+from simlidar.generate.config import GenerationConfig, ShardSpec
+from simlidar.generate.shard import run_shard, sha256_file, shard_path
+
+MANIFEST = "manifest.json"
+
+
+def read_manifest(out_dir: str | Path) -> dict | None:
+    p = Path(out_dir) / MANIFEST
+    if not p.is_file():
+        return None
+    try:
+        return json.loads(p.read_text())
+    except json.JSONDecodeError:
+        raise fail(str(p), None, "corrupt manifest (not JSON); remove the directory or the file") from None
+
+
+def write_manifest(out_dir: Path, cfg: GenerationConfig, done: dict[str, dict], extra: dict | None = None) -> None:
+    entries = [done[s.name] for s in cfg.shards if s.name in done]
+    m = {"simlidar": __version__, "config_hash": cfg.config_hash, "config": cfg.raw, "num_shards": len(cfg.shards),
+         "complete": len(entries) == len(cfg.shards), "shards": entries}
+    if extra:
+        m.update(extra)
+    write_text_atomic(out_dir / MANIFEST, json.dumps(m, indent=1, sort_keys=True) + "\n")
+
+
+def _frames_of(spec: ShardSpec) -> int:
+    from simlidar.sensor import load_sensor
+
+    over = {k: v for k, v in spec.sensor.items() if k != "preset"}
+    return max(1, int(round(spec.duration_s * load_sensor(spec.sensor["preset"], **over).rate_hz)))
+
+
+def _pool_shard(args: tuple) -> dict:
+    spec, out_dir, config_json = args
+    return run_shard(spec, out_dir, config_json)
+
+
+def _ignore_sigint() -> None:
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def run_generation(cfg: GenerationConfig, out_dir: str | Path, workers: int = 1, engine: str = "local",
+                   ray_address: str | None = None, resume: bool = False, quiet: bool = False) -> dict:
+    """Generate every shard of ``cfg`` into ``out_dir``; returns the final manifest."""
+    out = Path(out_dir)
+    if engine not in ("local", "ray"):
+        raise fail("--engine", engine, "expected 'local' or 'ray'")
+    if workers < 1:
+        raise fail("--workers", str(workers), "expected a positive number of workers")
+    old = read_manifest(out)
+    if old is not None and not resume:
+        raise fail(str(out), None, "already holds a dataset; use --resume to finish it or choose another --out")
+    if old is not None and old.get("config_hash") != cfg.config_hash:
+        raise fail(str(out / MANIFEST), "config_hash", "differs from this config; --resume needs the same config")
+    (out / "sequences").mkdir(parents=True, exist_ok=True)
+    for stale in (out / "sequences").glob(".*.tmp"):  # left by a killed run
+        stale.unlink()
+    done: dict[str, dict] = {}
+    if old is not None:
+        for e in old.get("shards", []):
+            f = out / e["file"]
+            if f.is_file() and sha256_file(f) == e["sha256"]:
+                done[e["name"]] = e
+    todo = [s for s in cfg.shards if s.name not in done]
+    for s in todo:  # a file without a manifest entry (or with a wrong checksum) is redone
+        p = shard_path(out, s)
+        if p.exists():
+            p.unlink()
+    config_json = json.dumps(cfg.raw, sort_keys=True)
+    write_manifest(out, cfg, done)
+    total = sum(_frames_of(s) for s in todo)
+    bar = tqdm(total=total, unit="frame", desc=f"generate {len(todo)} shard(s)", disable=quiet, smoothing=0.1)
+    frames_of = {s.name: _frames_of(s) for s in todo}
+
+    def finished(entry: dict, counted: bool) -> None:
+        done[entry["name"]] = entry
+        write_manifest(out, cfg, done)
+        if not counted:
+            bar.update(frames_of[entry["name"]])
+
+    try:
+        if engine == "ray":
+            _run_ray(todo, out, config_json, workers, ray_address, finished)
+        elif workers == 1:
+            for s in todo:
+                finished(run_shard(s, out, config_json, progress=bar.update), counted=True)
+        else:
+            ctx = mp.get_context("spawn")
+            with ctx.Pool(workers, initializer=_ignore_sigint, maxtasksperchild=8) as pool:
+                try:
+                    for entry in pool.imap_unordered(_pool_shard, [(s, str(out), config_json) for s in todo]):
+                        finished(entry, counted=False)
+                except KeyboardInterrupt:
+                    pool.terminate()
+                    raise
+    finally:
+        bar.close()
+    return read_manifest(out)
+
+
+def _run_ray(todo: list[ShardSpec], out: Path, config_json: str, workers: int, address: str | None, finished) -> None:
+    import ray
+
+    started_here = not ray.is_initialized()
+    if started_here:
+        if address:
+            ray.init(address=address, log_to_driver=False)
+        else:
+            ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False,
+                     runtime_env={"env_vars": {"OMP_NUM_THREADS": "1"}})
+    try:
+        remote = ray.remote(num_cpus=1, max_retries=2)(run_shard)
+        pending = [remote.remote(s, str(out.resolve()), config_json) for s in todo]
+        while pending:
+            ready, pending = ray.wait(pending, num_returns=1)
+            finished(ray.get(ready[0]), counted=False)
+    finally:
+        if started_here:
+            ray.shutdown()
+
+
+def default_workers() -> int:
+    return max(1, min(os.cpu_count() or 1, 8))

@@ -1,0 +1,131 @@
+"""Simulate one shard (one sequence) and write its HDF5 sequence file atomically."""
+
+from __future__ import annotations
+
+import hashlib
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+import torch
+
+from simlidar import __version__
+from simlidar.atomic import atomic_path
+from simlidar.formats.sequence import SequenceWriter
+from simlidar.generate.config import ShardSpec
+from simlidar.sensor import sensor_to_yaml
+
+
+def shard_path(out_dir: str | Path, spec: ShardSpec) -> Path:
+    return Path(out_dir) / "sequences" / f"{spec.name}.h5"
+
+
+def sha256_file(path: str | Path) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+def build_shard(spec: ShardSpec):
+    """Resolve a spec into (sensor, scene, people, static scan) ready to simulate."""
+    from simlidar.body import load_body
+    from simlidar.scene import load_scene
+    from simlidar.sensor import load_sensor
+    from simlidar.simulate.people import Person, placed_motion
+    from simlidar.simulate.sweep import cast_static
+
+    over = {k: v for k, v in spec.sensor.items() if k != "preset"}
+    sensor = load_sensor(spec.sensor["preset"], **over)
+    if not spec.simulation.get("noise", True):
+        sensor = sensor.noiseless()
+    scene = load_scene(spec.scene)
+    body = load_body(spec.body_model)
+    people = [Person(body, placed_motion(p, scene, spec.duration_s), np.asarray(p["betas"]), p["reflectivity"])
+              for p in spec.people]
+    static = cast_static(sensor, scene, backend=spec.simulation.get("backend", "default"))
+    return sensor, scene, people, static
+
+
+def iter_frames(spec: ShardSpec, built=None):
+    """Yield (frame index, sweep start time, SweepPoints, ground truth dict) for every frame."""
+    from simlidar.simulate.people import smpl_to_frame
+    from simlidar.simulate.sweep import simulate_sweep
+
+    sensor, scene, people, static = built or build_shard(spec)
+    T = static.world_from_sensor
+    S = np.linalg.inv(T)
+    rng = np.random.default_rng([spec.seed, spec.index])
+    n_frames = max(1, int(round(spec.duration_s * sensor.rate_hz)))
+    instances = [p.instance() for p in people]
+    block = int(spec.simulation.get("block_columns", 8))
+    backend = spec.simulation.get("backend", "default")
+    store_vertices = bool(spec.simulation.get("store_vertices", False))
+    for f in range(n_frames):
+        t0 = f / sensor.rate_hz
+        pts = simulate_sweep(static, instances, t0, rng, block_columns=block, backend=backend)
+        gt: dict[str, list] = {k: [] for k in ("pose", "trans", "pose_sensor", "trans_sensor", "joints_world",
+                                             "joints_sensor", "num_points", "time_s")}
+        if store_vertices:
+            gt["vertices"] = []
+        for k, person in enumerate(people):
+            t = np.array([pts.person_time_s[k]])
+            pose, trans = person.state_at(t)
+            verts, joints = person.posed(t)
+            ps, ts = smpl_to_frame(pose, trans, person.pelvis_rest, S)
+            gt["pose"].append(pose[0]); gt["trans"].append(trans[0])
+            gt["pose_sensor"].append(ps[0]); gt["trans_sensor"].append(ts[0])
+            gt["joints_world"].append(joints[0])
+            gt["joints_sensor"].append(joints[0] @ S[:3, :3].T + S[:3, 3])
+            gt["num_points"].append(int(np.count_nonzero(pts["instance"] == k + 1)))
+            gt["time_s"].append(float(t[0]))
+            if store_vertices:
+                gt["vertices"].append(verts[0])
+        yield f, t0, pts, {k: np.asarray(v) for k, v in gt.items()}
+
+
+def run_shard(spec: ShardSpec, out_dir: str | Path, config_json: str = "{}",
+              progress: Callable[[int], None] | None = None) -> dict:
+    """Simulate ``spec`` into ``out_dir/sequences/<name>.h5`` (atomic); return its manifest entry."""
+    # one intra-op thread: float reductions then never depend on the machine or the worker count
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    try:
+        return _run_shard(spec, out_dir, config_json, progress)
+    finally:
+        torch.set_num_threads(threads)
+
+
+def _run_shard(spec: ShardSpec, out_dir: str | Path, config_json: str, progress) -> dict:
+    built = build_shard(spec)
+    sensor, scene, people, static = built
+    final = shard_path(out_dir, spec)
+    attrs = {
+        "config": config_json, "shard": spec.name, "shard_index": spec.index, "seed": spec.seed,
+        "sensor": sensor_to_yaml(sensor), "sensor_name": sensor.name, "scene": scene.name,
+        "scene_source": Path(scene.source).name, "body_model": spec.body_model,
+        "motions": [p.motion.source or p.motion.name for p in people],
+        "people": list(spec.people), "software": f"simlidar {__version__}",
+        "frame_convention": "points in the sensor frame (x forward, y left, z up), metres",
+        "block_columns": int(spec.simulation.get("block_columns", 8)),
+    }
+    store = spec.simulation.get("store", "all")
+    n_vert = people[0].body.num_vertices if spec.simulation.get("store_vertices", False) else 0
+    frames = points = 0
+    with atomic_path(final) as tmp:
+        betas = np.stack([p.betas for p in people])
+        with SequenceWriter(tmp, len(people), betas, attrs, store_vertices=n_vert) as w:
+            for f, t0, pts, gt in iter_frames(spec, built):
+                fields = pts.fields
+                if store == "people":
+                    keep = fields["instance"] > 0
+                    fields = {k: v[keep] for k, v in fields.items()}
+                w.append(fields, t0, static.world_from_sensor, gt)
+                frames += 1
+                points += len(fields["x"])
+                if progress:
+                    progress(1)
+        sha = sha256_file(tmp)
+    return {"name": spec.name, "file": f"sequences/{final.name}", "sha256": sha, "frames": frames, "points": points,
+            "sensor": sensor.name, "scene": scene.name, "motion": spec.motion_key, "body": spec.body_key}

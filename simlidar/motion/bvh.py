@@ -1,0 +1,199 @@
+"""BVH reading: a strict parser (any channel set and rotation order) and forward kinematics.
+
+BVH semantics: each joint has an OFFSET from its parent (rest pose: all channels zero) and
+CHANNELS; rotation channels compose intrinsically in the listed order (``Zrotation Xrotation
+Yrotation`` gives R = Rz Rx Ry), angles in degrees; position channels replace the offset's
+components. Positions are in the file's own units and axes (converted later by retargeting).
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from simlidar.errors import fail
+from simlidar.motion import rot
+
+_CHANNELS = ("Xposition", "Yposition", "Zposition", "Xrotation", "Yrotation", "Zrotation")
+
+
+@dataclass
+class BvhData:
+    """A parsed BVH file. ``offsets`` (J, 3), ``channels[j]`` names, ``frames`` (F, C) raw values."""
+
+    path: str
+    names: list[str]
+    parents: list[int]
+    offsets: np.ndarray
+    channels: list[list[str]]
+    frames: np.ndarray
+    frame_time: float
+    end_sites: dict[int, np.ndarray] = field(default_factory=dict)  # joint -> end-site offset
+
+    @property
+    def num_frames(self) -> int:
+        return int(self.frames.shape[0])
+
+    def rest_positions(self) -> np.ndarray:
+        """Joint positions (J, 3) with every channel zero (file units and axes)."""
+        pos = np.zeros((len(self.names), 3))
+        for j, p in enumerate(self.parents):
+            pos[j] = self.offsets[j] + (pos[p] if p >= 0 else 0.0)
+        return pos
+
+    def local_transforms(self) -> tuple[np.ndarray, np.ndarray]:
+        """Per-frame local rotations (F, J, 3, 3) and local translations (F, J, 3)."""
+        nf, nj = self.num_frames, len(self.names)
+        rots = np.broadcast_to(np.eye(3), (nf, nj, 3, 3)).copy()
+        trans = np.broadcast_to(self.offsets, (nf, nj, 3)).copy()
+        col = 0
+        for j, chans in enumerate(self.channels):
+            vals = self.frames[:, col : col + len(chans)]
+            col += len(chans)
+            order = "".join(c[0] for c in chans if c.endswith("rotation"))
+            if order:
+                idx = [i for i, c in enumerate(chans) if c.endswith("rotation")]
+                rots[:, j] = rot.euler(order, np.radians(vals[:, idx]))
+            for i, c in enumerate(chans):
+                if c.endswith("position"):
+                    trans[:, j, "XYZ".index(c[0])] = vals[:, i]
+        return rots, trans
+
+    def forward_kinematics(self) -> tuple[np.ndarray, np.ndarray]:
+        """Global joint positions (F, J, 3) and rotations (F, J, 3, 3), file units and axes."""
+        lr, lt = self.local_transforms()
+        gr = np.empty_like(lr)
+        gp = np.empty_like(lt)
+        for j, p in enumerate(self.parents):
+            if p < 0:
+                gr[:, j], gp[:, j] = lr[:, j], lt[:, j]
+            else:
+                gr[:, j] = gr[:, p] @ lr[:, j]
+                gp[:, j] = gp[:, p] + (gr[:, p] @ lt[:, j, :, None])[..., 0]
+        return gp, gr
+
+
+def _floats(path: str, lineno: int, words: list[str], n: int, what: str) -> list[float]:
+    if len(words) != n:
+        raise fail(path, f"line {lineno}", f"{what}: {n} numbers, got {len(words)}")
+    try:
+        return [float(w) for w in words]
+    except ValueError as e:
+        raise fail(path, f"line {lineno}", f"{what}: numbers, got {' '.join(words)!r}") from e
+
+
+def parse_bvh(path: str | os.PathLike) -> BvhData:
+    """Parse a BVH file strictly; any malformation raises SimlidarError naming the line."""
+    path = str(path)
+    try:
+        with open(path, encoding="utf-8", errors="replace") as f:
+            lines = f.read().splitlines()
+    except OSError as e:
+        raise fail(path, None, f"a readable BVH file ({e.strerror})") from e
+    names: list[str] = []
+    parents: list[int] = []
+    offsets: list[list[float]] = []
+    channels: list[list[str]] = []
+    end_sites: dict[int, np.ndarray] = {}
+    stack: list[int] = []  # joint indices; -2 marks an End Site block
+    pending: int | None = None  # joint whose "{" is expected next
+    i = 0
+    n = len(lines)
+
+    def words_at(k: int) -> list[str]:
+        return lines[k].replace("{", " { ").replace("}", " } ").split()
+
+    while i < n and not lines[i].strip():
+        i += 1
+    if i >= n or words_at(i)[:1] != ["HIERARCHY"]:
+        raise fail(path, f"line {i + 1}", "the BVH keyword HIERARCHY")
+    i += 1
+    motion_line = None
+    while i < n:
+        w = words_at(i)
+        lineno = i + 1
+        i += 1
+        if not w:
+            continue
+        key = w[0]
+        if key in ("ROOT", "JOINT"):
+            if (key == "ROOT") != (not stack) or len(w) < 2:
+                raise fail(path, f"line {lineno}", f"{key} <name> in the right place")
+            names.append(" ".join(w[1:]))
+            parents.append(stack[-1] if stack else -1)
+            offsets.append([0.0, 0.0, 0.0])
+            channels.append([])
+            pending = len(names) - 1
+        elif key == "End":
+            if not stack or stack[-1] < 0:
+                raise fail(path, f"line {lineno}", "End Site inside a joint")
+            pending = -2
+        elif key == "{":
+            if pending is None:
+                raise fail(path, f"line {lineno}", "'{' after ROOT/JOINT/End Site")
+            stack.append(pending if pending != -2 else -2 - stack[-1] - 1)
+            pending = None
+        elif key == "}":
+            if not stack:
+                raise fail(path, f"line {lineno}", "no unmatched '}'")
+            stack.pop()
+        elif key == "OFFSET":
+            if not stack:
+                raise fail(path, f"line {lineno}", "OFFSET inside a joint block")
+            vals = _floats(path, lineno, w[1:], 3, "OFFSET")
+            if stack[-1] >= 0:
+                offsets[stack[-1]] = vals
+            else:
+                end_sites[-(stack[-1] + 2) - 1] = np.array(vals)
+        elif key == "CHANNELS":
+            if not stack or stack[-1] < 0:
+                raise fail(path, f"line {lineno}", "CHANNELS inside a joint block")
+            try:
+                count = int(w[1])
+            except (IndexError, ValueError) as e:
+                raise fail(path, f"line {lineno}", "CHANNELS <count> <names...>") from e
+            chans = w[2:]
+            if len(chans) != count or any(c not in _CHANNELS for c in chans):
+                raise fail(path, f"line {lineno}", f"{count} channel names from {', '.join(_CHANNELS)}, got {chans}")
+            channels[stack[-1]] = chans
+        elif key == "MOTION":
+            if stack or not names:
+                raise fail(path, f"line {lineno}", "MOTION after a complete, balanced HIERARCHY")
+            motion_line = lineno
+            break
+        else:
+            raise fail(path, f"line {lineno}", f"a HIERARCHY keyword, got {key!r}")
+    if motion_line is None:
+        raise fail(path, f"line {n}", "a MOTION section (file truncated inside the HIERARCHY?)")
+
+    def header(prefix: str) -> str:
+        nonlocal i
+        while i < n and not lines[i].strip():
+            i += 1
+        if i >= n or not lines[i].strip().startswith(prefix):
+            raise fail(path, f"line {min(i + 1, n)}", f"'{prefix} ...' in the MOTION section")
+        i += 1
+        return lines[i - 1].split(":", 1)[1].strip()
+
+    try:
+        nframes = int(header("Frames:"))
+        frame_time = float(header("Frame Time:"))
+    except ValueError as e:
+        raise fail(path, f"line {i}", "a number after 'Frames:' / 'Frame Time:'") from e
+    if nframes < 1 or not frame_time > 0:
+        raise fail(path, f"line {i}", f"Frames >= 1 and Frame Time > 0, got {nframes}, {frame_time}")
+    ncols = sum(len(c) for c in channels)
+    rows: list[list[float]] = []
+    while i < n and len(rows) < nframes:
+        w = lines[i].split()
+        i += 1
+        if w:
+            rows.append(_floats(path, i, w, ncols, f"frame {len(rows) + 1} channel values"))
+    if len(rows) < nframes:
+        raise fail(path, f"line {n}", f"{nframes} frames as 'Frames:' says, the file ends after {len(rows)} (truncated)")
+    frames = np.array(rows, dtype=np.float64).reshape(nframes, ncols)
+    if not np.isfinite(frames).all():
+        raise fail(path, "MOTION", "finite channel values (found NaN or inf)")
+    return BvhData(path, names, parents, np.array(offsets), channels, frames, frame_time, end_sites)

@@ -1,0 +1,73 @@
+"""The rays of one revolution, in the sensor frame, with time, column, laser and ring per ray."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from simlidar.sensor.model import Sensor
+
+
+@dataclass(frozen=True, eq=False)
+class SweepRays:
+    """One revolution (or some of its columns) in the SENSOR frame; index = column_position * L + laser.
+
+    ``time_s`` = column * column_period + firing_offset[laser], in [0, 1/rate), seconds from the
+    start of the sweep. ``azimuth_rad`` is the encoder azimuth at the firing instant plus the beam's
+    azimuth offset, wrapped to [-pi, pi) (0 on +x, counter-clockwise positive).
+    """
+
+    origins: np.ndarray      # (N,3) float64 beam origin (Ouster beam-origin offset included), m
+    directions: np.ndarray   # (N,3) float64 unit vectors
+    time_s: np.ndarray       # (N,) float64
+    column: np.ndarray       # (N,) int32
+    laser: np.ndarray        # (N,) int16 laser id (firing order)
+    ring: np.ndarray         # (N,) int16 elevation rank, 0 = lowest beam
+    azimuth_rad: np.ndarray  # (N,) float64
+
+    def __len__(self) -> int:
+        return int(self.time_s.shape[0])
+
+
+def encoder_azimuth(sensor: Sensor, time_s: np.ndarray) -> np.ndarray:
+    """Encoder azimuth (rad, ccw +, unwrapped) at time ``time_s`` after the sweep start."""
+    sign = -1.0 if sensor.direction == "cw" else 1.0
+    return sensor.start_azimuth_rad + sign * 2.0 * np.pi * sensor.rate_hz * np.asarray(time_s, dtype=np.float64)
+
+
+def sweep_rays(sensor: Sensor, columns: slice | np.ndarray | None = None) -> SweepRays:
+    """Rays of one revolution, or only the given columns (a slice or an array of column indices).
+
+    Ray (c, l): fired at t = c / (rate * columns) + firing_offset[l]; encoder azimuth
+    a_e = start_azimuth -/+ 2 pi rate t (cw/ccw); azimuth a = a_e + azimuth_offset[l];
+    direction = (cos el cos a, cos el sin a, sin el); origin = n (cos a_e, sin a_e, 0) with
+    n = beam_origin_offset_m (Ouster's lidar_origin_to_beam_origin; 0 for Velodyne).
+    """
+    all_cols = np.arange(sensor.columns, dtype=np.int64)
+    if columns is None:
+        cols = all_cols
+    elif isinstance(columns, slice):
+        cols = all_cols[columns]
+    else:
+        cols = np.asarray(columns, dtype=np.int64).reshape(-1)
+        if cols.size and (cols.min() < 0 or cols.max() >= sensor.columns):
+            raise IndexError(f"column indices must lie in [0, {sensor.columns}) for sensor '{sensor.name}'")
+    n_beams = sensor.num_beams
+    time = (cols[:, None] * sensor.column_period_s + sensor.firing_offset_s[None, :]).reshape(-1)
+    enc = encoder_azimuth(sensor, time)
+    az = enc + np.tile(sensor.azimuth_offset_rad, cols.shape[0])
+    el = np.tile(sensor.elevation_rad, cols.shape[0])
+    cos_el = np.cos(el)
+    directions = np.stack([cos_el * np.cos(az), cos_el * np.sin(az), np.sin(el)], axis=1)
+    n = sensor.beam_origin_offset_m
+    origins = np.stack([n * np.cos(enc), n * np.sin(enc), np.zeros_like(enc)], axis=1)
+    return SweepRays(
+        origins=origins,
+        directions=directions,
+        time_s=time,
+        column=np.repeat(cols, n_beams).astype(np.int32),
+        laser=np.tile(np.arange(n_beams, dtype=np.int16), cols.shape[0]),
+        ring=np.tile(sensor.ring.astype(np.int16), cols.shape[0]),
+        azimuth_rad=np.mod(az + np.pi, 2.0 * np.pi) - np.pi,
+    )

@@ -1,0 +1,82 @@
+"""From true ranges to what the sensor reports: range noise, intensity, ray drop, range limits."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from simlidar.sensor.model import Sensor
+
+
+@dataclass
+class Returns:
+    """Per-ray sensor output. Rays without a return have ``valid`` False, range NaN and intensity 0."""
+
+    range_m: np.ndarray    # (N,) float32 noisy range along the ray from its beam origin, m
+    intensity: np.ndarray  # (N,) float32 normalised return strength in [0, ~1] (1 = white Lambertian, normal, near)
+    valid: np.ndarray      # (N,) bool
+
+
+def return_intensity(sensor: Sensor, range_m: np.ndarray, cos_incidence: np.ndarray, reflectivity: np.ndarray) -> np.ndarray:
+    """I = reflectivity * |cos(incidence)| * min(1, (r_ref / r)^k)  (float64; 0 where r is not finite)."""
+    r = np.asarray(range_m, dtype=np.float64)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        falloff = np.minimum(1.0, (sensor.intensity_ref_range_m / r) ** sensor.intensity_falloff_exp)
+    i = np.clip(np.asarray(reflectivity, dtype=np.float64), 0.0, None) * np.abs(np.asarray(cos_incidence, dtype=np.float64)) * falloff
+    return np.where(np.isfinite(r) & (r > 0), i, 0.0)
+
+
+def weak_drop_probability(sensor: Sensor, intensity: np.ndarray) -> np.ndarray:
+    """P(drop | I) = 1 / (1 + (I / I_lim)^(1 / s)); I_lim = weak_drop_intensity, s = weak_drop_softness.
+
+    0.5 at I = I_lim, rising to 1 as I -> 0; s = 0 is a hard cut (drop when I < I_lim); I_lim = 0 disables it.
+    """
+    i = np.asarray(intensity, dtype=np.float64)
+    lim, soft = sensor.weak_drop_intensity, sensor.weak_drop_softness
+    if lim <= 0.0:
+        return np.zeros_like(i)
+    if soft <= 0.0:
+        return (i < lim).astype(np.float64)
+    with np.errstate(divide="ignore", over="ignore"):
+        return 1.0 / (1.0 + np.exp(np.log(i / lim) / soft))
+
+
+def apply_returns(
+    sensor: Sensor,
+    range_m: np.ndarray,
+    cos_incidence: np.ndarray,
+    reflectivity: np.ndarray,
+    rng: np.random.Generator,
+) -> Returns:
+    """Turn true ray-cast distances (inf or NaN = miss) into sensor returns, vectorised.
+
+    noisy r = r + N(0, 1) * (a + b r); intensity from the true range (``return_intensity``);
+    valid = hit and not randomly dropped (probability drop_prob) and not weak-dropped
+    (``weak_drop_probability``) and min_range <= noisy r <= max_range. Exactly three draws of
+    N values are taken from ``rng`` (normal, uniform, uniform), whatever the inputs, so the
+    result is deterministic for a given generator state.
+    """
+    r = np.asarray(range_m, dtype=np.float64).reshape(-1)
+    n = r.shape[0]
+    cos_i = np.broadcast_to(np.asarray(cos_incidence, dtype=np.float64), r.shape)
+    refl = np.broadcast_to(np.asarray(reflectivity, dtype=np.float64), r.shape)
+    z = rng.standard_normal(n)
+    u_drop = rng.random(n)
+    u_weak = rng.random(n)
+    hit = np.isfinite(r) & (r > 0)
+    r_hit = np.where(hit, r, 0.0)
+    noisy = r_hit + z * (sensor.noise_sigma_a_m + sensor.noise_sigma_b * r_hit)
+    intensity = return_intensity(sensor, r, cos_i, refl)
+    valid = (
+        hit
+        & (u_drop >= sensor.drop_prob)
+        & (u_weak >= weak_drop_probability(sensor, intensity))
+        & (noisy >= sensor.min_range_m)
+        & (noisy <= sensor.max_range_m)
+    )
+    return Returns(
+        range_m=np.where(valid, noisy, np.nan).astype(np.float32),
+        intensity=np.where(valid, intensity, 0.0).astype(np.float32),
+        valid=valid,
+    )

@@ -1,0 +1,106 @@
+"""People in the simulation: a body model driven by a motion placed in the world.
+
+The world is z-up, metres. SMPL parameters are converted between frames as DESIGN.md §3 says:
+for a rigid map x' = R x + p, the new root is R R_root and the new translation is
+R (J0 + t) + p - J0, where J0 is the rest pelvis joint of the person's betas.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+
+from simlidar.body import BodyModel, load_body
+from simlidar.body.rotations import axis_angle_to_matrix, matrix_to_axis_angle
+from simlidar.simulate.sweep import BodyInstance
+
+
+def face_parts(body: BodyModel) -> np.ndarray:
+    """SMPL joint (0..23) of each triangle's dominant skin weight (sum over its three vertices)."""
+    w = body.weights.detach().cpu().numpy()
+    return np.argmax(w[body.faces_np].sum(axis=1), axis=1).astype(np.int8)
+
+
+@dataclass
+class Person:
+    """One person: ``motion`` (a placed ``simlidar.motion.Motion``, z-up world) on ``body`` with
+    shape ``betas`` (num_betas,), clothing ``reflectivity`` in [0, 1]."""
+
+    body: BodyModel
+    motion: object
+    betas: np.ndarray
+    reflectivity: float = 0.5
+
+    def __post_init__(self) -> None:
+        self.betas = np.asarray(self.betas, dtype=np.float64)
+        self._face_parts = face_parts(self.body)
+        with torch.no_grad():
+            self._j0 = self.body.rest_joints(self.betas[None])[0, 0].double().numpy()
+
+    @property
+    def pelvis_rest(self) -> np.ndarray:
+        """J0 (3,): the rest pelvis joint for this person's betas, model frame, metres."""
+        return self._j0
+
+    def state_at(self, times_s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """SMPL pose (N,72) and translation (N,3), world frame, at absolute times (s)."""
+        return self.motion.at_times(np.asarray(times_s, dtype=np.float64))
+
+    def posed(self, times_s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """World vertices (N,V,3) and joints (N,24,3), float64 metres, at times (s)."""
+        pose, trans = self.state_at(times_s)
+        n = len(pose)
+        with torch.no_grad():
+            out = self.body(pose, np.broadcast_to(self.betas, (n, len(self.betas))), trans)
+        return out.vertices.double().numpy(), out.joints.double().numpy()
+
+    def instance(self) -> BodyInstance:
+        return BodyInstance(pose_fn=lambda t: self.posed(t)[0], faces=self.body.faces_np,
+                            face_parts=self._face_parts, reflectivity=self.reflectivity)
+
+
+def smpl_to_frame(pose: np.ndarray, trans: np.ndarray, j0: np.ndarray, T: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Move SMPL (pose (N,72), trans (N,3)) by the rigid transform ``T`` (4,4): returns the pose
+    with root R R_root and the translation R (J0 + t) + p - J0 (DESIGN.md §3)."""
+    R, p = T[:3, :3], T[:3, 3]
+    root = axis_angle_to_matrix(torch.as_tensor(pose[:, :3], dtype=torch.float64))
+    new_root = torch.as_tensor(R, dtype=torch.float64) @ root
+    out = np.array(pose, dtype=np.float64, copy=True)
+    out[:, :3] = matrix_to_axis_angle(new_root).numpy()
+    new_trans = (j0 + trans) @ R.T + p - j0
+    return out, new_trans
+
+
+def standing_person(scene, distance_m: float, body_name: str = "open", azimuth_deg: float = 0.0) -> BodyInstance:
+    """The open body standing still ``distance_m`` in front of the scene's sensor, facing it."""
+    from simlidar.motion import make_action, place_motion
+
+    motion = make_action("standing", duration_s=2.0, fps=10.0)
+    placed = place_motion(motion, {"type": "standing", "distance": float(distance_m), "azimuth_deg": azimuth_deg,
+                                   "facing_deg": 180.0}, sensor_xy=scene.sensor_mount[:2], ground_z=scene.ground_z)
+    body = load_body(body_name)
+    return Person(body, placed, np.zeros(body.num_betas)).instance()
+
+
+def placed_motion(person: dict, scene, duration_s: float):
+    """The motion of one person of a shard spec (``simlidar.generate.config``), placed in ``scene``.
+
+    ``person["motion"]`` is ``{"name": action, **params}`` (a library action, generated for the
+    sequence's duration with the person's seed) or ``{"file": path}`` / ``{"name": path}``.
+    """
+    from simlidar.motion import list_actions, load_motion, make_action, place_motion
+
+    m = dict(person["motion"])
+    name = m.pop("name", None)
+    path = m.pop("file", None)
+    if path is None and name in list_actions():
+        params = {k: m[k] for k in ("speed", "amplitude", "variation") if k in m}
+        motion = make_action(name, duration_s=duration_s + 1.0, fps=float(m.get("fps", 30.0)),
+                             seed=int(person["motion_seed"]), **params)
+    else:
+        motion = load_motion(path or name)
+    rng = np.random.default_rng(int(person["motion_seed"]))
+    return place_motion(motion, person["placement"], sensor_xy=tuple(scene.sensor_mount[:2]),
+                        ground_z=scene.ground_z, rng=rng)

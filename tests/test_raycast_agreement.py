@@ -1,0 +1,62 @@
+"""Embree and Mitsuba give the same hits: geometry and triangle ids, distances within 1e-4 m."""
+
+import numpy as np
+import pytest
+import trimesh
+
+from simlidar.raycast import available_backends, make_raycaster
+from simlidar.raycast.agreement import cast_with, compare_hits
+
+pytestmark = pytest.mark.skipif(
+    {"embree", "mitsuba"} - set(available_backends()), reason="needs both backends installed"
+)
+
+
+def ground_boxes_body():
+    """Ground 60 x 60 m (a 30 x 30 grid), three boxes, and an ellipsoid 'body' ~20 m away."""
+    ground = trimesh.creation.box((60.0, 60.0, 0.2), trimesh.transformations.translation_matrix([0, 0, -0.1]))
+    ground = ground.subdivide().subdivide().subdivide()
+    boxes = [trimesh.creation.box((2.0, 3.0, 2.5), trimesh.transformations.translation_matrix(p))
+             for p in ([8.0, 6.0, 1.25], [-10.0, 3.0, 1.25], [5.0, -12.0, 1.25])]
+    body = trimesh.creation.icosphere(subdivisions=4)
+    body_v = body.vertices * [0.25, 0.2, 0.9] + [20.0, 0.0, 0.95]
+    meshes = [("ground", ground.vertices, ground.faces)]
+    meshes += [(f"box{i}", b.vertices, b.faces) for i, b in enumerate(boxes)]
+    meshes.append(("body", body_v, body.faces))
+    return meshes
+
+
+def sweep(n_beams=32, n_cols=720, origin=(0.0, 0.0, 1.8)):
+    el = np.radians(np.linspace(-25.0, 10.0, n_beams)) + 1e-4
+    az = np.radians(np.arange(n_cols) * 360.0 / n_cols + 0.0123)
+    el, az = np.meshgrid(el, az, indexing="ij")
+    d = np.stack([np.cos(el) * np.cos(az), np.cos(el) * np.sin(az), np.sin(el)], -1).reshape(-1, 3)
+    return np.array(origin), d
+
+
+def test_static_scene_agrees():
+    origin, d = sweep()
+    meshes = ground_boxes_body()
+    report = compare_hits(cast_with("embree", meshes, origin, d), cast_with("mitsuba", meshes, origin, d))
+    assert report.hits > 0.5 * report.rays
+    assert report.ok(1e-4), report
+
+
+def test_dynamic_mesh_after_set_vertices_agrees():
+    origin, _ = sweep()
+    meshes = ground_boxes_body()
+    body_v, body_f = meshes[-1][1], meshes[-1][2]
+    rng = np.random.default_rng(3)
+    aim = np.array([21.5, 1.0, 0.9]) + rng.uniform([-0.4, -0.4, -1.0], [0.4, 0.4, 1.0], (5000, 3))
+    d = (aim - origin) / np.linalg.norm(aim - origin, axis=1, keepdims=True)
+    hits = {}
+    for backend in ("embree", "mitsuba"):
+        caster = make_raycaster(backend)
+        ids = [caster.add_mesh(name, v, f, dynamic=name == "body") for name, v, f in meshes]
+        assert ids == list(range(len(meshes)))
+        bent = body_v + [1.5, 1.0, 0.0] + 0.05 * np.sin(3 * body_v[:, 2:3])
+        caster.set_vertices("body", bent)
+        hits[backend] = caster.cast(origin, d)
+    report = compare_hits(hits["embree"], hits["mitsuba"])
+    assert (hits["embree"].geom_id == len(meshes) - 1).sum() > 1000  # the moved body is hit
+    assert report.ok(1e-4), report

@@ -1,0 +1,119 @@
+"""Presets reproduce the real calibration files; ring, tables and YAML round trip."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from simlidar.sensor import list_presets, load_sensor, sensor_to_yaml
+
+REF = Path(__file__).resolve().parents[2] / "shared" / "reference" / "sensors"
+
+VELODYNE = {
+    "vlp-16": "velodyne_VLP16db.yaml",
+    "vlp-32c": "velodyne_VeloView-VLP-32C.yaml",
+    "hdl-32e": "velodyne_32db.yaml",
+    "hdl-64e": "velodyne_64e_utexas.yaml",
+    "vls-128": "velodyne_VLS128.yaml",
+}
+OUSTER = {
+    "os1-64": "ouster_os1-64_legacy.json",
+    "os1-128": "ouster_os1-128_1024x10.json",
+    "os0-128": "ouster_os0-128_1024x10.json",
+    "os2-128": "ouster_os2-128_1024x10.json",
+    "lidarhuman26m": "ouster_os1-128_1024x10.json",
+}
+needs_ref = pytest.mark.skipif(not REF.is_dir(), reason=f"reference calibration folder {REF} not present")
+
+
+def test_every_named_preset_ships():
+    assert set(list_presets()) == set(VELODYNE) | set(OUSTER) | {"waymo-top"}
+
+
+@needs_ref
+@pytest.mark.parametrize("name", sorted(VELODYNE))
+def test_velodyne_preset_matches_calibration_file(name):
+    lasers = sorted(yaml.safe_load((REF / VELODYNE[name]).read_text())["lasers"], key=lambda l: l["laser_id"])
+    s = load_sensor(name)
+    # vert_correction / rot_correction are radians; rot_correction is ccw-positive in the ROS frame
+    np.testing.assert_allclose(np.degrees(s.elevation_rad), np.degrees([l["vert_correction"] for l in lasers]), rtol=0, atol=1e-6)
+    np.testing.assert_allclose(np.degrees(s.azimuth_offset_rad), np.degrees([l["rot_correction"] for l in lasers]), rtol=0, atol=1e-6)
+    assert s.beam_origin_offset_m == 0.0 and s.direction == "cw"
+
+
+@needs_ref
+@pytest.mark.parametrize("name", sorted(OUSTER))
+def test_ouster_preset_matches_calibration_file(name):
+    meta = json.loads((REF / OUSTER[name]).read_text())
+    beams = meta.get("beam_intrinsics", meta)
+    s = load_sensor(name)
+    np.testing.assert_allclose(np.degrees(s.elevation_rad), beams["beam_altitude_angles"], rtol=0, atol=1e-6)
+    # Ouster measures beam azimuth clockwise; simlidar counter-clockwise
+    np.testing.assert_allclose(np.degrees(s.azimuth_offset_rad), -np.asarray(beams["beam_azimuth_angles"]), rtol=0, atol=1e-6)
+    assert s.beam_origin_offset_m == pytest.approx(beams["lidar_origin_to_beam_origin_mm"] / 1000.0, abs=1e-12)
+    np.testing.assert_array_equal(s.firing_offset_s, 0.0)
+
+
+def test_lidarhuman26m_is_os1_128_at_2048x10():
+    s, os1 = load_sensor("lidarhuman26m"), load_sensor("os1-128")
+    assert (s.columns, s.rate_hz, s.num_beams) == (2048, 10.0, 128)
+    np.testing.assert_array_equal(s.elevation_rad, os1.elevation_rad)
+    assert s.points_per_second == 2_621_440
+
+
+@pytest.mark.parametrize("name", ["vlp-16", "hdl-64e", "os0-128", "waymo-top"])
+def test_ring_is_elevation_rank(name):
+    s = load_sensor(name)
+    ring = s.ring
+    assert sorted(ring) == list(range(s.num_beams))
+    # independent: the ring-r beam is the r-th lowest elevation
+    np.testing.assert_array_equal(s.elevation_rad[np.argsort(ring)], np.sort(s.elevation_rad))
+    assert s.elevation_rad[ring == 0][0] == s.elevation_rad.min()
+
+
+def test_waymo_top_design():
+    s = load_sensor("waymo-top")
+    el = np.sort(np.degrees(s.elevation_rad))
+    assert s.num_beams == 64 and s.max_range_m == 75.0
+    assert el[0] == pytest.approx(-17.6, abs=1e-9) and el[-1] == pytest.approx(2.4, abs=1e-9)
+    steps = np.diff(el)
+    assert np.all(np.diff(steps) < 0)  # spacing shrinks towards the top (horizon side): denser near the horizon
+    assert steps[-1] < 0.5 * steps[0]
+    assert "not" in s.source and "designed" in s.source
+
+
+def test_timing_figures():
+    vlp = load_sensor("vlp-16")
+    assert vlp.columns == 1808 and vlp.column_period_s == pytest.approx(1 / 18080)
+    np.testing.assert_allclose(vlp.firing_offset_s, np.arange(16) * 2.304e-6)
+    hdl = load_sensor("hdl-64e")
+    np.testing.assert_allclose(hdl.firing_offset_s, (np.arange(64) % 32) * 1.152e-6)
+    vls = load_sensor("vls-128")
+    assert vls.firing_offset_s.max() == pytest.approx(16 * 2.665e-6) and vls.firing_offset_s.max() < 53.3e-6
+
+
+@pytest.mark.parametrize("name", ["vlp-16", "os1-128", "hdl-64e"])
+def test_resolved_yaml_round_trips(tmp_path, name):
+    s = load_sensor(name).with_overrides(columns=512, mount=(1.0, -2.0, 5.0, 0.01, np.radians(12.0), -0.3))
+    path = tmp_path / "mine.yaml"
+    path.write_text(sensor_to_yaml(s))
+    t = load_sensor(path)
+    np.testing.assert_allclose(t.elevation_rad, s.elevation_rad, rtol=0, atol=1e-11)
+    np.testing.assert_allclose(t.azimuth_offset_rad, s.azimuth_offset_rad, rtol=0, atol=1e-11)
+    np.testing.assert_allclose(t.firing_offset_s, s.firing_offset_s, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(t.mount, s.mount, rtol=0, atol=1e-11)
+    assert (t.columns, t.name, t.max_range_m, t.noise_sigma_a_m) == (512, s.name, s.max_range_m, s.noise_sigma_a_m)
+
+
+def test_user_file_with_base_and_overrides(tmp_path):
+    path = tmp_path / "tilted.yaml"
+    path.write_text("base: os1-128\ncolumns: 2048\nmount: {z_m: 5.0, pitch_deg: 15}\n")
+    s = load_sensor(path, rate_hz=5.0)
+    assert (s.columns, s.rate_hz, s.num_beams, s.name) == (2048, 5.0, 128, "tilted")
+    assert s.mount[2] == 5.0 and s.mount[4] == pytest.approx(np.radians(15))
+    n = s.noiseless()
+    assert n.noise_sigma_a_m == n.noise_sigma_b == n.drop_prob == n.weak_drop_intensity == 0.0
