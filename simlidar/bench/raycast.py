@@ -90,8 +90,12 @@ def _open3d_cast(meshes, directions, origin):
 
 
 def run(args: argparse.Namespace) -> int:
+    from simlidar.errors import fail
     from simlidar.raycast import available_backends, make_raycaster
 
+    for field in ("rays_cols", "beams", "triangles", "repeat", "body_rays"):
+        if getattr(args, field) < 1:
+            raise fail("bench raycast", f"--{field.replace('_', '-')}", f"a positive integer, got {getattr(args, field)}")
     directions = sweep_rays(args.beams, args.rays_cols).astype(np.float32)
     origin = np.array([0.0, 0.0, 2.0], np.float32)
     meshes = benchmark_scene(args.triangles)

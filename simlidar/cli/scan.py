@@ -34,7 +34,7 @@ def run(args: argparse.Namespace) -> int:
         raise fail("--out", str(out), f"expected a file ending in {', '.join(FORMATS)}")
     sensor = load_sensor(args.sensor)
     if args.no_noise:
-        sensor = sensor.with_overrides(noise_sigma_a_m=0.0, noise_sigma_b=0.0, drop_prob=0.0, weak_drop_intensity=0.0)
+        sensor = sensor.noiseless()
     scene = load_scene(args.scene)
     bodies = []
     if args.person_distance is not None:

@@ -1,6 +1,6 @@
 """Ray casting against named triangle meshes: one interface, Embree and Mitsuba 3 backends.
 
->>> caster = make_raycaster()                     # the faster backend here
+>>> caster = make_raycaster()                     # DEFAULT_BACKEND (embree)
 >>> ground = caster.add_mesh("ground", V, F)      # -> 0
 >>> body = caster.add_mesh("body", Vb, Fb, dynamic=True)
 >>> caster.set_vertices("body", Vb_next)          # rebuilds the body only

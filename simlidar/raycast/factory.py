@@ -7,8 +7,10 @@ import importlib.util
 from simlidar.errors import fail
 from simlidar.raycast.hits import RayCaster
 
-# Chosen by `simlidar bench raycast` on the 2-core CPU machine (see docs/RAYCAST.md).
-DEFAULT_BACKEND = "mitsuba"
+# Chosen by `simlidar bench raycast` on the 2-core CPU machine (docs/RAYCAST.md): Mitsuba casts a
+# full static sweep ~1.7x faster, but generation casts the static scene once and then rebuilds
+# and casts each moving body per block of columns, where Embree is 1.5-3.6x faster.
+DEFAULT_BACKEND = "embree"
 
 _MODULES = {"embree": "embreex", "mitsuba": "mitsuba"}
 

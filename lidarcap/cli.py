@@ -1,0 +1,163 @@
+"""The ``lidarcap`` command line: train, eval, predict, bench, convert-lidarhuman26m."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+
+def _train(args: argparse.Namespace) -> int:
+    from lidarcap.model import ModelConfig
+    from lidarcap.train import TrainOptions, train
+
+    config = ModelConfig(variant=args.variant, smpl_joint_loss=not args.no_smpl_joint_loss, predict_trans=args.predict_trans, body=args.body)
+    opts = TrainOptions(
+        epochs=args.epochs, batch_size=args.batch_size, lr=args.lr, device=args.device, workers=args.workers,
+        augment=args.augment, resume=args.resume, init=args.init, seed=args.seed,
+    )  # fmt: skip
+    if _no_tensorboard():
+        print("lidarcap: tensorboard is not installed: logging to log.csv only", file=sys.stderr)
+    last = train(args.data, args.out, config, opts)
+    print(f"checkpoint: {last}")
+    return 0
+
+
+def _no_tensorboard() -> bool:
+    import importlib.util
+
+    return importlib.util.find_spec("tensorboard") is None
+
+
+def _eval(args: argparse.Namespace) -> int:
+    from simlidar.atomic import write_text_atomic
+    from simlidar.body import load_body
+    from lidarcap.checkpoint import load_checkpoint, model_from_checkpoint
+    from lidarcap.data import find_split
+    from lidarcap.evaluate import evaluate_file
+    from lidarcap.metrics import format_table
+
+    state = load_checkpoint(args.ckpt)
+    model = model_from_checkpoint(state, args.device)
+    body = load_body(args.body or state["config"]["body"], device=args.device)
+    path = find_split(args.data, args.split)
+    results = evaluate_file(model, body, path, state.get("mean_rotmats"), args.batch_size, args.device)
+    print(f"{path} ({state['config']['variant']}, epoch {state['epoch'] + 1})")
+    print(format_table(results))
+    if args.json:
+        write_text_atomic(args.json, json.dumps({"data": str(path), "checkpoint": str(args.ckpt), **results}, indent=2) + "\n")
+    return 0
+
+
+def _predict(args: argparse.Namespace) -> int:
+    from lidarcap.checkpoint import load_checkpoint, model_from_checkpoint
+    from lidarcap.predict import predict_file
+
+    model = model_from_checkpoint(load_checkpoint(args.ckpt), args.device)
+    out = predict_file(model, args.input, args.out, args.person, args.batch_size, args.device)
+    print(f"wrote {out}")
+    return 0
+
+
+def _bench(args: argparse.Namespace) -> int:
+    import torch
+
+    from lidarcap.bench import run_bench
+
+    if args.threads:
+        torch.set_num_threads(args.threads)
+    r = run_bench(args.body, args.device, args.batch_size, args.steps, args.variant)
+    print(f"device {args.device}, threads {torch.get_num_threads()}, batch {args.batch_size} x 16 frames x 512 points, variant {args.variant}")
+    print(f"training:  {r['train_samples_per_s']:8.2f} samples/s ({r['train_frames_per_s']:.1f} frames/s)")
+    print(f"inference: {r['infer_frames_per_s']:8.1f} frames/s")
+    return 0
+
+
+def _convert(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from simlidar.body import load_body
+    from lidarcap.lidarhuman26m import TEST_SEQUENCES, TRAIN_SEQUENCES, convert
+
+    body = load_body(args.body)
+    for split, seqs in (("train", TRAIN_SEQUENCES), ("test", TEST_SEQUENCES)):
+        out = convert(args.root, Path(args.out) / f"lidarcap_{split}.hdf5", seqs, body)
+        print(f"wrote {out}")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="lidarcap", description="LiDARCap: train, evaluate and run on LiDARCap-format data")
+    sub = p.add_subparsers(dest="command", required=True)
+
+    t = sub.add_parser("train", help="train (or resume) a model on DIR/lidarcap_{train,test}.hdf5")
+    t.add_argument("--data", required=True, help="folder with lidarcap_train.hdf5 (and lidarcap_test.hdf5 for validation)")
+    t.add_argument("--out", required=True, help="run folder (checkpoints, log.csv)")
+    t.add_argument("--epochs", type=int, default=200)
+    t.add_argument("--batch-size", type=int, default=8)
+    t.add_argument("--lr", type=float, default=1e-4)
+    t.add_argument("--device", default="cpu")
+    t.add_argument("--workers", type=int, default=0, help="DataLoader worker processes")
+    t.add_argument("--resume", action="store_true", help="continue RUN/last.pt")
+    t.add_argument("--init", help="start from this checkpoint's weights (fine-tuning)")
+    t.add_argument("--variant", choices=["full", "pgru"], default="full", help="full = P++/ST-GCN; pgru = P++/GRU (joints only)")
+    t.add_argument("--no-smpl-joint-loss", action="store_true", help="ablation: drop the SMPL-joint loss")
+    t.add_argument("--predict-trans", action="store_true", help="add a head for the pelvis position (not in the paper)")
+    t.add_argument("--augment", action="store_true", help="official augmentation: scale, point dropout, jitter")
+    t.add_argument("--body", default="open", help="SMPL layer: 'open' or an SMPL .pkl/.npz path")
+    t.add_argument("--seed", type=int, default=0)
+    t.set_defaults(func=_train)
+
+    e = sub.add_parser("eval", help="the six metrics of a checkpoint (and the mean-pose baseline)")
+    e.add_argument("--ckpt", required=True)
+    e.add_argument("--data", required=True, help="folder with lidarcap_test.hdf5")
+    e.add_argument("--split", default="test", help="which lidarcap_<split>.hdf5 (default test)")
+    e.add_argument("--json", help="also write the metrics to this JSON file")
+    e.add_argument("--device", default="cpu")
+    e.add_argument("--batch-size", type=int, default=8)
+    e.add_argument("--body", help="SMPL layer for scoring (default: the checkpoint's)")
+    e.set_defaults(func=_eval)
+
+    r = sub.add_parser("predict", help="poses of every frame of a sequence file -> .npz")
+    r.add_argument("--ckpt", required=True)
+    r.add_argument("--input", required=True, help="LiDARCap-format HDF5 (simlidar sequence files: soon)")
+    r.add_argument("--out", required=True, help="output .npz")
+    r.add_argument("--person", type=int, default=1, help="instance id of the person in a simlidar sequence")
+    r.add_argument("--device", default="cpu")
+    r.add_argument("--batch-size", type=int, default=8)
+    r.set_defaults(func=_predict)
+
+    b = sub.add_parser("bench", help="training samples/s and inference frames/s at the official sizes")
+    b.add_argument("--device", default="cpu")
+    b.add_argument("--batch-size", type=int, default=8)
+    b.add_argument("--steps", type=int, default=3)
+    b.add_argument("--threads", type=int, default=0, help="torch CPU threads (0: torch's default)")
+    b.add_argument("--variant", choices=["full", "pgru"], default="full")
+    b.add_argument("--body", default="open")
+    b.set_defaults(func=_bench)
+
+    c = sub.add_parser("convert-lidarhuman26m", help="LiDARHuman26M release folder -> lidarcap_{train,test}.hdf5")
+    c.add_argument("--root", required=True, help="the release root (holds labels/3d/...)")
+    c.add_argument("--out", required=True, help="output folder")
+    c.add_argument("--body", default="open", help="SMPL layer for full_joints (use the real SMPL for official files)")
+    c.set_defaults(func=_convert)
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    from simlidar.errors import SimlidarError
+
+    args = build_parser().parse_args(argv)
+    try:
+        rc = args.func(args)
+    except SimlidarError as e:
+        print(f"lidarcap: error: {e}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("lidarcap: interrupted (checkpoints on disk are complete; re-run train with --resume)", file=sys.stderr)
+        return 130
+    return int(rc or 0)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

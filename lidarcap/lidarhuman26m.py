@@ -1,0 +1,98 @@
+"""Reader for the LiDARHuman26M release layout, converted to LiDARCap-format HDF5 files.
+
+Layout (DESIGN.md §4): ``labels/3d/segment/<seq>/000001.ply`` (the person's points, LiDAR
+frame, metres) and ``labels/3d/pose/<seq>/000001.json`` (keys ``beta`` (10), ``pose`` (72),
+``trans`` (3)); ``images/<seq>/`` is not needed. Train sequences 5, 6, 8, 25-28, 30-40, 42;
+test 7, 24, 29, 41; 10 Hz. Frames are paired by file stem; a frame missing either file is skipped.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import h5py
+import numpy as np
+import torch
+import trimesh
+
+from simlidar.atomic import atomic_path
+from simlidar.errors import fail
+
+TRAIN_SEQUENCES = (5, 6, 8, 25, 26, 27, 28, *range(30, 41), 42)
+TEST_SEQUENCES = (7, 24, 29, 41)
+FPS = 10.0
+NUM_POINTS = 512
+
+
+def fix_points(points: np.ndarray, rng: np.random.Generator, n: int = NUM_POINTS) -> np.ndarray:
+    """(k, 3) points without NaNs -> (n, 3): all k plus repeats when fewer, a random n when more."""
+    points = points[np.isfinite(points).all(1)]
+    k = len(points)
+    if k == 0:
+        return np.zeros((n, 3))
+    if k >= n:
+        return points[rng.choice(k, n, replace=False)]
+    return np.concatenate([points, points[rng.choice(k, n - k, replace=True)]])
+
+
+def read_frame_points(path: Path) -> np.ndarray:
+    try:
+        geom = trimesh.load(path, process=False)
+    except Exception as e:  # trimesh raises many types on a broken file
+        raise fail(str(path), None, f"a readable PLY point cloud ({e})") from None
+    return np.asarray(geom.vertices, dtype=np.float64).reshape(-1, 3)
+
+
+def read_frame_pose(path: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    try:
+        d = json.loads(path.read_text())
+        pose, beta, trans = (np.asarray(d[k], dtype=np.float64).reshape(-1) for k in ("pose", "beta", "trans"))
+    except (OSError, ValueError, KeyError, TypeError) as e:
+        raise fail(str(path), None, f"JSON with numeric 'pose' (72), 'beta' (10), 'trans' (3) ({e})") from None
+    if pose.shape != (72,) or beta.shape != (10,) or trans.shape != (3,):
+        raise fail(str(path), "pose/beta/trans", f"lengths 72/10/3, got {pose.size}/{beta.size}/{trans.size}")
+    return pose, beta, trans
+
+
+def read_sequence(root: str | Path, seq: int, rng: np.random.Generator) -> dict[str, np.ndarray]:
+    """One sequence as LiDARCap arrays (without ``full_joints``)."""
+    root = Path(root)
+    seg, pose_dir = root / "labels/3d/segment" / str(seq), root / "labels/3d/pose" / str(seq)
+    if not seg.is_dir() or not pose_dir.is_dir():
+        raise fail(str(root), f"labels/3d/segment|pose/{seq}", "folders of the LiDARHuman26M release (missing)")
+    stems = sorted({p.stem for p in seg.glob("*.ply")} & {p.stem for p in pose_dir.glob("*.json")})
+    if not stems:
+        raise fail(str(seg), None, "paired NNNNNN.ply / NNNNNN.json frames (none found)")
+    pts, nums, poses, betas, transl = [], [], [], [], []
+    for stem in stems:
+        raw = read_frame_points(seg / f"{stem}.ply")
+        pose, beta, trans = read_frame_pose(pose_dir / f"{stem}.json")
+        pts.append(fix_points(raw, rng))
+        nums.append(min(NUM_POINTS, int(np.isfinite(raw).all(1).sum())))
+        poses.append(pose)
+        betas.append(beta)
+        transl.append(trans)
+    return {
+        "point_clouds": np.stack(pts), "points_num": np.asarray(nums), "pose": np.stack(poses),
+        "shape": np.stack(betas), "trans": np.stack(transl),
+    }  # fmt: skip
+
+
+def convert(root: str | Path, out_path: str | Path, sequences: tuple[int, ...], body: torch.nn.Module, seed: int = 0) -> Path:
+    """Write the given sequences as one LiDARCap-format file with ``seq_id``, ``fps`` and
+    ``full_joints`` (beta = 0, no translation, from ``body``: the official convention)."""
+    rng = np.random.default_rng(seed)
+    parts = [read_sequence(root, s, rng) for s in sequences]
+    data = {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
+    data["seq_id"] = np.concatenate([np.full(len(p["pose"]), s) for s, p in zip(sequences, parts)])
+    with torch.no_grad():
+        data["full_joints"] = body(torch.as_tensor(data["pose"], dtype=body.dtype)).joints.numpy().astype(np.float64)
+    with atomic_path(out_path, suffix=".hdf5") as tmp:
+        with h5py.File(tmp, "w") as f:
+            for k, v in data.items():
+                f[k] = v
+            f.attrs["fps"] = FPS
+            f.attrs["full_joints_convention"] = "smpl beta=0, no translation"
+            f.attrs["source"] = f"LiDARHuman26M sequences {list(sequences)}"
+    return Path(out_path)

@@ -1,0 +1,59 @@
+"""``simlidar demo``: the open body walking 12 -> 28 m from the lidarhuman26m sensor in the patio."""
+
+from __future__ import annotations
+
+import argparse
+
+DEMO_CONFIG = {
+    "name": "demo",
+    "seed": 0,
+    "duration_s": 10.0,
+    "sensors": ["lidarhuman26m"],
+    "scenes": ["patio"],
+    "motions": [{"name": "walking", "speed": 1.6}],
+    "bodies": {"model": "open", "count": 1},
+    "placements": [{"type": "line", "from": 12.0, "to": 28.0, "azimuth_deg": 0.0}],
+    "simulation": {"store": "all"},
+}
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("demo", help="the first thing to run: a person walking 12 -> 28 m away in the patio")
+    p.add_argument("--out", default="demo_out", help="output directory (default: demo_out)")
+    p.add_argument("--resume", action="store_true", help="finish an interrupted demo")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    import shutil
+    import time
+    from pathlib import Path
+
+    from simlidar.cli.generate import export, summarize
+    from simlidar.formats.sequence import SequenceFile
+    from simlidar.generate.config import load_generation_config
+    from simlidar.generate.engine import read_manifest, run_generation
+    from simlidar.viz.preview import person_distance_m, write_preview
+
+    out = Path(args.out)
+    cfg = load_generation_config(DEMO_CONFIG, source="simlidar demo")
+    old = read_manifest(out)
+    if old is not None and not args.resume:
+        if old.get("config", {}).get("name") != "demo":
+            from simlidar.errors import fail
+
+            raise fail(str(out), None, "holds another dataset; choose another --out")
+        shutil.rmtree(out / "sequences", ignore_errors=True)
+        (out / "manifest.json").unlink()
+    t = time.perf_counter()
+    manifest = run_generation(cfg, out, resume=args.resume)
+    print(summarize(manifest))
+    print(export(cfg, out, manifest))
+    seq_path = out / manifest["shards"][0]["file"]
+    png = write_preview(seq_path, out / "preview.png")
+    with SequenceFile(seq_path) as seq:
+        n = seq.people("num_points")[:, 0]
+        d = person_distance_m(seq, 0)
+    print(f"person: {n.min()}-{n.max()} points (mean {n.mean():.0f}) at {d.min():.1f}-{d.max():.1f} m")
+    print(f"wrote {seq_path}, {out / 'lidarcap_train.hdf5'}, {png} in {time.perf_counter() - t:.1f} s")
+    return 0

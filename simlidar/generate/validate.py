@@ -1,0 +1,107 @@
+"""Check a generated dataset: manifest, checksums, schema, shapes, NaNs and label ranges."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import h5py
+import numpy as np
+
+from simlidar.formats.lidarcap import KEYS as LIDARCAP_KEYS
+from simlidar.formats.sequence import PEOPLE_FIELDS
+from simlidar.generate.engine import MANIFEST
+from simlidar.generate.shard import sha256_file
+from simlidar.scene import CLASS_NAMES
+from simlidar.simulate.sweep import POINT_FIELDS
+
+
+def validate_dataset(out_dir: str | Path) -> list[str]:
+    """Return the list of problems found in ``out_dir`` (empty when the dataset is sound)."""
+    out = Path(out_dir)
+    problems: list[str] = []
+    mpath = out / MANIFEST
+    if not mpath.is_file():
+        return [f"{mpath}: missing manifest"]
+    try:
+        manifest = json.loads(mpath.read_text())
+    except json.JSONDecodeError as e:
+        return [f"{mpath}: not JSON ({e})"]
+    if not manifest.get("complete"):
+        problems.append(f"{mpath}: incomplete ({len(manifest.get('shards', []))}/{manifest.get('num_shards')} shards); run generate --resume")
+    for e in manifest.get("shards", []):
+        f = out / e["file"]
+        if not f.is_file():
+            problems.append(f"{f}: listed in the manifest but missing")
+            continue
+        if sha256_file(f) != e["sha256"]:
+            problems.append(f"{f}: checksum differs from the manifest")
+        problems += _check_sequence(f)
+    for name in ("lidarcap_train.hdf5", "lidarcap_test.hdf5"):
+        if (out / name).is_file():
+            problems += _check_lidarcap(out / name)
+    return problems
+
+
+def _check_sequence(path: Path) -> list[str]:
+    p: list[str] = []
+    try:
+        f = h5py.File(path, "r")
+    except OSError as e:
+        return [f"{path}: not a readable HDF5 file ({e})"]
+    with f:
+        for key in [f"points/{k}" for k in POINT_FIELDS] + ["frames/offsets", "frames/time_s", "frames/world_from_sensor", "people/betas"] + [f"people/{k}" for k in PEOPLE_FIELDS]:
+            if key not in f:
+                p.append(f"{path}: missing dataset {key}")
+        if p:
+            return p
+        n_pts = len(f["points/x"])
+        for k in POINT_FIELDS:
+            if len(f[f"points/{k}"]) != n_pts:
+                p.append(f"{path}: points/{k} has {len(f[f'points/{k}'])} rows, expected {n_pts}")
+        off = f["frames/offsets"][()]
+        n_frames = len(f["frames/time_s"])
+        if len(off) != n_frames + 1 or off[0] != 0 or off[-1] != n_pts or np.any(np.diff(off) < 0):
+            p.append(f"{path}: frames/offsets is not a CSR index of {n_frames} frames over {n_pts} points")
+        k_people = f["people/betas"].shape[0]
+        for k, (shape, _) in PEOPLE_FIELDS.items():
+            if f[f"people/{k}"].shape != (n_frames, k_people, *shape):
+                p.append(f"{path}: people/{k} has shape {f[f'people/{k}'].shape}, expected {(n_frames, k_people, *shape)}")
+            elif np.issubdtype(f[f"people/{k}"].dtype, np.floating) and not np.all(np.isfinite(f[f"people/{k}"][()])):
+                p.append(f"{path}: people/{k} holds NaN or inf")
+        for k in ("x", "y", "z", "range", "intensity", "time"):
+            if not np.all(np.isfinite(f[f"points/{k}"][()])):
+                p.append(f"{path}: points/{k} holds NaN or inf")
+        checks = {
+            "label": (0, max(CLASS_NAMES)), "instance": (0, k_people), "body_part": (-1, 23),
+            "ring": (0, int(f["points/ring"][()].max(initial=0))),
+        }
+        for k, (lo, hi) in checks.items():
+            a = f[f"points/{k}"][()]
+            if len(a) and (a.min() < lo or a.max() > hi):
+                p.append(f"{path}: points/{k} outside [{lo}, {hi}]")
+        inst, part, lab = f["points/instance"][()], f["points/body_part"][()], f["points/label"][()]
+        if np.any((inst > 0) != (part >= 0)) or np.any((inst > 0) != (lab == 1)):
+            p.append(f"{path}: person points and body-part/semantic labels disagree")
+        counted = np.stack([np.bincount(inst[a:b], minlength=k_people + 1)[1:] for a, b in zip(off[:-1], off[1:])]) if n_frames else None
+        if counted is not None and f.attrs.get("config") and not np.array_equal(counted, f["people/num_points"][()]):
+            p.append(f"{path}: people/num_points disagrees with the per-point instance labels")
+    return p
+
+
+def _check_lidarcap(path: Path) -> list[str]:
+    p: list[str] = []
+    with h5py.File(path, "r") as f:
+        missing = sorted(set(LIDARCAP_KEYS) - set(f.keys()))
+        if missing:
+            return [f"{path}: missing keys {missing}"]
+        n = f["pose"].shape[0]
+        for k, shape in LIDARCAP_KEYS.items():
+            if f[k].shape != (n, *shape):
+                p.append(f"{path}: {k} has shape {f[k].shape}, expected {(n, *shape)}")
+            elif not np.all(np.isfinite(f[k][()])):
+                p.append(f"{path}: {k} holds NaN or inf")
+        num = f["points_num"][()]
+        if n and (num.min() < 1 or num.max() > 512):
+            p.append(f"{path}: points_num outside [1, 512]")
+    return p
