@@ -1,0 +1,57 @@
+"""``load_motion``: one entry point for library names, AMASS .npz, BVH and native .npz files."""
+
+from __future__ import annotations
+
+import os
+import zipfile
+from pathlib import Path
+
+import numpy as np
+
+from simlidar.errors import fail
+from simlidar.motion.motion import NATIVE_FORMAT, Motion, load_native
+
+
+def load_motion(path_or_name: str | os.PathLike, fps: float | None = None, **params) -> Motion:
+    """Load a motion and (optionally) resample it to ``fps`` Hz.
+
+    - a library action name (see ``list_actions()``): ``params`` go to ``make_action``
+      (duration_s, speed, amplitude, variation, seed), generated at ``fps`` (default 30);
+    - ``*.bvh``: parsed and retargeted; ``params``: mapping (dict or YAML path), units, betas;
+    - ``*.npz``: our native format (key ``format``) or an AMASS file (SMPL / SMPL-H / SMPL-X).
+    """
+    from simlidar.motion.library import ACTIONS, make_action
+
+    key = str(path_or_name)
+    if key in ACTIONS:
+        return make_action(key, fps=30.0 if fps is None else fps, **params)
+    path = Path(key)
+    if path.suffix.lower() not in (".bvh", ".npz"):
+        raise fail(key, None, "a library action name (`simlidar motion list`), an AMASS/native .npz or a .bvh file")
+    if not path.is_file():
+        raise fail(key, None, "an existing motion file")
+    if path.suffix.lower() == ".bvh":
+        from simlidar.motion.bvh import parse_bvh
+        from simlidar.motion.retarget import retarget_bvh
+
+        unknown = set(params) - {"mapping", "units", "betas", "body"}
+        if unknown:
+            raise fail(key, "options", f"BVH options mapping, units, betas, body; got {sorted(unknown)}")
+        motion = retarget_bvh(parse_bvh(path), **params)
+    else:
+        if params:
+            raise fail(key, "options", f"no options for .npz motions, got {sorted(params)}")
+        try:
+            with np.load(path, allow_pickle=False) as z:
+                data = {k: z[k] for k in z.files}
+        except (OSError, ValueError, zipfile.BadZipFile, EOFError) as e:
+            raise fail(key, None, f"a readable .npz archive ({e})") from e
+        if "format" in data:
+            if str(data["format"]) != NATIVE_FORMAT:
+                raise fail(key, "format", f"{NATIVE_FORMAT!r}, got {str(data['format'])!r}")
+            motion = load_native(path, data)
+        else:
+            from simlidar.motion.amass import load_amass
+
+            motion = load_amass(path, data)
+    return motion if fps is None else motion.resample(fps)
