@@ -62,6 +62,6 @@ def evaluate_file(
     else:
         results = {"model": summarise(pred.joints, gt_joints(body, labels.pose), None, labels.seq_ids, labels.fps)}
     if mean_rotmats is not None:
-        const = np.broadcast_to(mean_rotmats, (len(labels), 24, 3, 3))
+        const = np.repeat(np.asarray(mean_rotmats)[None], len(labels), axis=0)
         results["mean_pose"] = score_rotations(body, const, labels.pose, labels.seq_ids, labels.fps)
     return results

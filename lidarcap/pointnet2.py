@@ -89,7 +89,7 @@ class SetAbstraction(nn.Module):
             if features is not None:
                 grouped = torch.cat([grouped, gather_points(features, idx)], dim=-1)
         h = self.mlp(grouped.permute(0, 3, 1, 2))  # (B, C', S, K)
-        return centres, h.amax(dim=-1).transpose(1, 2)
+        return centres, h.max(dim=-1).values.transpose(1, 2)
 
 
 class PointNet2Encoder(nn.Module):

@@ -85,7 +85,7 @@ def train_epoch(model, loss_fn, loader, opt, device, bar_desc: str) -> tuple[dic
         for k, v in {"loss": float(loss.detach()), **parts}.items():
             sums[k] = sums.get(k, 0.0) + v * b
         rate = seen / (time.perf_counter() - t0)
-        bar.set_postfix(loss=f"{float(loss):.4f}", samples_s=f"{rate:.1f}")
+        bar.set_postfix(loss=f"{loss.item():.4f}", samples_s=f"{rate:.1f}")
     if seen == 0:
         raise fail("training data", None, "at least one full window of 16 frames inside one sequence")
     return {k: v / seen for k, v in sums.items()}, seen / (time.perf_counter() - t0)

@@ -1,5 +1,5 @@
 # The LiDARCap paper's scene 2: an open space between two buildings. The sensor is 7 m high on
-# the first building's edge, tilted down; people stand 14-24 m away in the space between.
+# the first building's edge (on a 0.4 m mast), tilted down; people stand 14-24 m away in the space between.
 name: courtyard
 description: open space between two buildings, sensor 7 m high tilted 16 deg down, people 14-24 m away
 sensor:
@@ -9,7 +9,7 @@ people:
   azimuth_deg: [-20.0, 20.0]
 objects:
   - {name: ground, type: ground, size: [120.0, 120.0], z: 0.0, reflectivity: 0.22}
-  - {name: building_near, type: building, center: [-6.0, 0.0, 3.5], size: [12.0, 40.0, 7.0], reflectivity: 0.40}
+  - {name: building_near, type: building, center: [-6.0, 0.0, 3.3], size: [12.0, 40.0, 6.6], reflectivity: 0.40}
   - {name: building_left, type: building, center: [20.0, 22.0, 9.0], size: [40.0, 10.0, 18.0], reflectivity: 0.40}
   - {name: building_right, type: building, center: [20.0, -22.0, 9.0], size: [40.0, 10.0, 18.0], reflectivity: 0.40}
   - {name: building_far, type: building, center: [48.0, 0.0, 8.0], size: [8.0, 54.0, 16.0], reflectivity: 0.40}

@@ -67,9 +67,9 @@ def _collapse_plan(n: int) -> tuple[list[list[int]], list[int]] | None:
 
 def _dense(a, source: str, key: str) -> np.ndarray:
     if scipy.sparse.issparse(a):
-        return np.asarray(a.toarray(), dtype=np.float64)
+        return np.ascontiguousarray(a.toarray(), dtype=np.float64)
     try:
-        return np.asarray(a, dtype=np.float64)
+        return np.ascontiguousarray(a, dtype=np.float64)
     except (TypeError, ValueError) as e:
         raise fail(source, key, f"a numeric array (got {type(a).__name__})") from e
 

@@ -53,6 +53,13 @@ def _safe_reconstructor(cls, base, state):
     return cls()
 
 
+def _latin1_bytes(text: str, encoding: str = "latin1") -> bytes:
+    """``_codecs.encode`` as protocol-0/1 pickles use it for bytes, limited to latin-1 text."""
+    if not isinstance(text, str) or encoding not in ("latin1", "latin-1"):
+        raise pickle.UnpicklingError(f"_codecs.encode with {encoding!r}")
+    return text.encode("latin1")
+
+
 class RestrictedUnpickler(pickle.Unpickler):
     def find_class(self, module: str, name: str):
         if module in _NUMPY_MODULES and name in _NUMPY_GLOBALS:
@@ -61,6 +68,8 @@ class RestrictedUnpickler(pickle.Unpickler):
             return getattr(np, name)
         if module in ("builtins", "__builtin__") and name in _SAFE_BUILTINS:
             return _SAFE_BUILTINS[name]
+        if module == "_codecs" and name == "encode":
+            return _latin1_bytes
         if module in ("copy_reg", "copyreg") and name == "_reconstructor":
             return _safe_reconstructor
         if module == "chumpy" or module.startswith("chumpy."):

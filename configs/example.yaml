@@ -1,0 +1,46 @@
+# An example generation config: every field, with its default when left out.
+# simlidar generate configs/example.yaml --out data/example --workers 2
+name: example                 # dataset name (recorded in the manifest)
+seed: 0                       # master seed; shard s uses numpy Generator([seed, s])
+duration_s: 4.0               # length of each sequence, s (frames = duration x sensor rate)
+
+sensors:                      # preset names, sensor YAML paths, or {preset: ..., <field overrides>}
+  - lidarhuman26m
+  - {preset: os1-64, columns: 1024}
+
+scenes: [patio, courtyard]    # scene names (scenes/*.yaml) or scene YAML paths
+
+motions:                      # library actions (simlidar motion list), motion files, or {name: ..., speed/amplitude/variation}
+  - walking
+  - {name: running, speed: 1.0}
+  - waving
+
+bodies:
+  model: open                 # open, or a path to an SMPL .pkl/.npz
+  count: 2                    # bodies drawn from the shape space (body 0 is the mean shape)
+  sigma: 1.0                  # std of the drawn betas
+  betas: null                 # or an explicit list of betas lists (then count is ignored)
+
+people_per_scene: 1           # people per sequence; extra people draw motion, body and placement with the shard's seed
+
+placements:                   # distances in metres from the sensor, azimuth in degrees (world frame, 0 on +x)
+  - {type: line, from: 12.0, to: 28.0}                 # approach or recede in a straight line
+  - {type: standing, distance: [12.0, 28.0]}           # stand at a distance drawn from the band, facing drawn
+  - {type: random_walk, min: 12.0, max: 28.0}          # wander within the band
+  # - {type: circle, radius: 15.0}
+
+repeats: 1                    # seeds per combination
+
+simulation:
+  block_columns: 8            # rolling shutter: bodies are re-posed every this many columns (8 columns = 0.39 ms at 2048x10)
+  backend: default            # static-scene ray caster: embree, mitsuba or default
+  noise: true                 # range noise, ray drop and weak-return drop from the sensor YAML
+  store: all                  # all points, or only people's points ("people") to keep files small
+  store_vertices: false       # also store posed vertices per frame and person
+  reflectivity: [0.3, 0.7]    # band of clothing reflectivity drawn per person
+
+export:
+  lidarcap: true              # write lidarcap_train.hdf5 / lidarcap_test.hdf5
+  test_fraction: 0.25         # fraction of motions and of bodies held out for test
+  full_joints: official       # official (beta = 0, no translation) or posed
+  min_points: 1               # frames with fewer person points end a LiDARCap sequence
