@@ -152,6 +152,7 @@ def write_open_npz(path: Path, a: BodyArrays) -> None:
     with atomic_path(path, suffix=".npz") as tmp:
         with open(tmp, "wb") as f:
             np.savez_compressed(f, **arrays)
+        tmp.chmod(0o644)  # a package data file: readable by all (mkstemp makes it 0600)
 
 
 def _from_open_dict(d: dict, source: str) -> BodyArrays:

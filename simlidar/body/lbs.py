@@ -22,12 +22,15 @@ def shape_joints(betas: torch.Tensor, j_template: torch.Tensor, j_shapedirs: tor
     return j_template + torch.einsum("bk,jdk->bjd", betas, j_shapedirs[..., :k])
 
 
-def shape_vertices(betas: torch.Tensor, v_template: torch.Tensor, shapedirs: torch.Tensor) -> torch.Tensor:
-    """Shaped rest vertices (B, V, 3) = v_template (V, 3) + shapedirs (V, 3, K) @ betas (B, K)."""
+def shape_vertices(betas: torch.Tensor, v_template: torch.Tensor, shapedirs_flat: torch.Tensor) -> torch.Tensor:
+    """Shaped rest vertices (B, V, 3) = v_template (V, 3) + betas (B, K) @ shapedirs_flat (K, V*3).
+
+    ``shapedirs_flat`` is SMPL's (V, 3, K) shapedirs reshaped to (V*3, K) and transposed,
+    stored contiguously (one fast GEMM).
+    """
     b, k = betas.shape
-    v = v_template.shape[0]
-    offs = betas @ shapedirs[..., :k].reshape(v * 3, k).T
-    return v_template + offs.reshape(b, v, 3)
+    offs = torch.addmm(v_template.reshape(1, -1), betas, shapedirs_flat[:k])
+    return offs.reshape(b, -1, 3)
 
 
 def forward_kinematics(
@@ -74,7 +77,7 @@ def lbs(
     betas: torch.Tensor,
     rotmats: torch.Tensor,
     v_template: torch.Tensor,
-    shapedirs: torch.Tensor,
+    shapedirs_flat: torch.Tensor,
     j_template: torch.Tensor,
     j_shapedirs: torch.Tensor,
     parents: list[int],
@@ -84,13 +87,13 @@ def lbs(
 ) -> tuple[torch.Tensor, torch.Tensor]:
     """Pose SMPL-format bodies. Returns (vertices (B, V, 3), joints (B, J, 3)), model frame, metres.
 
-    betas (B, K) with K <= shapedirs' last dim; rotmats (B, J, 3, 3) local rotations (root
+    betas (B, K), shapedirs_flat (K, V*3) (see ``shape_vertices``); rotmats (B, J, 3, 3) local rotations (root
     first); posedirs ((J-1)*9, V*3) or None for a model without pose blend shapes. Forward
     kinematics runs in ``fk_dtype`` (float64 by default: cheap, and exact enough for long chains).
     """
     dtype = v_template.dtype
     rest_j = shape_joints(betas, j_template, j_shapedirs)
-    v = shape_vertices(betas, v_template, shapedirs)
+    v = shape_vertices(betas, v_template, shapedirs_flat)
     if posedirs is not None:
         v = v + (pose_feature(rotmats) @ posedirs).reshape(v.shape)
     posed_j, transforms = forward_kinematics(rotmats.to(fk_dtype), rest_j.to(fk_dtype), parents)

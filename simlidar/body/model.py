@@ -34,6 +34,7 @@ class BodyModel(torch.nn.Module):
 
         buf("v_template", arrays.v_template)
         buf("shapedirs", arrays.shapedirs)
+        buf("shapedirs_flat", arrays.shapedirs.reshape(self.num_vertices * 3, -1).T)
         buf("weights", arrays.weights)
         buf("j_regressor", arrays.j_regressor)
         # regressor applied to template and shape directions once (exact by linearity; float64)
@@ -95,7 +96,7 @@ class BodyModel(torch.nn.Module):
         batch = rot.shape[0]
         b = self._betas(betas, batch)
         verts, joints = lbs(
-            b, rot, self.v_template, self.shapedirs, self.j_template, self.j_shapedirs,
+            b, rot, self.v_template, self.shapedirs_flat, self.j_template, self.j_shapedirs,
             self.parents_list, self.weights, self.posedirs,
         )  # fmt: skip
         if trans is not None:

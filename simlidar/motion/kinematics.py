@@ -13,7 +13,7 @@ import numpy as np
 import torch
 
 from simlidar.body import SMPL_PARENTS, load_body
-from simlidar.body.lbs import forward_kinematics, shape_vertices
+from simlidar.body.lbs import forward_kinematics
 from simlidar.motion import rot
 
 FOOT_JOINTS = {"L": (7, 10), "R": (8, 11)}  # ankle, foot (ball) per side
@@ -49,9 +49,8 @@ def motion_joints(poses: np.ndarray, trans: np.ndarray, betas: np.ndarray | None
 @functools.lru_cache(maxsize=8)
 def _foot_points(betas_key: tuple, body: str) -> dict[str, tuple[np.ndarray, np.ndarray]]:
     m = body_model(body)
-    b = torch.as_tensor(np.array(betas_key, dtype=np.float64))[None]
-    with torch.no_grad():
-        verts = shape_vertices(b, m.v_template, m.shapedirs)[0].numpy()
+    with torch.no_grad():  # rest pose = shaped template
+        verts = m(np.zeros((1, 72)), np.array(betas_key, dtype=np.float64)[None]).vertices[0].numpy()
     parts = m.vertex_parts.numpy()
     out = {}
     for side, joints in FOOT_JOINTS.items():

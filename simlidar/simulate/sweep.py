@@ -16,6 +16,7 @@ import numpy as np
 from simlidar.raycast import Hits, make_raycaster
 from simlidar.scene import PERSON_CLASS, Scene
 from simlidar.sensor import Sensor, apply_returns, sweep_rays, world_from_sensor
+from simlidar.simulate.bodycast import block_map, cast_body
 
 # Per-point fields of a sweep, with their dtypes (the HDF5 and PLY writers use this table).
 POINT_FIELDS: dict[str, str] = {
@@ -120,11 +121,16 @@ def simulate_sweep(
     block_columns: int = 8,
     backend: str = "default",
     margin_m: float = 0.3,
+    body_caster: str = "angular",
 ) -> SweepPoints:
     """Simulate one sweep starting at absolute time ``t0`` (s) with people ``bodies``.
 
     Each body is posed at the mid-time of every block of ``block_columns`` columns inside its
     angular window and cast against that block's rays only; nearer hits replace static ones.
+    ``body_caster``: "angular" (default; every block in one vectorised call of
+    ``simlidar.simulate.bodycast.cast_body``, no acceleration structure) or a ray-casting backend
+    name ("embree", "mitsuba", "default": the per-block reference path, one BVH build per block).
+    ``backend`` is not used by the body path (kept for callers; ``cast_static`` takes its own).
     Returns the valid returns only (misses, out-of-range and dropped rays are removed).
     """
     sensor, rays, sh = static.sensor, static.rays, static.hits
@@ -153,14 +159,8 @@ def simulate_sweep(
             c = cols[(cols // block_columns) == b]
             t_blocks.append(0.5 * (col_time[c.min()] + col_time[c.max()]))
         verts = body.pose_fn(t0 + np.asarray(t_blocks))
-        caster = make_raycaster(backend)
-        caster.add_mesh("body", verts[0], body.faces, dynamic=True)
-        for bi, b in enumerate(blocks):
-            c = cols[(cols // block_columns) == b]
-            idx = (c[:, None] * L + np.arange(L)[None, :]).ravel()
-            if bi > 0:
-                caster.set_vertices("body", verts[bi])
-            h = caster.cast(static.origins_w[idx], static.dirs_w[idx], t_max=sensor.max_range_m * 1.5)
+        block_cols = [cols[(cols // block_columns) == b] for b in blocks]
+        for idx, h in _body_hits(static, verts, body.faces, block_cols, body_caster):
             closer = (h.geom_id >= 0) & (h.t < t[idx])
             if not closer.any():
                 continue
@@ -196,6 +196,28 @@ def simulate_sweep(
         "prim_id": prim[v].astype(np.int32), "body_part": part[v], "body_vertex": bvert[v],
     }
     return SweepPoints(f, person_time)
+
+
+def _body_hits(static: StaticScan, verts: np.ndarray, faces: np.ndarray, block_cols: list[np.ndarray],
+               body_caster: str) -> list[tuple[np.ndarray, Hits]]:
+    """(ray indices, their hits) of a body posed per block (``verts[b]`` for the columns
+    ``block_cols[b]``): one pair for the "angular" caster, one per block for a ray-casting backend."""
+    L = static.sensor.num_beams
+    t_max = static.sensor.max_range_m * 1.5
+    if body_caster == "angular":
+        bh = cast_body(static, verts, faces, block_map(static.sensor.columns, block_cols), t_max=t_max)
+        hits = Hits(t=bh.t.astype(np.float32), geom_id=np.zeros(len(bh), np.int32), prim_id=bh.prim_id,
+                    uv=bh.uv.astype(np.float32), normal=bh.normal.astype(np.float32))
+        return [(bh.ray, hits)]
+    caster = make_raycaster(body_caster)
+    caster.add_mesh("body", verts[0], faces, dynamic=True)
+    out = []
+    for bi, c in enumerate(block_cols):
+        idx = (c[:, None] * L + np.arange(L)[None, :]).ravel()
+        if bi > 0:
+            caster.set_vertices("body", verts[bi])
+        out.append((idx, caster.cast(static.origins_w[idx], static.dirs_w[idx], t_max=t_max)))
+    return out
 
 
 def _window_mid_time(col_time: np.ndarray, cols: np.ndarray, n_columns: int) -> float:

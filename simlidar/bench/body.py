@@ -1,0 +1,47 @@
+"""Posed open-body meshes per second (CPU, no autograd) at batch 1 and 64, vs the 2,000/s target."""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+TARGET_MESHES_PER_S = 2000.0  # at batch 64 on 2 cores
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--body", default="open", help="body name or SMPL .pkl/.npz path")
+    parser.add_argument("--seconds", type=float, default=2.0, help="time spent per batch size")
+    parser.add_argument("--threads", type=int, default=None, help="torch intra-op threads (default: torch's)")
+
+
+def _rate(body, batch: int, seconds: float) -> float:
+    import torch
+
+    g = torch.Generator().manual_seed(0)
+    pose = 0.3 * torch.randn(batch, 72, generator=g)
+    betas = torch.randn(batch, body.num_betas, generator=g)
+    trans = torch.randn(batch, 3, generator=g)
+    with torch.no_grad():
+        body(pose, betas, trans)  # warm-up
+        n, t0 = 0, time.perf_counter()
+        while time.perf_counter() - t0 < seconds:
+            body(pose, betas, trans)
+            n += batch
+    return n / (time.perf_counter() - t0)
+
+
+def run(args: argparse.Namespace) -> int:
+    import torch
+
+    from simlidar.body import load_body
+
+    if args.threads:
+        torch.set_num_threads(args.threads)
+    body = load_body(args.body)
+    rates = {b: _rate(body, b, args.seconds) for b in (1, 64)}
+    print(f"body {args.body}: {body.num_vertices} vertices, float32, torch threads {torch.get_num_threads()}")
+    print(f"{'batch':>5}  {'meshes/s':>10}  {'vs target':>9}")
+    for b, r in rates.items():
+        print(f"{b:>5}  {r:>10.0f}  {r / TARGET_MESHES_PER_S:>8.2f}x")
+    print(f"batch 64 / batch 1 speed-up: {rates[64] / rates[1]:.1f}x (target {TARGET_MESHES_PER_S:.0f} meshes/s at batch 64)")
+    return 0

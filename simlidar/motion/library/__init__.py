@@ -1,0 +1,97 @@
+"""The action library: procedural, parametrised daily actions (the LiDARCap dataset's kind).
+
+``make_action(name, duration_s, fps, speed, amplitude, variation, seed)`` -> a looping Motion
+facing +x in the z-up world, starting near the origin, feet on z = 0. ``speed`` scales the tempo
+(for locomotion: the travel speed, e.g. walking = 1.3 m/s x speed); ``amplitude`` scales the
+main excursions (clamped to human limits); ``variation`` in [0, 1] adds per-seed changes of
+tempo, posture and phase. The duration is covered by a whole number of cycles, so the motion
+loops cleanly (``Motion.loop`` is True).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+
+from simlidar.errors import fail
+from simlidar.motion.library import actions as A
+from simlidar.motion.library.rig import Rig
+from simlidar.motion.motion import Motion
+
+
+@dataclass(frozen=True)
+class ActionSpec:
+    fn: Callable
+    period_s: float  # one cycle at speed 1
+    description: str
+    locomotion: bool = False
+    flight: bool = False  # has airborne phases (both feet off the ground)
+
+
+def _walk_period(speed: float) -> float:
+    return 2.0 / (1.8 * np.sqrt(speed))  # cadence ~108 steps/min at 1.3 m/s, rising with speed
+
+
+ACTIONS: dict[str, ActionSpec] = {
+    "walking": ActionSpec(A.walking, 1.11, "walking forward at 1.3 m/s x speed", locomotion=True),
+    "running": ActionSpec(A.running, 0.72, "running forward at 3.0 m/s x speed", locomotion=True, flight=True),
+    "side_stepping": ActionSpec(A.side_stepping, 1.2, "stepping sideways to the left at 0.5 m/s x speed", locomotion=True),
+    "turning_around": ActionSpec(A.turning_around, 4.4, "stepping on the spot through a full turn"),
+    "standing": ActionSpec(A.standing, 6.0, "standing idle, weight shifts and glances"),
+    "looking_around": ActionSpec(A.looking_around, 5.0, "standing, turning head and trunk left and right"),
+    "phoning": ActionSpec(A.phoning, 6.0, "standing with a phone at the right ear, gesturing"),
+    "waving": ActionSpec(A.waving, 1.5, "waving the raised right hand"),
+    "clapping": ActionSpec(A.clapping, 0.5, "clapping hands in front of the chest"),
+    "boxing": ActionSpec(A.boxing, 1.2, "boxing stance, left jab and right cross"),
+    "raising_hands": ActionSpec(A.raising_hands, 3.0, "raising both hands above the head and lowering them"),
+    "arm_circles": ActionSpec(A.arm_circles, 1.2, "arms out to the sides drawing circles"),
+    "stretching": ActionSpec(A.stretching, 6.0, "arms overhead, bending to the left and right"),
+    "swimming": ActionSpec(A.swimming, 1.8, "standing breaststroke arm strokes"),
+    "bowing": ActionSpec(A.bowing, 3.0, "bowing from the hips and straightening up"),
+    "picking_up": ActionSpec(A.picking_up, 3.5, "bending to pick something up from the floor with the right hand"),
+    "squatting": ActionSpec(A.squatting, 2.5, "deep squats, arms forward"),
+    "sitting_down_standing_up": ActionSpec(A.sitting_down_standing_up, 5.0, "sitting down on a 0.45 m seat and standing up"),
+    "lunging": ActionSpec(A.lunging, 4.0, "forward lunges, left then right"),
+    "kicking": ActionSpec(A.kicking, 2.0, "front kick with the right leg"),
+    "jumping": ActionSpec(A.jumping, 1.2, "vertical jumps on the spot", flight=True),
+    "jumping_jacks": ActionSpec(A.jumping_jacks, 1.0, "jumping jacks", flight=True),
+}
+
+
+def list_actions() -> list[str]:
+    """Names of the library actions."""
+    return list(ACTIONS)
+
+
+def make_action(
+    name: str, duration_s: float = 10.0, fps: float = 30.0, speed: float = 1.0, amplitude: float = 1.0,
+    variation: float = 0.0, seed: int = 0, betas: np.ndarray | None = None,
+) -> Motion:  # fmt: skip
+    """Generate a library action as a looping Motion (see the module docstring for the parameters)."""
+    src = f"action {name!r}"
+    if name not in ACTIONS:
+        raise fail(src, "name", f"one of {list_actions()}")
+    for field, value, lo, hi in (("duration_s", duration_s, 1e-3, 1e5), ("fps", fps, 1e-3, 1e4),
+                                 ("speed", speed, 0.2, 3.0), ("amplitude", amplitude, 0.0, 2.0),
+                                 ("variation", variation, 0.0, 1.0)):  # fmt: skip
+        if not (np.isfinite(value) and lo <= value <= hi):
+            raise fail(src, field, f"a number in [{lo}, {hi}], got {value}")
+    spec = ACTIONS[name]
+    rng = np.random.default_rng([int(seed), sum(map(ord, name))])
+    tempo = speed * (1.0 + variation * 0.1 * rng.uniform(-1, 1))
+    base = _walk_period(tempo) * spec.period_s / 1.11 if spec.locomotion else spec.period_s / tempo
+    n = max(2, int(round(duration_s * fps)))
+    cycles = max(1, int(round(n / fps / base)))
+    period = n / fps / cycles
+    t = np.arange(n) / fps
+    amp = float(np.clip(amplitude * (1.0 + variation * 0.15 * rng.uniform(-1, 1)), 0.0, 2.0))
+    phase0 = variation * rng.uniform(0, 1) if not spec.locomotion else 0.0
+    ctx = A.Ctx(ph=t / period + phase0, period=period, amp=amp, speed=speed if spec.locomotion else tempo,
+                rng=rng, variation=variation)  # fmt: skip
+    rig = Rig(t, betas)
+    spec.fn(rig, ctx)
+    motion = rig.finish(fps, name)
+    motion.trans[:, :2] -= motion.trans[0, :2]
+    return motion

@@ -1,0 +1,149 @@
+"""``place_motion``: put a motion on a path in the z-up world, relative to the sensor.
+
+Path specs (distances in metres from the sensor, angles in degrees, azimuth 0 on +x, CCW):
+- ``{"type": "standing", "distance": d, "azimuth_deg": a, "facing_deg": f}``: at d, facing the
+  sensor turned by f (0 = facing the sensor, 180 = back to it);
+- ``{"type": "line", "from": d0, "to": d1, "azimuth_deg": a}``: radially from d0 to d1 (back and
+  forth if the motion travels further);
+- ``{"type": "circle", "radius": r, "azimuth_deg": a0, "clockwise": False}``: around the sensor;
+- ``{"type": "random_walk", "min": d0, "max": d1, "azimuth_deg": a, "span_deg": 90}``: a smooth
+  random route through waypoints inside the distance band and azimuth sector (needs ``rng``).
+
+A travelling motion (mean horizontal speed > 0.2 m/s) is bent onto the path: its travelled
+distance becomes the distance along the path, its sway is kept, and it is turned so its direction
+of travel follows the path (a walk faces along the path, a side-step stays sideways). A motion
+on the spot stands at the path's start, facing along the path (or as ``facing_deg`` says). The
+root height is kept from the motion; its ground (z = 0) is moved to ``ground_z``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+
+from simlidar.errors import fail
+from simlidar.motion import kinematics, rot
+from simlidar.motion.motion import Motion
+
+LOCOMOTION_SPEED = 0.2  # m/s
+
+
+def _polyline(path: dict, sensor: np.ndarray, length: float, rng) -> np.ndarray:
+    kind = path.get("type")
+    src = f"path {kind!r}"
+
+    def num(key, default=None):
+        v = path.get(key, default)
+        if v is None:
+            raise fail(src, key, "a number (missing)")
+        try:
+            return float(v)
+        except (TypeError, ValueError) as e:
+            raise fail(src, key, f"a number, got {v!r}") from e
+
+    az = np.radians(num("azimuth_deg", 0.0))
+    u = np.array([np.cos(az), np.sin(az)])
+    if kind == "standing":
+        d = num("distance")
+        return np.stack([sensor + d * u, sensor + (d - 1.0) * u])
+    if kind == "line":
+        d0, d1 = num("from"), num("to")
+        if abs(d1 - d0) < 1e-6:
+            raise fail(src, "to", "a distance different from 'from'")
+        legs = int(np.ceil(length / abs(d1 - d0))) + 1
+        ds = [d0 if k % 2 == 0 else d1 for k in range(legs + 1)]
+        return np.stack([sensor + d * u for d in ds])
+    if kind == "circle":
+        r = num("radius")
+        if r <= 0:
+            raise fail(src, "radius", f"a positive radius, got {r}")
+        turns = length / (2 * np.pi * r) + 1
+        sgn = -1.0 if path.get("clockwise", False) else 1.0
+        a = az + sgn * np.linspace(0, 2 * np.pi * turns, int(360 * turns) + 2)
+        return sensor + r * np.stack([np.cos(a), np.sin(a)], -1)
+    if kind == "random_walk":
+        lo, hi = num("min"), num("max")
+        span = np.radians(num("span_deg", 90.0))
+        if not 0 <= lo < hi:
+            raise fail(src, "min/max", f"0 <= min < max, got {lo}, {hi}")
+        if rng is None:
+            raise fail(src, "rng", "a numpy Generator for the random route (place_motion(..., rng=...))")
+        pts = [sensor + 0.5 * (lo + hi) * u]
+        total = 0.0
+        while total < length * 1.5 + 5.0:
+            d = rng.uniform(lo, hi)
+            a = az + rng.uniform(-span / 2, span / 2)
+            p = sensor + d * np.array([np.cos(a), np.sin(a)])
+            total += float(np.linalg.norm(p - pts[-1]))
+            pts.append(p)
+        poly = np.array(pts)
+        for _ in range(4):  # Chaikin corner cutting: a smooth route
+            q, r_ = 0.75 * poly[:-1] + 0.25 * poly[1:], 0.25 * poly[:-1] + 0.75 * poly[1:]
+            poly = np.concatenate([poly[:1], np.stack([q, r_], 1).reshape(-1, 2), poly[-1:]])
+        return poly
+    raise fail(src, "type", "one of standing, line, circle, random_walk")
+
+
+def _along(poly: np.ndarray, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Points (N, 2) and headings (N,) at arc lengths s along a polyline."""
+    seg = np.diff(poly, axis=0)
+    seg_len = np.linalg.norm(seg, axis=1)
+    keep = seg_len > 1e-9
+    seg, seg_len, start = seg[keep], seg_len[keep], poly[:-1][keep]
+    cum = np.concatenate([[0.0], np.cumsum(seg_len)])
+    k = np.clip(np.searchsorted(cum, s, side="right") - 1, 0, len(seg) - 1)
+    frac = (s - cum[k]) / seg_len[k]
+    return start[k] + frac[:, None] * seg[k], np.arctan2(seg[k, 1], seg[k, 0])
+
+
+def _smooth(x: np.ndarray, window: int) -> np.ndarray:
+    if window <= 1:
+        return x
+    kernel = np.ones(window) / window
+    pad = np.pad(x, ((window // 2, window - 1 - window // 2), (0, 0)), mode="edge")
+    return np.stack([np.convolve(pad[:, k], kernel, mode="valid") for k in range(x.shape[1])], -1)
+
+
+def place_motion(motion: Motion, path: dict, sensor_xy=(0.0, 0.0), ground_z: float = 0.0, rng=None) -> Motion:
+    """The motion moved onto ``path`` (see the module docstring); returns a new, non-looping Motion."""
+    if not isinstance(path, dict):
+        raise fail("path", None, "a mapping with a 'type' (standing, line, circle, random_walk)")
+    sensor = np.asarray(sensor_xy, dtype=np.float64)[:2]
+    n = motion.num_frames
+    j0 = kinematics.rest_joints(motion.betas)[0]
+    pelvis = motion.trans + j0
+    xy = pelvis[:, :2]
+    smooth_xy = _smooth(xy, int(round(motion.fps * 1.0)) | 1)
+    vel = np.gradient(smooth_xy, axis=0) * motion.fps if n > 1 else np.zeros((n, 2))
+    step = np.linalg.norm(np.diff(smooth_xy, axis=0), axis=1)
+    s = np.concatenate([[0.0], np.cumsum(step)])
+    travelling = n > 1 and s[-1] / max(motion.duration_s, 1e-9) > LOCOMOTION_SPEED
+    poly = _polyline(path, sensor, float(s[-1]), rng)
+    root = rot.aa_to_mat(motion.poses[:, :3])
+    if travelling:
+        heading = np.arctan2(vel[:, 1], vel[:, 0])
+        q, h = _along(poly, s)
+        yaw = h - heading
+        res = xy - smooth_xy
+        c, sn = np.cos(yaw), np.sin(yaw)
+        new_xy = q + np.stack([c * res[:, 0] - sn * res[:, 1], sn * res[:, 0] + c * res[:, 1]], -1)
+    else:
+        q, h = _along(poly, np.zeros(1))
+        fwd = root[0] @ np.array([0.0, 0.0, 1.0])
+        facing0 = np.arctan2(fwd[1], fwd[0])
+        target = h[0]
+        if path.get("type") == "standing":
+            to_sensor = np.arctan2(*(sensor - q[0])[::-1])
+            target = to_sensor + np.radians(float(path.get("facing_deg", 0.0)))
+        yaw = np.full(n, target - facing0)
+        c, sn = np.cos(yaw), np.sin(yaw)
+        d = xy - xy[0]
+        new_xy = q[0] + np.stack([c * d[:, 0] - sn * d[:, 1], sn * d[:, 0] + c * d[:, 1]], -1)
+    rz = rot.axis_rot("z", yaw)
+    poses = motion.poses.copy()
+    poses[:, :3] = rot.mat_to_aa(rz @ root)
+    trans = motion.trans.copy()
+    trans[:, :2] = new_xy - j0[:2]
+    trans[:, 2] += ground_z
+    return replace(motion, poses=poses, trans=trans, loop=False, name=f"{motion.name}@{path.get('type')}")

@@ -1,0 +1,211 @@
+"""Fast ray casting of moving bodies by angular bucketing of the rotating LiDAR's ray grid.
+
+A sweep's rays form a regular (column, laser) grid in angle: laser l has a fixed elevation, and
+its azimuth is linear in the column, a(c, l) = k_l + step * c (mod 2 pi), with
+k_l = start_azimuth +/- 2 pi rate firing_offset_l + azimuth_offset_l and step = +/- 2 pi / C
+(ccw/cw). A triangle can therefore only be hit by the rays whose (elevation, azimuth) falls in
+its angular bounding box, found by a searchsorted over the sorted elevations and by inverting
+a(c, l) for the columns; no acceleration structure is built.
+
+One call casts every block of a frame (rolling shutter): the body is posed once per block
+(``verts_w[b]``) and column c's rays see the pose of block ``column_block[c]``. Candidates come
+from the middle block's pose, each triangle's box padded by how far its vertices move over the
+frame's blocks, by the Ouster beam-origin parallax and by the curvature of elevation along an
+edge; each (triangle, ray) candidate is then intersected exactly (Moller-Trumbore, float64) with
+the triangle as posed in that ray's block, in the world frame of the static scan's rays.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+if TYPE_CHECKING:
+    from simlidar.sensor import Sensor
+    from simlidar.simulate.sweep import StaticScan
+
+_EPS_RAD = 1e-7  # angular slack on every box edge (float64 rounding of the angles)
+
+
+@dataclass
+class BodyHits:
+    """Nearest body hit of each ray that hits the body; world frame, metres, sorted by ray.
+
+    ``ray`` indexes the sweep's rays (column * L + laser); ``t`` is the distance along the unit
+    ray; ``uv`` barycentric with p = (1-u-v) v0 + u v1 + v v2; ``normal`` the unit
+    cross(v1-v0, v2-v0) of the posed triangle (``simlidar.raycast.Hits`` convention); ``block``
+    the pose (index into ``verts_w``) the ray saw.
+    """
+
+    ray: np.ndarray     # (H,) int64
+    t: np.ndarray       # (H,) float64
+    prim_id: np.ndarray  # (H,) int32
+    uv: np.ndarray      # (H,2) float64
+    normal: np.ndarray  # (H,3) float64
+    block: np.ndarray   # (H,) int32
+
+    def __len__(self) -> int:
+        return int(self.ray.shape[0])
+
+
+def ray_grid(sensor: Sensor) -> tuple[np.ndarray, float]:
+    """(k (L,), step): ray (c, l) has azimuth k[l] + step * c modulo 2 pi (rad, sensor frame)."""
+    sign = -1.0 if sensor.direction == "cw" else 1.0
+    omega = sign * 2.0 * np.pi * sensor.rate_hz
+    k = sensor.start_azimuth_rad + omega * sensor.firing_offset_s + sensor.azimuth_offset_rad
+    return k.astype(np.float64), sign * 2.0 * np.pi / sensor.columns
+
+
+def block_map(n_columns: int, blocks: list[np.ndarray]) -> np.ndarray:
+    """(C,) int32: index of the block holding each column, -1 for columns in no block."""
+    out = np.full(n_columns, -1, dtype=np.int32)
+    if blocks:
+        cols = np.concatenate([np.asarray(c, dtype=np.int64) for c in blocks])
+        out[cols] = np.repeat(np.arange(len(blocks), dtype=np.int32), [len(c) for c in blocks])
+    return out
+
+
+def cast_body(
+    static: StaticScan,
+    verts_w: np.ndarray,
+    faces: np.ndarray,
+    column_block: np.ndarray,
+    t_max: float = np.inf,
+) -> BodyHits:
+    """Nearest hits of a rolling-shutter-posed body with the sweep's rays.
+
+    ``verts_w`` (B,V,3) world metres: the body posed for each block; ``faces`` (F,3);
+    ``column_block`` (C,) the block whose pose column c's rays see (-1: that column is not cast).
+    Rays are ``static.origins_w`` / ``static.dirs_w`` (unit); hits count for 0 <= t <= t_max.
+    """
+    sensor = static.sensor
+    verts = np.asarray(verts_w, dtype=np.float64)
+    faces = np.asarray(faces, dtype=np.int64)
+    column_block = np.asarray(column_block)
+    tri, laser, col = _candidates(sensor, static.world_from_sensor, verts, faces, column_block)
+    block = column_block[col].astype(np.int64)
+    ray = col * sensor.num_beams + laser
+    comp = verts.reshape(-1, 3).T  # (3, B*V) so that every gather below is one-dimensional
+    base = block * verts.shape[1]
+    i0, i1, i2 = (base + faces[tri, k] for k in range(3))
+    v0 = [c[i0] for c in comp]
+    e1 = [c[i1] - a for c, a in zip(comp, v0)]
+    e2 = [c[i2] - a for c, a in zip(comp, v0)]
+    o, d = static.origins_w[ray], static.dirs_w[ray]
+    t, u, v, ok = _moller_trumbore([o[:, k] for k in range(3)], [d[:, k] for k in range(3)], v0, e1, e2, t_max)
+    ray, t, u, v, tri, block = ray[ok], t[ok], u[ok], v[ok], tri[ok], block[ok]
+    order = np.lexsort((t, ray))
+    ray_s = ray[order]
+    first = order[np.concatenate([[True], ray_s[1:] != ray_s[:-1]])] if len(order) else order
+    e1 = np.stack([a[ok][first] for a in e1], axis=1)
+    e2 = np.stack([a[ok][first] for a in e2], axis=1)
+    n = np.cross(e1, e2)
+    n /= np.linalg.norm(n, axis=1, keepdims=True)
+    return BodyHits(ray=ray[first], t=t[first], prim_id=tri[first].astype(np.int32),
+                    uv=np.stack([u[first], v[first]], axis=1), normal=n, block=block[first].astype(np.int32))
+
+
+def _candidates(
+    sensor: Sensor, world_from_sensor: np.ndarray, verts: np.ndarray, faces: np.ndarray, column_block: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(triangle, laser, column) triples whose ray may hit the triangle in the column's block.
+
+    Blocks are split into a few consecutive segments, so that within a segment the vertices move
+    less than about half a column (seen from the sensor) from the segment's middle pose.
+    """
+    n_blocks = verts.shape[0]
+    q = (verts[n_blocks // 2] - world_from_sensor[:3, 3]) @ world_from_sensor[:3, :3]
+    reach = float(_max3(np.abs(verts - verts[n_blocks // 2]).max(axis=0)).max()) * np.sqrt(3.0)
+    closest = max(float(np.hypot(q[:, 0], q[:, 1]).min()) - reach, 1e-3)
+    n_seg = int(np.clip(np.ceil(reach / closest / (0.5 * 2.0 * np.pi / sensor.columns)), 1, n_blocks))
+    out = [_segment_candidates(sensor, world_from_sensor, verts, faces, column_block, seg)
+           for seg in np.array_split(np.arange(n_blocks), n_seg)]
+    return tuple(np.concatenate(parts) for parts in zip(*out))
+
+
+def _segment_candidates(
+    sensor: Sensor, world_from_sensor: np.ndarray, verts: np.ndarray, faces: np.ndarray,
+    column_block: np.ndarray, seg: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Candidates for the columns of the consecutive blocks ``seg``, from their middle pose."""
+    n_cols = sensor.columns
+    ref = verts[seg[len(seg) // 2]]
+    dev = np.abs(verts[seg] - ref).max(axis=0)
+    motion = np.sqrt(dev[:, 0] ** 2 + dev[:, 1] ** 2 + dev[:, 2] ** 2)  # (V,) m, bound over seg
+    R, p = world_from_sensor[:3, :3], world_from_sensor[:3, 3]
+    q = (ref - p) @ R  # sensor frame
+    mid = np.arctan2(q[:, 1].mean(), q[:, 0].mean())  # unwrap azimuths around the body's direction
+    az = mid + np.mod(np.arctan2(q[:, 1], q[:, 0]) - mid + np.pi, 2.0 * np.pi) - np.pi
+    rh = np.hypot(q[:, 0], q[:, 1])
+    el = np.arctan2(q[:, 2], rh)
+    fa, fe = az[faces], el[faces]
+    qf = [q[faces[:, i]] for i in range(3)]
+    edge = np.sqrt(_max3(np.stack([((qf[i] - qf[j]) ** 2) @ np.ones(3) for i, j in ((0, 1), (1, 2), (2, 0))], 1)))
+    m = _max3(motion[faces])
+    r = _min3(rh[faces]) - m - edge  # lower bound on the horizontal distance of any hit point
+    near = r <= 4.0 * sensor.beam_origin_offset_m + 1e-6
+    r = np.where(near, 1.0, r)
+    eps_par = sensor.beam_origin_offset_m / r
+    sin_off = float(np.abs(np.sin(sensor.azimuth_offset_rad)).max())
+    pad_az = np.where(near, np.pi, 1.5 * eps_par * (sin_off + 2.0 * eps_par) + 1.1 * m / r + _EPS_RAD)
+    pad_el = np.where(near, np.pi, 0.75 * eps_par + 1.1 * m / r + edge**2 / (8.0 * r**2) + _EPS_RAD)
+    a_lo, a_hi = _min3(fa) - pad_az, _max3(fa) + pad_az
+    e_lo, e_hi = _min3(fe) - pad_el, _max3(fe) + pad_el
+    # lasers by elevation
+    order = np.argsort(sensor.elevation_rad)
+    el_sorted = sensor.elevation_rad[order]
+    i0 = np.searchsorted(el_sorted, e_lo, side="left")
+    i1 = np.searchsorted(el_sorted, e_hi, side="right")
+    tri, j = _expand(i0, i1 - i0)
+    laser = order[j]
+    # columns by inverting a(c, l) = k_l + step * c
+    k, step = ray_grid(sensor)
+    x0 = (a_lo[tri] - k[laser]) / step
+    x1 = (a_hi[tri] - k[laser]) / step
+    c_lo = np.ceil(np.minimum(x0, x1)).astype(np.int64)
+    count = np.floor(np.maximum(x0, x1)).astype(np.int64) - c_lo + 1
+    idx, c = _expand(c_lo, np.clip(count, 0, n_cols))
+    col = np.mod(c, n_cols)
+    b = column_block[col]
+    keep = (b >= seg[0]) & (b <= seg[-1])
+    return tri[idx][keep], laser[idx][keep].astype(np.int64), col[keep]
+
+
+def _min3(a: np.ndarray) -> np.ndarray:
+    """Row minimum of an (N,3) array (faster than ``a.min(axis=1)``)."""
+    return np.minimum(np.minimum(a[:, 0], a[:, 1]), a[:, 2])
+
+
+def _max3(a: np.ndarray) -> np.ndarray:
+    """Row maximum of an (N,3) array."""
+    return np.maximum(np.maximum(a[:, 0], a[:, 1]), a[:, 2])
+
+
+def _expand(start: np.ndarray, count: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """For rows i with ranges start[i] .. start[i]+count[i]-1: (row index, value) per element."""
+    count = np.maximum(count, 0)
+    row = np.repeat(np.arange(len(count)), count)
+    first = np.cumsum(count) - count
+    return row, start[row] + (np.arange(len(row)) - first[row])
+
+
+def _moller_trumbore(o: list, d: list, v0: list, e1: list, e2: list, t_max: float):
+    """Ray/triangle intersection, pairwise, float64; arguments are [x, y, z] lists of (N,)
+    arrays (ray origin, unit direction, vertex 0, edges v1-v0 and v2-v0). Returns (t, u, v, hit)."""
+    px = d[1] * e2[2] - d[2] * e2[1]
+    py = d[2] * e2[0] - d[0] * e2[2]
+    pz = d[0] * e2[1] - d[1] * e2[0]
+    det = e1[0] * px + e1[1] * py + e1[2] * pz
+    good = np.abs(det) > 1e-300
+    inv = np.divide(1.0, det, out=np.zeros_like(det), where=good)
+    tx, ty, tz = o[0] - v0[0], o[1] - v0[1], o[2] - v0[2]
+    u = (tx * px + ty * py + tz * pz) * inv
+    qx = ty * e1[2] - tz * e1[1]
+    qy = tz * e1[0] - tx * e1[2]
+    qz = tx * e1[1] - ty * e1[0]
+    v = (d[0] * qx + d[1] * qy + d[2] * qz) * inv
+    t = (e2[0] * qx + e2[1] * qy + e2[2] * qz) * inv
+    hit = good & (u >= 0.0) & (v >= 0.0) & (u + v <= 1.0) & (t >= 0.0) & (t <= t_max)
+    return t, u, v, hit

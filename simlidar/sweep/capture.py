@@ -1,0 +1,57 @@
+"""LiDARCap metrics on a sweep's in-memory clouds (``lidarcap.inference.predict_frames`` and
+``lidarcap.evaluate.score_rotations``), one setting at a time.
+
+Each track (body, orientation) is one sequence of consecutive sweeps. Points are the person's
+points in the sensor frame, fixed to 512 as the official preprocessing does; the ground-truth
+pose is moved into the sensor frame (DESIGN.md §3) at the time the person was scanned. Metrics
+follow the official protocol (beta = 0, no translation, 24 joints).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+class CaptureEval:
+    """Collects (track, cloud, ground truth) and scores a LiDARCap checkpoint on them."""
+
+    def __init__(self, model, body, seed: int = 0, device: str = "cpu"):
+        self.model = model
+        self.body = body
+        self.device = device
+        self.rng = np.random.default_rng(seed)
+        self.clouds: list[np.ndarray] = []
+        self.poses: list[np.ndarray] = []
+        self.seq: list[int] = []
+
+    @classmethod
+    def from_checkpoint(cls, path: str, device: str = "cpu") -> CaptureEval:
+        from lidarcap.checkpoint import load_checkpoint, model_from_checkpoint
+        from simlidar.body import load_body
+
+        state = load_checkpoint(path)
+        return cls(model_from_checkpoint(state, device), load_body(state["config"]["body"], device=device), device=device)
+
+    def add(self, track: int, points_sensor: np.ndarray, person, time_s: float, world_from_sensor: np.ndarray) -> None:
+        """One frame: the person's points (k, 3) sensor frame, and ``person``'s pose at ``time_s``."""
+        from lidarcap.lidarhuman26m import fix_points
+        from simlidar.simulate.people import smpl_to_frame
+
+        self.clouds.append(fix_points(np.asarray(points_sensor, dtype=np.float64), self.rng))
+        pose, trans = person.state_at(np.array([time_s]))
+        pose_s, _ = smpl_to_frame(pose, trans, person.pelvis_rest, np.linalg.inv(world_from_sensor))
+        self.poses.append(pose_s[0])
+        self.seq.append(track)
+
+    def score(self, fps: float) -> dict[str, float]:
+        """The six metrics (mm, fractions, m/s^2) over every frame added so far."""
+        from lidarcap.evaluate import gt_joints, score_rotations
+        from lidarcap.inference import predict_frames
+        from lidarcap.metrics import summarise
+
+        seq = np.asarray(self.seq, dtype=np.int64)
+        gt = np.stack(self.poses)
+        pred = predict_frames(self.model, np.stack(self.clouds), seq, device=self.device)
+        if pred.rotmats is not None:
+            return score_rotations(self.body, pred.rotmats, gt, seq, fps)
+        return summarise(pred.joints, gt_joints(self.body, gt), None, seq, fps)

@@ -1,0 +1,225 @@
+"""Simulated points on a person, setting by setting: one sensor (columns, noise) and one distance.
+
+The person is the only moving thing: the static scene is cast once per sensor and mount
+(``cast_static``) and reused for every distance, pose, orientation and body. A sample is one
+sweep of one person; a track is one (body, orientation) pair followed for ``frames``
+consecutive sweeps at the sensor's rate. Distances are horizontal, from the sensor's foot to the
+person's pelvis (what ``place_motion``'s ``standing`` path places), metres. World z-up.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from simlidar.sensor import Sensor, world_from_sensor
+from simlidar.sweep.analytic import Silhouette, expected_points, silhouette
+
+NUM_PARTS = 24
+
+
+@dataclass(frozen=True)
+class SweepSetup:
+    """What stays fixed across a sweep's settings.
+
+    The default mount is the paper's scene 1 (5 m above the ground, tilted 12 deg down, as the
+    ``patio`` scene) placed in ``open-field`` (no occluders), so a person 11-28 m away is seen
+    head to foot. ``motion`` is a library action; travelling actions are played on the spot
+    (their travel removed, a treadmill) so the distance stays fixed. Body 1 has zero betas,
+    bodies 2..K betas ~ N(0, 1) from ``seed``. Orientation j faces the sensor turned by
+    360 j / orientations degrees.
+    """
+
+    motion: str = "standing"
+    bodies: int = 1
+    orientations: int = 4
+    frames: int = 10
+    scene: str = "open-field"
+    mount_height_m: float = 5.0
+    pitch_deg: float = 12.0
+    body: str = "open"
+    seed: int = 0
+    block_columns: int = 8
+
+
+@dataclass
+class SettingResult:
+    """Per-sample results of one setting (S samples = tracks x frames)."""
+
+    sensor: str
+    columns: int
+    noise_m: float
+    distance_m: float
+    points: np.ndarray            # (S,) points on the person
+    parts_visible: np.ndarray     # (S,) fraction of the 24 SMPL parts with >= 1 point
+    analytic: np.ndarray          # (S,) expected_points for each sample's silhouette
+    beam_count: np.ndarray        # (S,) beams inside the body's elevation interval (analytic)
+    metrics: dict[str, float] = field(default_factory=dict)
+
+    def row(self) -> dict[str, float | int | str]:
+        p = self.points
+        return {
+            "sensor": self.sensor, "columns": self.columns, "noise_m": self.noise_m, "distance_m": self.distance_m,
+            "samples": len(p), "points_mean": float(p.mean()), "points_min": int(p.min()), "points_max": int(p.max()),
+            "points_std": float(p.std()), "points_analytic": float(self.analytic.mean()),
+            "sim_over_analytic": float(p.mean() / self.analytic.mean()) if self.analytic.mean() > 0 else float("nan"),
+            "beams_on_body": float(self.beam_count.mean()), "parts_visible_mean": float(self.parts_visible.mean()),
+            "parts_visible_min": float(self.parts_visible.min()), **self.metrics,
+        }
+
+
+def sweep_mount(setup: SweepSetup, ground_z: float) -> tuple[float, float, float, float, float, float]:
+    """The sensor mount (x, y, z, roll, pitch, yaw), metres and radians."""
+    return (0.0, 0.0, ground_z + setup.mount_height_m, 0.0, float(np.radians(setup.pitch_deg)), 0.0)
+
+
+def on_the_spot(motion):
+    """A motion with its horizontal travel removed (least-squares linear drift of the root), so a
+    walk becomes a walk on a treadmill; on-the-spot motions are unchanged up to their drift."""
+    t = motion.times
+    xy = motion.trans[:, :2]
+    if len(t) < 2:
+        return replace(motion, loop=False)
+    coef = np.polyfit(t, xy, 1)  # (2, 2): slope, intercept per axis
+    trans = motion.trans.copy()
+    trans[:, :2] = xy - np.outer(t, coef[0])
+    return replace(motion, trans=trans, loop=False)
+
+
+@dataclass
+class Track:
+    """One (body, orientation): its on-the-spot motion, betas and facing, degrees."""
+
+    motion: object
+    betas: np.ndarray
+    facing_deg: float
+
+
+def make_tracks(setup: SweepSetup, num_betas: int, duration_s: float) -> list[Track]:
+    """The (body, orientation) tracks of a setup, deterministic from ``setup.seed``."""
+    from simlidar.errors import fail
+    from simlidar.motion import list_actions, make_action
+
+    if setup.motion not in list_actions():
+        raise fail("sweep", "--motion", f"one of {', '.join(list_actions())}, got {setup.motion!r}")
+    rng = np.random.default_rng(setup.seed)
+    betas = [np.zeros(num_betas)] + [rng.normal(0.0, 1.0, num_betas) for _ in range(setup.bodies - 1)]
+    tracks = []
+    for k, b in enumerate(betas):
+        motion = on_the_spot(make_action(setup.motion, duration_s=duration_s + 1.0, fps=30.0, seed=setup.seed + k))
+        for j in range(setup.orientations):
+            tracks.append(Track(motion, b, 360.0 * j / setup.orientations))
+    return tracks
+
+
+class CountSweep:
+    """Simulates settings for one sensor (fixed rays): cast the static scene once, then any
+    distance. ``sensor`` carries the columns and the return model (noise, drop) to use."""
+
+    def __init__(self, sensor: Sensor, setup: SweepSetup, body=None, scene=None):
+        from simlidar.body import load_body
+        from simlidar.scene import load_scene
+        from simlidar.simulate.sweep import cast_static
+
+        self.sensor = sensor
+        self.setup = setup
+        self.scene = scene if scene is not None else load_scene(setup.scene)
+        self.body = body if body is not None else load_body(setup.body)
+        self.mount = sweep_mount(setup, self.scene.ground_z)
+        self.T = world_from_sensor(self.mount)
+        self.static = cast_static(sensor, self.scene, mount=self.mount)
+        self.tracks = make_tracks(setup, self.body.num_betas, setup.frames / sensor.rate_hz)
+        self._silhouettes: dict[tuple[int, int], Silhouette] = {}
+
+    def with_returns(self, sensor: Sensor) -> CountSweep:
+        """The same rays and static hits with another return model (noise, drop): ``sensor`` must
+        differ from this one only in those fields."""
+        other = object.__new__(CountSweep)
+        other.__dict__.update(self.__dict__)
+        other.sensor = sensor
+        other.static = replace(self.static, sensor=sensor)
+        return other
+
+    def person(self, track: Track, distance_m: float):
+        """The ``Person`` of ``track`` standing ``distance_m`` straight ahead of the sensor."""
+        from simlidar.motion import place_motion
+        from simlidar.simulate.people import Person
+
+        placed = place_motion(track.motion, {"type": "standing", "distance": float(distance_m), "azimuth_deg": 0.0,
+                                             "facing_deg": track.facing_deg},
+                              sensor_xy=self.mount[:2], ground_z=self.scene.ground_z)
+        return Person(self.body, placed, track.betas)
+
+    def run(self, distances_m: list[float], rng: np.random.Generator, progress=None,
+            capture_factory=None) -> list[SettingResult]:
+        """Simulate every sample at every distance; one ``SettingResult`` per distance.
+
+        Track by track: the person is posed once per firing time (at the first distance) and
+        translated to the others, exact because placing a person straight ahead at another
+        distance is a pure translation along the sensor's x axis. ``capture_factory()`` (a
+        ``CaptureEval`` per distance) also scores a model on the clouds.
+        """
+        from simlidar.simulate.sweep import BodyInstance, simulate_sweep
+        from simlidar.sweep.analytic import beams_on_body
+
+        distances = [float(d) for d in distances_m]
+        frames = self.setup.frames
+        n = len(self.tracks) * frames
+        shape = (len(distances), n)
+        points, parts = np.zeros(shape, dtype=np.int64), np.zeros(shape)
+        analytic, beams = np.zeros(shape), np.zeros(shape)
+        captures = [capture_factory() for _ in distances] if capture_factory is not None else None
+        period = 1.0 / self.sensor.rate_hz
+        sensor_z, pitch = self.mount[2], self.mount[4]
+        for ti, track in enumerate(self.tracks):
+            ref = self.person(track, distances[0])
+            cache = PoseCache(ref)
+            for di, d in enumerate(distances):
+                offset = np.array([d - distances[0], 0.0, 0.0])
+                person = ref if di == 0 else self.person(track, d)
+                inst = BodyInstance(pose_fn=lambda t, o=offset: cache.vertices(t) + o, faces=self.body.faces_np,
+                                    face_parts=ref.instance().face_parts, reflectivity=ref.reflectivity)
+                for f in range(frames):
+                    i = ti * frames + f
+                    pts = simulate_sweep(self.static, [inst], f * period, rng, block_columns=self.setup.block_columns)
+                    on = pts["instance"] == 1
+                    points[di, i] = int(on.sum())
+                    parts[di, i] = len(np.unique(pts["body_part"][on])) / NUM_PARTS
+                    t = float(pts.person_time_s[0])
+                    if (ti, f) not in self._silhouettes:
+                        verts = cache.vertices(np.array([t]))[0]
+                        self._silhouettes[(ti, f)] = silhouette(verts, self.body.faces_np, np.array([1.0, 0.0]))
+                    sil = self._silhouettes[(ti, f)]
+                    h = sensor_z - sil.bottom_m
+                    analytic[di, i] = expected_points(self.sensor, d, h, pitch, sil.height_m, sil.width_m)
+                    beams[di, i] = beams_on_body(self.sensor, d, h, pitch, sil.height_m)
+                    if captures is not None:
+                        captures[di].add(ti, pts.xyz[on], person, t, self.T)
+                    if progress is not None:
+                        progress.update(1)
+        results = []
+        for di, d in enumerate(distances):
+            r = SettingResult(self.sensor.name, self.sensor.columns, self.sensor.noise_sigma_a_m, d, points[di],
+                              parts[di], analytic[di], beams[di])
+            if captures is not None:
+                r.metrics = captures[di].score(self.sensor.rate_hz)
+            results.append(r)
+        return results
+
+
+class PoseCache:
+    """World vertices of one person, posed once per distinct time (s) and kept (float64, metres)."""
+
+    def __init__(self, person):
+        self.person = person
+        self._verts: dict[float, np.ndarray] = {}
+
+    def vertices(self, times_s: np.ndarray) -> np.ndarray:
+        """(len(times), V, 3) vertices at absolute times ``times_s``."""
+        times = [float(t) for t in np.asarray(times_s, dtype=np.float64).reshape(-1)]
+        missing = sorted({t for t in times if t not in self._verts})
+        if missing:
+            verts = self.person.posed(np.array(missing))[0]
+            self._verts.update(zip(missing, verts))
+        return np.stack([self._verts[t] for t in times])

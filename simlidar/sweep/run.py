@@ -1,0 +1,113 @@
+"""Distance and density sweeps end to end: settings -> ``SettingResult`` rows -> CSV and PNG.
+
+``distance_sweep``: one sensor, many distances. ``density_sweep``: sensors x columns x range
+noise at one or more distances. Both cast the static scene once per (sensor, columns) and reuse
+it for every distance, noise level, pose, orientation and body.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from simlidar.errors import fail
+from simlidar.sweep.counts import CountSweep, SettingResult, SweepSetup
+
+
+@dataclass(frozen=True)
+class SensorSetting:
+    """A preset (or sensor YAML) with optional ``columns`` and range-noise sigma ``noise_m``
+    (None keeps the preset's); ``noiseless`` turns noise and drop off first."""
+
+    name: str
+    columns: int | None = None
+    noise_m: float | None = None
+    noiseless: bool = False
+
+    def sensor(self):
+        from simlidar.sensor import load_sensor
+
+        s = load_sensor(self.name, **({"columns": self.columns} if self.columns else {}))
+        s = s.noiseless() if self.noiseless else s
+        if self.noise_m is not None:
+            s = s.with_overrides(noise_sigma_a_m=float(self.noise_m), noise_sigma_b=0.0)
+        return s
+
+
+def check_distances(distances_m: list[float], sensors, source: str = "--distances") -> None:
+    """Fail before any work when a distance is not positive or beyond a sensor's range."""
+    if not distances_m:
+        raise fail("sweep", source, "at least one distance in metres")
+    for d in distances_m:
+        if not np.isfinite(d) or d <= 0:
+            raise fail("sweep", source, f"positive distances in metres, got {d}")
+        for s in sensors:
+            if d >= s.max_range_m:
+                raise fail("sweep", source, f"distances below sensor '{s.name}' max range {s.max_range_m:g} m, got {d:g}")
+
+
+def run_settings(settings: list[SensorSetting], distances_m: list[float], setup: SweepSetup,
+                 ckpt: str | None = None, progress: bool = True) -> list[SettingResult]:
+    """Simulate every (setting, distance); settings that differ only in noise share one static cast."""
+    from tqdm import tqdm
+
+    from simlidar.body import load_body
+    from simlidar.scene import load_scene
+
+    sensors = [s.sensor() for s in settings]
+    check_distances(distances_m, sensors)
+    scene = load_scene(setup.scene)
+    body = load_body(setup.body)
+    capture_factory = None
+    if ckpt is not None:
+        from simlidar.sweep.capture import CaptureEval
+
+        proto = CaptureEval.from_checkpoint(ckpt)
+        capture_factory = lambda: CaptureEval(proto.model, proto.body, seed=setup.seed)  # noqa: E731
+    total = len(settings) * len(distances_m) * setup.bodies * setup.orientations * setup.frames
+    results: list[SettingResult] = []
+    casts: dict[tuple, CountSweep] = {}
+    with tqdm(total=total, desc="sweeps", unit="sweep", disable=not progress) as bar:
+        for setting, sensor in zip(settings, sensors):
+            key = (setting.name, sensor.columns)
+            if key not in casts:
+                casts[key] = CountSweep(sensor, setup, body=body, scene=scene)
+            counter = casts[key].with_returns(sensor)
+            rng = np.random.default_rng([setup.seed, len(results)])
+            bar.set_postfix_str(f"{sensor.name} {sensor.columns} col")
+            results.extend(counter.run(distances_m, rng, progress=bar, capture_factory=capture_factory))
+    return results
+
+
+def write_outputs(results: list[SettingResult], out_dir: str | Path, title: str) -> tuple[Path, Path]:
+    """``out_dir/sweep.csv`` and ``out_dir/sweep.png``."""
+    from simlidar.sweep.report import plot_sweep, write_csv
+
+    out = Path(out_dir)
+    rows = [r.row() for r in results]
+    return write_csv(rows, out / "sweep.csv"), plot_sweep(rows, out / "sweep.png", title)
+
+
+def distance_sweep(sensor: str, distances_m: list[float], setup: SweepSetup, out_dir: str | Path,
+                   columns: int | None = None, noiseless: bool = False, ckpt: str | None = None,
+                   progress: bool = True) -> list[SettingResult]:
+    """Points on the person against distance for one sensor; writes sweep.csv and sweep.png."""
+    results = run_settings([SensorSetting(sensor, columns, None, noiseless)], distances_m, setup, ckpt, progress)
+    write_outputs(results, out_dir, f"{sensor}: {setup.motion}, {setup.bodies} bodies x {setup.orientations} "
+                                    f"orientations x {setup.frames} frames, mount {setup.mount_height_m:g} m "
+                                    f"pitch {setup.pitch_deg:g} deg")
+    return results
+
+
+def density_sweep(sensors: list[str], columns: list[int] | None, noise_m: list[float] | None,
+                  distances_m: list[float], setup: SweepSetup, out_dir: str | Path, noiseless: bool = False,
+                  ckpt: str | None = None, progress: bool = True) -> list[SettingResult]:
+    """Sensors x columns x noise at the given distances; writes sweep.csv and sweep.png."""
+    settings = [SensorSetting(s, c, n, noiseless) for s in sensors for c in (columns or [None])
+                for n in (noise_m if noise_m else [None])]
+    results = run_settings(settings, distances_m, setup, ckpt, progress)
+    write_outputs(results, out_dir, f"density at {', '.join(f'{d:g}' for d in distances_m)} m: {setup.motion}, "
+                                    f"mount {setup.mount_height_m:g} m pitch {setup.pitch_deg:g} deg")
+    return results
