@@ -1,7 +1,5 @@
 """PointNet++ sampling/grouping against brute force, the ST-GCN graph, and the full model at the official sizes."""
 
-import time
-
 import numpy as np
 import pytest
 import torch

@@ -116,24 +116,35 @@ def _candidates(
     less than about half a column (seen from the sensor) from the segment's middle pose.
     """
     n_blocks = verts.shape[0]
-    q = (verts[n_blocks // 2] - world_from_sensor[:3, 3]) @ world_from_sensor[:3, :3]
-    reach = float(_max3(np.abs(verts - verts[n_blocks // 2]).max(axis=0)).max()) * np.sqrt(3.0)
+    ref = verts[n_blocks // 2]
+    motion = _motion(verts, ref)
+    q = (ref - world_from_sensor[:3, 3]) @ world_from_sensor[:3, :3]
+    reach = float(motion.max())
     closest = max(float(np.hypot(q[:, 0], q[:, 1]).min()) - reach, 1e-3)
     n_seg = int(np.clip(np.ceil(reach / closest / (0.5 * 2.0 * np.pi / sensor.columns)), 1, n_blocks))
-    out = [_segment_candidates(sensor, world_from_sensor, verts, faces, column_block, seg)
-           for seg in np.array_split(np.arange(n_blocks), n_seg)]
+    if n_seg == 1:
+        out = [_segment_candidates(sensor, world_from_sensor, ref, motion, faces, column_block, 0, n_blocks - 1)]
+    else:
+        segs = np.array_split(np.arange(n_blocks), n_seg)
+        out = [_segment_candidates(sensor, world_from_sensor, verts[s[len(s) // 2]],
+                                   _motion(verts[s], verts[s[len(s) // 2]]), faces, column_block, s[0], s[-1])
+               for s in segs]
     return tuple(np.concatenate(parts) for parts in zip(*out))
 
 
+def _motion(verts: np.ndarray, ref: np.ndarray) -> np.ndarray:
+    """(V,) metres: an upper bound on how far each vertex of ``verts`` (B,V,3) lies from ``ref``."""
+    dev = np.maximum(verts.max(axis=0) - ref, ref - verts.min(axis=0))
+    return np.sqrt(dev[:, 0] ** 2 + dev[:, 1] ** 2 + dev[:, 2] ** 2)
+
+
 def _segment_candidates(
-    sensor: Sensor, world_from_sensor: np.ndarray, verts: np.ndarray, faces: np.ndarray,
-    column_block: np.ndarray, seg: np.ndarray,
+    sensor: Sensor, world_from_sensor: np.ndarray, ref: np.ndarray, motion: np.ndarray, faces: np.ndarray,
+    column_block: np.ndarray, first: int, last: int,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Candidates for the columns of the consecutive blocks ``seg``, from their middle pose."""
+    """Candidates for the columns of blocks ``first..last``, whose poses lie within ``motion``
+    (V,) metres of the pose ``ref`` (V,3)."""
     n_cols = sensor.columns
-    ref = verts[seg[len(seg) // 2]]
-    dev = np.abs(verts[seg] - ref).max(axis=0)
-    motion = np.sqrt(dev[:, 0] ** 2 + dev[:, 1] ** 2 + dev[:, 2] ** 2)  # (V,) m, bound over seg
     R, p = world_from_sensor[:3, :3], world_from_sensor[:3, 3]
     q = (ref - p) @ R  # sensor frame
     mid = np.arctan2(q[:, 1].mean(), q[:, 0].mean())  # unwrap azimuths around the body's direction
@@ -169,7 +180,7 @@ def _segment_candidates(
     idx, c = _expand(c_lo, np.clip(count, 0, n_cols))
     col = np.mod(c, n_cols)
     b = column_block[col]
-    keep = (b >= seg[0]) & (b <= seg[-1])
+    keep = (b >= first) & (b <= last)
     return tri[idx][keep], laser[idx][keep].astype(np.int64), col[keep]
 
 

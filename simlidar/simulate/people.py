@@ -53,7 +53,7 @@ class Person:
         pose, trans = self.state_at(times_s)
         n = len(pose)
         with torch.no_grad():
-            out = self.body(pose, np.broadcast_to(self.betas, (n, len(self.betas))), trans)
+            out = self.body(pose, np.repeat(self.betas[None], n, axis=0), trans)
         return out.vertices.double().numpy(), out.joints.double().numpy()
 
     def instance(self) -> BodyInstance:

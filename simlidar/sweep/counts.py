@@ -89,15 +89,28 @@ def on_the_spot(motion):
 
 @dataclass
 class Track:
-    """One (body, orientation): its on-the-spot motion, betas and facing, degrees."""
+    """One (body, orientation): its on-the-spot motion, betas, facing and azimuth, degrees."""
 
     motion: object
     betas: np.ndarray
     facing_deg: float
+    azimuth_deg: float = 0.0
+
+    @property
+    def direction(self) -> np.ndarray:
+        """(3,) horizontal unit vector from the sensor towards the person, world frame."""
+        a = np.radians(self.azimuth_deg)
+        return np.array([np.cos(a), np.sin(a), 0.0])
 
 
-def make_tracks(setup: SweepSetup, num_betas: int, duration_s: float) -> list[Track]:
-    """The (body, orientation) tracks of a setup, deterministic from ``setup.seed``."""
+def make_tracks(setup: SweepSetup, num_betas: int, duration_s: float, column_step_deg: float) -> list[Track]:
+    """The (body, orientation) tracks of a setup, deterministic from ``setup.seed``.
+
+    Each track stands at a small azimuth, stratified over one column step around 0
+    (track j of n in [(j/n - 1/2), ((j+1)/n - 1/2)) x step), so the columns' phase on the body
+    is sampled instead of fixed: a person narrower than a column step would otherwise get
+    all or nothing in every sweep. The analytic count is the mean over that phase.
+    """
     from simlidar.errors import fail
     from simlidar.motion import list_actions, make_action
 
@@ -106,10 +119,14 @@ def make_tracks(setup: SweepSetup, num_betas: int, duration_s: float) -> list[Tr
     rng = np.random.default_rng(setup.seed)
     betas = [np.zeros(num_betas)] + [rng.normal(0.0, 1.0, num_betas) for _ in range(setup.bodies - 1)]
     tracks = []
+    n = len(betas) * setup.orientations
+    phase = (np.arange(n) + rng.uniform(0.0, 1.0, n)) / n - 0.5
+    phase = phase[rng.permutation(n)]
     for k, b in enumerate(betas):
         motion = on_the_spot(make_action(setup.motion, duration_s=duration_s + 1.0, fps=30.0, seed=setup.seed + k))
         for j in range(setup.orientations):
-            tracks.append(Track(motion, b, 360.0 * j / setup.orientations))
+            az = float(phase[len(tracks)] * column_step_deg)
+            tracks.append(Track(motion, b, 360.0 * j / setup.orientations, az))
     return tracks
 
 
@@ -129,7 +146,7 @@ class CountSweep:
         self.mount = sweep_mount(setup, self.scene.ground_z)
         self.T = world_from_sensor(self.mount)
         self.static = cast_static(sensor, self.scene, mount=self.mount)
-        self.tracks = make_tracks(setup, self.body.num_betas, setup.frames / sensor.rate_hz)
+        self.tracks = make_tracks(setup, self.body.num_betas, setup.frames / sensor.rate_hz, 360.0 / sensor.columns)
         self._silhouettes: dict[tuple[int, int], Silhouette] = {}
 
     def with_returns(self, sensor: Sensor) -> CountSweep:
@@ -142,11 +159,11 @@ class CountSweep:
         return other
 
     def person(self, track: Track, distance_m: float):
-        """The ``Person`` of ``track`` standing ``distance_m`` straight ahead of the sensor."""
+        """The ``Person`` of ``track`` standing ``distance_m`` from the sensor at the track's azimuth."""
         from simlidar.motion import place_motion
         from simlidar.simulate.people import Person
 
-        placed = place_motion(track.motion, {"type": "standing", "distance": float(distance_m), "azimuth_deg": 0.0,
+        placed = place_motion(track.motion, {"type": "standing", "distance": float(distance_m), "azimuth_deg": track.azimuth_deg,
                                              "facing_deg": track.facing_deg},
                               sensor_xy=self.mount[:2], ground_z=self.scene.ground_z)
         return Person(self.body, placed, track.betas)
@@ -156,8 +173,8 @@ class CountSweep:
         """Simulate every sample at every distance; one ``SettingResult`` per distance.
 
         Track by track: the person is posed once per firing time (at the first distance) and
-        translated to the others, exact because placing a person straight ahead at another
-        distance is a pure translation along the sensor's x axis. ``capture_factory()`` (a
+        translated to the others, exact because placing a person at another distance on the same
+        azimuth (facing the sensor turned by the same angle) is a pure radial translation. ``capture_factory()`` (a
         ``CaptureEval`` per distance) also scores a model on the clouds.
         """
         from simlidar.simulate.sweep import BodyInstance, simulate_sweep
@@ -176,7 +193,7 @@ class CountSweep:
             ref = self.person(track, distances[0])
             cache = PoseCache(ref)
             for di, d in enumerate(distances):
-                offset = np.array([d - distances[0], 0.0, 0.0])
+                offset = (d - distances[0]) * track.direction
                 person = ref if di == 0 else self.person(track, d)
                 inst = BodyInstance(pose_fn=lambda t, o=offset: cache.vertices(t) + o, faces=self.body.faces_np,
                                     face_parts=ref.instance().face_parts, reflectivity=ref.reflectivity)
@@ -189,7 +206,7 @@ class CountSweep:
                     t = float(pts.person_time_s[0])
                     if (ti, f) not in self._silhouettes:
                         verts = cache.vertices(np.array([t]))[0]
-                        self._silhouettes[(ti, f)] = silhouette(verts, self.body.faces_np, np.array([1.0, 0.0]))
+                        self._silhouettes[(ti, f)] = silhouette(verts, self.body.faces_np, track.direction)
                     sil = self._silhouettes[(ti, f)]
                     h = sensor_z - sil.bottom_m
                     analytic[di, i] = expected_points(self.sensor, d, h, pitch, sil.height_m, sil.width_m)

@@ -1,0 +1,65 @@
+"""The analytic point count, the silhouette and the power-law fit against independent computations."""
+
+import numpy as np
+import pytest
+import trimesh
+
+from simlidar.sensor import list_presets, load_sensor
+from simlidar.sweep import beams_on_body, expected_points, fit_power_law, silhouette
+
+
+@pytest.mark.parametrize("name", list_presets())
+def test_beams_on_body_match_ray_heights(name):
+    """A beam is on the body iff its ray's height at the body's distance lies in [0, H]:
+    z = h + d tan(e - pitch) in the world (independent of the elevation-interval formula)."""
+    sensor = load_sensor(name)
+    h, pitch, H = 5.0, np.radians(12.0), 1.7
+    d = np.arange(8.0, 40.0, 0.37)
+    z = h + d[:, None] * np.tan(sensor.elevation_rad[None] - pitch)
+    brute = ((z >= 0.0) & (z <= H)).sum(axis=1)
+    assert np.array_equal(beams_on_body(sensor, d, h, pitch, H), brute)
+
+
+def test_expected_points_uniform_table_is_the_classic_formula():
+    """Evenly spaced fine beams, level sensor at mid-body height: (angle subtended / beam step) x
+    (width / (d x column step)), within one beam's quantisation."""
+    step = np.radians(0.05)
+    sensor = load_sensor("os1-128", elevation_rad=np.arange(-10.0, 10.0, 0.05) * np.pi / 180 + step / 2,
+                         azimuth_offset_rad=np.zeros(400), firing_offset_s=np.zeros(400), columns=4096)
+    H, w = 1.7, 0.4
+    for d in (10.0, 20.0, 30.0):
+        rows = (np.arctan2(H / 2, d) - np.arctan2(-H / 2, d)) / step
+        cols = w / (d * 2 * np.pi / sensor.columns)
+        got = expected_points(sensor, d, H / 2, 0.0, H, w)
+        assert abs(got - rows * cols) <= cols * 1.01 + 1e-9
+    k, _ = fit_power_law(np.array([10.0, 20.0, 30.0]), expected_points(sensor, np.array([10.0, 20.0, 30.0]), H / 2, 0.0, H, w))
+    assert abs(k - 2.0) < 0.02
+
+
+def test_expected_points_scale_with_columns_and_width():
+    s1, s2 = load_sensor("lidarhuman26m", columns=1024), load_sensor("lidarhuman26m", columns=2048)
+    args = (np.radians(12.0), 1.7)
+    a = expected_points(s1, 17.0, 5.0, *args, 0.3)
+    assert expected_points(s2, 17.0, 5.0, *args, 0.3) == pytest.approx(2 * a)
+    assert expected_points(s1, 17.0, 5.0, *args, 0.6) == pytest.approx(2 * a)
+    assert expected_points(s1, 500.0, 5.0, *args, 0.3) < 2  # far beyond: a beam or none
+
+
+def test_silhouette_of_a_box():
+    """A 0.5 x 0.3 x 1.8 m box: seen along x its area is 0.3 x 1.8; along the diagonal
+    (0.5 + 0.3) / sqrt(2) x 1.8."""
+    box = trimesh.creation.box(extents=(0.5, 0.3, 1.8))
+    v = np.asarray(box.vertices) + [10.0, 0.0, 0.9]
+    f = np.asarray(box.faces)
+    s = silhouette(v, f, np.array([1.0, 0.0]), pixel_m=0.005)
+    assert s.area_m2 == pytest.approx(0.3 * 1.8, rel=0.02)
+    assert s.height_m == pytest.approx(1.8) and s.width_m == pytest.approx(0.3, rel=0.02)
+    diag = silhouette(v, f, np.array([1.0, 1.0]), pixel_m=0.005)
+    assert diag.area_m2 == pytest.approx(0.8 / np.sqrt(2) * 1.8, rel=0.02)
+
+
+def test_fit_power_law_recovers_exponent():
+    d = np.array([12.0, 15.0, 20.0, 28.0])
+    k, a = fit_power_law(d, 3000.0 * d**-1.7)
+    assert k == pytest.approx(1.7) and a == pytest.approx(3000.0)
+    assert np.isnan(fit_power_law(d[:1], d[:1])[0])
