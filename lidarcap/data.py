@@ -73,7 +73,7 @@ def read_labels(path: str | Path) -> FrameLabels:
             if shp[1:] != tail or (n is not None and shp[0] != n):
                 raise fail(str(path), key, f"shape {want}, got {shp}")
             n = shp[0]
-        seq = np.asarray(f["seq_id"][:], dtype=np.int64) if "seq_id" in f else np.zeros(n, dtype=np.int64)
+        seq = _sequence_ids(f, n)
         if seq.shape != (n,):
             raise fail(str(path), "seq_id", f"shape ({n},), got {seq.shape}")
         full_joints = np.asarray(f["full_joints"][:], dtype=np.float64) if "full_joints" in f else None
@@ -89,6 +89,19 @@ def read_labels(path: str | Path) -> FrameLabels:
     if not np.isfinite(labels.pose).all():
         raise fail(str(path), "pose", "finite axis-angle values (found NaN or inf)")
     return labels
+
+
+def _sequence_ids(f: h5py.File, n: int) -> np.ndarray:
+    """Per-frame sequence ids: the ``seq_id`` dataset, else simlidar's ``sequence_starts``
+    attribute (first row of each sequence; the official key set stays untouched), else one sequence."""
+    if "seq_id" in f:
+        return np.asarray(f["seq_id"][:], dtype=np.int64)
+    starts = np.asarray(f.attrs.get("sequence_starts", [0]), dtype=np.int64)
+    ids = np.zeros(n, dtype=np.int64)
+    if n and len(starts) > 1:
+        ids[starts[1:][starts[1:] < n]] = 1
+        ids = np.cumsum(ids)
+    return ids
 
 
 def sequence_ranges(seq_ids: np.ndarray) -> list[tuple[int, int]]:

@@ -96,10 +96,17 @@ def compare(static, verts, faces, block_cols) -> int:
     assert other.sum() <= allowed and near_edge(euv[other]).all()  # shared edges only
     same = both & (ep == ap)
     assert np.abs(at[same] - et[same]).max() <= 1e-4
-    assert np.abs(auv[same] - euv[same]).max() <= 1e-3
-    # normals: unit cross(v1 - v0, v2 - v0) of the triangle as posed in the ray's block
+    # barycentric (u, v) as points on the triangle posed in the ray's block: within 1e-4 m
+    # (Embree's float32 uv of a 1 mm triangle is only good to ~1e-3); normals: unit cross(v1-v0, v2-v0)
     k = np.nonzero(same[bh.ray])[0]
     v = verts[bh.block[k][:, None], faces[bh.prim_id[k]]]
+
+    def point(uv):
+        return (1 - uv[:, :1] - uv[:, 1:]) * v[:, 0] + uv[:, :1] * v[:, 1] + uv[:, 1:] * v[:, 2]
+
+    assert np.abs(point(bh.uv[k]) - point(euv[bh.ray[k]])).max() <= 1e-4
+    hit_point = static.origins_w[bh.ray[k]] + bh.t[k, None] * static.dirs_w[bh.ray[k]]
+    assert np.abs(point(bh.uv[k]) - hit_point).max() <= 1e-9
     nrm = np.cross(v[:, 1] - v[:, 0], v[:, 2] - v[:, 0])
     assert np.allclose(bh.normal[k], nrm / np.linalg.norm(nrm, axis=1, keepdims=True), atol=1e-9)
     return n_hits

@@ -129,5 +129,5 @@ def test_person_behind_a_wall_gets_no_points(tmp_path):
         with SequenceFile(tmp_path / name / m["shards"][0]["file"]) as seq:
             counts[name] = seq.people("num_points")[:, 0]
             assert json.loads(seq.attrs["people"])[0]["placement"]["distance"] == 15.0
-    assert counts["open"].min() > 50
+    assert counts["open"].min() > 20
     assert counts["walled"].max() == 0

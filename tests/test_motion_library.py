@@ -95,7 +95,7 @@ def test_place_motion_line_faces_travel_and_keeps_height():
     _, j = _lbs(m)
     az = np.radians(30.0)
     d = np.linalg.norm(j[:, 0, :2] - [1.0, 2.0], axis=1)
-    assert abs(d[0] - 25.0) < 0.15 and abs(d[-1] - (25.0 - 1.3 * 199 / 30)) < 0.3
+    assert abs(d[0] - 25.0) < 0.15 and abs(d[-1] - (25.0 - 1.3 * (m.num_frames - 1) / 30)) < 0.3
     fwd = j[:, 1, :2] - j[:, 2, :2]  # hips: left minus right; facing = left rotated -90 deg
     facing = np.arctan2(-fwd[:, 0], fwd[:, 1])
     assert np.abs(np.angle(np.exp(1j * (facing - (az + np.pi))))).mean() < np.radians(10)

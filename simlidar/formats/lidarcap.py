@@ -81,13 +81,17 @@ def export_lidarcap(out_dir: str | Path, manifest: dict, body_model: str = "open
     body = load_body(body_model, dtype=torch.float64)
     # every (file, person) with its motion clip and body
     items = []
+    rates = set()
     for e in manifest["shards"]:
         with SequenceFile(out / e["file"]) as seq:
             people = json.loads(seq.attrs["people"])
+            times = seq.f["frames/time_s"][()]
+            rates.add(round(1.0 / float(np.median(np.diff(times))), 6) if len(times) > 1 else 10.0)
         for k, p in enumerate(people):
             items.append((e["file"], k, json.dumps(p["motion"], sort_keys=True), str(p["body"])))
     test_m = _pick(sorted({i[2] for i in items}), test_fraction)
     test_b = _pick(sorted({i[3] for i in items}), test_fraction)
+    fps = min(rates) if rates else 10.0  # one rate per file; mixed-rate datasets record the lowest
     rng = np.random.default_rng([seed, 0x11DA])
     split_log = []
     with atomic_path(out / "lidarcap_train.hdf5") as tmp_tr, atomic_path(out / "lidarcap_test.hdf5") as tmp_te:
@@ -107,6 +111,7 @@ def export_lidarcap(out_dir: str | Path, manifest: dict, body_model: str = "open
                 f.attrs["full_joints_convention"] = full_joints
                 f.attrs["frame"] = "LiDAR (sensor) frame: x forward, y left, z up, metres"
                 f.attrs["body_model"] = body_model
+                f.attrs["fps"] = fps
                 f.attrs["num_points_fix"] = "fewer: repeat whole + top up from start; more: sample without replacement"
             counts = {n: a.n for n, a in app.items()}
     summary = {"train_frames": counts["train"], "test_frames": counts["test"], "test_motions": sorted(test_m),

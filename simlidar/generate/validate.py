@@ -44,48 +44,51 @@ def validate_dataset(out_dir: str | Path) -> list[str]:
 
 
 def _check_sequence(path: Path) -> list[str]:
-    p: list[str] = []
     try:
-        f = h5py.File(path, "r")
-    except OSError as e:
-        return [f"{path}: not a readable HDF5 file ({e})"]
-    with f:
-        for key in [f"points/{k}" for k in POINT_FIELDS] + ["frames/offsets", "frames/time_s", "frames/world_from_sensor", "people/betas"] + [f"people/{k}" for k in PEOPLE_FIELDS]:
-            if key not in f:
-                p.append(f"{path}: missing dataset {key}")
-        if p:
-            return p
-        n_pts = len(f["points/x"])
-        for k in POINT_FIELDS:
-            if len(f[f"points/{k}"]) != n_pts:
-                p.append(f"{path}: points/{k} has {len(f[f'points/{k}'])} rows, expected {n_pts}")
-        off = f["frames/offsets"][()]
-        n_frames = len(f["frames/time_s"])
-        if len(off) != n_frames + 1 or off[0] != 0 or off[-1] != n_pts or np.any(np.diff(off) < 0):
-            p.append(f"{path}: frames/offsets is not a CSR index of {n_frames} frames over {n_pts} points")
-        k_people = f["people/betas"].shape[0]
-        for k, (shape, _) in PEOPLE_FIELDS.items():
-            if f[f"people/{k}"].shape != (n_frames, k_people, *shape):
-                p.append(f"{path}: people/{k} has shape {f[f'people/{k}'].shape}, expected {(n_frames, k_people, *shape)}")
-            elif np.issubdtype(f[f"people/{k}"].dtype, np.floating) and not np.all(np.isfinite(f[f"people/{k}"][()])):
-                p.append(f"{path}: people/{k} holds NaN or inf")
-        for k in ("x", "y", "z", "range", "intensity", "time"):
-            if not np.all(np.isfinite(f[f"points/{k}"][()])):
-                p.append(f"{path}: points/{k} holds NaN or inf")
-        checks = {
-            "label": (0, max(CLASS_NAMES)), "instance": (0, k_people), "body_part": (-1, 23),
-            "ring": (0, int(f["points/ring"][()].max(initial=0))),
-        }
-        for k, (lo, hi) in checks.items():
-            a = f[f"points/{k}"][()]
-            if len(a) and (a.min() < lo or a.max() > hi):
-                p.append(f"{path}: points/{k} outside [{lo}, {hi}]")
-        inst, part, lab = f["points/instance"][()], f["points/body_part"][()], f["points/label"][()]
-        if np.any((inst > 0) != (part >= 0)) or np.any((inst > 0) != (lab == 1)):
-            p.append(f"{path}: person points and body-part/semantic labels disagree")
-        counted = np.stack([np.bincount(inst[a:b], minlength=k_people + 1)[1:] for a, b in zip(off[:-1], off[1:])]) if n_frames else None
-        if counted is not None and f.attrs.get("config") and not np.array_equal(counted, f["people/num_points"][()]):
-            p.append(f"{path}: people/num_points disagrees with the per-point instance labels")
+        with h5py.File(path, "r") as f:
+            return _check_open_sequence(path, f)
+    except (OSError, KeyError, ValueError) as e:
+        return [f"{path}: unreadable ({e})"]
+
+
+def _check_open_sequence(path: Path, f: h5py.File) -> list[str]:
+    p: list[str] = []
+    for key in [f"points/{k}" for k in POINT_FIELDS] + ["frames/offsets", "frames/time_s", "frames/world_from_sensor", "people/betas"] + [f"people/{k}" for k in PEOPLE_FIELDS]:
+        if key not in f:
+            p.append(f"{path}: missing dataset {key}")
+    if p:
+        return p
+    n_pts = len(f["points/x"])
+    for k in POINT_FIELDS:
+        if len(f[f"points/{k}"]) != n_pts:
+            p.append(f"{path}: points/{k} has {len(f[f'points/{k}'])} rows, expected {n_pts}")
+    off = f["frames/offsets"][()]
+    n_frames = len(f["frames/time_s"])
+    if len(off) != n_frames + 1 or off[0] != 0 or off[-1] != n_pts or np.any(np.diff(off) < 0):
+        p.append(f"{path}: frames/offsets is not a CSR index of {n_frames} frames over {n_pts} points")
+    k_people = f["people/betas"].shape[0]
+    for k, (shape, _) in PEOPLE_FIELDS.items():
+        if f[f"people/{k}"].shape != (n_frames, k_people, *shape):
+            p.append(f"{path}: people/{k} has shape {f[f'people/{k}'].shape}, expected {(n_frames, k_people, *shape)}")
+        elif np.issubdtype(f[f"people/{k}"].dtype, np.floating) and not np.all(np.isfinite(f[f"people/{k}"][()])):
+            p.append(f"{path}: people/{k} holds NaN or inf")
+    for k in ("x", "y", "z", "range", "intensity", "time"):
+        if not np.all(np.isfinite(f[f"points/{k}"][()])):
+            p.append(f"{path}: points/{k} holds NaN or inf")
+    checks = {
+        "label": (0, max(CLASS_NAMES)), "instance": (0, k_people), "body_part": (-1, 23),
+        "ring": (0, int(f["points/ring"][()].max(initial=0))),
+    }
+    for k, (lo, hi) in checks.items():
+        a = f[f"points/{k}"][()]
+        if len(a) and (a.min() < lo or a.max() > hi):
+            p.append(f"{path}: points/{k} outside [{lo}, {hi}]")
+    inst, part, lab = f["points/instance"][()], f["points/body_part"][()], f["points/label"][()]
+    if np.any((inst > 0) != (part >= 0)) or np.any((inst > 0) != (lab == 1)):
+        p.append(f"{path}: person points and body-part/semantic labels disagree")
+    counted = np.stack([np.bincount(inst[a:b], minlength=k_people + 1)[1:] for a, b in zip(off[:-1], off[1:])]) if n_frames else None
+    if counted is not None and f.attrs.get("config") and not np.array_equal(counted, f["people/num_points"][()]):
+        p.append(f"{path}: people/num_points disagrees with the per-point instance labels")
     return p
 
 

@@ -44,7 +44,7 @@ def save_bvh(motion, path: str | os.PathLike, body: str = "open") -> Path:
         for c in children[j]:
             emit(c, depth + 1)
         if not children[j]:
-            lines += [f"{pad}  End Site", f"{pad}  {{", f"{pad}    OFFSET {fmt(_END_SITES.get(j, (0, 5.0, 0)))}", f"{pad}  }}"]
+            lines.extend([f"{pad}  End Site", f"{pad}  {{", f"{pad}    OFFSET {fmt(_END_SITES.get(j, (0, 5.0, 0)))}", f"{pad}  }}"])
         lines.append(f"{pad}}}")
 
     emit(0, 0)

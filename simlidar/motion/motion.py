@@ -130,14 +130,18 @@ class Motion:
     def mirror(self, rest_pelvis: np.ndarray | None = None) -> Motion:
         """Left/right mirror image: joints swapped, body frame flipped in x, world flipped in y.
 
-        ``rest_pelvis`` (3,) is the pelvis rest joint J0 (model frame) for these betas; the
-        translation is mirrored about it (DESIGN.md §3: the body rotates about J0).
+        ``rest_pelvis`` (3,) is the pelvis rest joint J0 (model frame; default: the open body's
+        for these betas); the translation is mirrored about it (DESIGN.md §3: rotation about J0).
         """
         n = self.num_frames
         r = rot.aa_to_mat(self.poses.reshape(n, 24, 3))[:, _MIRROR_PERM]
         r[:, 1:] = _FLIP_BODY @ r[:, 1:] @ _FLIP_BODY
         r[:, 0] = _FLIP_WORLD @ r[:, 0] @ _FLIP_BODY
-        j0 = np.zeros(3) if rest_pelvis is None else np.asarray(rest_pelvis, dtype=np.float64)
+        if rest_pelvis is None:
+            from simlidar.motion.kinematics import rest_joints
+
+            rest_pelvis = rest_joints(self.betas)[0]
+        j0 = np.asarray(rest_pelvis, dtype=np.float64)
         trans = (self.trans + j0) @ _FLIP_WORLD.T - j0
         return replace(self, poses=rot.mat_to_aa(r).reshape(n, 72), trans=trans, name=f"{self.name}_mirrored")
 

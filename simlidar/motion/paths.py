@@ -101,7 +101,7 @@ def _smooth(x: np.ndarray, window: int) -> np.ndarray:
     if window <= 1:
         return x
     kernel = np.ones(window) / window
-    pad = np.pad(x, ((window // 2, window - 1 - window // 2), (0, 0)), mode="edge")
+    pad = np.pad(x, ((window // 2, window - 1 - window // 2), (0, 0)), mode="reflect", reflect_type="odd")
     return np.stack([np.convolve(pad[:, k], kernel, mode="valid") for k in range(x.shape[1])], -1)
 
 

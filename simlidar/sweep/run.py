@@ -56,8 +56,12 @@ def run_settings(settings: list[SensorSetting], distances_m: list[float], setup:
     from simlidar.body import load_body
     from simlidar.scene import load_scene
 
+    from simlidar.motion import list_actions
+
     sensors = [s.sensor() for s in settings]
     check_distances(distances_m, sensors)
+    if setup.motion not in list_actions():
+        raise fail("sweep", "--motion", f"one of {', '.join(list_actions())}, got {setup.motion!r}")
     scene = load_scene(setup.scene)
     body = load_body(setup.body)
     capture_factory = None
