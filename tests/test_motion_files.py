@@ -172,7 +172,7 @@ def _write_bvh(path, joints, order, scale, a_pose, frames=12, seed=0):
         for c in children[n]:
             emit(c, d + 1)
         if not children[n]:
-            lines += [pad + "\tEnd Site", pad + "\t{", pad + "\t\tOFFSET 0 0.05 0", pad + "\t}"]
+            lines.extend([pad + "\tEnd Site", pad + "\t{", pad + "\t\tOFFSET 0 0.05 0", pad + "\t}"])
         lines.append(pad + "}")
 
     emit(names[0], 0)

@@ -54,6 +54,8 @@ class BodyModel(torch.nn.Module):
         return self.v_template.dtype
 
     def _tensor(self, x, name: str) -> torch.Tensor:
+        if isinstance(x, np.ndarray) and not x.flags.writeable:
+            x = np.array(x)  # torch cannot wrap read-only numpy memory (e.g. np.broadcast_to)
         t = torch.as_tensor(x, device=self.v_template.device)
         if not t.is_floating_point():
             t = t.to(self.dtype)

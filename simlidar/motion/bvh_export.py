@@ -55,7 +55,7 @@ def save_bvh(motion, path: str | os.PathLike, body: str = "open") -> Path:
     angles = np.degrees(rot.to_euler(_ORDER, local[:, order]))  # (T, 24, 3)
     root_pos = (motion.trans + rest[0]) @ _TO_Y_UP.T * _CM
     values = np.concatenate([root_pos, angles.reshape(n, -1)], axis=1)
-    lines += ["MOTION", f"Frames: {n}", f"Frame Time: {1.0 / motion.fps:.8f}"]
+    lines += ["MOTION", f"Frames: {n}", f"Frame Time: {1.0 / motion.fps:.12g}"]
     lines += [" ".join(f"{x:.6f}" for x in row) for row in values]
     write_text_atomic(path, "\n".join(lines) + "\n")
     return path

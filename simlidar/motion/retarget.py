@@ -90,7 +90,7 @@ def _up_rotation(rest: np.ndarray, up_vec: np.ndarray) -> np.ndarray:
     r3 = np.zeros(3)
     r3[k] = np.sign(up_vec[k])
     r1 = np.zeros(3)
-    r1[(k + 1) % 3] = 1.0
+    r1[0 if k != 0 else 1] = 1.0  # y-up files: x stays x, -z becomes y (a +90 deg turn about x)
     r2 = np.cross(r3, r1)
     return np.stack([r1, r2, r3])
 
@@ -179,4 +179,7 @@ def retarget_bvh(bvh: BvhData, mapping=None, units: str | None = None, betas=Non
     pelvis_w = pos[:, src["pelvis"]] @ a.T * scale * (leg_smpl / leg_src)
     trans = pelvis_w - rest_smpl[0]
     poses = rot.mat_to_aa(local).reshape(-1, 72)
-    return Motion(poses, trans, 1.0 / bvh.frame_time, betas=betas, name=Path(bvh.path).stem, source=bvh.path)
+    fps = 1.0 / bvh.frame_time
+    if abs(fps - round(fps)) < 1e-4 * fps:  # "0.0333333" means 30 Hz
+        fps = float(round(fps))
+    return Motion(poses, trans, fps, betas=betas, name=Path(bvh.path).stem, source=bvh.path)

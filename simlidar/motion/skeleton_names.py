@@ -92,12 +92,14 @@ SPINE = ("spine1", "spine2", "spine3")
 
 
 def detect_family(names: list[str]) -> str | None:
-    """The family whose signature names all appear, or None."""
+    """The family whose signature names all appear, else the one matching most joints (>= 6), or None."""
     norm = {normalise(n) for n in names}
     for fam, sig in _SIGNATURES.items():
         if all(s in norm for s in sig):
             return fam
-    return None
+    score = {fam: len(map_by_family(names, fam)) for fam in FAMILIES}
+    best = max(score, key=score.get)
+    return best if score[best] >= 6 else None
 
 
 def map_by_family(names: list[str], family: str) -> dict[str, int]:
