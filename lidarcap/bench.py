@@ -27,10 +27,11 @@ def _sync(device: torch.device) -> None:
         torch.cuda.synchronize()
 
 
-def run_bench(body: str = "open", device: str = "cpu", batch_size: int = 8, steps: int = 3, variant: str = "full") -> dict[str, float]:
+def run_bench(body: str = "open", device: str = "cpu", batch_size: int = 8, steps: int = 3, variant: str = "full",
+              width: float = 1.0) -> dict[str, float]:
     """Time ``steps`` training steps and ``steps`` inference batches after one warm-up each."""
     dev = torch.device(device)
-    config = ModelConfig(variant=variant, body=body)
+    config = ModelConfig(variant=variant, body=body, width=width)
     model = LiDARCap(config).to(dev)
     loss_fn = LiDARCapLoss(load_body(body, device=dev), config)
     opt, _ = make_optimiser(model, TrainOptions())

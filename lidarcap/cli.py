@@ -11,7 +11,8 @@ def _train(args: argparse.Namespace) -> int:
     from lidarcap.model import ModelConfig
     from lidarcap.train import TrainOptions, train
 
-    config = ModelConfig(variant=args.variant, smpl_joint_loss=not args.no_smpl_joint_loss, predict_trans=args.predict_trans, body=args.body)
+    config = ModelConfig(variant=args.variant, smpl_joint_loss=not args.no_smpl_joint_loss, predict_trans=args.predict_trans,
+                         body=args.body, width=args.width)  # fmt: skip
     opts = TrainOptions(
         epochs=args.epochs, batch_size=args.batch_size, lr=args.lr, device=args.device, workers=args.workers,
         augment=args.augment, resume=args.resume, init=args.init, seed=args.seed,
@@ -66,8 +67,9 @@ def _bench(args: argparse.Namespace) -> int:
 
     if args.threads:
         torch.set_num_threads(args.threads)
-    r = run_bench(args.body, args.device, args.batch_size, args.steps, args.variant)
-    print(f"device {args.device}, threads {torch.get_num_threads()}, batch {args.batch_size} x 16 frames x 512 points, variant {args.variant}")
+    r = run_bench(args.body, args.device, args.batch_size, args.steps, args.variant, args.width)
+    print(f"device {args.device}, threads {torch.get_num_threads()}, batch {args.batch_size} x 16 frames x 512 points, "
+          f"variant {args.variant}, width {args.width}")  # fmt: skip
     print(f"training:  {r['train_samples_per_s']:8.2f} samples/s ({r['train_frames_per_s']:.1f} frames/s)")
     print(f"inference: {r['infer_frames_per_s']:8.1f} frames/s")
     return 0
@@ -105,6 +107,7 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--predict-trans", action="store_true", help="add a head for the pelvis position (not in the paper)")
     t.add_argument("--augment", action="store_true", help="official augmentation: scale, point dropout, jitter")
     t.add_argument("--body", default="open", help="SMPL layer: 'open' or an SMPL .pkl/.npz path")
+    t.add_argument("--width", type=float, default=1.0, help="channel multiplier (1.0 = the official sizes; 0.25 for quick CPU runs)")
     t.add_argument("--seed", type=int, default=0)
     t.set_defaults(func=_train)
 
@@ -133,6 +136,7 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--steps", type=int, default=3)
     b.add_argument("--threads", type=int, default=0, help="torch CPU threads (0: torch's default)")
     b.add_argument("--variant", choices=["full", "pgru"], default="full")
+    b.add_argument("--width", type=float, default=1.0, help="channel multiplier (1.0 = the official sizes)")
     b.add_argument("--body", default="open")
     b.set_defaults(func=_bench)
 

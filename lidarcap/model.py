@@ -15,7 +15,7 @@ import torch.nn as nn
 import torch.nn.functional as F
 
 from simlidar.body.rotations import axis_angle_to_matrix, rotation_6d_to_matrix
-from lidarcap.pointnet2 import PointNet2Encoder
+from lidarcap.pointnet2 import PointNet2Encoder, scaled
 from lidarcap.stgcn import STGCN
 
 VARIANTS = ("full", "pgru")
@@ -29,19 +29,23 @@ class ModelConfig:
     smpl_joint_loss: include MSE(SMPL joints) (the paper's L_J_SMPL; off = its ablation).
     predict_trans: add a head regressing the pelvis position relative to the points' centroid.
     body: the SMPL layer, "open" or a path to an SMPL .pkl/.npz (see ``simlidar.body.load_body``).
+    width: channel multiplier of PointNet++, the 1024-d frame feature, the GRU and ST-GCN (1.0 =
+        the official sizes; e.g. 0.25 for quick CPU runs). Not in the paper.
     """
 
     variant: str = "full"
     smpl_joint_loss: bool = True
     predict_trans: bool = False
     body: str = "open"
+    width: float = 1.0
 
     def to_dict(self) -> dict:
         return asdict(self)
 
 
 class TemporalJoints(nn.Module):
-    """Per-frame 1024-d features -> Linear 1024 + Dropout 0.5 + ReLU -> 2-layer bi-GRU -> (B, T, 2048)."""
+    """Per-frame features (official 1024-d) -> Linear n_hidden + Dropout 0.5 + ReLU -> 2-layer bi-GRU
+    -> (B, T, 2 n_hidden) (official 2048)."""
 
     def __init__(self, n_in: int = 1024, n_hidden: int = 1024):
         super().__init__()
@@ -59,21 +63,26 @@ class LiDARCap(nn.Module):
         self.config = config or ModelConfig()
         if self.config.variant not in VARIANTS:
             raise ValueError(f"variant must be one of {VARIANTS}, got {self.config.variant!r}")
-        self.encoder = PointNet2Encoder()
-        self.temporal = TemporalJoints()
-        self.joints_head = nn.Linear(2048, 24 * 3)
-        self.ik = STGCN(3 + 1024) if self.config.variant == "full" else None
-        self.trans_head = nn.Linear(2048, 3) if self.config.predict_trans else None
+        w = float(self.config.width)
+        if not w > 0:
+            raise ValueError(f"width must be positive, got {w!r}")
+        self.encoder = PointNet2Encoder(w)
+        feat, hidden = self.encoder.out_features, scaled(1024, w)
+        self.temporal = TemporalJoints(feat, hidden)
+        self.joints_head = nn.Linear(2 * hidden, 24 * 3)
+        gcn = (scaled(256, w), scaled(128, w), scaled(64, w))
+        self.ik = STGCN(3 + feat, channels=gcn) if self.config.variant == "full" else None
+        self.trans_head = nn.Linear(2 * hidden, 3) if self.config.predict_trans else None
 
     def forward(self, points: torch.Tensor) -> dict[str, torch.Tensor]:
         """points (B, T, N, 3) centred metres -> {"joints", ["rotmats"], ["pelvis_offset"]}."""
         b, t, n, _ = points.shape
-        feat = self.encoder(points.reshape(b * t, n, 3)).reshape(b, t, -1)  # (B, T, 1024)
-        hidden = self.temporal(feat)  # (B, T, 2048)
+        feat = self.encoder(points.reshape(b * t, n, 3)).reshape(b, t, -1)  # (B, T, 1024 at width 1)
+        hidden = self.temporal(feat)  # (B, T, 2048 at width 1)
         joints = self.joints_head(hidden).reshape(b, t, 24, 3)
         out = {"joints": joints}
         if self.ik is not None:
-            nodes = torch.cat([joints, feat.unsqueeze(2).expand(-1, -1, 24, -1)], dim=-1)  # (B, T, 24, 1027)
+            nodes = torch.cat([joints, feat.unsqueeze(2).expand(-1, -1, 24, -1)], dim=-1)  # (B, T, 24, 3 + 1024)
             out["rotmats"] = rotation_6d_to_matrix(self.ik(nodes))  # (B, T, 24, 3, 3)
         if self.trans_head is not None:
             out["pelvis_offset"] = self.trans_head(hidden)  # (B, T, 3): pelvis minus points' centroid, m

@@ -92,16 +92,25 @@ class SetAbstraction(nn.Module):
         return centres, h.max(dim=-1).values.transpose(1, 2)
 
 
-class PointNet2Encoder(nn.Module):
-    """LiDARCap's PointNet++ SSG: (B, N, 3) points (m, centred) -> (B, 1024) global descriptor."""
+def scaled(channels: int, width: float) -> int:
+    """``channels`` scaled by ``width`` (1.0 = the official size), at least 4."""
+    return max(4, int(round(channels * width)))
 
-    def __init__(self) -> None:
+
+class PointNet2Encoder(nn.Module):
+    """LiDARCap's PointNet++ SSG: (B, N, 3) points (m, centred) -> (B, scaled(1024, width)) global
+    descriptor. ``width`` scales every MLP's channels (1.0 = the official [64,64,128], [128,128,256],
+    [256,512,1024]); sampling and grouping are unchanged."""
+
+    def __init__(self, width: float = 1.0) -> None:
         super().__init__()
+        mlps = [[scaled(c, width) for c in mlp] for mlp in ([64, 64, 128], [128, 128, 256], [256, 512, 1024])]
+        self.out_features = mlps[-1][-1]
         self.levels = nn.ModuleList(
             [
-                SetAbstraction(256, 0.2, 32, 0, [64, 64, 128]),
-                SetAbstraction(128, 0.4, 32, 128, [128, 128, 256]),
-                SetAbstraction(None, None, None, 256, [256, 512, 1024]),
+                SetAbstraction(256, 0.2, 32, 0, mlps[0]),
+                SetAbstraction(128, 0.4, 32, mlps[0][-1], mlps[1]),
+                SetAbstraction(None, None, None, mlps[1][-1], mlps[2]),
             ]
         )
 

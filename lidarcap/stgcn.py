@@ -80,23 +80,25 @@ class STGCNBlock(nn.Module):
 
 
 class STGCN(nn.Module):
-    """(B, T, 24, C_in) joint features -> (B, T, 24, 6) 6D rotations."""
+    """(B, T, 24, C_in) joint features -> (B, T, 24, 6) 6D rotations. ``channels``: the three
+    blocks' widths (official 256, 128, 64)."""
 
-    def __init__(self, in_channels: int = 3 + 1024, t_kernel: int = 5):
+    def __init__(self, in_channels: int = 3 + 1024, t_kernel: int = 5, channels: tuple[int, int, int] = (256, 128, 64)):
         super().__init__()
         a = torch.from_numpy(spatial_partition_adjacency())
         self.register_buffer("A", a)
         k, v = a.shape[0], a.shape[1]
+        c1, c2, c3 = channels
         self.data_bn = nn.BatchNorm1d(in_channels * v)
         self.blocks = nn.ModuleList(
             [
-                STGCNBlock(in_channels, 256, k, t_kernel, residual=False),
-                STGCNBlock(256, 128, k, t_kernel, dropout=0.5),
-                STGCNBlock(128, 64, k, t_kernel, dropout=0.5),
+                STGCNBlock(in_channels, c1, k, t_kernel, residual=False),
+                STGCNBlock(c1, c2, k, t_kernel, dropout=0.5),
+                STGCNBlock(c2, c3, k, t_kernel, dropout=0.5),
             ]
         )
         self.edge_importance = nn.ParameterList([nn.Parameter(torch.ones_like(a)) for _ in self.blocks])
-        self.head = nn.Conv2d(64, 6, kernel_size=1)
+        self.head = nn.Conv2d(c3, 6, kernel_size=1)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         b, t, v, c = x.shape

@@ -3,13 +3,18 @@
 config), batch 8, checkpoints every epoch (atomic), resume, CSV (+ TensorBoard when installed).
 
 Run folder: ``last.pt`` (every epoch), ``best.pt`` (lowest validation MPJPE, or training loss
-without a test file), ``log.csv`` (one row per epoch), ``tb/`` (TensorBoard events, if available).
+without a (non-empty) test file), ``log.csv`` (one row per epoch), ``tb/`` (TensorBoard events, if available),
+``data_manifest.json`` (what data the run saw: the dataset's ``manifest.json`` path, name and
+config hash, a copy of that manifest, and the size and sha256 of each LiDARCap file; the same
+record without the copy is stored in every checkpoint under ``"data"``).
 """
 
 from __future__ import annotations
 
 import csv
+import hashlib
 import io
+import json
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -23,7 +28,7 @@ from simlidar.atomic import write_text_atomic
 from simlidar.body import load_body
 from simlidar.errors import fail
 from lidarcap.checkpoint import load_checkpoint, save_checkpoint
-from lidarcap.data import LiDARCapWindows, find_split
+from lidarcap.data import LiDARCapWindows, find_split, read_labels
 from lidarcap.evaluate import evaluate_file
 from lidarcap.inference import mean_rotations
 from lidarcap.model import LiDARCap, LiDARCapLoss, ModelConfig
@@ -67,6 +72,49 @@ def write_log(path: Path, rows: list[dict]) -> None:
     write_text_atomic(path, buf.getvalue())
 
 
+def sha256_file(path: Path, chunk: int = 1 << 22) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        while block := f.read(chunk):
+            h.update(block)
+    return h.hexdigest()
+
+
+def data_record(data_dir: str | Path) -> dict:
+    """What a run trains and validates on: the LiDARCap files (bytes, sha256, frames) and, when the
+    folder was written by ``simlidar generate``, its manifest's path, dataset name and config hash
+    (``manifest`` holds a copy of the manifest itself, or None for other data)."""
+    import h5py
+
+    data = Path(data_dir).resolve()
+    files = {}
+    for split in ("train", "test"):
+        path = data / f"lidarcap_{split}.hdf5"
+        if path.is_file():
+            with h5py.File(path, "r") as f:
+                frames = int(f["pose"].shape[0])
+            files[path.name] = {"bytes": path.stat().st_size, "sha256": sha256_file(path), "frames": frames}
+    man_path = data / "manifest.json"
+    manifest = json.loads(man_path.read_text()) if man_path.is_file() else None
+    return {
+        "data": str(data), "files": files, "manifest_path": str(man_path) if manifest else None,
+        "dataset": (manifest or {}).get("config", {}).get("name"), "config_hash": (manifest or {}).get("config_hash"),
+        "num_shards": len((manifest or {}).get("shards", [])) if manifest else None, "manifest": manifest,
+    }  # fmt: skip
+
+
+def record_data(out: Path, data_dir: str | Path, previous: dict | None) -> dict:
+    """Write ``out``/data_manifest.json and return the record (without the manifest copy) for the
+    checkpoints; on resume (``previous`` = the checkpoint's record) the data must be unchanged."""
+    rec = data_record(data_dir)
+    small = {k: v for k, v in rec.items() if k != "manifest"}
+    if previous is not None and previous.get("files") != small["files"]:
+        raise fail(str(data_dir), "lidarcap_*.hdf5", f"the data this run was trained on (sha256 in {out / 'data_manifest.json'}); "
+                   "to continue on other data start a new run with --init")  # fmt: skip
+    write_text_atomic(out / "data_manifest.json", json.dumps(rec, indent=1, sort_keys=True) + "\n")
+    return small
+
+
 def train_epoch(model, loss_fn, loader, opt, device, bar_desc: str) -> tuple[dict[str, float], float]:
     """One pass over ``loader``; returns (mean loss parts, samples/s) where a sample is one window."""
     model.train()
@@ -106,6 +154,7 @@ def train(data_dir: str | Path, out_dir: str | Path, config: ModelConfig, opts: 
     body = load_body(config.body, device="cpu")
     train_set = LiDARCapWindows(find_split(data_dir, "train"), body, augment=opts.augment)
     test_path = Path(data_dir) / "lidarcap_test.hdf5"
+    validate = test_path.is_file() and len(read_labels(test_path)) > 0
     model = LiDARCap(config).to(device)
     opt, sched = make_optimiser(model, opts)
     mean_rot = mean_rotations(train_set.labels.pose)
@@ -129,11 +178,12 @@ def train(data_dir: str | Path, out_dir: str | Path, config: ModelConfig, opts: 
     )  # fmt: skip
     writer = tensorboard_writer(out / "tb")
     out.mkdir(parents=True, exist_ok=True)
+    data_info = record_data(out, data_dir, state.get("data") if state is not None else None)
     for epoch in range(start_epoch, opts.epochs):
         parts, rate = train_epoch(model, loss_fn, loader, opt, device, f"epoch {epoch + 1}/{opts.epochs}")
         sched.step(parts.get("loss_rotmats", parts["loss"]))
         row = {"epoch": epoch + 1, "lr": opt.param_groups[0]["lr"], **parts, "train_samples_per_s": rate}
-        if test_path.is_file():
+        if validate:
             val = evaluate_file(model, body_dev, test_path, batch_size=opts.batch_size, device=str(device))["model"]
             row.update({f"val_{k}": v for k, v in val.items()})
             score = val["mpjpe_mm"]
@@ -148,7 +198,7 @@ def train(data_dir: str | Path, out_dir: str | Path, config: ModelConfig, opts: 
         ckpt = {
             "config": config.to_dict(), "model": model.state_dict(), "optimizer": opt.state_dict(),
             "scheduler": sched.state_dict(), "epoch": epoch, "best_score": min(best_score, score), "log": rows,
-            "mean_rotmats": mean_rot, "train_data": str(Path(data_dir).resolve()),
+            "mean_rotmats": mean_rot, "train_data": str(Path(data_dir).resolve()), "data": data_info,
         }  # fmt: skip
         if score < best_score:
             best_score = score

@@ -29,7 +29,7 @@ def _segments(mask):
     return list(zip(np.flatnonzero(d == 1), np.flatnonzero(d == -1)))
 
 
-@pytest.mark.parametrize("fps", [10.0, 100.0])
+@pytest.mark.parametrize("fps", [10.0, pytest.param(100.0, marks=pytest.mark.slow)])
 def test_every_action_keeps_feet_on_the_ground(fps):
     feet = _foot_mask()
     assert len(list_actions()) >= 20

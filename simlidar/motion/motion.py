@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import os
 from dataclasses import dataclass, replace
+from functools import cached_property
 from pathlib import Path
 
 import numpy as np
@@ -81,12 +82,21 @@ class Motion:
         d[2] = 0.0
         return d
 
-    def at_times(self, times_s, loop: bool | None = None) -> tuple[np.ndarray, np.ndarray]:
+    @cached_property
+    def _segments(self) -> tuple[np.ndarray, np.ndarray]:
+        """Cached local rotations (T, 24, 3, 3) and the axis-angle from frame i to i+1 (wrapping)."""
+        r = rot.aa_to_mat(self.poses.reshape(-1, 24, 3))
+        return r, rot.mat_to_aa(np.swapaxes(r, -1, -2) @ np.roll(r, -1, axis=0))
+
+    def at_times(self, times_s, loop: bool | None = None, rotmats: bool = False) -> tuple[np.ndarray, np.ndarray]:
         """Poses (N, 72) and trans (N, 3) at arbitrary times (s), vectorised.
 
         Rotations are slerped per joint between the two neighbouring frames, translation is
         linear. ``loop`` (default ``self.loop``) wraps time modulo the period T / fps and adds
         ``loop_offset()`` per completed cycle; otherwise times are clamped to [0, (T-1)/fps].
+        ``rotmats=True`` returns local rotation matrices (N, 24, 3, 3) instead of axis-angle
+        (what the body model accepts directly; saves a conversion). Treat a Motion's arrays as
+        read-only: the per-frame rotations are cached.
         """
         t = np.asarray(times_s, dtype=np.float64).reshape(-1)
         if not np.isfinite(t).all():
@@ -107,10 +117,12 @@ class Motion:
             i1 = np.minimum(i0 + 1, n - 1)
             offset = wrap = 0.0
         alpha = f - i0
-        r = rot.aa_to_mat(self.poses.reshape(n, 24, 3))
-        poses = rot.mat_to_aa(rot.interpolate(r[i0], r[i1], np.repeat(alpha[:, None], 24, axis=1)))
+        r, seg = self._segments
+        mats = r[i0] @ rot.aa_to_mat(seg[i0] * alpha[:, None, None])
         trans = (1 - alpha)[:, None] * self.trans[i0] + alpha[:, None] * (self.trans[i1] + wrap) + offset
-        return poses.reshape(-1, 72), trans
+        if rotmats:
+            return mats, trans
+        return rot.mat_to_aa(mats).reshape(-1, 72), trans
 
     def resample(self, fps: float) -> Motion:
         """The same motion at ``fps`` Hz over the same time span (slerp rotations, linear trans)."""
