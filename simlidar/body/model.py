@@ -6,7 +6,7 @@ import numpy as np
 import torch
 
 from simlidar.body.arrays import BodyArrays
-from simlidar.body.lbs import lbs, shape_joints
+from simlidar.body.lbs import forward_kinematics, lbs, shape_joints
 from simlidar.body.output import BodyOutput
 from simlidar.body.rotations import axis_angle_to_matrix
 from simlidar.body.skeleton import NUM_JOINTS
@@ -92,6 +92,20 @@ class BodyModel(torch.nn.Module):
         """Joints (B, 24, 3) at zero pose for betas (B, K) (zeros if None), model frame, metres."""
         b = self._betas(betas, batch if betas is None else np.shape(betas)[0])
         return shape_joints(b, self.j_template, self.j_shapedirs)
+
+    def posed_joints(self, pose, betas=None, trans=None) -> torch.Tensor:
+        """Posed joints (B, 24, 3) without skinning the mesh (forward kinematics only)."""
+        rot = self.rotations(pose)
+        batch = rot.shape[0]
+        b = self._betas(betas, batch)
+        rest = shape_joints(b, self.j_template, self.j_shapedirs)
+        joints = forward_kinematics(rot.double(), rest.double(), self.parents_list)[0].to(self.dtype)
+        if trans is not None:
+            t = self._tensor(trans, "trans")
+            if t.shape != (batch, 3):
+                raise fail("body", "trans", f"shape ({batch}, 3), got {tuple(t.shape)}")
+            joints = joints + t[:, None]
+        return joints
 
     def forward(self, pose, betas=None, trans=None) -> BodyOutput:
         rot = self.rotations(pose)

@@ -72,7 +72,10 @@ def iter_frames(spec: ShardSpec, built=None):
         for k, person in enumerate(people):
             t = np.array([pts.person_time_s[k]])
             pose, trans = person.state_at(t)
-            verts, joints = person.posed(t)
+            if store_vertices:
+                verts, joints = person.posed(t)
+            else:
+                joints = person.joints(t)
             ps, ts = smpl_to_frame(pose, trans, person.pelvis_rest, S)
             gt["pose"].append(pose[0]); gt["trans"].append(trans[0])
             gt["pose_sensor"].append(ps[0]); gt["trans_sensor"].append(ts[0])

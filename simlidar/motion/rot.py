@@ -62,11 +62,3 @@ def aim(rest_dir: np.ndarray, target_dir: np.ndarray) -> np.ndarray:
     axis = np.where(s > 1e-12, axis / np.maximum(s, 1e-300), perp / np.linalg.norm(perp))
     return aa_to_mat(axis * angle)
 
-
-def interpolate(ra: np.ndarray, rb: np.ndarray, alpha: np.ndarray) -> np.ndarray:
-    """Geodesic (slerp) interpolation between matrices ``ra`` and ``rb`` (..., 3, 3).
-
-    ``alpha`` (...) in [0, 1] broadcasts against the leading dimensions.
-    """
-    rel = mat_to_aa(np.swapaxes(ra, -1, -2) @ rb)
-    return ra @ aa_to_mat(rel * np.asarray(alpha)[..., None])

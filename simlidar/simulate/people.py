@@ -17,12 +17,6 @@ from simlidar.body.rotations import axis_angle_to_matrix, matrix_to_axis_angle
 from simlidar.simulate.sweep import BodyInstance
 
 
-def face_parts(body: BodyModel) -> np.ndarray:
-    """SMPL joint (0..23) of each triangle's dominant skin weight (sum over its three vertices)."""
-    w = body.weights.detach().cpu().numpy()
-    return np.argmax(w[body.faces_np].sum(axis=1), axis=1).astype(np.int8)
-
-
 @dataclass
 class Person:
     """One person: ``motion`` (a placed ``simlidar.motion.Motion``, z-up world) on ``body`` with
@@ -35,7 +29,7 @@ class Person:
 
     def __post_init__(self) -> None:
         self.betas = np.asarray(self.betas, dtype=np.float64)
-        self._face_parts = face_parts(self.body)
+        self._vertex_parts = self.body.vertex_parts.cpu().numpy().astype(np.int8)
         with torch.no_grad():
             self._j0 = self.body.rest_joints(self.betas[None])[0, 0].double().numpy()
 
@@ -56,9 +50,17 @@ class Person:
             out = self.body(pose, np.repeat(self.betas[None], n, axis=0), trans)
         return out.vertices.double().numpy(), out.joints.double().numpy()
 
+    def joints(self, times_s: np.ndarray) -> np.ndarray:
+        """World joints (N,24,3), float64 metres, at times (s): forward kinematics only."""
+        pose, trans = self.state_at(times_s)
+        with torch.no_grad():
+            j = self.body.posed_joints(pose, np.repeat(self.betas[None], len(pose), axis=0), trans)
+        return j.double().numpy()
+
     def instance(self) -> BodyInstance:
-        return BodyInstance(pose_fn=lambda t: self.posed(t)[0], faces=self.body.faces_np,
-                            face_parts=self._face_parts, reflectivity=self.reflectivity)
+        return BodyInstance(pose_fn=lambda t: self.posed(t)[0], root_fn=lambda t: self.state_at(t)[1],
+                            faces=self.body.faces_np, vertex_parts=self._vertex_parts,
+                            reflectivity=self.reflectivity)
 
 
 def smpl_to_frame(pose: np.ndarray, trans: np.ndarray, j0: np.ndarray, T: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

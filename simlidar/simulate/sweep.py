@@ -33,9 +33,10 @@ class SweepPoints:
     """The returns of one sweep, sensor frame. ``time`` is seconds since the sweep's start.
 
     ``label`` is the semantic class (``simlidar.scene.SEMANTIC_CLASSES``), ``instance`` 0 for the
-    background and 1..K for people, ``body_part`` the SMPL joint (0..23) of the hit triangle's
-    dominant skin weight (-1 off bodies), ``body_vertex`` the hit triangle's vertex nearest to the
-    hit point (-1 off bodies), ``geom_id`` the mesh id (scene meshes first, then people).
+    background and 1..K for people, ``body_vertex`` the hit triangle's vertex nearest to the hit
+    point (largest barycentric weight; -1 off bodies), ``body_part`` that vertex's dominant SMPL
+    skin weight (joint 0..23; -1 off bodies), ``geom_id`` the mesh id (scene meshes first, then
+    people).
     """
 
     fields: dict[str, np.ndarray]
@@ -54,18 +55,21 @@ class SweepPoints:
 
 @dataclass
 class BodyInstance:
-    """A person to cast: ``pose_fn(times_s) -> vertices (len(times),V,3)`` world metres at those
-    absolute times; ``faces`` (F,3); ``face_parts`` (F,) SMPL joint per triangle."""
+    """A person to cast. ``pose_fn(times_s) -> vertices (len(times),V,3)``, world metres, at
+    absolute times; ``root_fn(times_s) -> (len(times),3)`` the root translation (cheap: no
+    skinning, used to bound the motion within a sweep); ``faces`` (F,3); ``vertex_parts`` (V,)
+    dominant SMPL joint per vertex."""
 
     pose_fn: Callable[[np.ndarray], np.ndarray]
+    root_fn: Callable[[np.ndarray], np.ndarray]
     faces: np.ndarray
-    face_parts: np.ndarray
+    vertex_parts: np.ndarray
     reflectivity: float = 0.5
 
 
 @dataclass
 class StaticScan:
-    """Static-scene hits for every ray of a sweep (cached across frames)."""
+    """Static-scene hits for every ray of a sweep (cached across frames), world frame."""
 
     sensor: Sensor
     world_from_sensor: np.ndarray
@@ -76,7 +80,10 @@ class StaticScan:
     reflectivity: np.ndarray          # (num_geoms,)
     semantic: np.ndarray              # (num_geoms,) uint8
     num_static: int = 0
-    _caster: object = field(default=None, repr=False)
+    ray_cos: np.ndarray | None = None   # (N,) float32 |cos incidence| of each ray's static hit
+    ray_refl: np.ndarray | None = None  # (N,) float32 reflectivity of each ray's static hit (0 on a miss)
+    ray_label: np.ndarray | None = None  # (N,) uint8 semantic class of each ray's static hit
+    column_time: np.ndarray | None = None  # (C,) firing time of laser 0 of each column, s
 
 
 def cast_static(sensor: Sensor, scene: Scene, mount=None, backend: str = "default") -> StaticScan:
@@ -93,7 +100,13 @@ def cast_static(sensor: Sensor, scene: Scene, mount=None, backend: str = "defaul
     hits = caster.cast(origins_w, dirs_w, t_max=sensor.max_range_m * 1.5)
     refl = np.array([m.reflectivity for m in scene.meshes], dtype=np.float32)
     sem = np.array([m.semantic_id for m in scene.meshes], dtype=np.uint8)
-    return StaticScan(sensor, T, origins_w, dirs_w, rays, hits, refl, sem, len(scene.meshes), caster)
+    hit = hits.geom_id >= 0
+    g = np.clip(hits.geom_id, 0, len(scene.meshes) - 1)
+    ray_cos = np.abs(np.einsum("ij,ij->i", hits.normal, dirs_w.astype(np.float32))).astype(np.float32)
+    return StaticScan(sensor, T, origins_w, dirs_w, rays, hits, refl, sem, len(scene.meshes),
+                      ray_cos=ray_cos, ray_refl=np.where(hit, refl[g], 0).astype(np.float32),
+                      ray_label=np.where(hit, sem[g], 0).astype(np.uint8),
+                      column_time=rays.time_s.reshape(-1, sensor.num_beams)[:, 0].copy())
 
 
 def _angular_window(static: StaticScan, verts_w: np.ndarray, margin_m: float) -> np.ndarray:
@@ -138,64 +151,77 @@ def simulate_sweep(
     t = sh.t.astype(np.float32, copy=True)
     geom = sh.geom_id.copy()
     prim = sh.prim_id.copy()
-    normal = sh.normal.copy()
-    uv = sh.uv.copy()
+    cos_inc = static.ray_cos.copy()
+    refl = static.ray_refl.copy()
+    label = static.ray_label.copy()
     instance = np.zeros(len(t), dtype=np.uint16)
     part = np.full(len(t), -1, dtype=np.int8)
     bvert = np.full(len(t), -1, dtype=np.int32)
-    refl_body = np.zeros(len(t), dtype=np.float32)
     period = 1.0 / sensor.rate_hz
+    col_time = static.column_time
     person_time = np.full(len(bodies), t0 + 0.5 * period)
     for k, body in enumerate(bodies, start=1):
-        ends = body.pose_fn(np.array([t0, t0 + period * 0.5, t0 + period]))
-        cols = _angular_window(static, ends, margin_m)
+        # window: the body at mid-sweep, padded by how far its root moves within the sweep
+        mid = t0 + 0.5 * period
+        roots = body.root_fn(np.array([t0, mid, t0 + period]))
+        drift = float(np.linalg.norm(roots - roots[1], axis=1).max())
+        cols = _angular_window(static, body.pose_fn(np.array([mid])), margin_m + drift)
         if len(cols) == 0:
             continue
-        person_time[k - 1] = t0 + _window_mid_time(rays.time_s.reshape(-1, L)[:, 0], cols, sensor.columns)
-        blocks = np.unique(cols // block_columns)
-        col_time = rays.time_s.reshape(-1, L)[:, 0]
-        t_blocks = []
-        for b in blocks:
-            c = cols[(cols // block_columns) == b]
-            t_blocks.append(0.5 * (col_time[c.min()] + col_time[c.max()]))
-        verts = body.pose_fn(t0 + np.asarray(t_blocks))
-        block_cols = [cols[(cols // block_columns) == b] for b in blocks]
+        person_time[k - 1] = t0 + _window_mid_time(col_time, cols, sensor.columns)
+        blocks, block_of = np.unique(cols // block_columns, return_inverse=True)
+        block_cols = [cols[block_of == i] for i in range(len(blocks))]
+        t_blocks = np.array([0.5 * (col_time[c.min()] + col_time[c.max()]) for c in block_cols]) + t0
+        verts = _pose_blocks(body, t_blocks)
         for idx, h in _body_hits(static, verts, body.faces, block_cols, body_caster):
             closer = (h.geom_id >= 0) & (h.t < t[idx])
             if not closer.any():
                 continue
             j = idx[closer]
-            t[j] = h.t[closer]
-            prim[j] = h.prim_id[closer]
-            geom[j] = static.num_static + k - 1
-            normal[j] = h.normal[closer]
-            uv[j] = h.uv[closer]
-            instance[j] = k
             f = h.prim_id[closer]
-            part[j] = body.face_parts[f]
-            w = np.stack([1.0 - h.uv[closer, 0] - h.uv[closer, 1], h.uv[closer, 0], h.uv[closer, 1]], axis=1)
-            bvert[j] = body.faces[f, np.argmax(w, axis=1)]
-            refl_body[j] = body.reflectivity
-    hit = geom >= 0
-    is_body = instance > 0
-    refl = np.where(is_body, refl_body, static.reflectivity[np.clip(geom, 0, static.num_static - 1)])
-    cos_inc = np.abs(np.einsum("ij,ij->i", normal, static.dirs_w.astype(np.float32)))
-    true_range = np.where(hit, t, np.inf).astype(np.float64)
-    ret = apply_returns(sensor, true_range, cos_inc, np.where(hit, refl, 0.0), rng)
-    v = ret.valid
-    r = ret.range_m[v].astype(np.float64)
+            u, v = h.uv[closer, 0], h.uv[closer, 1]
+            nearest = body.faces[f, np.argmax(np.stack([1.0 - u - v, u, v], axis=1), axis=1)]
+            t[j] = h.t[closer]
+            prim[j] = f
+            geom[j] = static.num_static + k - 1
+            cos_inc[j] = np.abs(np.einsum("ij,ij->i", h.normal[closer], static.dirs_w[j]))
+            refl[j] = body.reflectivity
+            label[j] = PERSON_CLASS
+            instance[j] = k
+            bvert[j] = nearest
+            part[j] = body.vertex_parts[nearest]
+    hit = np.flatnonzero(geom >= 0)
+    ret = apply_returns(sensor, t[hit].astype(np.float64), cos_inc[hit], refl[hit], rng)
+    v = hit[ret.valid]
+    r = ret.range_m[ret.valid].astype(np.float64)
     # sensor-frame point: beam origin + range * beam direction
     xyz = rays.origins[v] + r[:, None] * rays.directions[v]
-    label = np.where(is_body, PERSON_CLASS, static.semantic[np.clip(geom, 0, static.num_static - 1)]).astype(np.uint8)
     f = {
         "x": xyz[:, 0].astype(np.float32), "y": xyz[:, 1].astype(np.float32), "z": xyz[:, 2].astype(np.float32),
-        "range": ret.range_m[v].astype(np.float32), "intensity": ret.intensity[v].astype(np.float32),
+        "range": r.astype(np.float32), "intensity": ret.intensity[ret.valid].astype(np.float32),
         "ring": rays.ring[v].astype(np.int16), "laser": rays.laser[v].astype(np.int16),
         "column": rays.column[v].astype(np.int32), "time": rays.time_s[v].astype(np.float32),
         "label": label[v], "instance": instance[v], "geom_id": geom[v].astype(np.int32),
         "prim_id": prim[v].astype(np.int32), "body_part": part[v], "body_vertex": bvert[v],
     }
     return SweepPoints(f, person_time)
+
+
+def _pose_blocks(body: BodyInstance, t_blocks: np.ndarray, max_gap_s: float = 0.004) -> np.ndarray:
+    """Vertices (n_blocks, V, 3) at the blocks' times. The body is skinned at key times no more
+    than ``max_gap_s`` apart (at least the first and last block) and interpolated linearly in
+    between: over a few milliseconds a vertex's path is a line to well under a millimetre
+    (acceleration a: error a h^2 / 8, 0.04 mm for a = 20 m/s^2, h = 4 ms)."""
+    t_lo, t_hi = float(t_blocks.min()), float(t_blocks.max())
+    n_keys = 1 if t_hi - t_lo < 1e-9 else int(np.ceil((t_hi - t_lo) / max_gap_s)) + 1
+    if n_keys >= len(t_blocks):
+        return body.pose_fn(t_blocks)
+    keys = np.linspace(t_lo, t_hi, n_keys)
+    kv = body.pose_fn(keys)
+    pos = np.interp(t_blocks, keys, np.arange(n_keys))
+    i0 = np.minimum(np.floor(pos).astype(int), n_keys - 2)
+    w = (pos - i0)[:, None, None]
+    return (1.0 - w) * kv[i0] + w * kv[i0 + 1]
 
 
 def _body_hits(static: StaticScan, verts: np.ndarray, faces: np.ndarray, block_cols: list[np.ndarray],

@@ -177,7 +177,9 @@ class CountSweep:
         azimuth (facing the sensor turned by the same angle) is a pure radial translation. ``capture_factory()`` (a
         ``CaptureEval`` per distance) also scores a model on the clouds.
         """
-        from simlidar.simulate.sweep import BodyInstance, simulate_sweep
+        from dataclasses import replace
+
+        from simlidar.simulate.sweep import simulate_sweep
         from simlidar.sweep.analytic import beams_on_body
 
         distances = [float(d) for d in distances_m]
@@ -195,8 +197,8 @@ class CountSweep:
             for di, d in enumerate(distances):
                 offset = (d - distances[0]) * track.direction
                 person = ref if di == 0 else self.person(track, d)
-                inst = BodyInstance(pose_fn=lambda t, o=offset: cache.vertices(t) + o, faces=self.body.faces_np,
-                                    face_parts=ref.instance().face_parts, reflectivity=ref.reflectivity)
+                inst = replace(ref.instance(), pose_fn=lambda t, o=offset: cache.vertices(t) + o,
+                               root_fn=lambda t, o=offset: ref.state_at(t)[1] + o)
                 for f in range(frames):
                     i = ti * frames + f
                     pts = simulate_sweep(self.static, [inst], f * period, rng, block_columns=self.setup.block_columns)
