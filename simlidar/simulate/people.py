@@ -14,7 +14,18 @@ import torch
 
 from simlidar.body import BodyModel, load_body
 from simlidar.body.rotations import axis_angle_to_matrix, matrix_to_axis_angle
-from simlidar.simulate.sweep import BodyInstance
+from simlidar.simulate.sweep import BodyInstance, face_rings
+
+
+_RINGS: dict[int, np.ndarray] = {}  # mesh topology hash -> face rings
+
+
+def _face_ring(body: BodyModel) -> np.ndarray:
+    """Per-triangle vertex rings of a body model's mesh, computed once per topology."""
+    key = hash((body.num_vertices, body.faces_np.tobytes()))
+    if key not in _RINGS:
+        _RINGS[key] = face_rings(body.faces_np, body.num_vertices)
+    return _RINGS[key]
 
 
 @dataclass
@@ -30,6 +41,7 @@ class Person:
     def __post_init__(self) -> None:
         self.betas = np.asarray(self.betas, dtype=np.float64)
         self._vertex_parts = self.body.vertex_parts.cpu().numpy().astype(np.int8)
+        self._face_ring = _face_ring(self.body)
         with torch.no_grad():
             self._j0 = self.body.rest_joints(self.betas[None])[0, 0].double().numpy()
 
@@ -60,7 +72,7 @@ class Person:
     def instance(self) -> BodyInstance:
         return BodyInstance(pose_fn=lambda t: self.posed(t)[0], root_fn=lambda t: self.state_at(t)[1],
                             faces=self.body.faces_np, vertex_parts=self._vertex_parts,
-                            reflectivity=self.reflectivity)
+                            reflectivity=self.reflectivity, face_ring=self._face_ring)
 
 
 def smpl_to_frame(pose: np.ndarray, trans: np.ndarray, j0: np.ndarray, T: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

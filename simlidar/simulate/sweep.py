@@ -33,8 +33,8 @@ class SweepPoints:
     """The returns of one sweep, sensor frame. ``time`` is seconds since the sweep's start.
 
     ``label`` is the semantic class (``simlidar.scene.SEMANTIC_CLASSES``), ``instance`` 0 for the
-    background and 1..K for people, ``body_vertex`` the hit triangle's vertex nearest to the hit
-    point (largest barycentric weight; -1 off bodies), ``body_part`` that vertex's dominant SMPL
+    background and 1..K for people, ``body_vertex`` the body vertex nearest the hit point (searched
+    over the hit triangle's vertex ring; -1 off bodies), ``body_part`` that vertex's dominant SMPL
     skin weight (joint 0..23; -1 off bodies), ``geom_id`` the mesh id (scene meshes first, then
     people).
     """
@@ -65,6 +65,24 @@ class BodyInstance:
     faces: np.ndarray
     vertex_parts: np.ndarray
     reflectivity: float = 0.5
+    face_ring: np.ndarray | None = None  # (F,R) vertices near each triangle (-1 padded), see face_rings()
+
+
+def face_rings(faces: np.ndarray, n_vertices: int) -> np.ndarray:
+    """(F,R) int32: for each triangle, the vertices of every triangle sharing a vertex with it
+    (padded with -1). The body vertex nearest a hit point lies in this ring of the hit triangle."""
+    from scipy import sparse
+
+    nf = len(faces)
+    inc = sparse.csr_matrix((np.ones(3 * nf, dtype=np.int32), (np.repeat(np.arange(nf), 3), faces.ravel())),
+                            shape=(nf, n_vertices))
+    ring = ((inc @ inc.T) @ inc).tocsr()
+    ring.sort_indices()
+    counts = np.diff(ring.indptr)
+    out = np.full((nf, counts.max()), -1, dtype=np.int32)
+    cols = np.arange(len(ring.indices)) - np.repeat(ring.indptr[:-1], counts)
+    out[np.repeat(np.arange(nf), counts), cols] = ring.indices
+    return out
 
 
 @dataclass
@@ -173,14 +191,15 @@ def simulate_sweep(
         block_cols = [cols[block_of == i] for i in range(len(blocks))]
         t_blocks = np.array([0.5 * (col_time[c.min()] + col_time[c.max()]) for c in block_cols]) + t0
         verts = _pose_blocks(body, t_blocks)
+        column_block = block_map(sensor.columns, block_cols)
         for idx, h in _body_hits(static, verts, body.faces, block_cols, body_caster):
             closer = (h.geom_id >= 0) & (h.t < t[idx])
             if not closer.any():
                 continue
             j = idx[closer]
             f = h.prim_id[closer]
-            u, v = h.uv[closer, 0], h.uv[closer, 1]
-            nearest = body.faces[f, np.argmax(np.stack([1.0 - u - v, u, v], axis=1), axis=1)]
+            nearest = _nearest_vertex(body, verts[column_block[j // L]], f,
+                                      static.origins_w[j] + h.t[closer, None].astype(np.float64) * static.dirs_w[j])
             t[j] = h.t[closer]
             prim[j] = f
             geom[j] = static.num_static + k - 1
@@ -205,6 +224,18 @@ def simulate_sweep(
         "prim_id": prim[v].astype(np.int32), "body_part": part[v], "body_vertex": bvert[v],
     }
     return SweepPoints(f, person_time)
+
+
+def _nearest_vertex(body: BodyInstance, verts: np.ndarray, faces_hit: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """Body vertex nearest each hit point: searched over the hit triangle's vertex ring
+    (``body.face_ring``), or over its three corners when no ring is given. ``verts`` (n,V,3) is
+    the pose each hit was cast against."""
+    cand = body.faces[faces_hit] if body.face_ring is None else body.face_ring[faces_hit]
+    valid = cand >= 0
+    c = np.where(valid, cand, cand[:, :1])
+    d = np.linalg.norm(np.take_along_axis(verts, c[..., None], axis=1) - points[:, None], axis=2)
+    d[~valid] = np.inf
+    return c[np.arange(len(c)), np.argmin(d, axis=1)]
 
 
 def _pose_blocks(body: BodyInstance, t_blocks: np.ndarray, max_gap_s: float = 0.004) -> np.ndarray:
