@@ -54,16 +54,16 @@ def apply_returns(
     noisy r = r + N(0, 1) * (a + b r); intensity from the true range (``return_intensity``);
     valid = hit and not randomly dropped (probability drop_prob) and not weak-dropped
     (``weak_drop_probability``) and min_range <= noisy r <= max_range. Exactly three draws of
-    N values are taken from ``rng`` (normal, uniform, uniform), whatever the inputs, so the
+    N float32 values are taken from ``rng`` (normal, uniform, uniform), whatever the inputs, so the
     result is deterministic for a given generator state.
     """
     r = np.asarray(range_m, dtype=np.float64).reshape(-1)
     n = r.shape[0]
     cos_i = np.broadcast_to(np.asarray(cos_incidence, dtype=np.float64), r.shape)
     refl = np.broadcast_to(np.asarray(reflectivity, dtype=np.float64), r.shape)
-    z = rng.standard_normal(n)
-    u_drop = rng.random(n)
-    u_weak = rng.random(n)
+    z = rng.standard_normal(n, dtype=np.float32)
+    u_drop = rng.random(n, dtype=np.float32)
+    u_weak = rng.random(n, dtype=np.float32)
     hit = np.isfinite(r) & (r > 0)
     r_hit = np.where(hit, r, 0.0)
     noisy = r_hit + z * (sensor.noise_sigma_a_m + sensor.noise_sigma_b * r_hit)

@@ -102,6 +102,8 @@ class StaticScan:
     ray_refl: np.ndarray | None = None  # (N,) float32 reflectivity of each ray's static hit (0 on a miss)
     ray_label: np.ndarray | None = None  # (N,) uint8 semantic class of each ray's static hit
     column_time: np.ndarray | None = None  # (C,) firing time of laser 0 of each column, s
+    origins_s32: np.ndarray | None = None  # (N,3) float32 beam origins, sensor frame
+    dirs_s32: np.ndarray | None = None     # (N,3) float32 beam directions, sensor frame
 
 
 def cast_static(sensor: Sensor, scene: Scene, mount=None, backend: str = "default") -> StaticScan:
@@ -124,7 +126,8 @@ def cast_static(sensor: Sensor, scene: Scene, mount=None, backend: str = "defaul
     return StaticScan(sensor, T, origins_w, dirs_w, rays, hits, refl, sem, len(scene.meshes),
                       ray_cos=ray_cos, ray_refl=np.where(hit, refl[g], 0).astype(np.float32),
                       ray_label=np.where(hit, sem[g], 0).astype(np.uint8),
-                      column_time=rays.time_s.reshape(-1, sensor.num_beams)[:, 0].copy())
+                      column_time=rays.time_s.reshape(-1, sensor.num_beams)[:, 0].copy(),
+                      origins_s32=rays.origins.astype(np.float32), dirs_s32=rays.directions.astype(np.float32))
 
 
 def _angular_window(static: StaticScan, verts_w: np.ndarray, margin_m: float) -> np.ndarray:
@@ -198,7 +201,7 @@ def simulate_sweep(
                 continue
             j = idx[closer]
             f = h.prim_id[closer]
-            nearest = _nearest_vertex(body, verts[column_block[j // L]], f,
+            nearest = _nearest_vertex(body, verts, column_block[j // L], f,
                                       static.origins_w[j] + h.t[closer, None].astype(np.float64) * static.dirs_w[j])
             t[j] = h.t[closer]
             prim[j] = f
@@ -214,7 +217,7 @@ def simulate_sweep(
     v = hit[ret.valid]
     r = ret.range_m[ret.valid].astype(np.float64)
     # sensor-frame point: beam origin + range * beam direction
-    xyz = rays.origins[v] + r[:, None] * rays.directions[v]
+    xyz = static.origins_s32[v] + r[:, None].astype(np.float32) * static.dirs_s32[v]
     f = {
         "x": xyz[:, 0].astype(np.float32), "y": xyz[:, 1].astype(np.float32), "z": xyz[:, 2].astype(np.float32),
         "range": r.astype(np.float32), "intensity": ret.intensity[ret.valid].astype(np.float32),
@@ -226,14 +229,15 @@ def simulate_sweep(
     return SweepPoints(f, person_time)
 
 
-def _nearest_vertex(body: BodyInstance, verts: np.ndarray, faces_hit: np.ndarray, points: np.ndarray) -> np.ndarray:
+def _nearest_vertex(body: BodyInstance, verts: np.ndarray, block: np.ndarray, faces_hit: np.ndarray,
+                    points: np.ndarray) -> np.ndarray:
     """Body vertex nearest each hit point: searched over the hit triangle's vertex ring
-    (``body.face_ring``), or over its three corners when no ring is given. ``verts`` (n,V,3) is
-    the pose each hit was cast against."""
+    (``body.face_ring``), or over its three corners when no ring is given. ``verts`` (B,V,3) are
+    the block poses, ``block`` (n,) the pose each hit was cast against."""
     cand = body.faces[faces_hit] if body.face_ring is None else body.face_ring[faces_hit]
     valid = cand >= 0
     c = np.where(valid, cand, cand[:, :1])
-    d = np.linalg.norm(np.take_along_axis(verts, c[..., None], axis=1) - points[:, None], axis=2)
+    d = np.linalg.norm(verts[block[:, None], c] - points[:, None], axis=2)
     d[~valid] = np.inf
     return c[np.arange(len(c)), np.argmin(d, axis=1)]
 
@@ -251,8 +255,10 @@ def _pose_blocks(body: BodyInstance, t_blocks: np.ndarray, max_gap_s: float = 0.
     kv = body.pose_fn(keys)
     pos = np.interp(t_blocks, keys, np.arange(n_keys))
     i0 = np.minimum(np.floor(pos).astype(int), n_keys - 2)
-    w = (pos - i0)[:, None, None]
-    return (1.0 - w) * kv[i0] + w * kv[i0 + 1]
+    w = np.zeros((len(t_blocks), n_keys))
+    w[np.arange(len(t_blocks)), i0] = 1.0 - (pos - i0)
+    w[np.arange(len(t_blocks)), i0 + 1] = pos - i0
+    return (w @ kv.reshape(n_keys, -1)).reshape(len(t_blocks), *kv.shape[1:])
 
 
 def _body_hits(static: StaticScan, verts: np.ndarray, faces: np.ndarray, block_cols: list[np.ndarray],
