@@ -34,6 +34,9 @@ def main(argv: list[str] | None = None) -> int:
     except SimlidarError as e:
         print(f"simlidar: error: {e}", file=sys.stderr)
         return 2
+    except BrokenPipeError:  # output piped into `head` and closed: not an error
+        sys.stderr.close()
+        return 0
     except KeyboardInterrupt:
         print("simlidar: interrupted (finished files are kept; re-run with --resume)", file=sys.stderr)
         return 130
