@@ -1,4 +1,4 @@
-"""The ``lidarcap`` command line: train, eval, predict, bench, convert-lidarhuman26m."""
+"""The ``lidarcap`` command line: train, eval, predict, stress, bench, convert-lidarhuman26m."""
 
 from __future__ import annotations
 
@@ -57,6 +57,27 @@ def _predict(args: argparse.Namespace) -> int:
     model = model_from_checkpoint(load_checkpoint(args.ckpt), args.device)
     out = predict_file(model, args.input, args.out, args.person, args.batch_size, args.device)
     print(f"wrote {out}")
+    return 0
+
+
+def _stress(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from lidarcap.checkpoint import load_checkpoint
+    from lidarcap.stress import DEFAULT_MOTIONS, StressSpec, format_rows, parse_distances, run_stress
+
+    sensors = [s.strip() for s in args.sensors.split(",") if s.strip()]
+    if not sensors:
+        from simlidar.errors import fail
+
+        raise fail("--sensors", None, "a comma list of sensor presets or sensor YAML paths")
+    motions = [m.strip() for m in args.motions.split(",") if m.strip()] if args.motions else list(DEFAULT_MOTIONS)
+    body = load_checkpoint(args.ckpt)["config"]["body"]
+    spec = StressSpec(sensors=sensors, distances=parse_distances(args.distances), motions=motions, scene=args.scene,
+                      frames=args.frames, bodies=args.bodies, seed=args.seed, body_model=body)  # fmt: skip
+    rows = run_stress(args.ckpt, spec, args.out, workers=args.workers, device=args.device, batch_size=args.batch_size)
+    print(format_rows(rows))
+    print(f"wrote {Path(args.out) / 'stress.csv'} and {Path(args.out)}/stress_*.png")
     return 0
 
 
@@ -129,6 +150,21 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--device", default="cpu")
     r.add_argument("--batch-size", type=int, default=8)
     r.set_defaults(func=_predict)
+
+    s = sub.add_parser("stress", help="score a checkpoint on matched simulated test sets per sensor and distance")
+    s.add_argument("--ckpt", required=True)
+    s.add_argument("--sensors", required=True, help="comma list of sensor presets (simlidar sensors) or sensor YAML paths")
+    s.add_argument("--distances", default="12:28:4", help="start:stop:step (stop included) or a comma list, metres (default 12:28:4)")
+    s.add_argument("--motions", help="comma list of library actions (default: walking,waving,boxing,squatting,jumping_jacks,picking_up)")
+    s.add_argument("--scene", default="open-field", help="scene name or YAML (default open-field; patio = the paper's scene 1)")
+    s.add_argument("--frames", type=int, default=32, help="frames per sequence (default 32)")
+    s.add_argument("--bodies", type=int, default=2, help="bodies per motion (body 0 = the mean shape)")
+    s.add_argument("--seed", type=int, default=0)
+    s.add_argument("--out", required=True, help="output folder (stress.csv, stress_*.png, cached sets/)")
+    s.add_argument("--workers", type=int, default=1, help="generation worker processes")
+    s.add_argument("--device", default="cpu")
+    s.add_argument("--batch-size", type=int, default=8)
+    s.set_defaults(func=_stress)
 
     b = sub.add_parser("bench", help="training samples/s and inference frames/s at the official sizes")
     b.add_argument("--device", default="cpu")

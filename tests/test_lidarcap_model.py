@@ -70,6 +70,29 @@ def test_forward_backward_at_official_sizes(tmp_path):
     assert model.encoder.levels[0].mlp[0].weight.grad.abs().sum() > 0
 
 
+def _channels(model: LiDARCap) -> dict:
+    convs = lambda seq: [m.out_channels for m in seq if isinstance(m, torch.nn.Conv2d)]  # noqa: E731
+    return {
+        "sa": [convs(level.mlp) for level in model.encoder.levels],
+        "gru": (model.temporal.linear.in_features, model.temporal.gru.hidden_size, model.temporal.gru.num_layers),
+        "head_in": model.joints_head.in_features,
+        "gcn_in": model.ik.data_bn.num_features // 24,
+        "gcn": [block.gcn.conv.out_channels // 3 for block in model.ik.blocks],
+    }
+
+
+def test_width_one_is_the_official_architecture_and_width_scales_every_channel():
+    official = {"sa": [[64, 64, 128], [128, 128, 256], [256, 512, 1024]], "gru": (1024, 1024, 2), "head_in": 2048,
+                "gcn_in": 1027, "gcn": [256, 128, 64]}  # fmt: skip
+    assert _channels(LiDARCap(ModelConfig())) == official
+    quarter = _channels(LiDARCap(ModelConfig(width=0.25)))
+    assert quarter == {"sa": [[16, 16, 32], [32, 32, 64], [64, 128, 256]], "gru": (256, 256, 2), "head_in": 512,
+                       "gcn_in": 259, "gcn": [64, 32, 16]}  # fmt: skip
+    with torch.no_grad():
+        out = LiDARCap(ModelConfig(width=0.25)).eval()(0.3 * torch.randn(1, 16, 64, 3))
+    assert out["rotmats"].shape == (1, 16, 24, 3, 3)
+
+
 def test_pgru_variant_regresses_joints_only():
     model = LiDARCap(ModelConfig(variant="pgru", predict_trans=True)).eval()
     with torch.no_grad():

@@ -11,7 +11,7 @@ TARGET_MESHES_PER_S = 2000.0  # at batch 64 on 2 cores
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--body", default="open", help="body name or SMPL .pkl/.npz path")
     parser.add_argument("--seconds", type=float, default=2.0, help="time spent per batch size")
-    parser.add_argument("--threads", type=int, default=None, help="torch intra-op threads (default: torch's)")
+    parser.add_argument("--threads", default="1,all", help="torch intra-op thread counts to time, e.g. 1,2 ('all' = torch's default; default 1,all)")
 
 
 def _rate(body, batch: int, seconds: float) -> float:
@@ -35,13 +35,19 @@ def run(args: argparse.Namespace) -> int:
 
     from simlidar.body import load_body
 
-    if args.threads:
-        torch.set_num_threads(args.threads)
     body = load_body(args.body)
-    rates = {b: _rate(body, b, args.seconds) for b in (1, 64)}
-    print(f"body {args.body}: {body.num_vertices} vertices, float32, torch threads {torch.get_num_threads()}")
-    print(f"{'batch':>5}  {'meshes/s':>10}  {'vs target':>9}")
-    for b, r in rates.items():
-        print(f"{b:>5}  {r:>10.0f}  {r / TARGET_MESHES_PER_S:>8.2f}x")
-    print(f"batch 64 / batch 1 speed-up: {rates[64] / rates[1]:.1f}x (target {TARGET_MESHES_PER_S:.0f} meshes/s at batch 64)")
+    default = torch.get_num_threads()
+    counts = [default if c == "all" else int(c) for c in str(args.threads).split(",")]
+    print(f"body {args.body}: {body.num_vertices} vertices, float32, no autograd")
+    print(f"{'threads':>7} {'batch':>5}  {'meshes/s':>10}  {'vs target':>9}")
+    best = 0.0
+    for th in dict.fromkeys(counts):
+        torch.set_num_threads(th)
+        rates = {b: _rate(body, b, args.seconds) for b in (1, 64)}
+        best = max(best, rates[64])
+        for b, r in rates.items():
+            print(f"{th:>7} {b:>5}  {r:>10.0f}  {r / TARGET_MESHES_PER_S:>8.2f}x")
+    torch.set_num_threads(default)
+    print(f"best at batch 64: {best:.0f} meshes/s = {best / TARGET_MESHES_PER_S:.2f}x the {TARGET_MESHES_PER_S:.0f}/s target"
+          " (on a loaded machine, more threads can be slower: OpenMP waits on a busy core)")
     return 0

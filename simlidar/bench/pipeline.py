@@ -37,10 +37,13 @@ def _spec(sensor: str, columns: int, people: int, frames: int, block: int):
 
 
 def run(args: argparse.Namespace) -> int:
+    import torch
+
     from simlidar.formats.lidarcap import fix_points_num
     from simlidar.generate.shard import build_shard, iter_frames
     from simlidar.raycast import make_raycaster
 
+    torch.set_num_threads(1)  # as generation shards run (deterministic reductions)
     rows = []
     for k in [int(x) for x in args.people.split(",")]:
         spec = _spec(args.sensor, args.columns, k, args.frames, args.block_columns)

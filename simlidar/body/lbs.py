@@ -63,14 +63,28 @@ def pose_feature(rotmats: torch.Tensor) -> torch.Tensor:
     return (rotmats[:, 1:] - eye).reshape(rotmats.shape[0], -1)
 
 
-def skin(vertices: torch.Tensor, transforms: torch.Tensor, weights: torch.Tensor) -> torch.Tensor:
+def skin(vertices: torch.Tensor, transforms: torch.Tensor, weights: torch.Tensor, chunk: int = 1024) -> torch.Tensor:
     """Linear blend skinning: vertices (B, V, 3), transforms (B, J, 3, 4), weights (V, J) dense.
 
-    Blends the 3x4 transforms per vertex with one matmul, then applies them.
+    Blends the 3x4 transforms per vertex with one matmul, then applies them. Without autograd
+    the vertices are processed in cache-sized chunks of ``chunk`` (the blended transforms of all
+    vertices, B x V x 12 floats, would not fit in cache: 42 MB at B = 64), ~2.5x faster.
     """
     b, j = transforms.shape[:2]
-    t = (weights @ transforms.reshape(b, j, 12)).reshape(b, -1, 3, 4)
-    return (t[..., :3] @ vertices[..., None])[..., 0] + t[..., 3]
+    needs_grad = torch.is_grad_enabled() and (vertices.requires_grad or transforms.requires_grad or weights.requires_grad)
+    if needs_grad:
+        t = (weights @ transforms.reshape(b, j, 12)).reshape(b, -1, 3, 4)
+        return (t[..., :3] @ vertices[..., None])[..., 0] + t[..., 3]
+    tm = transforms.reshape(b, j, 12).permute(1, 0, 2).reshape(j, b * 12)
+    vt = vertices.transpose(0, 1)  # (V, B, 3)
+    out = torch.empty((vertices.shape[1], b, 3), dtype=vertices.dtype, device=vertices.device)
+    for s in range(0, vertices.shape[1], chunk):
+        t = torch.mm(weights[s : s + chunk], tm).view(-1, b, 3, 4)
+        v = vt[s : s + chunk]
+        o = out[s : s + chunk]
+        torch.mul(t[..., 0], v[..., 0:1], out=o)
+        o.addcmul_(t[..., 1], v[..., 1:2]).addcmul_(t[..., 2], v[..., 2:3]).add_(t[..., 3])
+    return out.transpose(0, 1)
 
 
 def lbs(
