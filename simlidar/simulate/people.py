@@ -43,7 +43,11 @@ class Person:
         self._vertex_parts = self.body.vertex_parts.cpu().numpy().astype(np.int8)
         self._face_ring = _face_ring(self.body)
         with torch.no_grad():
+            rest = self.body(np.zeros((1, 72)), self.betas[None])
             self._j0 = self.body.rest_joints(self.betas[None])[0, 0].double().numpy()
+        v, j = rest.vertices[0].double().numpy(), rest.joints[0].double().numpy()
+        # the farthest any vertex lies from its nearest joint, at rest (+10 % for skinning stretch)
+        self._reach = 1.1 * float(np.sqrt(((v[:, None] - j[None]) ** 2).sum(-1)).min(1).max())
 
     @property
     def pelvis_rest(self) -> np.ndarray:
@@ -72,7 +76,8 @@ class Person:
     def instance(self) -> BodyInstance:
         return BodyInstance(pose_fn=lambda t: self.posed(t)[0], root_fn=lambda t: self.state_at(t)[1],
                             faces=self.body.faces_np, vertex_parts=self._vertex_parts,
-                            reflectivity=self.reflectivity, face_ring=self._face_ring)
+                            reflectivity=self.reflectivity, face_ring=self._face_ring,
+                            joints_fn=self.joints, reach_m=self._reach)
 
 
 def smpl_to_frame(pose: np.ndarray, trans: np.ndarray, j0: np.ndarray, T: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -93,7 +98,7 @@ def standing_person(scene, distance_m: float, body_name: str = "open", azimuth_d
 
     motion = make_action("standing", duration_s=2.0, fps=10.0)
     placed = place_motion(motion, {"type": "standing", "distance": float(distance_m), "azimuth_deg": azimuth_deg,
-                                   "facing_deg": 180.0}, sensor_xy=scene.sensor_mount[:2], ground_z=scene.ground_z)
+                                   "facing_deg": 0.0}, sensor_xy=scene.sensor_mount[:2], ground_z=scene.ground_z)
     body = load_body(body_name)
     return Person(body, placed, np.zeros(body.num_betas)).instance()
 

@@ -66,6 +66,8 @@ class BodyInstance:
     vertex_parts: np.ndarray
     reflectivity: float = 0.5
     face_ring: np.ndarray | None = None  # (F,R) vertices near each triangle (-1 padded), see face_rings()
+    joints_fn: Callable[[np.ndarray], np.ndarray] | None = None  # times -> (N,J,3) joints (forward kinematics only)
+    reach_m: float = 0.0  # no vertex is farther than this from its nearest joint (bounds the mesh by its joints)
 
 
 def face_rings(faces: np.ndarray, n_vertices: int) -> np.ndarray:
@@ -186,7 +188,10 @@ def simulate_sweep(
         mid = t0 + 0.5 * period
         roots = body.root_fn(np.array([t0, mid, t0 + period]))
         drift = float(np.linalg.norm(roots - roots[1], axis=1).max())
-        cols = _angular_window(static, body.pose_fn(np.array([mid])), margin_m + drift)
+        if body.joints_fn is not None:  # bound the mesh by its joints: no skinning needed
+            cols = _angular_window(static, body.joints_fn(np.array([mid])), margin_m + drift + body.reach_m)
+        else:
+            cols = _angular_window(static, body.pose_fn(np.array([mid])), margin_m + drift)
         if len(cols) == 0:
             continue
         person_time[k - 1] = t0 + _window_mid_time(col_time, cols, sensor.columns)
