@@ -16,19 +16,20 @@ from lidarcap.model import LiDARCap, ModelConfig
 from lidarcap.train import TrainOptions, train
 
 MOTIONS = ["walking", "squatting", "waving", "jumping_jacks"]
-WIDTH, LR, BATCH, EPOCHS = 0.125, 5e-3, 2, 40  # 1/8 of the official channels; 320 training steps
+WIDTH, LR, BATCH, EPOCHS = 0.125, 5e-3, 2, 60  # 1/8 of the official channels; 480 training steps
 
 
-def learning_config(seed: int, duration_s: float) -> dict:
-    """Four motions x two bodies, one person standing (or walking off) 12-20 m ahead, facing the sensor."""
-    return {"name": f"learn-{seed}", "seed": seed, "duration_s": duration_s, "sensors": ["lidarhuman26m"],
+def learning_config(seed: int, duration_s: float, repeats: int) -> dict:
+    """Four motions x two bodies x repeats, one person standing (or walking off) 12-20 m ahead,
+    facing the sensor, azimuth drawn per sequence."""
+    return {"name": f"learn-{seed}", "seed": seed, "duration_s": duration_s, "repeats": repeats, "sensors": ["lidarhuman26m"],
             "scenes": ["open-field"], "motions": MOTIONS, "bodies": {"model": "open", "count": 2},
             "placements": [{"type": "standing", "distance": [12.0, 20.0], "facing_deg": 0.0}],
             "simulation": {"store": "people"}}  # fmt: skip
 
 
-def simulate(seed: int, duration_s: float, folder, name: str, data_dir) -> None:
-    cfg = load_generation_config(learning_config(seed, duration_s), source="test_lidarcap_learning")
+def simulate(seed: int, duration_s: float, repeats: int, folder, name: str, data_dir) -> None:
+    cfg = load_generation_config(learning_config(seed, duration_s, repeats), source="test_lidarcap_learning")
     manifest = run_generation(cfg, folder, quiet=True)
     export_lidarcap(folder, manifest, test_fraction=0.0)  # everything in lidarcap_train.hdf5
     os.replace(folder / "lidarcap_train.hdf5", data_dir / name)
@@ -38,8 +39,8 @@ def simulate(seed: int, duration_s: float, folder, name: str, data_dir) -> None:
 def test_short_training_beats_the_untrained_model_and_the_mean_pose(tmp_path):
     data = tmp_path / "data"
     data.mkdir()
-    simulate(0, 4.0, tmp_path / "sim_train", "lidarcap_train.hdf5", data)  # 8 sequences x 40 frames
-    simulate(1, 1.6, tmp_path / "sim_val", "lidarcap_test.hdf5", data)  # other seeds: 8 x 16 frames
+    simulate(0, 2.0, 2, tmp_path / "sim_train", "lidarcap_train.hdf5", data)  # 16 sequences x 20 frames
+    simulate(1, 1.6, 1, tmp_path / "sim_val", "lidarcap_test.hdf5", data)  # other seeds: 8 x 16 frames
     config = ModelConfig(width=WIDTH)
     body = load_body("open")
     torch.manual_seed(0)
