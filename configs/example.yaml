@@ -32,7 +32,7 @@ placements:                   # distances in metres from the sensor, azimuth in 
 repeats: 1                    # seeds per combination
 
 simulation:
-  block_columns: 8            # rolling shutter: bodies are re-posed every this many columns (8 columns = 0.39 ms at 2048x10)
+  block_columns: 1            # rolling shutter: columns sharing one body pose (1 = every column its own pose; 8 = 0.39 ms at 2048x10)
   backend: default            # static-scene ray caster: embree, mitsuba or default
   noise: true                 # range noise, ray drop and weak-return drop from the sensor YAML
   store: all                  # all points, or only people's points ("people") to keep files small

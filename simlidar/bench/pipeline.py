@@ -22,7 +22,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--columns", type=int, default=2048, help="columns per revolution (default 2048)")
     p.add_argument("--frames", type=int, default=20, help="frames timed per setting (default 20)")
     p.add_argument("--people", default="1,3", help="people counts to time (default 1,3)")
-    p.add_argument("--block-columns", type=int, default=8, help="rolling-shutter block (default 8 columns)")
+    p.add_argument("--block-columns", type=int, default=1, help="rolling-shutter block (default 1 column: every column its own pose)")
 
 
 def _spec(sensor: str, columns: int, people: int, frames: int, block: int):

@@ -12,7 +12,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--out", required=True, help="output file: .h5 (everything), .ply, .pcd or .bin (KITTI)")
     p.add_argument("--person-distance", type=float, default=None, metavar="M",
                    help="put the open body, standing, this many metres in front of the sensor")
-    p.add_argument("--backend", default="default", help="ray-casting backend: embree, mitsuba or default")
+    p.add_argument("--backend", default="default", help="static-scene ray-casting backend: embree, mitsuba or default (bodies use the angular caster)")
     p.add_argument("--seed", type=int, default=0, help="seed for noise and ray drop")
     p.add_argument("--no-noise", action="store_true", help="turn range noise and ray drop off")
     p.set_defaults(func=run)
@@ -42,7 +42,7 @@ def run(args: argparse.Namespace) -> int:
 
         bodies.append(standing_person(scene, args.person_distance))
     static = cast_static(sensor, scene, backend=args.backend)
-    pts = simulate_sweep(static, bodies, 0.0, np.random.default_rng(args.seed), backend=args.backend)
+    pts = simulate_sweep(static, bodies, 0.0, np.random.default_rng(args.seed))
     attrs = {"sensor": sensor.name, "scene": scene.name, "seed": args.seed,
              "world_from_sensor": static.world_from_sensor.tolist(), "frame": "sensor (x forward, y left, z up), metres"}
     write_points(out, pts.fields, attrs)

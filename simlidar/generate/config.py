@@ -33,7 +33,7 @@ DEFAULTS: dict[str, Any] = {
     "people_per_scene": 1,
     "placements": [{"type": "line", "from": 12.0, "to": 28.0}],
     "repeats": 1,
-    "simulation": {"block_columns": 8, "backend": "default", "noise": True, "store": "all",
+    "simulation": {"block_columns": 1, "backend": "default", "noise": True, "store": "all",
                    "store_vertices": False, "reflectivity": [0.3, 0.7]},
     "export": {"lidarcap": True, "test_fraction": 0.25, "full_joints": "official", "min_points": 1},
 }

@@ -59,12 +59,11 @@ def iter_frames(spec: ShardSpec, built=None):
     rng = np.random.default_rng([spec.seed, spec.index])
     n_frames = max(1, int(round(spec.duration_s * sensor.rate_hz)))
     instances = [p.instance() for p in people]
-    block = int(spec.simulation.get("block_columns", 8))
-    backend = spec.simulation.get("backend", "default")
+    block = int(spec.simulation.get("block_columns", 1))
     store_vertices = bool(spec.simulation.get("store_vertices", False))
     for f in range(n_frames):
         t0 = f / sensor.rate_hz
-        pts = simulate_sweep(static, instances, t0, rng, block_columns=block, backend=backend)
+        pts = simulate_sweep(static, instances, t0, rng, block_columns=block)
         gt: dict[str, list] = {k: [] for k in ("pose", "trans", "pose_sensor", "trans_sensor", "joints_world",
                                              "joints_sensor", "num_points", "time_s")}
         if store_vertices:
@@ -111,7 +110,7 @@ def _run_shard(spec: ShardSpec, out_dir: str | Path, config_json: str, progress)
         "motions": [p.motion.source or p.motion.name for p in people],
         "people": list(spec.people), "software": f"simlidar {__version__}",
         "frame_convention": "points in the sensor frame (x forward, y left, z up), metres",
-        "block_columns": int(spec.simulation.get("block_columns", 8)),
+        "block_columns": int(spec.simulation.get("block_columns", 1)),
     }
     store = spec.simulation.get("store", "all")
     n_vert = people[0].body.num_vertices if spec.simulation.get("store_vertices", False) else 0

@@ -8,7 +8,8 @@ its angular bounding box, found by a searchsorted over the sorted elevations and
 a(c, l) for the columns; no acceleration structure is built.
 
 One call casts every block of a frame (rolling shutter): the body is posed once per block
-(``verts_w[b]``) and column c's rays see the pose of block ``column_block[c]``. Candidates come
+(``verts_w[b]``) and column c's rays see the pose of block ``column_block[c]``, or, with
+``column_alpha``, ``verts_w`` are key poses and every column sees its own interpolated pose. Candidates come
 from the middle block's pose, each triangle's box padded by how far its vertices move over the
 frame's blocks, by the Ouster beam-origin parallax and by the curvature of elevation along an
 edge; each (triangle, ray) candidate is then intersected exactly (Moller-Trumbore, float64) with
@@ -73,26 +74,39 @@ def cast_body(
     faces: np.ndarray,
     column_block: np.ndarray,
     t_max: float = np.inf,
+    column_alpha: np.ndarray | None = None,
 ) -> BodyHits:
     """Nearest hits of a rolling-shutter-posed body with the sweep's rays.
 
     ``verts_w`` (B,V,3) world metres: the body posed for each block; ``faces`` (F,3);
     ``column_block`` (C,) the block whose pose column c's rays see (-1: that column is not cast).
-    Rays are ``static.origins_w`` / ``static.dirs_w`` (unit); hits count for 0 <= t <= t_max.
+    With ``column_alpha`` (C,) in [0, 1], ``verts_w`` are key poses instead and column c sees
+    (1 - alpha) verts_w[b] + alpha verts_w[b + 1], b = column_block[c]: every column its own pose,
+    interpolated only at the candidate triangles. Rays are ``static.origins_w`` /
+    ``static.dirs_w`` (unit); hits count for 0 <= t <= t_max.
     """
     sensor = static.sensor
     verts = np.asarray(verts_w, dtype=np.float64)
     faces = np.asarray(faces, dtype=np.int64)
     column_block = np.asarray(column_block)
-    tri, laser, col = _candidates(sensor, static.world_from_sensor, verts, faces, column_block)
+    interp = column_alpha is not None and verts.shape[0] > 1
+    tri, laser, col = _candidates(sensor, static.world_from_sensor, verts, faces, column_block, span=int(interp))
     block = column_block[col].astype(np.int64)
     ray = col * sensor.num_beams + laser
     comp = verts.reshape(-1, 3).T  # (3, B*V) so that every gather below is one-dimensional
-    base = block * verts.shape[1]
-    i0, i1, i2 = (base + faces[tri, k] for k in range(3))
-    v0 = [c[i0] for c in comp]
-    e1 = [c[i1] - a for c, a in zip(comp, v0)]
-    e2 = [c[i2] - a for c, a in zip(comp, v0)]
+    nv = verts.shape[1]
+    base = block * nv
+    if interp:
+        alpha = np.asarray(column_alpha, dtype=np.float64)[col]
+        corners = []
+        for k in range(3):
+            a, b = base + faces[tri, k], base + nv + faces[tri, k]
+            corners.append([c[a] + alpha * (c[b] - c[a]) for c in comp])
+    else:
+        corners = [[c[base + faces[tri, k]] for c in comp] for k in range(3)]
+    v0 = corners[0]
+    e1 = [c1 - a for c1, a in zip(corners[1], v0)]
+    e2 = [c2 - a for c2, a in zip(corners[2], v0)]
     o, d = static.origins_w[ray], static.dirs_w[ray]
     t, u, v, ok = _moller_trumbore([o[:, k] for k in range(3)], [d[:, k] for k in range(3)], v0, e1, e2, t_max)
     ray, t, u, v, tri, block = ray[ok], t[ok], u[ok], v[ok], tri[ok], block[ok]
@@ -108,15 +122,17 @@ def cast_body(
 
 
 def _candidates(
-    sensor: Sensor, world_from_sensor: np.ndarray, verts: np.ndarray, faces: np.ndarray, column_block: np.ndarray
+    sensor: Sensor, world_from_sensor: np.ndarray, verts: np.ndarray, faces: np.ndarray, column_block: np.ndarray,
+    span: int = 0,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(triangle, laser, column) triples whose ray may hit the triangle in the column's block.
 
     Blocks are split into a few consecutive segments, so that within a segment the vertices move
-    less than about half a column (seen from the sensor) from the segment's middle pose.
+    less than about half a column (seen from the sensor) from the segment's middle pose. With
+    ``span`` = 1, block b's columns see poses between ``verts[b]`` and ``verts[b + 1]``.
     """
-    n_blocks = verts.shape[0]
-    ref = verts[n_blocks // 2]
+    n_blocks = verts.shape[0] - span
+    ref = verts[verts.shape[0] // 2]
     motion = _motion(verts, ref)
     q = (ref - world_from_sensor[:3, 3]) @ world_from_sensor[:3, :3]
     reach = float(motion.max())
@@ -127,7 +143,8 @@ def _candidates(
     else:
         segs = np.array_split(np.arange(n_blocks), n_seg)
         out = [_segment_candidates(sensor, world_from_sensor, verts[s[len(s) // 2]],
-                                   _motion(verts[s], verts[s[len(s) // 2]]), faces, column_block, s[0], s[-1])
+                                   _motion(verts[s[0]: s[-1] + 1 + span], verts[s[len(s) // 2]]), faces, column_block,
+                                   s[0], s[-1])
                for s in segs]
     return tuple(np.concatenate(parts) for parts in zip(*out))
 

@@ -154,19 +154,19 @@ def simulate_sweep(
     bodies: list[BodyInstance],
     t0: float,
     rng: np.random.Generator,
-    block_columns: int = 8,
-    backend: str = "default",
+    block_columns: int = 1,
     margin_m: float = 0.3,
     body_caster: str = "angular",
 ) -> SweepPoints:
     """Simulate one sweep starting at absolute time ``t0`` (s) with people ``bodies``.
 
-    Each body is posed at the mid-time of every block of ``block_columns`` columns inside its
-    angular window and cast against that block's rays only; nearer hits replace static ones.
-    ``body_caster``: "angular" (default; every block in one vectorised call of
-    ``simlidar.simulate.bodycast.cast_body``, no acceleration structure) or a ray-casting backend
-    name ("embree", "mitsuba", "default": the per-block reference path, one BVH build per block).
-    ``backend`` is not used by the body path (kept for callers; ``cast_static`` takes its own).
+    Rolling shutter: the rays of each block of ``block_columns`` columns inside a body's angular
+    window see the body at the block's mid firing time (1 = every column its own time). The body
+    is skinned at a few key times across the window (<= 4 ms apart) and interpolated linearly to
+    each block's time; nearer hits replace static ones. ``body_caster``: "angular" (default; one
+    vectorised call of ``simlidar.simulate.bodycast.cast_body``, poses interpolated at the
+    candidate triangles only) or a ray-casting backend name ("embree", "mitsuba", "default": the
+    reference path, one BVH build per block). ``margin_m`` pads the angular window.
     Returns the valid returns only (misses, out-of-range and dropped rays are removed).
     """
     sensor, rays, sh = static.sensor, static.rays, static.hits
@@ -198,15 +198,14 @@ def simulate_sweep(
         blocks, block_of = np.unique(cols // block_columns, return_inverse=True)
         block_cols = [cols[block_of == i] for i in range(len(blocks))]
         t_blocks = np.array([0.5 * (col_time[c.min()] + col_time[c.max()]) for c in block_cols]) + t0
-        verts = _pose_blocks(body, t_blocks)
-        column_block = block_map(sensor.columns, block_cols)
-        for idx, h in _body_hits(static, verts, body.faces, block_cols, body_caster):
+        poses = _key_poses(body, t_blocks)
+        for idx, h, key, alpha in _body_hits(static, poses, body.faces, block_cols, t_blocks, body_caster):
             closer = (h.geom_id >= 0) & (h.t < t[idx])
             if not closer.any():
                 continue
             j = idx[closer]
             f = h.prim_id[closer]
-            nearest = _nearest_vertex(body, verts, column_block[j // L], f,
+            nearest = _nearest_vertex(body, poses[1], key[closer], alpha[closer], f,
                                       static.origins_w[j] + h.t[closer, None].astype(np.float64) * static.dirs_w[j])
             t[j] = h.t[closer]
             prim[j] = f
@@ -234,58 +233,74 @@ def simulate_sweep(
     return SweepPoints(f, person_time)
 
 
-def _nearest_vertex(body: BodyInstance, verts: np.ndarray, block: np.ndarray, faces_hit: np.ndarray,
-                    points: np.ndarray) -> np.ndarray:
+def _nearest_vertex(body: BodyInstance, key_verts: np.ndarray, key: np.ndarray, alpha: np.ndarray,
+                    faces_hit: np.ndarray, points: np.ndarray) -> np.ndarray:
     """Body vertex nearest each hit point: searched over the hit triangle's vertex ring
-    (``body.face_ring``), or over its three corners when no ring is given. ``verts`` (B,V,3) are
-    the block poses, ``block`` (n,) the pose each hit was cast against."""
+    (``body.face_ring``), or over its three corners when no ring is given, in the pose the hit
+    was cast against: (1 - alpha) key_verts[key] + alpha key_verts[key + 1]."""
     cand = body.faces[faces_hit] if body.face_ring is None else body.face_ring[faces_hit]
     valid = cand >= 0
     c = np.where(valid, cand, cand[:, :1])
-    d = np.linalg.norm(verts[block[:, None], c] - points[:, None], axis=2)
+    k1 = np.minimum(key + 1, len(key_verts) - 1)
+    a = alpha[:, None, None]
+    pos = (1.0 - a) * key_verts[key[:, None], c] + a * key_verts[k1[:, None], c]
+    d = np.linalg.norm(pos - points[:, None], axis=2)
     d[~valid] = np.inf
     return c[np.arange(len(c)), np.argmin(d, axis=1)]
 
 
-def _pose_blocks(body: BodyInstance, t_blocks: np.ndarray, max_gap_s: float = 0.004) -> np.ndarray:
-    """Vertices (n_blocks, V, 3) at the blocks' times. The body is skinned at key times no more
-    than ``max_gap_s`` apart (at least the first and last block) and interpolated linearly in
-    between: over a few milliseconds a vertex's path is a line to well under a millimetre
-    (acceleration a: error a h^2 / 8, 0.04 mm for a = 20 m/s^2, h = 4 ms)."""
+def _key_poses(body: BodyInstance, t_blocks: np.ndarray, max_gap_s: float = 0.004) -> tuple[np.ndarray, np.ndarray]:
+    """Key times (K,) spanning the blocks' times, no more than ``max_gap_s`` apart, and the body
+    skinned at them (K,V,3). Between keys a vertex moves on a line to well under a millimetre
+    (acceleration a: error a h^2 / 8, 0.04 mm for a = 20 m/s^2, h = 4 ms), so the pose at any
+    time inside is the linear interpolation of its two keys."""
     t_lo, t_hi = float(t_blocks.min()), float(t_blocks.max())
     n_keys = 1 if t_hi - t_lo < 1e-9 else int(np.ceil((t_hi - t_lo) / max_gap_s)) + 1
-    if n_keys >= len(t_blocks):
-        return body.pose_fn(t_blocks)
     keys = np.linspace(t_lo, t_hi, n_keys)
-    kv = body.pose_fn(keys)
-    pos = np.interp(t_blocks, keys, np.arange(n_keys))
-    i0 = np.minimum(np.floor(pos).astype(int), n_keys - 2)
-    w = np.zeros((len(t_blocks), n_keys))
-    w[np.arange(len(t_blocks)), i0] = 1.0 - (pos - i0)
-    w[np.arange(len(t_blocks)), i0 + 1] = pos - i0
-    return (w @ kv.reshape(n_keys, -1)).reshape(len(t_blocks), *kv.shape[1:])
+    return keys, body.pose_fn(keys)
 
 
-def _body_hits(static: StaticScan, verts: np.ndarray, faces: np.ndarray, block_cols: list[np.ndarray],
-               body_caster: str) -> list[tuple[np.ndarray, Hits]]:
-    """(ray indices, their hits) of a body posed per block (``verts[b]`` for the columns
-    ``block_cols[b]``): one pair for the "angular" caster, one per block for a ray-casting backend."""
+def _key_weights(keys: np.ndarray, times: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """For each time: the key interval (index of its first key) and the weight of the second."""
+    if len(keys) == 1:
+        return np.zeros(len(times), dtype=np.int64), np.zeros(len(times))
+    pos = np.interp(times, keys, np.arange(len(keys)))
+    key = np.minimum(np.floor(pos).astype(np.int64), len(keys) - 2)
+    return key, pos - key
+
+
+def _body_hits(static: StaticScan, poses: tuple[np.ndarray, np.ndarray], faces: np.ndarray,
+               block_cols: list[np.ndarray], t_blocks: np.ndarray, body_caster: str):
+    """Yield (ray indices, their hits, key interval, key weight) of a body seen by each block's
+    columns (``block_cols[b]``) at the block's time ``t_blocks[b]``, the poses interpolated from
+    the key poses ``poses`` = (key times, key vertices): one batch for the "angular" caster
+    (interpolated at the candidate triangles only), one per block for a ray-casting backend
+    (the reference: one BVH build per block)."""
+    keys, kv = poses
     L = static.sensor.num_beams
     t_max = static.sensor.max_range_m * 1.5
+    key_b, alpha_b = _key_weights(keys, t_blocks)
     if body_caster == "angular":
-        bh = cast_body(static, verts, faces, block_map(static.sensor.columns, block_cols), t_max=t_max)
+        column_block = block_map(static.sensor.columns, block_cols)
+        column_key = np.where(column_block >= 0, key_b[column_block], -1)
+        column_alpha = np.where(column_block >= 0, alpha_b[column_block], 0.0)
+        bh = cast_body(static, kv, faces, column_key, t_max=t_max, column_alpha=column_alpha)
         hits = Hits(t=bh.t.astype(np.float32), geom_id=np.zeros(len(bh), np.int32), prim_id=bh.prim_id,
                     uv=bh.uv.astype(np.float32), normal=bh.normal.astype(np.float32))
-        return [(bh.ray, hits)]
+        col = bh.ray // L
+        yield bh.ray, hits, column_key[col], column_alpha[col]
+        return
     caster = make_raycaster(body_caster)
-    caster.add_mesh("body", verts[0], faces, dynamic=True)
-    out = []
+    k1 = np.minimum(key_b + 1, len(keys) - 1)
     for bi, c in enumerate(block_cols):
+        verts = (1.0 - alpha_b[bi]) * kv[key_b[bi]] + alpha_b[bi] * kv[k1[bi]]
+        if bi == 0:
+            caster.add_mesh("body", verts, faces, dynamic=True)
+        else:
+            caster.set_vertices("body", verts)
         idx = (c[:, None] * L + np.arange(L)[None, :]).ravel()
-        if bi > 0:
-            caster.set_vertices("body", verts[bi])
-        out.append((idx, caster.cast(static.origins_w[idx], static.dirs_w[idx], t_max=t_max)))
-    return out
+        n = len(idx)
+        yield idx, caster.cast(static.origins_w[idx], static.dirs_w[idx], t_max=t_max), np.full(n, key_b[bi]), np.full(n, alpha_b[bi])
 
 
 def _window_mid_time(col_time: np.ndarray, cols: np.ndarray, n_columns: int) -> float:

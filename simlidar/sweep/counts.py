@@ -40,7 +40,7 @@ class SweepSetup:
     pitch_deg: float = 12.0
     body: str = "open"
     seed: int = 0
-    block_columns: int = 8
+    block_columns: int = 1
 
 
 @dataclass
