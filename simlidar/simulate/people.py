@@ -60,7 +60,7 @@ class Person:
 
     def posed(self, times_s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """World vertices (N,V,3) and joints (N,24,3), float64 metres, at times (s)."""
-        pose, trans = self.state_at(times_s)
+        pose, trans = self.motion.at_times(np.asarray(times_s, dtype=np.float64), rotmats=True)
         n = len(pose)
         with torch.no_grad():
             out = self.body(pose, np.repeat(self.betas[None], n, axis=0), trans)
@@ -68,7 +68,7 @@ class Person:
 
     def joints(self, times_s: np.ndarray) -> np.ndarray:
         """World joints (N,24,3), float64 metres, at times (s): forward kinematics only."""
-        pose, trans = self.state_at(times_s)
+        pose, trans = self.motion.at_times(np.asarray(times_s, dtype=np.float64), rotmats=True)
         with torch.no_grad():
             j = self.body.posed_joints(pose, np.repeat(self.betas[None], len(pose), axis=0), trans)
         return j.double().numpy()
