@@ -4,7 +4,7 @@ name: pretrain
 seed: 1
 duration_s: 6.4
 sensors: [lidarhuman26m, os1-64, vls-128, hdl-64e, {preset: os1-128, columns: 1024}]
-scenes: [patio, courtyard, open-field]
+scenes: [patio, open-field]     # courtyard: its obstacles stand on the 28 m line
 motions: [walking, running, waving, jumping, squatting, boxing, bowing, phoning, clapping, kicking,
           lunging, stretching, jumping_jacks, arm_circles, raising_hands, picking_up, side_stepping,
           turning_around, sitting_down_standing_up, swimming, looking_around]
