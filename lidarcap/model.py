@@ -31,6 +31,8 @@ class ModelConfig:
     body: the SMPL layer, "open" or a path to an SMPL .pkl/.npz (see ``simlidar.body.load_body``).
     width: channel multiplier of PointNet++, the 1024-d frame feature, the GRU and ST-GCN (1.0 =
         the official sizes; e.g. 0.25 for quick CPU runs). Not in the paper.
+    dropout: the dropout of the frame-feature layer and of ST-GCN blocks 2 and 3 (official 0.5;
+        0 helps a small model fit a small set quickly).
     """
 
     variant: str = "full"
@@ -38,6 +40,7 @@ class ModelConfig:
     predict_trans: bool = False
     body: str = "open"
     width: float = 1.0
+    dropout: float = 0.5
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -47,10 +50,10 @@ class TemporalJoints(nn.Module):
     """Per-frame features (official 1024-d) -> Linear n_hidden + Dropout 0.5 + ReLU -> 2-layer bi-GRU
     -> (B, T, 2 n_hidden) (official 2048)."""
 
-    def __init__(self, n_in: int = 1024, n_hidden: int = 1024):
+    def __init__(self, n_in: int = 1024, n_hidden: int = 1024, dropout: float = 0.5):
         super().__init__()
         self.linear = nn.Linear(n_in, n_hidden)
-        self.dropout = nn.Dropout(0.5)
+        self.dropout = nn.Dropout(dropout)
         self.gru = nn.GRU(n_hidden, n_hidden, num_layers=2, batch_first=True, bidirectional=True)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
@@ -68,10 +71,10 @@ class LiDARCap(nn.Module):
             raise ValueError(f"width must be positive, got {w!r}")
         self.encoder = PointNet2Encoder(w)
         feat, hidden = self.encoder.out_features, scaled(1024, w)
-        self.temporal = TemporalJoints(feat, hidden)
+        self.temporal = TemporalJoints(feat, hidden, self.config.dropout)
         self.joints_head = nn.Linear(2 * hidden, 24 * 3)
         gcn = (scaled(256, w), scaled(128, w), scaled(64, w))
-        self.ik = STGCN(3 + feat, channels=gcn) if self.config.variant == "full" else None
+        self.ik = STGCN(3 + feat, channels=gcn, dropout=self.config.dropout) if self.config.variant == "full" else None
         self.trans_head = nn.Linear(2 * hidden, 3) if self.config.predict_trans else None
 
     def forward(self, points: torch.Tensor) -> dict[str, torch.Tensor]:

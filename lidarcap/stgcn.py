@@ -83,7 +83,8 @@ class STGCN(nn.Module):
     """(B, T, 24, C_in) joint features -> (B, T, 24, 6) 6D rotations. ``channels``: the three
     blocks' widths (official 256, 128, 64)."""
 
-    def __init__(self, in_channels: int = 3 + 1024, t_kernel: int = 5, channels: tuple[int, int, int] = (256, 128, 64)):
+    def __init__(self, in_channels: int = 3 + 1024, t_kernel: int = 5, channels: tuple[int, int, int] = (256, 128, 64),
+                 dropout: float = 0.5):
         super().__init__()
         a = torch.from_numpy(spatial_partition_adjacency())
         self.register_buffer("A", a)
@@ -93,8 +94,8 @@ class STGCN(nn.Module):
         self.blocks = nn.ModuleList(
             [
                 STGCNBlock(in_channels, c1, k, t_kernel, residual=False),
-                STGCNBlock(c1, c2, k, t_kernel, dropout=0.5),
-                STGCNBlock(c2, c3, k, t_kernel, dropout=0.5),
+                STGCNBlock(c1, c2, k, t_kernel, dropout=dropout),
+                STGCNBlock(c2, c3, k, t_kernel, dropout=dropout),
             ]
         )
         self.edge_importance = nn.ParameterList([nn.Parameter(torch.ones_like(a)) for _ in self.blocks])

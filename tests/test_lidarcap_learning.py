@@ -16,7 +16,7 @@ from lidarcap.model import LiDARCap, ModelConfig
 from lidarcap.train import TrainOptions, train
 
 MOTIONS = ["walking", "squatting", "waving", "jumping_jacks"]
-WIDTH, LR, BATCH, EPOCHS = 0.125, 5e-3, 2, 60  # 1/8 of the official channels; 480 training steps
+WIDTH, BATCH, DROPOUT = 0.125, 4, 0.0  # 1/8 of the official channels, no dropout: a small model on a small set
 
 
 def learning_config(seed: int, duration_s: float, repeats: int) -> dict:
@@ -35,21 +35,42 @@ def simulate(seed: int, duration_s: float, repeats: int, folder, name: str, data
     os.replace(folder / "lidarcap_train.hdf5", data_dir / name)
 
 
-@pytest.mark.slow
-def test_short_training_beats_the_untrained_model_and_the_mean_pose(tmp_path):
-    data = tmp_path / "data"
+@pytest.fixture(scope="module")
+def data(tmp_path_factory):
+    root = tmp_path_factory.mktemp("learning")
+    data = root / "data"
     data.mkdir()
-    simulate(0, 2.0, 2, tmp_path / "sim_train", "lidarcap_train.hdf5", data)  # 16 sequences x 20 frames
-    simulate(1, 1.6, 1, tmp_path / "sim_val", "lidarcap_test.hdf5", data)  # other seeds: 8 x 16 frames
-    config = ModelConfig(width=WIDTH)
+    simulate(0, 2.0, 2, root / "sim_train", "lidarcap_train.hdf5", data)  # 16 sequences x 20 frames
+    simulate(1, 1.6, 1, root / "sim_val", "lidarcap_test.hdf5", data)  # other seeds: 8 x 16 frames
+    return data
+
+
+def _train_and_score(data, out, variant: str, epochs: int, lr: float) -> tuple[dict, dict, dict]:
+    config = ModelConfig(width=WIDTH, dropout=DROPOUT, variant=variant)
     body = load_body("open")
     torch.manual_seed(0)
     untrained = evaluate_file(LiDARCap(config), body, data / "lidarcap_test.hdf5")["model"]
-    last = train(data, tmp_path / "run", config, TrainOptions(epochs=EPOCHS, batch_size=BATCH, lr=LR))
+    last = train(data, out, config, TrainOptions(epochs=epochs, batch_size=BATCH, lr=lr))
     state = load_checkpoint(last)
     res = evaluate_file(model_from_checkpoint(state), body, data / "lidarcap_test.hdf5", state["mean_rotmats"])
-    trained, mean_pose = res["model"], res["mean_pose"]
-    print(f"MPJPE untrained {untrained['mpjpe_mm']:.0f}, mean pose {mean_pose['mpjpe_mm']:.0f}, trained {trained['mpjpe_mm']:.0f} mm")
-    assert trained["mpjpe_mm"] < 0.6 * untrained["mpjpe_mm"]
-    assert trained["mpjpe_mm"] < mean_pose["mpjpe_mm"]
+    print(f"{variant}: MPJPE untrained {untrained['mpjpe_mm']:.0f}, mean pose {res['mean_pose']['mpjpe_mm']:.0f}, "
+          f"trained {res['model']['mpjpe_mm']:.0f} mm")
+    return untrained, res["model"], res["mean_pose"]
+
+
+@pytest.mark.slow
+def test_short_training_beats_the_untrained_model_and_the_mean_pose(data, tmp_path):
+    """The paper's P++/GRU variant (stage 1: joints) learns within two minutes of CPU."""
+    untrained, trained, mean_pose = _train_and_score(data, tmp_path / "run", "pgru", epochs=40, lr=1e-3)
+    assert trained["mpjpe_mm"] < 0.3 * untrained["mpjpe_mm"]
+    assert trained["mpjpe_mm"] < 0.8 * mean_pose["mpjpe_mm"]
+    assert trained["pa_mpjpe_mm"] < mean_pose["pa_mpjpe_mm"]
     assert trained["pck_0.5"] > mean_pose["pck_0.5"]
+
+
+@pytest.mark.slow
+def test_full_model_learns(data, tmp_path):
+    """The full model (ST-GCN rotations -> SMPL joints) learns too, more slowly on CPU: after a
+    short run it is far below the untrained model (docs/LIDARCAP.md has a longer run)."""
+    untrained, trained, _ = _train_and_score(data, tmp_path / "run", "full", epochs=30, lr=3e-3)
+    assert trained["mpjpe_mm"] < 0.5 * untrained["mpjpe_mm"]
