@@ -15,7 +15,7 @@ bodies: {model: open, count: 6}
 placements:
   - {type: line, from: 12.0, to: 28.0}
   - {type: line, from: 28.0, to: 12.0}
-  - {type: random_walk, min: 12.0, max: 20.0, span_deg: 40.0}
-  - {type: random_walk, min: 20.0, max: 28.0, span_deg: 40.0}
+  - {type: random_walk, min: 12.0, max: 20.0, span_deg: 20.0}
+  - {type: random_walk, min: 20.0, max: 28.0, span_deg: 20.0}
 simulation: {store: people}
 export: {test_fraction: 0.2}

@@ -16,8 +16,8 @@ objects:
   - {name: low_wall_right, type: wall, from: [8.0, -16.0], to: [34.0, -16.0], height: 1.0, thickness: 0.3, reflectivity: 0.45}
   - {name: planter_1, type: box, center: [10.0, 9.0, 0.4], size: [1.2, 1.2, 0.8], class: prop, reflectivity: 0.30}
   - {name: planter_2, type: box, center: [30.0, -9.0, 0.4], size: [1.2, 1.2, 0.8], class: prop, reflectivity: 0.30}
-  - {name: lamp_1, type: cylinder, center: [20.0, 12.0, 2.0], radius: 0.08, height: 4.0, class: pole, reflectivity: 0.50}
-  - {name: lamp_2, type: cylinder, center: [20.0, -12.0, 2.0], radius: 0.08, height: 4.0, class: pole, reflectivity: 0.50}
+  - {name: lamp_1, type: cylinder, center: [20.0, 15.5, 2.0], radius: 0.08, height: 4.0, class: pole, reflectivity: 0.50}
+  - {name: lamp_2, type: cylinder, center: [20.0, -15.5, 2.0], radius: 0.08, height: 4.0, class: pole, reflectivity: 0.50}
   - {name: tree_1, type: mesh, file: meshes/tree.obj, translate: [36.0, 12.0, 0.0], class: vegetation, reflectivity: 0.25}
   - {name: tree_2, type: mesh, file: meshes/tree.obj, translate: [36.0, -12.0, 0.0], yaw_deg: 40.0, class: vegetation, reflectivity: 0.25}
   - {name: bench_1, type: mesh, file: meshes/bench.ply, translate: [15.0, 14.5, 0.0], class: prop, reflectivity: 0.35}

@@ -218,7 +218,9 @@ def _expand(raw: dict, src: str) -> list[ShardSpec]:
                                range(len(betas)), range(len(raw["placements"])), range(repeats))
     refl = sim.get("reflectivity", [0.3, 0.7])
     for index, (si, ci, mi, bi, pi, ri) in enumerate(combos):
-        rng = np.random.default_rng([seed, index, 0x5EED])
+        # people depend on everything but the sensor: a config with several sensors scans the
+        # same people doing the same motions with each (matched sets), and checks them once
+        rng = np.random.default_rng([seed, ci, mi, bi, pi, ri, 0x5EED])
         people = []
         for k in range(k_people):
             m_i, b_i, p_i = (mi, bi, pi) if k == 0 else (int(rng.integers(len(raw["motions"]))),

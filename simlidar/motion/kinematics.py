@@ -10,6 +10,7 @@ from __future__ import annotations
 import functools
 
 import numpy as np
+from scipy.spatial import ConvexHull
 import torch
 
 from simlidar.body import SMPL_PARENTS, load_body
@@ -54,8 +55,12 @@ def _foot_points(betas_key: tuple, body: str) -> dict[str, tuple[np.ndarray, np.
     parts = m.vertex_parts.numpy()
     out = {}
     for side, joints in FOOT_JOINTS.items():
-        sel = np.isin(parts, joints)
-        out[side] = (verts[sel], parts[sel])
+        sel = np.flatnonzero(np.isin(parts, joints))
+        # keep the convex hull of each joint's rigid group: a rigid motion maps hull to hull, so the
+        # lowest (or any extreme) foot point is always among them, at a fraction of the cost
+        keep = np.concatenate([sel[parts[sel] == j][ConvexHull(verts[sel[parts[sel] == j]]).vertices]
+                               for j in np.unique(parts[sel])])
+        out[side] = (verts[keep], parts[keep])
     return out
 
 
@@ -69,5 +74,9 @@ def posed_foot_points(glob_rot: np.ndarray, posed: np.ndarray, rest: np.ndarray,
     """Foot vertices moved rigidly with their joint: per side (T, N, 3). Near-exact for feet (LBS ~ rigid)."""
     out = {}
     for side, (v, j) in feet.items():
-        out[side] = np.einsum("tnab,nb->tna", glob_rot[:, j], v - rest[j]) + posed[:, j]
+        pts = np.empty((len(posed), len(v), 3))
+        for u in np.unique(j):  # a handful of joints per foot: one small matmul each
+            sel = j == u
+            pts[:, sel] = (v[sel] - rest[u]) @ glob_rot[:, u].transpose(0, 2, 1) + posed[:, u, None]
+        out[side] = pts
     return out
