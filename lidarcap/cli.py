@@ -186,18 +186,10 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    from simlidar.errors import SimlidarError
+    from simlidar.cli import run_command
 
     args = build_parser().parse_args(argv)
-    try:
-        rc = args.func(args)
-    except SimlidarError as e:
-        print(f"lidarcap: error: {e}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        print("lidarcap: interrupted (checkpoints on disk are complete; re-run train with --resume)", file=sys.stderr)
-        return 130
-    return int(rc or 0)
+    return run_command("lidarcap", args, "checkpoints on disk are complete; re-run train with --resume")
 
 
 if __name__ == "__main__":

@@ -24,23 +24,28 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def main(argv: list[str] | None = None) -> int:
+def run_command(prog: str, args: argparse.Namespace, interrupted: str) -> int:
+    """Run a parsed command: a user mistake (SimlidarError) prints one line and returns 2, Ctrl-C
+    prints ``interrupted`` and returns 130, a closed output pipe is not an error."""
     from simlidar.errors import SimlidarError
 
-    parser = build_parser()
-    args = parser.parse_args(argv)
     try:
         rc = args.func(args)
     except SimlidarError as e:
-        print(f"simlidar: error: {e}", file=sys.stderr)
+        print(f"{prog}: error: {e}", file=sys.stderr)
         return 2
-    except BrokenPipeError:  # output piped into `head` and closed: not an error
+    except BrokenPipeError:  # output piped into `head` and closed
         sys.stderr.close()
         return 0
     except KeyboardInterrupt:
-        print("simlidar: interrupted (finished files are kept; re-run with --resume)", file=sys.stderr)
+        print(f"{prog}: interrupted ({interrupted})", file=sys.stderr)
         return 130
     return int(rc or 0)
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    return run_command("simlidar", args, "finished files are kept; re-run with --resume")
 
 
 if __name__ == "__main__":
