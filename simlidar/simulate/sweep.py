@@ -104,6 +104,7 @@ class StaticScan:
     ray_refl: np.ndarray | None = None  # (N,) float32 reflectivity of each ray's static hit (0 on a miss)
     ray_label: np.ndarray | None = None  # (N,) uint8 semantic class of each ray's static hit
     column_time: np.ndarray | None = None  # (C,) firing time of laser 0 of each column, s
+    time_s32: np.ndarray | None = None     # (N,) float32 firing time of each ray within the sweep, s
     origins_s32: np.ndarray | None = None  # (N,3) float32 beam origins, sensor frame
     dirs_s32: np.ndarray | None = None     # (N,3) float32 beam directions, sensor frame
 
@@ -129,6 +130,7 @@ def cast_static(sensor: Sensor, scene: Scene, mount=None, backend: str = "defaul
                       ray_cos=ray_cos, ray_refl=np.where(hit, refl[g], 0).astype(np.float32),
                       ray_label=np.where(hit, sem[g], 0).astype(np.uint8),
                       column_time=rays.time_s.reshape(-1, sensor.num_beams)[:, 0].copy(),
+                      time_s32=rays.time_s.astype(np.float32),
                       origins_s32=rays.origins.astype(np.float32), dirs_s32=rays.directions.astype(np.float32))
 
 
@@ -223,13 +225,13 @@ def simulate_sweep(
     # sensor-frame point: beam origin + range * beam direction
     xyz = static.origins_s32[v] + r[:, None].astype(np.float32) * static.dirs_s32[v]
     f = {
-        "x": xyz[:, 0].astype(np.float32), "y": xyz[:, 1].astype(np.float32), "z": xyz[:, 2].astype(np.float32),
-        "range": r.astype(np.float32), "intensity": ret.intensity[ret.valid].astype(np.float32),
-        "ring": rays.ring[v].astype(np.int16), "laser": rays.laser[v].astype(np.int16),
-        "column": rays.column[v].astype(np.int32), "time": rays.time_s[v].astype(np.float32),
-        "label": label[v], "instance": instance[v], "geom_id": geom[v].astype(np.int32),
-        "prim_id": prim[v].astype(np.int32), "body_part": part[v], "body_vertex": bvert[v],
+        "x": xyz[:, 0], "y": xyz[:, 1], "z": xyz[:, 2],
+        "range": r.astype(np.float32), "intensity": ret.intensity[ret.valid],
+        "ring": rays.ring[v], "laser": rays.laser[v], "column": rays.column[v],
+        "time": static.time_s32[v], "label": label[v], "instance": instance[v], "geom_id": geom[v],
+        "prim_id": prim[v], "body_part": part[v], "body_vertex": bvert[v],
     }
+    f = {k: np.ascontiguousarray(a, dtype=POINT_FIELDS[k]) for k, a in f.items()}
     return SweepPoints(f, person_time)
 
 
