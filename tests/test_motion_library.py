@@ -128,3 +128,21 @@ def test_bad_action_parameters_are_user_errors():
         make_action("moonwalk")
     with pytest.raises(SimlidarError, match="speed"):
         make_action("walking", speed=float("nan"))
+
+
+def test_locomotion_at_a_standing_spot_stays_there_facing_the_sensor():
+    from simlidar.body import load_body
+    from simlidar.motion import make_action, place_motion
+
+    walk = make_action("walking", duration_s=4.0, fps=30.0)
+    placed = place_motion(walk, {"type": "standing", "distance": 15.0, "azimuth_deg": 10.0, "facing_deg": 0.0})
+    body = load_body("open")
+    j = body.posed_joints(placed.poses, None, placed.trans).numpy()
+    d = np.hypot(j[:, 0, 0], j[:, 0, 1])
+    assert np.abs(d - 15.0).max() < 0.3  # played on the spot, not walking off
+    # facing the sensor: the body's forward = left x up (SMPL: x left, y up, z forward) points at it
+    across = j[:, 1, :2] - j[:, 2, :2]  # right hip -> left hip
+    forward = np.stack([across[:, 1], -across[:, 0]], 1)  # (left, 0) x (0, 0, 1)
+    to_sensor = -j[:, 0, :2] / np.linalg.norm(j[:, 0, :2], axis=1, keepdims=True)
+    cos = (forward * to_sensor).sum(1) / np.linalg.norm(forward, axis=1)
+    assert np.median(cos) > 0.9

@@ -9,7 +9,9 @@ Path specs (distances in metres from the sensor, angles in degrees, azimuth 0 on
 - ``{"type": "random_walk", "min": d0, "max": d1, "azimuth_deg": a, "span_deg": 90}``: a smooth
   random route through waypoints inside the distance band and azimuth sector (needs ``rng``).
 
-A travelling motion (mean horizontal speed > 0.2 m/s) is bent onto the path: its travelled
+A travelling motion (mean horizontal speed > 0.2 m/s) at a ``standing`` spot is played on the
+spot (a treadmill: travel removed, sway kept, facing as ``facing_deg`` says). On the other paths
+it is bent onto the path: its travelled
 distance becomes the distance along the path, its sway is kept, and it is turned so its direction
 of travel follows the path (a walk faces along the path, a side-step stays sideways). A motion
 on the spot stands at the path's start, facing along the path (or as ``facing_deg`` says). The
@@ -121,7 +123,17 @@ def place_motion(motion: Motion, path: dict, sensor_xy=(0.0, 0.0), ground_z: flo
     travelling = n > 1 and s[-1] / max(motion.duration_s, 1e-9) > LOCOMOTION_SPEED
     poly = _polyline(path, sensor, float(s[-1]), rng)
     root = rot.aa_to_mat(motion.poses[:, :3])
-    if travelling:
+    if travelling and path.get("type") == "standing":
+        # locomotion at a standing spot: played on the spot (a treadmill), its travel removed,
+        # its direction of travel turned to face the sensor (turned by facing_deg)
+        heading = np.arctan2(vel[:, 1], vel[:, 0])
+        q, _ = _along(poly, np.zeros(1))
+        target = np.arctan2(*(sensor - q[0])[::-1]) + np.radians(float(path.get("facing_deg", 0.0)))
+        yaw = target - heading
+        res = xy - smooth_xy
+        c, sn = np.cos(yaw), np.sin(yaw)
+        new_xy = q[0] + np.stack([c * res[:, 0] - sn * res[:, 1], sn * res[:, 0] + c * res[:, 1]], -1)
+    elif travelling:
         heading = np.arctan2(vel[:, 1], vel[:, 0])
         q, h = _along(poly, s)
         yaw = h - heading
