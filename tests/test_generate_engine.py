@@ -132,3 +132,10 @@ def test_validate_finds_a_corrupted_shard(tmp_path, capsys):
     f.write_bytes(bytes(data))
     assert main(["validate", str(tmp_path)]) == 1
     assert "checksum" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("name", ["example", pytest.param("pretrain", marks=pytest.mark.slow)])
+def test_shipped_configs_are_valid(name):
+    cfg = load_generation_config(Path(__file__).parents[1] / "configs" / f"{name}.yaml")
+    assert len(cfg.shards) > 1
+    assert len({s.name for s in cfg.shards}) == len(cfg.shards)
