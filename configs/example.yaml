@@ -2,7 +2,7 @@
 # simlidar generate configs/example.yaml --out data/example --workers 2
 name: example                 # dataset name (recorded in the manifest)
 seed: 0                       # master seed; shard s uses numpy Generator([seed, s])
-duration_s: 4.0               # length of each sequence, s (frames = duration x sensor rate)
+duration_s: 2.0               # length of each sequence, s (frames = duration x sensor rate)
 
 sensors:                      # preset names, sensor YAML paths, or {preset: ..., <field overrides>}
   - lidarhuman26m
@@ -35,7 +35,7 @@ simulation:
   block_columns: 1            # rolling shutter: columns sharing one body pose (1 = every column its own pose; 8 = 0.39 ms at 2048x10)
   backend: default            # static-scene ray caster: embree, mitsuba or default
   noise: true                 # range noise, ray drop and weak-return drop from the sensor YAML
-  store: all                  # all points, or only people's points ("people") to keep files small
+  store: people               # only people's points (small files), or "all" (the default: every return)
   store_vertices: false       # also store posed vertices per frame and person
   reflectivity: [0.3, 0.7]    # band of clothing reflectivity drawn per person
 
