@@ -36,6 +36,7 @@ simulation:
   backend: default            # static-scene ray caster: embree, mitsuba or default
   noise: true                 # range noise, ray drop and weak-return drop from the sensor YAML
   store: people               # only people's points (small files), or "all" (the default: every return)
+  scope: all                  # all: simulate whole sweeps; people: only the columns around people (faster)
   store_vertices: false       # also store posed vertices per frame and person
   reflectivity: [0.3, 0.7]    # band of clothing reflectivity drawn per person
 

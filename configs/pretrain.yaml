@@ -17,5 +17,5 @@ placements:
   - {type: line, from: 28.0, to: 12.0}
   - {type: random_walk, min: 12.0, max: 20.0, span_deg: 20.0}
   - {type: random_walk, min: 20.0, max: 28.0, span_deg: 20.0}
-simulation: {store: people}
+simulation: {store: people, scope: people}
 export: {test_fraction: 0.2}

@@ -54,3 +54,23 @@ def test_beams_on_a_pole_match_the_beam_table(tmp_path, preset):
     maybe = set(np.flatnonzero((el > lo - margin) & (el < hi + margin)).tolist())
     assert sure <= hit_lasers <= maybe
     assert len(sure) >= 2
+
+
+def test_people_scope_returns_the_same_person_points():
+    """scope="people" skips the sweep outside the people's columns, nothing on the people."""
+    from simlidar.generate.config import load_generation_config
+    from simlidar.generate.shard import build_shard
+
+    cfg = load_generation_config({"duration_s": 0.2, "sensors": [{"preset": "os1-64", "columns": 1024}],
+                                  "motions": ["waving"], "people_per_scene": 2, "simulation": {"noise": False},
+                                  "placements": [{"type": "standing", "distance": [12.0, 20.0]}]})
+    _, _, people, static = build_shard(cfg.shards[0])
+    bodies = [p.instance() for p in people]
+    full = simulate_sweep(static, bodies, 0.1, np.random.default_rng(0))
+    part = simulate_sweep(static, bodies, 0.1, np.random.default_rng(0), scope="people")
+    assert len(part) < 0.3 * len(full)
+    for k in (1, 2):
+        a, b = full["instance"] == k, part["instance"] == k
+        assert a.sum() > 10
+        for name in ("x", "y", "z", "ring", "time", "body_part", "body_vertex"):
+            np.testing.assert_array_equal(full[name][a], part[name][b])

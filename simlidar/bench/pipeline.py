@@ -6,13 +6,14 @@ Measures, for one sensor in ``patio`` with 1 and with 3 walking people:
 - pipeline: ``simulate_sweep`` (static scene cached, bodies re-posed per block of columns,
   noise, drop, intensity and every label) in frames/s, and its efficiency = pipeline / raw;
 - LiDARCap-ready: frames/s of the person's 512-point cloud plus its ground truth
-  (``iter_frames`` with the scene cast once, then ``fix_points_num``).
+  (``iter_frames`` with ``scope: people``, the scene cast once, then ``fix_points_num``).
 """
 
 from __future__ import annotations
 
 import argparse
 import time
+from dataclasses import replace
 
 import numpy as np
 
@@ -75,9 +76,10 @@ def run(args: argparse.Namespace) -> int:
         for f in range(args.frames):
             n_pts += len(simulate_sweep(static, inst, f * 0.1, rng, block_columns=args.block_columns))
         pipe_fps = args.frames / (time.perf_counter() - t)
-        # LiDARCap-ready frames (person 1's 512 points + ground truth)
+        # LiDARCap-ready frames (person 1's 512 points + ground truth; only the people's columns)
+        ready = replace(spec, simulation={**spec.simulation, "scope": "people"})
         t = time.perf_counter()
-        for _, _, pts, gt in iter_frames(spec, built):
+        for _, _, pts, gt in iter_frames(ready, built):
             sel = pts["instance"] == 1
             if sel.any():
                 fix_points_num(pts.xyz[sel].astype(np.float64), rng)

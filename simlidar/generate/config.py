@@ -33,7 +33,7 @@ DEFAULTS: dict[str, Any] = {
     "people_per_scene": 1,
     "placements": [{"type": "line", "from": 12.0, "to": 28.0}],
     "repeats": 1,
-    "simulation": {"block_columns": 1, "backend": "default", "noise": True, "store": "all",
+    "simulation": {"block_columns": 1, "backend": "default", "noise": True, "store": "all", "scope": "all",
                    "store_vertices": False, "reflectivity": [0.3, 0.7]},
     "export": {"lidarcap": True, "test_fraction": 0.25, "full_joints": "official", "min_points": 1},
 }
@@ -170,6 +170,8 @@ def _expand(raw: dict, src: str) -> list[ShardSpec]:
     _num(sim["block_columns"], src, "simulation.block_columns", 1, 65536)
     if sim["store"] not in ("all", "people"):
         raise fail(src, "simulation.store", f"expected 'all' or 'people', got {sim['store']!r}")
+    if sim["scope"] not in ("all", "people"):
+        raise fail(src, "simulation.scope", f"expected 'all' (whole sweeps) or 'people' (the people's columns only), got {sim['scope']!r}")
     if raw["export"]["full_joints"] not in ("official", "posed"):
         raise fail(src, "export.full_joints", "expected 'official' (beta = 0, no translation) or 'posed'")
     _num(raw["export"]["test_fraction"], src, "export.test_fraction", 0, 1)

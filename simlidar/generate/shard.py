@@ -60,10 +60,11 @@ def iter_frames(spec: ShardSpec, built=None):
     n_frames = max(1, int(round(spec.duration_s * sensor.rate_hz)))
     instances = [p.instance() for p in people]
     block = int(spec.simulation.get("block_columns", 1))
+    scope = spec.simulation.get("scope", "all")
     store_vertices = bool(spec.simulation.get("store_vertices", False))
     for f in range(n_frames):
         t0 = f / sensor.rate_hz
-        pts = simulate_sweep(static, instances, t0, rng, block_columns=block)
+        pts = simulate_sweep(static, instances, t0, rng, block_columns=block, scope=scope)
         gt: dict[str, list] = {k: [] for k in ("pose", "trans", "pose_sensor", "trans_sensor", "joints_world",
                                              "joints_sensor", "num_points", "time_s")}
         if store_vertices:

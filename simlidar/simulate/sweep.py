@@ -159,6 +159,7 @@ def simulate_sweep(
     block_columns: int = 1,
     margin_m: float = 0.3,
     body_caster: str = "angular",
+    scope: str = "all",
 ) -> SweepPoints:
     """Simulate one sweep starting at absolute time ``t0`` (s) with people ``bodies``.
 
@@ -169,6 +170,9 @@ def simulate_sweep(
     vectorised call of ``simlidar.simulate.bodycast.cast_body``, poses interpolated at the
     candidate triangles only) or a ray-casting backend name ("embree", "mitsuba", "default": the
     reference path, one BVH build per block). ``margin_m`` pads the angular window.
+    ``scope``: "all" returns the whole sweep; "people" only the columns of the people's angular
+    windows (every return there, people and background; the rest of the sweep is skipped, which
+    is what LiDARCap-style data needs, several times faster).
     Returns the valid returns only (misses, out-of-range and dropped rays are removed).
     """
     sensor, rays, sh = static.sensor, static.rays, static.hits
@@ -185,6 +189,9 @@ def simulate_sweep(
     period = 1.0 / sensor.rate_hz
     col_time = static.column_time
     person_time = np.full(len(bodies), t0 + 0.5 * period)
+    if scope not in ("all", "people"):
+        raise ValueError(f"scope must be 'all' or 'people', got {scope!r}")
+    in_window = np.zeros(sensor.columns, dtype=bool) if scope == "people" else None
     for k, body in enumerate(bodies, start=1):
         # window: the body at mid-sweep, padded by how far its root moves within the sweep
         mid = t0 + 0.5 * period
@@ -197,6 +204,8 @@ def simulate_sweep(
         if len(cols) == 0:
             continue
         person_time[k - 1] = t0 + _window_mid_time(col_time, cols, sensor.columns)
+        if in_window is not None:
+            in_window[cols] = True
         blocks, block_of = np.unique(cols // block_columns, return_inverse=True)
         block_cols = [cols[block_of == i] for i in range(len(blocks))]
         t_blocks = np.array([0.5 * (col_time[c.min()] + col_time[c.max()]) for c in block_cols]) + t0
@@ -218,7 +227,11 @@ def simulate_sweep(
             instance[j] = k
             bvert[j] = nearest
             part[j] = body.vertex_parts[nearest]
-    hit = np.flatnonzero(geom >= 0)
+    if in_window is None:
+        hit = np.flatnonzero(geom >= 0)
+    else:
+        win = (np.flatnonzero(in_window)[:, None] * L + np.arange(L)).ravel()
+        hit = win[geom[win] >= 0]
     ret = apply_returns(sensor, t[hit].astype(np.float64), cos_inc[hit], refl[hit], rng)
     v = hit[ret.valid]
     r = ret.range_m[ret.valid].astype(np.float64)
