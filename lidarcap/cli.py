@@ -109,6 +109,11 @@ def _convert(args: argparse.Namespace) -> int:
     return 0
 
 
+def _device_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--device", default="cpu", help="torch device: cpu, cuda, cuda:1, ...")
+    p.add_argument("--batch-size", type=int, default=8, help="windows of 16 frames per batch (default 8)")
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="lidarcap", description="LiDARCap: train, evaluate and run on LiDARCap-format data")
     sub = p.add_subparsers(dest="command", required=True)
@@ -138,18 +143,16 @@ def build_parser() -> argparse.ArgumentParser:
     e.add_argument("--data", required=True, help="folder with lidarcap_test.hdf5")
     e.add_argument("--split", default="test", help="which lidarcap_<split>.hdf5 (default test)")
     e.add_argument("--json", help="also write the metrics to this JSON file")
-    e.add_argument("--device", default="cpu")
-    e.add_argument("--batch-size", type=int, default=8)
+    _device_options(e)
     e.add_argument("--body", help="SMPL layer for scoring (default: the checkpoint's)")
     e.set_defaults(func=_eval)
 
     r = sub.add_parser("predict", help="poses of every frame of a sequence file -> .npz")
     r.add_argument("--ckpt", required=True)
-    r.add_argument("--input", required=True, help="LiDARCap-format HDF5 (simlidar sequence files: soon)")
+    r.add_argument("--input", required=True, help="a LiDARCap-format HDF5 or a simlidar sequence file")
     r.add_argument("--out", required=True, help="output .npz")
     r.add_argument("--person", type=int, default=1, help="instance id of the person in a simlidar sequence")
-    r.add_argument("--device", default="cpu")
-    r.add_argument("--batch-size", type=int, default=8)
+    _device_options(r)
     r.set_defaults(func=_predict)
 
     s = sub.add_parser("stress", help="score a checkpoint on matched simulated test sets per sensor and distance")
@@ -163,13 +166,11 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--seed", type=int, default=0)
     s.add_argument("--out", required=True, help="output folder (stress.csv, stress_*.png, cached sets/)")
     s.add_argument("--workers", type=int, default=1, help="generation worker processes")
-    s.add_argument("--device", default="cpu")
-    s.add_argument("--batch-size", type=int, default=8)
+    _device_options(s)
     s.set_defaults(func=_stress)
 
     b = sub.add_parser("bench", help="training samples/s and inference frames/s at the official sizes")
-    b.add_argument("--device", default="cpu")
-    b.add_argument("--batch-size", type=int, default=8)
+    _device_options(b)
     b.add_argument("--steps", type=int, default=3)
     b.add_argument("--threads", type=int, default=0, help="torch CPU threads (0: torch's default)")
     b.add_argument("--variant", choices=["full", "pgru"], default="full")

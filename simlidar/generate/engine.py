@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import json
 import multiprocessing as mp
-import os
 import signal
 from pathlib import Path
 
@@ -44,11 +43,19 @@ def write_manifest(out_dir: Path, cfg: GenerationConfig, done: dict[str, dict], 
     write_text_atomic(out_dir / MANIFEST, json.dumps(m, indent=1, sort_keys=True) + "\n")
 
 
-def _frames_of(spec: ShardSpec) -> int:
+def _frame_counts(specs: list[ShardSpec]) -> dict[str, int]:
+    """Frames of each shard (duration x sensor rate), each distinct sensor read once."""
     from simlidar.sensor import load_sensor
 
-    over = {k: v for k, v in spec.sensor.items() if k != "preset"}
-    return max(1, int(round(spec.duration_s * load_sensor(spec.sensor["preset"], **over).rate_hz)))
+    rates: dict[str, float] = {}
+    out = {}
+    for spec in specs:
+        key = json.dumps(spec.sensor, sort_keys=True)
+        if key not in rates:
+            over = {k: v for k, v in spec.sensor.items() if k != "preset"}
+            rates[key] = load_sensor(spec.sensor["preset"], **over).rate_hz
+        out[spec.name] = max(1, int(round(spec.duration_s * rates[key])))
+    return out
 
 
 def _pool_shard(args: tuple) -> dict:
@@ -89,9 +96,8 @@ def run_generation(cfg: GenerationConfig, out_dir: str | Path, workers: int = 1,
             p.unlink()
     config_json = json.dumps(cfg.raw, sort_keys=True)
     write_manifest(out, cfg, done)
-    total = sum(_frames_of(s) for s in todo)
-    bar = tqdm(total=total, unit="frame", desc=f"generate {len(todo)} shard(s)", disable=quiet, smoothing=0.1)
-    frames_of = {s.name: _frames_of(s) for s in todo}
+    frames_of = _frame_counts(todo)
+    bar = tqdm(total=sum(frames_of.values()), unit="frame", desc=f"generate {len(todo)} shard(s)", disable=quiet, smoothing=0.1)
 
     def finished(entry: dict, counted: bool) -> None:
         done[entry["name"]] = entry
@@ -139,6 +145,3 @@ def _run_ray(todo: list[ShardSpec], out: Path, config_json: str, workers: int, a
         if started_here:
             ray.shutdown()
 
-
-def default_workers() -> int:
-    return max(1, min(os.cpu_count() or 1, 8))

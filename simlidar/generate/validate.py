@@ -7,6 +7,7 @@ from pathlib import Path
 
 import h5py
 import numpy as np
+import yaml
 
 from simlidar.formats.lidarcap import KEYS as LIDARCAP_KEYS
 from simlidar.formats.sequence import PEOPLE_FIELDS
@@ -77,7 +78,7 @@ def _check_open_sequence(path: Path, f: h5py.File) -> list[str]:
             p.append(f"{path}: points/{k} holds NaN or inf")
     checks = {
         "label": (0, max(CLASS_NAMES)), "instance": (0, k_people), "body_part": (-1, 23),
-        "ring": (0, int(f["points/ring"][()].max(initial=0))),
+        "ring": (0, _num_beams(f) - 1),
     }
     for k, (lo, hi) in checks.items():
         a = f[f"points/{k}"][()]
@@ -86,10 +87,18 @@ def _check_open_sequence(path: Path, f: h5py.File) -> list[str]:
     inst, part, lab = f["points/instance"][()], f["points/body_part"][()], f["points/label"][()]
     if np.any((inst > 0) != (part >= 0)) or np.any((inst > 0) != (lab == 1)):
         p.append(f"{path}: person points and body-part/semantic labels disagree")
-    counted = np.stack([np.bincount(inst[a:b], minlength=k_people + 1)[1:] for a, b in zip(off[:-1], off[1:])]) if n_frames else None
-    if counted is not None and f.attrs.get("config") and not np.array_equal(counted, f["people/num_points"][()]):
+    # points per (frame, person) from the labels, in one bincount over frame * (K+1) + instance
+    frame_of = np.repeat(np.arange(n_frames), np.diff(off))
+    counted = np.bincount(frame_of * (k_people + 1) + inst, minlength=n_frames * (k_people + 1))
+    counted = counted.reshape(n_frames, k_people + 1)[:, 1:]
+    if not np.array_equal(counted, f["people/num_points"][()]):
         p.append(f"{path}: people/num_points disagrees with the per-point instance labels")
     return p
+
+
+def _num_beams(f: h5py.File) -> int:
+    """Beams of the sensor recorded in a sequence file's attributes (its resolved YAML)."""
+    return len(yaml.safe_load(f.attrs["sensor"])["elevation_deg"])
 
 
 def _check_lidarcap(path: Path) -> list[str]:

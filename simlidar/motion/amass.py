@@ -48,10 +48,6 @@ def _frame_rate(data, path: str) -> float:
     raise fail(path, "mocap_framerate", "a frame-rate key (mocap_framerate or mocap_frame_rate)")
 
 
-def is_amass(data) -> bool:
-    return "trans" in data and ("poses" in data or "pose_body" in data) and "format" not in data
-
-
 def load_amass(path: str | os.PathLike, data) -> Motion:
     """Read an opened AMASS .npz (``data`` maps key -> array) into a 24-joint SMPL Motion."""
     path = str(path)

@@ -206,9 +206,12 @@ def simulate_sweep(
         person_time[k - 1] = t0 + _window_mid_time(col_time, cols, sensor.columns)
         if in_window is not None:
             in_window[cols] = True
-        blocks, block_of = np.unique(cols // block_columns, return_inverse=True)
-        block_cols = [cols[block_of == i] for i in range(len(blocks))]
-        t_blocks = np.array([0.5 * (col_time[c.min()] + col_time[c.max()]) for c in block_cols]) + t0
+        blocks, block_of, counts = np.unique(cols // block_columns, return_inverse=True, return_counts=True)
+        block_cols = np.split(cols[np.argsort(block_of, kind="stable")], np.cumsum(counts)[:-1])
+        lo, hi = np.full(len(blocks), np.inf), np.full(len(blocks), -np.inf)
+        np.minimum.at(lo, block_of, col_time[cols])
+        np.maximum.at(hi, block_of, col_time[cols])
+        t_blocks = t0 + 0.5 * (lo + hi)  # each block's mid firing time
         poses = _key_poses(body, t_blocks)
         for idx, h, key, alpha in _body_hits(static, poses, body.faces, block_cols, t_blocks, body_caster):
             closer = (h.geom_id >= 0) & (h.t < t[idx])
