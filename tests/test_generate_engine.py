@@ -3,6 +3,7 @@ atomic files, and bad input refused before any work starts."""
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 import signal
@@ -73,10 +74,15 @@ def test_interrupted_run_resumes_to_the_same_manifest(tmp_path, sig):
     assert p.returncode != 0
     manifest = json.loads((out / "manifest.json").read_text())
     assert not manifest["complete"]
-    # no partial file under a final name: every final-named file is listed with a matching checksum
-    listed = {Path(e["file"]).name for e in manifest["shards"]}
+    # no partial file under a final name: every final-named file is complete, byte for byte the
+    # uninterrupted run's (a kill between a shard's rename and the manifest rewrite may leave a
+    # complete file not yet listed; --resume redoes it), and every listed file matches its checksum
+    ref_bytes = _shard_bytes(ref)
     for f in seq.glob("*.h5"):
-        assert f.name in listed, f"{f.name} exists but is not in the manifest"
+        assert f.read_bytes() == ref_bytes[f.name], f"{f.name} is not complete"
+    for e in manifest["shards"]:
+        assert (out / e["file"]).is_file()
+        assert hashlib.sha256((out / e["file"]).read_bytes()).hexdigest() == e["sha256"]
     assert main(["generate", str(cfg_path), "--out", str(out), "--resume", "--no-export"]) == 0
     assert (out / "manifest.json").read_text() == (ref / "manifest.json").read_text()
     assert _shard_bytes(out) == _shard_bytes(ref)
