@@ -43,5 +43,5 @@ simulation:
 export:
   lidarcap: true              # write lidarcap_train.hdf5 / lidarcap_test.hdf5
   test_fraction: 0.25         # fraction of motions and of bodies held out for test
-  full_joints: official       # official (beta = 0, no translation) or posed
+  full_joints: official       # official (J_regressor x posed vertices, beta = 0, no translation), fk (FK skeleton) or posed
   min_points: 1               # frames with fewer person points end a LiDARCap sequence

@@ -43,7 +43,8 @@ def _eval(args: argparse.Namespace) -> int:
     body = load_body(args.body or state["config"]["body"], device=args.device)
     path = find_split(args.data, args.split)
     results = evaluate_file(model, body, path, state.get("mean_rotmats"), args.batch_size, args.device)
-    print(f"{path} ({state['config']['variant']}, epoch {state['epoch'] + 1})")
+    origin = state["source"] if "source" in state else f"epoch {state['epoch'] + 1}"  # official weights name their file
+    print(f"{path} ({state['config']['variant']}, {origin})")
     print(format_table(results))
     if args.json:
         write_text_atomic(args.json, json.dumps({"data": str(path), "checkpoint": str(args.ckpt), **results}, indent=2) + "\n")
@@ -140,8 +141,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     e = sub.add_parser("eval", help="the six metrics of a checkpoint (and the mean-pose baseline)")
     e.add_argument("--ckpt", required=True)
-    e.add_argument("--data", required=True, help="folder with lidarcap_test.hdf5")
-    e.add_argument("--split", default="test", help="which lidarcap_<split>.hdf5 (default test)")
+    e.add_argument("--data", required=True, help="a LiDARCap-format HDF5 file, or a folder with lidarcap_<split>.hdf5")
+    e.add_argument("--split", default="test", help="which lidarcap_<split>.hdf5 of a --data folder (default test)")
     e.add_argument("--json", help="also write the metrics to this JSON file")
     _device_options(e)
     e.add_argument("--body", help="SMPL layer for scoring (default: the checkpoint's)")

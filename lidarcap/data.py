@@ -3,13 +3,17 @@
 A file holds N frames: ``pose`` (N, 72) axis-angle, ``shape`` (N, 10), ``trans`` (N, 3),
 ``point_clouds`` (N, 512, 3) metres in the sensor frame, ``points_num`` (N,), ``full_joints``
 (N, 24, 3); optionally ``seq_id`` (N,) int labelling each frame's sequence (frames of a sequence
-consecutive; absent = one sequence) and a file attribute ``fps`` (default 10, LiDARHuman26M).
+consecutive; absent: simlidar's ``sequence_starts`` attribute, else one sequence), ``is_padding``
+(N,) marking frames that only pad a sequence to a multiple of 16 (scored by no metric, as the
+official evaluation trims predictions to the real frames) and a file attribute ``fps`` (default
+10, LiDARHuman26M).
 
 Centring: every frame's points are shifted by their own centroid (the mean of the 512 stored
 points, repeats included), never by the ground-truth translation (the official loader subtracts
 ``trans``, which leaks the label at test time). Targets are in that centred frame's orientation:
-joints of the SMPL layer with beta = 0 and no translation, which the root alignment of the
-metrics makes independent of the offset.
+joints of the SMPL layer with beta = 0 and no translation — by default SMPL's regressed joints
+(``J_regressor`` x posed vertices, the official ``full_joints``), or the FK skeleton — which the
+root alignment of the metrics makes independent of the offset.
 
 Windows never cross a sequence boundary; training windows are non-overlapping (stride T, the
 remainder of each sequence dropped, as the official loader does).
@@ -29,6 +33,7 @@ from simlidar.errors import fail
 
 SEQLEN = 16
 DEFAULT_FPS = 10.0
+JOINT_CONVENTIONS = ("regressed", "fk")
 REQUIRED_KEYS = {
     "pose": (72,),
     "shape": (10,),
@@ -49,6 +54,7 @@ class FrameLabels:
     seq_ids: np.ndarray  # (N,)
     full_joints: np.ndarray | None  # (N, 24, 3) as stored, if present
     fps: float
+    is_padding: np.ndarray  # (N,) bool: frames that only pad a sequence (never scored)
 
     def __len__(self) -> int:
         return len(self.pose)
@@ -77,6 +83,9 @@ def read_labels(path: str | Path) -> FrameLabels:
         if seq.shape != (n,):
             raise fail(str(path), "seq_id", f"shape ({n},), got {seq.shape}")
         full_joints = np.asarray(f["full_joints"][:], dtype=np.float64) if "full_joints" in f else None
+        padding = np.asarray(f["is_padding"][:], dtype=bool) if "is_padding" in f else np.zeros(n, dtype=bool)
+        if padding.shape != (n,):
+            raise fail(str(path), "is_padding", f"shape ({n},), got {padding.shape}")
         labels = FrameLabels(
             pose=np.asarray(f["pose"][:], dtype=np.float64),
             shape=np.asarray(f["shape"][:], dtype=np.float64),
@@ -85,6 +94,7 @@ def read_labels(path: str | Path) -> FrameLabels:
             seq_ids=seq,
             full_joints=full_joints,
             fps=float(f.attrs.get("fps", DEFAULT_FPS)),
+            is_padding=padding,
         )
     if not np.isfinite(labels.pose).all():
         raise fail(str(path), "pose", "finite axis-angle values (found NaN or inf)")
@@ -153,14 +163,25 @@ def augment(points: torch.Tensor, points_num: torch.Tensor) -> torch.Tensor:
     return out + (0.01 * torch.randn_like(out)).clamp(-0.05, 0.05)
 
 
-def body_targets(body: torch.nn.Module, pose: np.ndarray, shape: np.ndarray, trans: np.ndarray, chunk: int = 2048):
-    """Joints (N, 24, 3) of the body with beta = 0 and no translation, and the true pelvis (N, 3)
-    (joint 0 with the frame's betas plus translation), float32, from per-frame labels."""
+def joints_of(body: torch.nn.Module, rotations, convention: str = "regressed") -> torch.Tensor:
+    """Joints (B, 24, 3) of the body with beta = 0 and no translation: ``regressed`` = SMPL's
+    ``J_regressor`` x posed vertices (the official convention), ``fk`` = the skeleton."""
+    if convention == "regressed":
+        return body.regressed_joints(rotations)
+    if convention == "fk":
+        return body.posed_joints(rotations)
+    raise ValueError(f"joints convention must be one of {JOINT_CONVENTIONS}, got {convention!r}")
+
+
+def body_targets(body: torch.nn.Module, pose: np.ndarray, shape: np.ndarray, trans: np.ndarray,
+                 convention: str = "regressed", chunk: int = 2048):
+    """Joints (N, 24, 3) of the body with beta = 0 and no translation (``joints_of``), and the true
+    pelvis (N, 3) (FK joint 0 with the frame's betas plus translation), float32, from per-frame labels."""
     joints, pelvis = [], []
     with torch.no_grad():
         for i in range(0, len(pose), chunk):
             p = torch.as_tensor(pose[i : i + chunk], dtype=body.dtype)
-            joints.append(body(p).joints.cpu().numpy())
+            joints.append(joints_of(body, p, convention).cpu().numpy())
             j0 = body.rest_joints(torch.as_tensor(shape[i : i + chunk], dtype=body.dtype))[:, 0].cpu().numpy()
             pelvis.append(j0 + trans[i : i + chunk])
     if not joints:
@@ -173,17 +194,19 @@ class LiDARCapWindows(Dataset):
 
     Items: "points" (T, 512, 3) float32 centred (augmented if asked), "pose" (T, 72), "joints"
     (T, 24, 3) targets, "pelvis_offset" (T, 3) true pelvis minus the points' centroid, "points_num"
-    (T,), "start" (first frame index). Targets come from ``body`` with beta = 0 (consistent with the
-    model's SMPL layer) unless ``joints_from_file``, which uses the stored ``full_joints``.
+    (T,), "start" (first frame index). Targets come from ``body`` with beta = 0 in the model's joint
+    ``convention`` (consistent with its SMPL layer) unless ``joints_from_file``, which uses the
+    stored ``full_joints``.
     """
 
-    def __init__(self, path: str | Path, body: torch.nn.Module, augment: bool = False, seqlen: int = SEQLEN, joints_from_file: bool = False):
+    def __init__(self, path: str | Path, body: torch.nn.Module, augment: bool = False, seqlen: int = SEQLEN,
+                 joints_from_file: bool = False, convention: str = "regressed"):
         self.path = Path(path)
         self.labels = read_labels(self.path)
         self.seqlen = seqlen
         self.augment = augment
         self.starts = training_windows(self.labels.seq_ids, seqlen)
-        self.joints, self.pelvis = body_targets(body, self.labels.pose, self.labels.shape, self.labels.trans)
+        self.joints, self.pelvis = body_targets(body, self.labels.pose, self.labels.shape, self.labels.trans, convention)
         if joints_from_file:
             if self.labels.full_joints is None:
                 raise fail(str(self.path), "full_joints", "dataset of shape (N, 24, 3) (missing)")
@@ -222,9 +245,20 @@ class LiDARCapWindows(Dataset):
         return state
 
 
-def find_split(data_dir: str | Path, split: str) -> Path:
-    """``DIR/lidarcap_{split}.hdf5`` or a clear error."""
-    path = Path(data_dir) / f"lidarcap_{split}.hdf5"
+def find_split(data: str | Path, split: str) -> Path:
+    """``data`` itself when it is a file, else ``data``/lidarcap_{split}.hdf5; a clear error when
+    that is missing or holds no frames."""
+    data = Path(data)
+    path = data if data.is_file() else data / f"lidarcap_{split}.hdf5"
     if not path.is_file():
-        raise fail(str(data_dir), f"lidarcap_{split}.hdf5", "a LiDARCap-format file in the --data folder (not found)")
+        where = str(data) if data.is_dir() else str(path)
+        raise fail(where, None if path == data else f"lidarcap_{split}.hdf5",
+                   "a LiDARCap-format file (not found)" + (f" in the --data folder" if data.is_dir() else ""))  # fmt: skip
+    try:
+        with h5py.File(path, "r") as f:
+            frames = f["pose"].shape[0] if "pose" in f else None
+    except OSError as e:
+        raise fail(str(path), None, f"a readable HDF5 file ({e})") from None
+    if frames == 0:
+        raise fail(str(path), "pose", "at least one frame (the file is empty)")
     return path

@@ -3,7 +3,11 @@
 Layout (DESIGN.md §4): ``labels/3d/segment/<seq>/000001.ply`` (the person's points, LiDAR
 frame, metres) and ``labels/3d/pose/<seq>/000001.json`` (keys ``beta`` (10), ``pose`` (72),
 ``trans`` (3)); ``images/<seq>/`` is not needed. Train sequences 5, 6, 8, 25-28, 30-40, 42;
-test 7, 24, 29, 41; 10 Hz. Frames are paired by file stem; a frame missing either file is skipped.
+test 7, 24, 29, 41; 10 Hz. Frames are paired by file stem; a frame missing either file, or
+whose cloud holds no finite point, is skipped. The output is what the official preprocessing
+writes (``simlidar.formats.lidarcap``: points fixed to 512 the official way, every sequence
+padded to a multiple of 16 with its last frame, ``boundary_label``, regressed ``full_joints``),
+plus ``seq_id`` and ``is_padding``.
 """
 
 from __future__ import annotations
@@ -18,22 +22,11 @@ import trimesh
 
 from simlidar.atomic import atomic_path
 from simlidar.errors import fail
+from simlidar.formats.lidarcap import NUM_POINTS, fix_points_num, pad_to_window
 
 TRAIN_SEQUENCES = (5, 6, 8, 25, 26, 27, 28, *range(30, 41), 42)
 TEST_SEQUENCES = (7, 24, 29, 41)
 FPS = 10.0
-NUM_POINTS = 512
-
-
-def fix_points(points: np.ndarray, rng: np.random.Generator, n: int = NUM_POINTS) -> np.ndarray:
-    """(k, 3) points without NaNs -> (n, 3): all k plus repeats when fewer, a random n when more."""
-    points = points[np.isfinite(points).all(1)]
-    k = len(points)
-    if k == 0:
-        return np.zeros((n, 3))
-    if k >= n:
-        return points[rng.choice(k, n, replace=False)]
-    return np.concatenate([points, points[rng.choice(k, n - k, replace=True)]])
 
 
 def read_frame_points(path: Path) -> np.ndarray:
@@ -67,9 +60,12 @@ def read_sequence(root: str | Path, seq: int, rng: np.random.Generator) -> dict[
     pts, nums, poses, betas, transl = [], [], [], [], []
     for stem in stems:
         raw = read_frame_points(seg / f"{stem}.ply")
+        raw = raw[np.isfinite(raw).all(1)]
+        if len(raw) == 0:
+            continue
         pose, beta, trans = read_frame_pose(pose_dir / f"{stem}.json")
-        pts.append(fix_points(raw, rng))
-        nums.append(min(NUM_POINTS, int(np.isfinite(raw).all(1).sum())))
+        pts.append(fix_points_num(raw, rng))
+        nums.append(float(min(NUM_POINTS, len(raw))))
         poses.append(pose)
         betas.append(beta)
         transl.append(trans)
@@ -80,19 +76,26 @@ def read_sequence(root: str | Path, seq: int, rng: np.random.Generator) -> dict[
 
 
 def convert(root: str | Path, out_path: str | Path, sequences: tuple[int, ...], body: torch.nn.Module, seed: int = 0) -> Path:
-    """Write the given sequences as one LiDARCap-format file with ``seq_id``, ``fps`` and
-    ``full_joints`` (beta = 0, no translation, from ``body``: the official convention)."""
+    """Write the given sequences as one LiDARCap-format file with ``seq_id``, ``is_padding``, ``fps``
+    and ``full_joints`` (``J_regressor`` x posed vertices of ``body``, beta = 0, no translation:
+    the official convention; use the real SMPL for the official numbers)."""
     rng = np.random.default_rng(seed)
-    parts = [read_sequence(root, s, rng) for s in sequences]
+    parts = []
+    for s in sequences:
+        seq = read_sequence(root, s, rng)
+        seq["boundary_label"] = np.ones((len(seq["pose"]), NUM_POINTS))
+        seq["seq_id"] = np.full(len(seq["pose"]), s, dtype=np.int64)
+        padded, padding = pad_to_window(seq)
+        padded["is_padding"] = padding
+        parts.append(padded)
     data = {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
-    data["seq_id"] = np.concatenate([np.full(len(p["pose"]), s) for s, p in zip(sequences, parts)])
     with torch.no_grad():
-        data["full_joints"] = body(torch.as_tensor(data["pose"], dtype=body.dtype)).joints.numpy().astype(np.float64)
+        data["full_joints"] = body.regressed_joints(torch.as_tensor(data["pose"], dtype=body.dtype)).numpy().astype(np.float64)
     with atomic_path(out_path, suffix=".hdf5") as tmp:
         with h5py.File(tmp, "w") as f:
             for k, v in data.items():
                 f[k] = v
             f.attrs["fps"] = FPS
-            f.attrs["full_joints_convention"] = "smpl beta=0, no translation"
+            f.attrs["full_joints_convention"] = "official"
             f.attrs["source"] = f"LiDARHuman26M sequences {list(sequences)}"
     return Path(out_path)

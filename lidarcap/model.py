@@ -15,6 +15,7 @@ import torch.nn as nn
 import torch.nn.functional as F
 
 from simlidar.body.rotations import axis_angle_to_matrix, rotation_6d_to_matrix
+from lidarcap.data import JOINT_CONVENTIONS, joints_of
 from lidarcap.pointnet2 import PointNet2Encoder, scaled
 from lidarcap.stgcn import STGCN
 
@@ -33,6 +34,9 @@ class ModelConfig:
         the official sizes; e.g. 0.25 for quick CPU runs). Not in the paper.
     dropout: the dropout of the frame-feature layer and of ST-GCN blocks 2 and 3 (official 0.5;
         0 helps a small model fit a small set quickly).
+    joints: the joints of the targets, the SMPL-joint loss and the metrics: "regressed" (SMPL's
+        ``J_regressor`` x posed vertices, beta = 0: the official ``full_joints``) or "fk" (the
+        forward-kinematics skeleton; up to ~70 mm apart on the open body, shoulders worst).
     """
 
     variant: str = "full"
@@ -41,6 +45,7 @@ class ModelConfig:
     body: str = "open"
     width: float = 1.0
     dropout: float = 0.5
+    joints: str = "regressed"
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -66,6 +71,8 @@ class LiDARCap(nn.Module):
         self.config = config or ModelConfig()
         if self.config.variant not in VARIANTS:
             raise ValueError(f"variant must be one of {VARIANTS}, got {self.config.variant!r}")
+        if self.config.joints not in JOINT_CONVENTIONS:
+            raise ValueError(f"joints must be one of {JOINT_CONVENTIONS}, got {self.config.joints!r}")
         w = float(self.config.width)
         if not w > 0:
             raise ValueError(f"width must be positive, got {w!r}")
@@ -92,17 +99,18 @@ class LiDARCap(nn.Module):
         return out
 
 
-def smpl_joints(body: nn.Module, rotmats: torch.Tensor) -> torch.Tensor:
-    """Joints (..., 24, 3) of the SMPL layer with beta = 0, no translation, from rotmats (..., 24, 3, 3)."""
+def smpl_joints(body: nn.Module, rotmats: torch.Tensor, convention: str = "regressed") -> torch.Tensor:
+    """Joints (..., 24, 3) of the SMPL layer with beta = 0, no translation, from rotmats (..., 24, 3, 3)
+    (``lidarcap.data.joints_of``: regressed by default, as the official loss)."""
     lead = rotmats.shape[:-3]
-    return body(rotmats.reshape(-1, 24, 3, 3)).joints.reshape(*lead, 24, 3)
+    return joints_of(body, rotmats.reshape(-1, 24, 3, 3), convention).reshape(*lead, 24, 3)
 
 
 class LiDARCapLoss(nn.Module):
     """Unweighted sum of MSE(rotmats) + MSE(SMPL joints) + MSE(stage-1 joints) (+ MSE(pelvis offset)).
 
     ``batch`` holds "pose" (B, T, 72) axis-angle, "joints" (B, T, 24, 3) targets (beta = 0, no
-    translation) and, with the trans head, "pelvis_offset" (B, T, 3).
+    translation, in ``config.joints``) and, with the trans head, "pelvis_offset" (B, T, 3).
     """
 
     def __init__(self, body: nn.Module, config: ModelConfig):
@@ -117,7 +125,7 @@ class LiDARCapLoss(nn.Module):
             gt_rot = axis_angle_to_matrix(batch["pose"].reshape(*batch["pose"].shape[:2], 24, 3))
             parts["loss_rotmats"] = F.mse_loss(pred["rotmats"], gt_rot)
             if self.config.smpl_joint_loss:
-                parts["loss_smpl_joints"] = F.mse_loss(smpl_joints(self.body, pred["rotmats"]), gt_joints)
+                parts["loss_smpl_joints"] = F.mse_loss(smpl_joints(self.body, pred["rotmats"], self.config.joints), gt_joints)
         if "pelvis_offset" in pred:
             parts["loss_pelvis"] = F.mse_loss(pred["pelvis_offset"], batch["pelvis_offset"])
         total = sum(parts.values())

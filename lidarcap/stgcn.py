@@ -1,6 +1,7 @@
 """ST-GCN (Yan et al., AAAI 2018) on the SMPL kinematic tree, as LiDARCap's inverse-kinematics solver.
 
-Spatial-configuration partition with max hop 1 and the pelvis as centre, temporal kernel 5,
+Spatial-configuration partition with max hop 1 and the pelvis as centre (hop distances capped
+at 1, exactly as the official graph), temporal kernel 5,
 blocks 1027->256 (no residual), 256->128 and 128->64 (dropout 0.5), learnable edge importance,
 then a 1x1 conv to 6D rotations per joint.
 """
@@ -14,29 +15,41 @@ import torch.nn as nn
 SMPL_PARENTS = (-1, 0, 0, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 9, 9, 12, 13, 14, 16, 17, 18, 19, 20, 21)
 
 
-def spatial_partition_adjacency(parents: tuple[int, ...] = SMPL_PARENTS) -> np.ndarray:
-    """(3, V, V) adjacency of the spatial-configuration partition (max hop 1, centre = root joint 0),
-    column-normalised.
-
-    Partitions (in the official order): the node itself; neighbours j farther from the centre than
-    node i; neighbours nearer to it. Entry [k, j, i] weights node j's contribution to node i.
-    """
+def hop_distance(parents: tuple[int, ...] = SMPL_PARENTS, max_hop: int = 1) -> np.ndarray:
+    """(V, V) hop distances on the tree, **capped**: pairs more than ``max_hop`` hops apart are
+    ``inf`` (the ST-GCN reference rule the official LiDARCap graph uses, with max_hop = 1)."""
     v = len(parents)
-    a = np.eye(v)
+    a = np.eye(v, dtype=np.int64)
     for child, parent in enumerate(parents):
         if parent >= 0:
-            a[child, parent] = a[parent, child] = 1.0
-    degree = a.sum(0)
-    norm = a / degree[None, :]  # A @ D^-1
-    hop = np.zeros(v, dtype=int)  # tree distance to the centre (the pelvis is joint 0)
-    for j in range(1, v):
-        hop[j] = hop[parents[j]] + 1
-    nbr = norm - np.diag(np.diag(norm))
-    farther = hop[:, None] > hop[None, :]  # [j, i]: j is farther from the centre than i
-    # on a tree neighbours never share a hop distance, so the three partitions are exact
-    return np.stack([np.diag(np.diag(norm)), np.where(farther, nbr, 0.0), np.where(~farther, nbr, 0.0)]).astype(
-        np.float32
-    )
+            a[child, parent] = a[parent, child] = 1
+    hop = np.full((v, v), np.inf)
+    reach = np.eye(v, dtype=np.int64)
+    for d in range(max_hop + 1):  # reach = nodes within d hops (self-links make it cumulative)
+        hop[(reach > 0) & np.isinf(hop)] = d
+        reach = reach @ a
+    return hop
+
+
+def spatial_partition_adjacency(parents: tuple[int, ...] = SMPL_PARENTS, max_hop: int = 1, centre: int = 0) -> np.ndarray:
+    """(3, V, V) adjacency of the spatial-configuration partition, as the official LiDARCap graph.
+
+    Column-normalised adjacency of all pairs within ``max_hop`` (A D^-1), split by comparing each
+    pair's (capped) hop distance to the centre (joint 0, the pelvis): entry [k, j, i] weights node
+    j's contribution to node i. k = 0: the node itself; k = 1: neighbours j farther from the centre
+    than i, and neighbours at the same distance; k = 2: neighbours nearer to it. Because distances
+    beyond ``max_hop`` are inf, two joints both more than one hop from the pelvis count as "same
+    distance" (k = 1), and a joint one hop away sees every farther neighbour as "farther".
+    """
+    hop = hop_distance(parents, max_hop)
+    adj = (hop <= max_hop).astype(np.float64)
+    norm = adj / adj.sum(0, keepdims=True)  # A @ D^-1 (every column has its self-link)
+    dj = hop[:, centre][:, None]  # distance of node j (rows) to the centre
+    di = hop[:, centre][None, :]  # distance of node i (columns)
+    near = hop == 1
+    same_or_farther = near & ((dj == di) | (dj > di))
+    return np.stack([np.where(hop == 0, norm, 0.0), np.where(same_or_farther, norm, 0.0),
+                     np.where(near & (dj < di), norm, 0.0)]).astype(np.float32)  # fmt: skip
 
 
 class GraphConv(nn.Module):

@@ -50,7 +50,8 @@ def write_synthetic_lidarcap(
     """Write a LiDARCap-format file: smooth random poses, points = noisy body vertices + translation.
 
     Points and labels share one frame (the body's, offset by ``trans`` about 15 m ahead); one
-    ``seq_id`` per sequence; ``full_joints`` with beta = 0 and no translation (official convention).
+    ``seq_id`` per sequence; ``full_joints`` = regressed joints with beta = 0 and no translation
+(official convention).
     """
     rng = np.random.default_rng(seed)
     n = sum(frames_per_seq)
@@ -63,7 +64,7 @@ def write_synthetic_lidarcap(
     trans = np.array([15.0, 0.0, 1.0]) + 0.3 * np.sin(t * np.array([0.7, 1.1, 0.0]))
     with torch.no_grad():
         verts = body(torch.as_tensor(pose, dtype=body.dtype), torch.as_tensor(shape, dtype=body.dtype)).vertices.numpy()
-        full_joints = body(torch.as_tensor(pose, dtype=body.dtype)).joints.numpy()
+        full_joints = body.regressed_joints(torch.as_tensor(pose, dtype=body.dtype)).numpy()
     pick = rng.integers(0, verts.shape[1], (n, 512))
     points = np.take_along_axis(verts, pick[..., None], axis=1) + trans[:, None] + rng.normal(0, 0.01, (n, 512, 3))
     points_num = np.full(n, min(512, verts.shape[1]))

@@ -1,6 +1,6 @@
 """Training loop: the paper's optimiser (Adam lr 1e-4, weight decay 1e-4, ReduceLROnPlateau factor
-0.9 / patience 1 / threshold 0.01 / min lr 3e-8 on the mean training rotation loss, as the official
-config), batch 8, checkpoints every epoch (atomic), resume, CSV (+ TensorBoard when installed).
+0.9 / patience 1 / threshold 0.01 / min lr 3e-8 stepped on the mean total training loss, as the
+official train.py), batch 8, checkpoints every epoch (atomic), resume, CSV (+ TensorBoard when installed).
 
 Run folder: ``last.pt`` (every epoch), ``best.pt`` (lowest validation MPJPE, or training loss
 without a (non-empty) test file), ``log.csv`` (one row per epoch), ``tb/`` (TensorBoard events, if available),
@@ -152,7 +152,7 @@ def train(data_dir: str | Path, out_dir: str | Path, config: ModelConfig, opts: 
         state = load_checkpoint(last)
         config = ModelConfig(**state["config"])
     body = load_body(config.body, device="cpu")
-    train_set = LiDARCapWindows(find_split(data_dir, "train"), body, augment=opts.augment)
+    train_set = LiDARCapWindows(find_split(data_dir, "train"), body, augment=opts.augment, convention=config.joints)
     test_path = Path(data_dir) / "lidarcap_test.hdf5"
     validate = test_path.is_file() and len(read_labels(test_path)) > 0
     model = LiDARCap(config).to(device)
@@ -181,7 +181,7 @@ def train(data_dir: str | Path, out_dir: str | Path, config: ModelConfig, opts: 
     data_info = record_data(out, data_dir, state.get("data") if state is not None else None)
     for epoch in range(start_epoch, opts.epochs):
         parts, rate = train_epoch(model, loss_fn, loader, opt, device, f"epoch {epoch + 1}/{opts.epochs}")
-        sched.step(parts.get("loss_rotmats", parts["loss"]))
+        sched.step(parts["loss"])  # the official train.py steps on the total training loss
         row = {"epoch": epoch + 1, "lr": opt.param_groups[0]["lr"], **parts, "train_samples_per_s": rate}
         if validate:
             val = evaluate_file(model, body_dev, test_path, batch_size=opts.batch_size, device=str(device))["model"]

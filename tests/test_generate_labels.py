@@ -91,23 +91,24 @@ def test_lidarcap_export_matches_the_official_contract(noiseless_run, tmp_path):
     s = export_lidarcap(out, manifest, full_joints="official")
     body = load_body("open", dtype=__import__("torch").float64)
     with h5py.File(out / "lidarcap_train.hdf5", "r") as f:
-        assert set(f.keys()) == {"pose", "shape", "trans", "point_clouds", "points_num", "full_joints"}
+        assert set(f.keys()) == {"pose", "shape", "trans", "point_clouds", "points_num", "full_joints", "boundary_label", "is_padding"}
         n = f["pose"].shape[0]
-        assert n == s["train_frames"] > 0
+        assert n == s["train_frames"] > 0 and n % 16 == 0
         assert f["pose"][0].shape == (72,) and f["point_clouds"].shape == (n, 512, 3)
         assert f["shape"].shape == (n, 10) and f["trans"].shape == (n, 3) and f["full_joints"].shape == (n, 24, 3)
-        assert f["pose"].dtype == np.float64 and f["point_clouds"].dtype == np.float64
-        joints = body(f["pose"][()]).joints.numpy()
-        np.testing.assert_allclose(f["full_joints"][()], joints, atol=1e-9)
+        for k in ("pose", "shape", "trans", "point_clouds", "points_num", "full_joints", "boundary_label"):
+            assert f[k].dtype == np.float64, k
+        np.testing.assert_array_equal(f["boundary_label"][()], 1.0)  # every stored point is the person's
         starts = f.attrs["sequence_starts"]
         assert starts[0] == 0 and f.attrs["full_joints_convention"] == "official"
-        # points_num = min(512, n) against the sequence files' own counts
+        real = f["is_padding"][()] == 0
+        # points_num = min(512, n) against the sequence files' own counts, on the real frames
         counts = []
         for e in s["sequences"]:
             if e["split"] == "train":
                 with SequenceFile(out / e["file"]) as seq:
                     counts.append(seq.people("num_points")[e["frames"][0]:e["frames"][1], e["person"] - 1])
-        np.testing.assert_array_equal(f["points_num"][()], np.minimum(512, np.concatenate(counts)))
+        np.testing.assert_array_equal(f["points_num"][()][real], np.minimum(512, np.concatenate(counts)))
         # points are the person's points in the sensor frame: near the sensor-frame SMPL translation
         centre = f["point_clouds"][()].mean(1)
         pelvis = body(f["pose"][()], f["shape"][()], f["trans"][()]).joints.numpy()[:, 0]

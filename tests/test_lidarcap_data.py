@@ -78,12 +78,14 @@ def test_lidarhuman26m_reader_on_a_fake_tree(tmp_path, body_path):
             d = {"pose": rng.normal(0, 0.1, 72).tolist(), "beta": [0.0] * 10, "trans": [12.0, 0.0, 0.0]}
             (pose_dir / f"{i:06d}.json").write_text(json.dumps(d))
     out = lidarhuman26m.convert(tmp_path, tmp_path / "lidarcap_test.hdf5", (7, 24), load_body(body_path))
-    with h5py.File(out) as f:
-        assert f["point_clouds"].shape == (4, 512, 3)
-        assert f["points_num"][:].tolist() == [30, 512, 30, 512]
-        assert f["seq_id"][:].tolist() == [7, 7, 24, 24]
-        assert f["full_joints"].shape == (4, 24, 3) and f.attrs["fps"] == 10.0
+    with h5py.File(out) as f:  # each 2-frame sequence padded to 16 with its last frame, as the official preprocessing
+        assert f["point_clouds"].shape == (32, 512, 3) and f["boundary_label"].shape == (32, 512)
+        assert f["points_num"][:].tolist() == [30] + [512] * 15 + [30] + [512] * 15
+        assert f["seq_id"][:].tolist() == [7] * 16 + [24] * 16
+        assert f["is_padding"][:].tolist() == ([0, 0] + [1] * 14) * 2
+        assert f["full_joints"].shape == (32, 24, 3) and f.attrs["fps"] == 10.0
         small = f["point_clouds"][0]
+        assert np.array_equal(f["pose"][15], f["pose"][1])
     assert len(np.unique(small, axis=0)) == 30  # all 30 points kept, the rest repeats
     assert lidarhuman26m.TRAIN_SEQUENCES == (5, 6, 8, 25, 26, 27, 28, *range(30, 41), 42)
 

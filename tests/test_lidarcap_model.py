@@ -1,4 +1,4 @@
-"""PointNet++ sampling/grouping against brute force, the ST-GCN graph, and the full model at the official sizes."""
+"""PointNet++ sampling/grouping against brute force and the full model at the official sizes (the ST-GCN graph: test_lidarcap_official.py)."""
 
 import numpy as np
 import pytest
@@ -7,7 +7,6 @@ import torch
 from simlidar.body import load_body
 from lidarcap.model import LiDARCap, LiDARCapLoss, ModelConfig
 from lidarcap.pointnet2 import ball_query, farthest_point_sample
-from lidarcap.stgcn import SMPL_PARENTS, spatial_partition_adjacency
 from lidarcap.synthetic import write_stick_body
 
 
@@ -32,15 +31,6 @@ def test_ball_query_takes_first_neighbours_in_index_order_and_pads():
             inside = np.flatnonzero(((xyz[b] - centres[b, s]) ** 2).sum(1).numpy() < 0.16)[:8]
             want = list(inside) + [inside[0]] * (8 - len(inside))
             assert idx[b, s].tolist() == want
-
-
-def test_spatial_partition_is_the_normalised_tree():
-    a = spatial_partition_adjacency()
-    total = a.sum(0)
-    assert np.allclose(total.sum(0), 1.0)  # every column of A D^-1 sums to one
-    for child, parent in enumerate(SMPL_PARENTS[1:], start=1):
-        assert a[1, child, parent] > 0 and a[2, parent, child] > 0  # child farther, parent nearer
-    assert np.count_nonzero(a[0]) == 24
 
 
 @pytest.mark.slow

@@ -34,6 +34,9 @@ def test_a_run_records_the_data_it_saw_and_refuses_to_resume_on_other_data(tmp_p
         assert rec["files"][name]["frames"] == 16
     ckpt = load_checkpoint(run / "last.pt")
     assert ckpt["data"] == {k: v for k, v in rec.items() if k != "manifest"}
+    # ReduceLROnPlateau is stepped on the total training loss, as the official train.py
+    row = ckpt["log"][0]
+    assert ckpt["scheduler"]["best"] == pytest.approx(row["loss"]) and row["loss"] > row["loss_rotmats"]
 
     write_synthetic_lidarcap(data / "lidarcap_train.hdf5", body, frames_per_seq=(16,), seed=3)  # other data
     with pytest.raises(SimlidarError, match="data this run was trained on"):

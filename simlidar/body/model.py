@@ -44,6 +44,18 @@ class BodyModel(torch.nn.Module):
             buf("posedirs", arrays.posedirs.reshape(self.num_vertices * 3, -1).T)
         else:
             self.posedirs = None
+        # the vertices the joint regressor reads (a few hundred): regressed joints skin only these
+        support = np.flatnonzero(np.abs(arrays.j_regressor).sum(0) > 0)
+        sub = arrays.shapedirs[support]
+        buf("reg_support", support, torch.int64)
+        buf("reg_matrix", arrays.j_regressor[:, support])
+        buf("reg_v_template", arrays.v_template[support])
+        buf("reg_shapedirs_flat", sub.reshape(len(support) * 3, -1).T)
+        buf("reg_weights", arrays.weights[support])
+        if arrays.posedirs is not None:
+            buf("reg_posedirs", arrays.posedirs[support].reshape(len(support) * 3, -1).T)
+        else:
+            self.reg_posedirs = None
         buf("faces", arrays.faces, torch.int64)
         buf("parents", arrays.parents, torch.int64)
         buf("vertex_parts", arrays.weights.argmax(1), torch.int64)
@@ -101,11 +113,32 @@ class BodyModel(torch.nn.Module):
         rest = shape_joints(b, self.j_template, self.j_shapedirs)
         joints = forward_kinematics(rot.double(), rest.double(), self.parents_list)[0].to(self.dtype)
         if trans is not None:
-            t = self._tensor(trans, "trans")
-            if t.shape != (batch, 3):
-                raise fail("body", "trans", f"shape ({batch}, 3), got {tuple(t.shape)}")
-            joints = joints + t[:, None]
+            joints = joints + self._trans(trans, batch)[:, None]
         return joints
+
+    def regressed_joints(self, pose, betas=None, trans=None) -> torch.Tensor:
+        """SMPL's regressed joints (B, 24, 3): ``J_regressor`` applied to the posed vertices, the
+        joints the official LiDARCap code and metrics use (not the FK skeleton; they differ by up
+        to ~70 mm on the open body). Exact, but only the regressor's vertices are skinned."""
+        rot = self.rotations(pose)
+        b = self._betas(betas, rot.shape[0])
+        verts, _ = lbs(
+            b, rot, self.reg_v_template, self.reg_shapedirs_flat, self.j_template, self.j_shapedirs,
+            self.parents_list, self.reg_weights, self.reg_posedirs,
+        )  # fmt: skip
+        joints = torch.einsum("js,bsd->bjd", self.reg_matrix, verts)
+        return joints if trans is None else joints + self._trans(trans, rot.shape[0])
+
+    def regress(self, vertices: torch.Tensor) -> torch.Tensor:
+        """``J_regressor`` applied to posed full meshes (B, V, 3) -> (B, 24, 3), same frame."""
+        support = self.reg_support
+        return torch.einsum("js,bsd->bjd", self.reg_matrix.to(vertices.dtype), vertices[:, support])
+
+    def _trans(self, trans, batch: int) -> torch.Tensor:
+        t = self._tensor(trans, "trans")
+        if t.shape != (batch, 3):
+            raise fail("body", "trans", f"shape ({batch}, 3), got {tuple(t.shape)}")
+        return t
 
     def forward(self, pose, betas=None, trans=None) -> BodyOutput:
         rot = self.rotations(pose)
@@ -116,9 +149,7 @@ class BodyModel(torch.nn.Module):
             self.parents_list, self.weights, self.posedirs,
         )  # fmt: skip
         if trans is not None:
-            t = self._tensor(trans, "trans")
-            if t.shape != (batch, 3):
-                raise fail("body", "trans", f"shape ({batch}, 3), got {tuple(t.shape)}")
+            t = self._trans(trans, batch)
             verts = verts + t[:, None]
             joints = joints + t[:, None]
         return BodyOutput(vertices=verts, joints=joints)

@@ -1,4 +1,11 @@
-"""``simlidar demo``: the open body walking 12 -> 28 m from the lidarhuman26m sensor in the patio."""
+"""``simlidar demo``: the open body walking 12 -> 28 m from the lidarhuman26m sensor in the patio.
+
+Two motions (walking, jogging) x two bodies (the mean shape and one drawn), so the LiDARCap export
+has a real test split: one motion with one body for training, the other motion with the other
+body for testing (the two mixed pairs are simulated too, but the disjoint split cannot use them).
+``simlidar demo && lidarcap train --data demo_out --out run --epochs 1 && lidarcap eval --ckpt
+run/last.pt --data demo_out`` is the newcomer path.
+"""
 
 from __future__ import annotations
 
@@ -10,8 +17,8 @@ DEMO_CONFIG = {
     "duration_s": 10.0,
     "sensors": ["lidarhuman26m"],
     "scenes": ["patio"],
-    "motions": [{"name": "walking", "speed": 1.6}],
-    "bodies": {"model": "open", "count": 1},
+    "motions": [{"name": "walking", "speed": 1.6}, {"name": "running", "speed": 0.6}],
+    "bodies": {"model": "open", "count": 2},
     "placements": [{"type": "line", "from": 12.0, "to": 28.0, "azimuth_deg": 0.0}],
     "simulation": {"store": "all"},
 }
@@ -21,6 +28,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("demo", help="the first thing to run: a person walking 12 -> 28 m away in the patio")
     p.add_argument("--out", default="demo_out", help="output directory (default: demo_out)")
     p.add_argument("--resume", action="store_true", help="finish an interrupted demo")
+    p.add_argument("--workers", type=int, default=2, help="worker processes (default 2)")
     p.set_defaults(func=run)
 
 
@@ -46,7 +54,7 @@ def run(args: argparse.Namespace) -> int:
         shutil.rmtree(out / "sequences", ignore_errors=True)
         (out / "manifest.json").unlink()
     t = time.perf_counter()
-    manifest = run_generation(cfg, out, resume=args.resume)
+    manifest = run_generation(cfg, out, workers=args.workers, resume=args.resume)
     print(summarize(manifest))
     print(export(cfg, out, manifest))
     seq_path = out / manifest["shards"][0]["file"]
@@ -55,5 +63,8 @@ def run(args: argparse.Namespace) -> int:
         n = seq.people("num_points")[:, 0]
         d = person_distance_m(seq, 0)
     print(f"person: {n.min()}-{n.max()} points (mean {n.mean():.0f}) at {d.min():.1f}-{d.max():.1f} m")
-    print(f"wrote {seq_path}, {out / 'lidarcap_train.hdf5'}, {png} in {time.perf_counter() - t:.1f} s")
+    files = [str(out / n) for n in ("lidarcap_train.hdf5", "lidarcap_test.hdf5") if (out / n).is_file()]
+    print(f"wrote {len(manifest['shards'])} sequences under {out / 'sequences'}, {', '.join(files)}, {png} "
+          f"in {time.perf_counter() - t:.1f} s")
+    print(f"next: lidarcap train --data {out} --out run --epochs 1 && lidarcap eval --ckpt run/last.pt --data {out}")
     return 0

@@ -1,15 +1,27 @@
-"""LiDARCap training files (``lidarcap_train.hdf5`` / ``lidarcap_test.hdf5``), official keys:
+"""LiDARCap training files (``lidarcap_train.hdf5`` / ``lidarcap_test.hdf5``) that the official
+LiDARCap code (jingyi-zhang/LiDARCap) reads as released. ``docs/LIDARCAP.md`` states the contract:
 
-    pose (N,72)  shape (N,10)  trans (N,3)  point_clouds (N,512,3)  points_num (N,)  full_joints (N,24,3)
+    pose (N,72)  shape (N,10)  trans (N,3)  point_clouds (N,512,3)  points_num (N,)
+    full_joints (N,24,3)  boundary_label (N,512)                      all float64
 
-all float64 as in the official files, in the LiDAR's (sensor) frame: the root orientation and
-translation are converted into the sensor frame as DESIGN.md §3 says, and the points are the
-person's returns in the sensor frame. One person per frame; consecutive frames of one person
-with at least ``min_points`` points form one sequence (attribute ``sequence_starts``). Points are
-fixed to 512 as the official preprocessing does: fewer are repeated whole and topped up from the
-start, more are sampled (here without replacement, seeded). ``full_joints`` follow the attribute
-``full_joints_convention``: ``official`` = SMPL joints with beta = 0 and no translation (as the
-official files), ``posed`` = the person's betas plus ``trans`` (sensor frame).
+plus our own ``is_padding`` (N,) uint8 and attributes (``sequence_starts``, ``fps``, ...), which
+the official loader ignores. Frame: the LiDAR's (sensor) frame; root orientation and translation
+converted into it as DESIGN.md §3 says; points are the person's returns in that frame.
+
+- Windows: the official loader cuts window i = frames 16i .. 16i+15 of the file blindly, so every
+  person-sequence is padded to a multiple of 16 by repeating its last frame (as the official
+  preprocessing does); padded frames have ``is_padding`` = 1 and ``sequence_starts`` counts them.
+  Every written file holds a non-zero multiple of 16 frames; an empty split is not written.
+- Points: the person's returns, NaNs removed, fixed to 512 exactly as the official preprocessing:
+  n < 512 points are repeated in place (``np.repeat``: 0,0,..,1,1,..) 512 // n times and topped
+  up with the first 512 % n rows of that; n >= 512 are drawn with replacement (seeded).
+  ``points_num`` = min(512, n).
+- ``boundary_label`` (read unconditionally by the official loader): per stored point, 1.0 where
+  the point lies on the person, 0.0 where not (every stored point is the person's here).
+- ``full_joints`` (attribute ``full_joints_convention``): ``official`` = SMPL's ``J_regressor``
+  applied to the posed vertices with beta = 0 and no translation (what the official
+  preprocessing, loss and metrics use); ``fk`` = the forward-kinematics skeleton, beta = 0, no
+  translation; ``posed`` = the FK skeleton with the person's betas plus ``trans``.
 
 The split puts no motion clip and no body in both files: a person-sequence goes to test when its
 motion is a test motion and its body a test body, to train when neither is, and is left out
@@ -30,20 +42,35 @@ from simlidar.atomic import atomic_path, write_text_atomic
 from simlidar.formats.sequence import SequenceFile
 
 NUM_POINTS = 512
-KEYS = {"pose": (72,), "shape": (10,), "trans": (3,), "point_clouds": (NUM_POINTS, 3), "points_num": (), "full_joints": (24, 3)}
+WINDOW = 16  # the official loader's window length
+KEYS = {"pose": (72,), "shape": (10,), "trans": (3,), "point_clouds": (NUM_POINTS, 3), "points_num": (),
+        "full_joints": (24, 3), "boundary_label": (NUM_POINTS,)}  # fmt: skip
+JOINT_CONVENTIONS = ("official", "fk", "posed")
 
 
 def fix_points_num(points: np.ndarray, rng: np.random.Generator, num: int = NUM_POINTS) -> np.ndarray:
-    """(n,3) -> (num,3): NaNs removed; fewer than ``num`` repeated whole then topped up from the
-    start, more sampled without replacement."""
+    """(n, 3) -> (num, 3) as the official preprocessing: NaN rows removed; n < num repeated in place
+    (each row num // n times) and topped up with the first num % n rows of that; n >= num drawn
+    with replacement from ``rng``."""
     points = points[~np.isnan(points).any(axis=1)]
     n = len(points)
     if n == 0:
         raise ValueError("no points to fix")
     if n < num:
-        reps = np.tile(points, (num // n, 1))
-        return np.concatenate([reps, reps[: num % n]], axis=0)
-    return points[np.sort(rng.choice(n, num, replace=False))]
+        rep = np.repeat(points, num // n, axis=0)
+        return np.concatenate([rep, rep[: num % n]], axis=0)
+    return points[rng.integers(0, n, num)]
+
+
+def pad_to_window(arrays: dict[str, np.ndarray], window: int = WINDOW) -> tuple[dict[str, np.ndarray], np.ndarray]:
+    """Pad every per-frame array of one sequence to a multiple of ``window`` frames by repeating
+    its last frame (the official preprocessing); returns (padded arrays, is_padding (N,) uint8)."""
+    n = len(next(iter(arrays.values())))
+    extra = -n % window
+    take = np.concatenate([np.arange(n), np.full(extra, n - 1)])
+    padding = np.zeros(n + extra, dtype=np.uint8)
+    padding[n:] = 1
+    return {k: v[take] for k, v in arrays.items()}, padding
 
 
 def _pick(keys: list[str], fraction: float) -> set[str]:
@@ -55,28 +82,42 @@ def _pick(keys: list[str], fraction: float) -> set[str]:
     return set(ranked[:n])
 
 
+class _NoFrames(Exception):
+    """A split received no frames (its temporary file is dropped)."""
+
+
 class _Appender:
+    """Streams padded person-sequences into one file's resizable datasets."""
+
     def __init__(self, f: h5py.File):
-        self.ds = {k: f.create_dataset(k, shape=(0, *s), maxshape=(None, *s), dtype="float64" if k != "points_num" else "int64",
-                                       chunks=(64, *s), track_times=False) for k, s in KEYS.items()}
+        shapes = {**KEYS, "is_padding": ()}
+        self.ds = {k: f.create_dataset(k, shape=(0, *s), maxshape=(None, *s), dtype="uint8" if k == "is_padding" else "float64",
+                                       chunks=(64, *s), track_times=False) for k, s in shapes.items()}  # fmt: skip
         self.n = 0
         self.starts: list[int] = []
 
-    def add(self, arrays: dict[str, np.ndarray]) -> None:
-        m = len(arrays["pose"])
+    def add(self, arrays: dict[str, np.ndarray]) -> int:
+        """Append one sequence (padded here); returns its padded length."""
+        padded, padding = pad_to_window(arrays)
+        padded["is_padding"] = padding
+        m = len(padding)
         self.starts.append(self.n)
         for k, ds in self.ds.items():
             ds.resize((self.n + m, *ds.shape[1:]))
-            ds[self.n:] = arrays[k]
+            ds[self.n:] = padded[k]
         self.n += m
+        return m
 
 
 def export_lidarcap(out_dir: str | Path, manifest: dict, body_model: str = "open", test_fraction: float = 0.25,
                     full_joints: str = "official", min_points: int = 1, seed: int = 0) -> dict:
     """Write ``lidarcap_{train,test}.hdf5`` and ``lidarcap_split.json`` into ``out_dir`` from the
-    finished shards listed in ``manifest``. Returns the split summary."""
+    finished shards listed in ``manifest``. A split without frames is not written (and a stale
+    file of that name is removed). Returns the split summary."""
     from simlidar.body import load_body
 
+    if full_joints not in JOINT_CONVENTIONS:
+        raise ValueError(f"full_joints must be one of {JOINT_CONVENTIONS}, got {full_joints!r}")
     out = Path(out_dir)
     body = load_body(body_model, dtype=torch.float64)
     # every (file, person) with its motion clip and body
@@ -93,31 +134,45 @@ def export_lidarcap(out_dir: str | Path, manifest: dict, body_model: str = "open
     test_b = _pick(sorted({i[3] for i in items}), test_fraction)
     fps = min(rates) if rates else 10.0  # one rate per file; mixed-rate datasets record the lowest
     rng = np.random.default_rng([seed, 0x11DA])
-    split_log = []
-    with atomic_path(out / "lidarcap_train.hdf5") as tmp_tr, atomic_path(out / "lidarcap_test.hdf5") as tmp_te:
-        with h5py.File(tmp_tr, "w", libver=("earliest", "v110")) as ftr, h5py.File(tmp_te, "w", libver=("earliest", "v110")) as fte:
-            app = {"train": _Appender(ftr), "test": _Appender(fte)}
-            for file, k, mkey, bkey in items:
-                split = ("test" if bkey in test_b else None) if mkey in test_m else ("train" if bkey not in test_b else None)
-                if split is None:
-                    split_log.append({"file": file, "person": k + 1, "split": "unused", "reason": "motion and body in different splits"})
-                    continue
-                for arrays, (a, b) in _person_sequences(out / file, k, body, full_joints, min_points, rng):
-                    split_log.append({"file": file, "person": k + 1, "frames": [a, b], "split": split,
-                                      "start": app[split].n, "length": b - a})
-                    app[split].add(arrays)
-            for f, name in ((ftr, "train"), (fte, "test")):
-                f.attrs["sequence_starts"] = np.asarray(app[name].starts, dtype=np.int64)
+    split_log, plan = [], {"train": [], "test": []}
+    for file, k, mkey, bkey in items:
+        split = ("test" if bkey in test_b else None) if mkey in test_m else ("train" if bkey not in test_b else None)
+        if split is None:
+            split_log.append({"file": file, "person": k + 1, "split": "unused", "reason": "motion and body in different splits"})
+        else:
+            plan[split].append((file, k))
+    counts = {}
+    for name, people in plan.items():
+        final = out / f"lidarcap_{name}.hdf5"
+        try:
+            with atomic_path(final) as tmp, h5py.File(tmp, "w", libver=("earliest", "v110")) as f:
+                app = _Appender(f)
+                for file, k in people:
+                    for arrays, (a, b) in _person_sequences(out / file, k, body, full_joints, min_points, rng):
+                        start = app.n
+                        length = app.add(arrays)
+                        split_log.append({"file": file, "person": k + 1, "frames": [a, b], "split": name,
+                                          "start": start, "length": length, "padding": length - (b - a)})  # fmt: skip
+                counts[name] = app.n
+                if app.n == 0:
+                    raise _NoFrames  # never an empty file: the official loader and eval crash on one
+                f.attrs["sequence_starts"] = np.asarray(app.starts, dtype=np.int64)
                 f.attrs["full_joints_convention"] = full_joints
                 f.attrs["frame"] = "LiDAR (sensor) frame: x forward, y left, z up, metres"
                 f.attrs["body_model"] = body_model
                 f.attrs["fps"] = fps
-                f.attrs["num_points_fix"] = "fewer: repeat whole + top up from start; more: sample without replacement"
-            counts = {n: a.n for n, a in app.items()}
+                f.attrs["window"] = WINDOW
+                f.attrs["num_points_fix"] = "official: fewer repeated in place (np.repeat) and topped up from the start; more drawn with replacement"
+                f.attrs["boundary_label"] = "1.0 where the stored point lies on the person, 0.0 where not"
+        except _NoFrames:
+            final.unlink(missing_ok=True)  # a stale file from an earlier export must not survive
     summary = {"train_frames": counts["train"], "test_frames": counts["test"], "test_motions": sorted(test_m),
-               "test_bodies": sorted(test_b), "full_joints_convention": full_joints, "sequences": split_log}
+               "test_bodies": sorted(test_b), "full_joints_convention": full_joints, "window": WINDOW,
+               "files": [f"lidarcap_{n}.hdf5" for n in ("train", "test") if counts[n] > 0], "sequences": split_log}  # fmt: skip
     if not test_m or not test_b:
-        summary["note"] = "fewer than two motions or two bodies: no disjoint split possible, everything went to train"
+        summary["note"] = "fewer than two motions or two bodies: no disjoint split possible, everything went to train; no test file written"
+    elif counts["test"] == 0:
+        summary["note"] = "the test split has no frames: no test file written"
     write_text_atomic(out / "lidarcap_split.json", json.dumps(summary, indent=1, sort_keys=True) + "\n")
     return summary
 
@@ -147,10 +202,13 @@ def _person_sequences(path: Path, k: int, body, full_joints: str, min_points: in
                 num[f - a] = min(NUM_POINTS, len(pts))
             with torch.no_grad():
                 if full_joints == "official":
-                    joints = body(pose_s[a:b]).joints.numpy()
+                    joints = body.regressed_joints(pose_s[a:b]).numpy()
+                elif full_joints == "fk":
+                    joints = body.posed_joints(pose_s[a:b]).numpy()
                 else:
-                    joints = body(pose_s[a:b], np.broadcast_to(betas, (b - a, len(betas))), trans_s[a:b]).joints.numpy()
+                    joints = body.posed_joints(pose_s[a:b], np.broadcast_to(betas, (b - a, len(betas))), trans_s[a:b]).numpy()
             shape = np.zeros((b - a, 10))
             shape[:, : min(10, len(betas))] = betas[:10]
             yield {"pose": pose_s[a:b], "shape": shape, "trans": trans_s[a:b], "point_clouds": clouds,
-                   "points_num": num, "full_joints": joints}, (int(a), int(b))
+                   "points_num": num.astype(np.float64), "full_joints": joints,
+                   "boundary_label": np.ones((b - a, NUM_POINTS))}, (int(a), int(b))

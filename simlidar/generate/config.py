@@ -172,8 +172,9 @@ def _expand(raw: dict, src: str) -> list[ShardSpec]:
         raise fail(src, "simulation.store", f"expected 'all' or 'people', got {sim['store']!r}")
     if sim["scope"] not in ("all", "people"):
         raise fail(src, "simulation.scope", f"expected 'all' (whole sweeps) or 'people' (the people's columns only), got {sim['scope']!r}")
-    if raw["export"]["full_joints"] not in ("official", "posed"):
-        raise fail(src, "export.full_joints", "expected 'official' (beta = 0, no translation) or 'posed'")
+    if raw["export"]["full_joints"] not in ("official", "fk", "posed"):
+        raise fail(src, "export.full_joints", "expected 'official' (J_regressor on the posed vertices, beta = 0, no translation), "
+                   "'fk' (the FK skeleton, beta = 0) or 'posed' (FK with the person's betas and translation)")
     _num(raw["export"]["test_fraction"], src, "export.test_fraction", 0, 1)
 
     sensors = []

@@ -34,10 +34,10 @@ class CaptureEval:
 
     def add(self, track: int, points_sensor: np.ndarray, person, time_s: float, world_from_sensor: np.ndarray) -> None:
         """One frame: the person's points (k, 3) sensor frame, and ``person``'s pose at ``time_s``."""
-        from lidarcap.lidarhuman26m import fix_points
+        from simlidar.formats.lidarcap import fix_points_num
         from simlidar.simulate.people import smpl_to_frame
 
-        self.clouds.append(fix_points(np.asarray(points_sensor, dtype=np.float64), self.rng))
+        self.clouds.append(fix_points_num(np.asarray(points_sensor, dtype=np.float64), self.rng))
         pose, trans = person.state_at(np.array([time_s]))
         pose_s, _ = smpl_to_frame(pose, trans, person.pelvis_rest, np.linalg.inv(world_from_sensor))
         self.poses.append(pose_s[0])
@@ -45,13 +45,10 @@ class CaptureEval:
 
     def score(self, fps: float) -> dict[str, float]:
         """The six metrics (mm, fractions, m/s^2) over every frame added so far."""
-        from lidarcap.evaluate import gt_joints, score_rotations
+        from lidarcap.evaluate import score_predictions
         from lidarcap.inference import predict_frames
-        from lidarcap.metrics import summarise
 
         seq = np.asarray(self.seq, dtype=np.int64)
         gt = np.stack(self.poses)
         pred = predict_frames(self.model, np.stack(self.clouds), seq, device=self.device)
-        if pred.rotmats is not None:
-            return score_rotations(self.body, pred.rotmats, gt, seq, fps)
-        return summarise(pred.joints, gt_joints(self.body, gt), None, seq, fps)
+        return score_predictions(self.model, self.body, pred, gt, seq, fps)["model"]

@@ -213,7 +213,7 @@ class CountSweep:
                     h = sensor_z - sil.bottom_m
                     analytic[di, i] = expected_points(self.sensor, d, h, pitch, sil.height_m, sil.width_m)
                     beams[di, i] = beams_on_body(self.sensor, d, h, pitch, sil.height_m)
-                    if captures is not None:
+                    if captures is not None and on.any():  # a frame without points has no cloud to score
                         captures[di].add(ti, pts.xyz[on], person, t, self.T)
                     if progress is not None:
                         progress.update(1)
