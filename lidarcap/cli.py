@@ -12,7 +12,7 @@ def _train(args: argparse.Namespace) -> int:
     from lidarcap.train import TrainOptions, train
 
     config = ModelConfig(variant=args.variant, smpl_joint_loss=not args.no_smpl_joint_loss, predict_trans=args.predict_trans,
-                         body=args.body, width=args.width, dropout=args.dropout)  # fmt: skip
+                         body=args.body, width=args.width, dropout=args.dropout, joints=args.joints)  # fmt: skip
     opts = TrainOptions(
         epochs=args.epochs, batch_size=args.batch_size, lr=args.lr, device=args.device, workers=args.workers,
         augment=args.augment, resume=args.resume, init=args.init, seed=args.seed,
@@ -136,6 +136,8 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--body", default="open", help="SMPL layer: 'open' or an SMPL .pkl/.npz path")
     t.add_argument("--width", type=float, default=1.0, help="channel multiplier (1.0 = the official sizes; 0.25 for quick CPU runs)")
     t.add_argument("--dropout", type=float, default=0.5, help="dropout of the frame features and ST-GCN (official 0.5)")
+    t.add_argument("--joints", choices=["regressed", "fk"], default="regressed",
+                   help="joints of the targets, losses and metrics: regressed (J_regressor x posed vertices, official) or fk")
     t.add_argument("--seed", type=int, default=0)
     t.set_defaults(func=_train)
 

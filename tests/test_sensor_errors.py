@@ -22,7 +22,7 @@ CASES = {
     "zero columns": (GOOD.replace("512", "0"), "columns"),
     "unknown field": (GOOD + "colums: 5\n", "colums"),
     "missing field": (GOOD.replace("rate_hz: 10\n", ""), "rate_hz"),
-    "bad mount": (GOOD + "mount: {z_m: high}\n", "mount.z_m"),
+    "mount in a sensor file": (GOOD + "mount: {z_m: 5.0}\n", "mount: not a field here; a sensor file describes the device"),
     "unknown base": ("base: os9-999\n", "os9-999"),
 }
 

@@ -98,22 +98,22 @@ def test_timing_figures():
 
 @pytest.mark.parametrize("name", ["vlp-16", "os1-128", "hdl-64e"])
 def test_resolved_yaml_round_trips(tmp_path, name):
-    s = load_sensor(name).with_overrides(columns=512, mount=(1.0, -2.0, 5.0, 0.01, np.radians(12.0), -0.3))
+    s = load_sensor(name).with_overrides(columns=512, start_azimuth_rad=np.radians(12.0))
     path = tmp_path / "mine.yaml"
     path.write_text(sensor_to_yaml(s))
     t = load_sensor(path)
     np.testing.assert_allclose(t.elevation_rad, s.elevation_rad, rtol=0, atol=1e-11)
     np.testing.assert_allclose(t.azimuth_offset_rad, s.azimuth_offset_rad, rtol=0, atol=1e-11)
     np.testing.assert_allclose(t.firing_offset_s, s.firing_offset_s, rtol=0, atol=1e-12)
-    np.testing.assert_allclose(t.mount, s.mount, rtol=0, atol=1e-11)
+    assert t.start_azimuth_rad == pytest.approx(s.start_azimuth_rad, abs=1e-11)
     assert (t.columns, t.name, t.max_range_m, t.noise_sigma_a_m) == (512, s.name, s.max_range_m, s.noise_sigma_a_m)
 
 
 def test_user_file_with_base_and_overrides(tmp_path):
     path = tmp_path / "tilted.yaml"
-    path.write_text("base: os1-128\ncolumns: 2048\nmount: {z_m: 5.0, pitch_deg: 15}\n")
+    path.write_text("base: os1-128\ncolumns: 2048\nstart_azimuth_deg: 90\n")
     s = load_sensor(path, rate_hz=5.0)
     assert (s.columns, s.rate_hz, s.num_beams, s.name) == (2048, 5.0, 128, "tilted")
-    assert s.mount[2] == 5.0 and s.mount[4] == pytest.approx(np.radians(15))
+    assert s.start_azimuth_rad == pytest.approx(np.radians(90))
     n = s.noiseless()
     assert n.noise_sigma_a_m == n.noise_sigma_b == n.drop_prob == n.weak_drop_intensity == 0.0

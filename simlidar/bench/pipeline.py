@@ -77,7 +77,7 @@ def run(args: argparse.Namespace) -> int:
             n_pts += len(simulate_sweep(static, inst, f * 0.1, rng, block_columns=args.block_columns))
         pipe_fps = args.frames / (time.perf_counter() - t)
         # LiDARCap-ready frames (person 1's 512 points + ground truth; only the people's columns)
-        ready = replace(spec, simulation={**spec.simulation, "scope": "people"})
+        ready = replace(spec, simulation=spec.simulation.model_copy(update={"scope": "people"}))
         t = time.perf_counter()
         for _, _, pts, gt in iter_frames(ready, built):
             sel = pts["instance"] == 1

@@ -44,18 +44,8 @@ def write_manifest(out_dir: Path, cfg: GenerationConfig, done: dict[str, dict], 
 
 
 def _frame_counts(specs: list[ShardSpec]) -> dict[str, int]:
-    """Frames of each shard (duration x sensor rate), each distinct sensor read once."""
-    from simlidar.sensor import load_sensor
-
-    rates: dict[str, float] = {}
-    out = {}
-    for spec in specs:
-        key = json.dumps(spec.sensor, sort_keys=True)
-        if key not in rates:
-            over = {k: v for k, v in spec.sensor.items() if k != "preset"}
-            rates[key] = load_sensor(spec.sensor["preset"], **over).rate_hz
-        out[spec.name] = max(1, int(round(spec.duration_s * rates[key])))
-    return out
+    """Frames of each shard (duration x its resolved sensor's rate)."""
+    return {spec.name: max(1, int(round(spec.duration_s * spec.sensor.rate_hz))) for spec in specs}
 
 
 def _pool_shard(args: tuple) -> dict:

@@ -29,22 +29,18 @@ def sha256_file(path: str | Path) -> str:
 
 
 def build_shard(spec: ShardSpec):
-    """Resolve a spec into (sensor, scene, people, static scan) ready to simulate."""
+    """The spec's resolved (sensor, scene, people, static scan), ready to simulate."""
     from simlidar.body import load_body
-    from simlidar.scene import load_scene
-    from simlidar.sensor import load_sensor
     from simlidar.simulate.people import Person, placed_motion
     from simlidar.simulate.sweep import cast_static
 
-    over = {k: v for k, v in spec.sensor.items() if k != "preset"}
-    sensor = load_sensor(spec.sensor["preset"], **over)
-    if not spec.simulation.get("noise", True):
+    sensor, scene = spec.sensor, spec.scene
+    if not spec.simulation.noise:
         sensor = sensor.noiseless()
-    scene = load_scene(spec.scene)
     body = load_body(spec.body_model)
     people = [Person(body, placed_motion(p, scene, spec.duration_s), np.asarray(p["betas"]), p["reflectivity"])
               for p in spec.people]
-    static = cast_static(sensor, scene, backend=spec.simulation.get("backend", "default"))
+    static = cast_static(sensor, scene, backend=spec.simulation.backend)
     return sensor, scene, people, static
 
 
@@ -59,9 +55,9 @@ def iter_frames(spec: ShardSpec, built=None):
     rng = np.random.default_rng([spec.seed, spec.index])
     n_frames = max(1, int(round(spec.duration_s * sensor.rate_hz)))
     instances = [p.instance() for p in people]
-    block = int(spec.simulation.get("block_columns", 1))
-    scope = spec.simulation.get("scope", "all")
-    store_vertices = bool(spec.simulation.get("store_vertices", False))
+    block = spec.simulation.block_columns
+    scope = spec.simulation.scope
+    store_vertices = spec.simulation.store_vertices
     for f in range(n_frames):
         t0 = f / sensor.rate_hz
         pts = simulate_sweep(static, instances, t0, rng, block_columns=block, scope=scope)
@@ -111,10 +107,10 @@ def _run_shard(spec: ShardSpec, out_dir: str | Path, config_json: str, progress)
         "motions": [p.motion.source or p.motion.name for p in people],
         "people": list(spec.people), "software": f"simlidar {__version__}",
         "frame_convention": "points in the sensor frame (x forward, y left, z up), metres",
-        "block_columns": int(spec.simulation.get("block_columns", 1)),
+        "block_columns": spec.simulation.block_columns,
     }
-    store = spec.simulation.get("store", "all")
-    n_vert = people[0].body.num_vertices if spec.simulation.get("store_vertices", False) else 0
+    store = spec.simulation.store
+    n_vert = people[0].body.num_vertices if spec.simulation.store_vertices else 0
     frames = points = 0
     with atomic_path(final) as tmp:
         betas = np.stack([p.betas for p in people])

@@ -1,8 +1,10 @@
 """Sensor YAML: presets, user files, validation and the resolved dump.
 
 YAML uses degrees and microseconds (what people read in datasheets); ``Sensor`` uses radians and
-seconds. The conversion happens here, once. Every user mistake raises SimlidarError naming the
-file and the field.
+seconds. The file is validated by its schema (``simlidar.sensor.schema.SensorFile``) and the
+conversion happens here, once. Every user mistake raises SimlidarError naming the file and the
+field. The sensor's pose in the world is not the sensor's business: the scene's
+``sensor.mount`` places it.
 """
 
 from __future__ import annotations
@@ -14,10 +16,12 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
+import yaml  # the resolved dump
 
 from simlidar.errors import SimlidarError, fail
+from simlidar.schema import read_yaml, validate
 from simlidar.sensor.model import Sensor
+from simlidar.sensor.schema import SensorFile
 
 # code field -> (YAML key, factor YAML value x factor = code value); other fields keep their name and unit
 _ARRAY_KEYS = {
@@ -26,24 +30,11 @@ _ARRAY_KEYS = {
     "firing_offset_s": ("firing_offset_us", 1e-6),
 }
 _SCALAR_KEYS = {"start_azimuth_rad": ("start_azimuth_deg", math.pi / 180.0)}
-_MOUNT_KEYS = ("x_m", "y_m", "z_m", "roll_deg", "pitch_deg", "yaw_deg")
 _MODEL_KEYS = (
     "min_range_m", "max_range_m", "noise_sigma_a_m", "noise_sigma_b", "drop_prob", "weak_drop_intensity",
     "weak_drop_softness", "intensity_ref_range_m", "intensity_falloff_exp",
 )
-YAML_KEYS = (
-    "name", "source", "elevation_deg", "azimuth_offset_deg", "firing_offset_us", "beam_origin_offset_m", "columns",
-    "rate_hz", "direction", "start_azimuth_deg", "min_range_m", "max_range_m", "noise_sigma_a_m", "noise_sigma_b",
-    "drop_prob", "weak_drop_intensity", "weak_drop_softness", "intensity_ref_range_m", "intensity_falloff_exp",
-    "mount",
-)
-# defaults for a user file written from scratch (a preset, or ``base:``, gives all of them)
-_DEFAULTS = {
-    "beam_origin_offset_m": 0.0, "direction": "cw", "start_azimuth_deg": 180.0, "min_range_m": 0.0,
-    "noise_sigma_a_m": 0.0, "noise_sigma_b": 0.0, "drop_prob": 0.0, "weak_drop_intensity": 0.0,
-    "weak_drop_softness": 0.25, "intensity_ref_range_m": 10.0, "intensity_falloff_exp": 2.0,
-}
-_REQUIRED = ("elevation_deg", "columns", "rate_hz", "max_range_m")
+YAML_KEYS = tuple(f.alias or n for n, f in SensorFile.model_fields.items())
 _PRESET_DIR = resources.files("simlidar.sensor") / "presets"
 
 
@@ -56,40 +47,25 @@ def _is_path(name: str) -> bool:
     return name.endswith((".yaml", ".yml")) or os.sep in name or "/" in name or Path(name).is_file()
 
 
-def _read_yaml(path: Path, source: str) -> dict[str, Any]:
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise fail(source, None, "no such sensor file") from None
-    except (OSError, UnicodeDecodeError) as e:
-        raise fail(source, None, f"cannot read sensor file ({e.__class__.__name__})") from None
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as e:
-        mark = getattr(e, "problem_mark", None)
-        where = f" at line {mark.line + 1}" if mark is not None else ""
-        raise fail(source, None, f"malformed YAML{where}: expected a mapping of sensor fields") from None
-    if not isinstance(data, dict):
-        raise fail(source, None, "expected a YAML mapping of sensor fields at the top level")
-    return data
+def sensor_source(name_or_path: str | os.PathLike) -> tuple[Path, str]:
+    """(file, source label) of a preset name or a sensor YAML path; an unknown preset is an error."""
+    text = os.fspath(name_or_path)
+    if _is_path(text):
+        return Path(text), text
+    if text not in list_presets():
+        raise fail(f"sensor '{text}'", None, f"unknown preset; expected one of {', '.join(list_presets())} or a path to a .yaml file")
+    path = Path(str(_PRESET_DIR / f"{text}.yaml"))
+    return path, f"preset {text} ({path})"
 
 
 def _raw(name_or_path: str | os.PathLike, depth: int = 0) -> tuple[dict[str, Any], str]:
     """The YAML mapping of a preset or file, with ``base:`` resolved; returns (mapping, source)."""
-    text = os.fspath(name_or_path)
-    if _is_path(text):
-        path = Path(text)
-        source = str(path)
-    else:
-        if text not in list_presets():
-            raise fail(f"sensor '{text}'", None, f"unknown preset; expected one of {', '.join(list_presets())} or a path to a .yaml file")
-        path = Path(str(_PRESET_DIR / f"{text}.yaml"))
-        source = f"preset {text} ({path})"
-    data = _read_yaml(path, source)
-    unknown = sorted(set(data) - set(YAML_KEYS) - {"base"})
-    if unknown:
-        raise fail(source, unknown[0], f"unknown field; expected one of {', '.join(YAML_KEYS + ('base',))}")
+    path, source = sensor_source(name_or_path)
+    data = read_yaml(path, "sensor")
+    if not isinstance(data, dict):
+        raise fail(source, None, "expected a YAML mapping of sensor fields at the top level")
     if "base" in data:
+        data = dict(data)
         base = data.pop("base")
         if not isinstance(base, str) or depth > 8:
             raise fail(source, "base", "expected a preset name or a path to a sensor YAML (no cycles)")
@@ -102,45 +78,28 @@ def _raw(name_or_path: str | os.PathLike, depth: int = 0) -> tuple[dict[str, Any
     return data, source
 
 
-def _number(value: Any, source: str, key: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise fail(source, key, f"expected a number, got {value!r}")
-    return float(value)
+def sensor_file(name_or_path: str | os.PathLike, overrides: dict[str, Any] | None = None, where: str | None = None) -> SensorFile:
+    """The validated sensor file (YAML units) of a preset or path, ``overrides`` (YAML keys and
+    units, e.g. ``{"columns": 1024, "start_azimuth_deg": 0}``) applied on top. Errors name
+    ``where`` (e.g. ``config.yaml: sensors[1]``) when given, else the sensor file."""
+    data, source = _raw(name_or_path)
+    if overrides:
+        data = {**data, **overrides}
+    data.setdefault("name", Path(os.fspath(name_or_path)).stem)
+    return validate(SensorFile, data, where or source)
 
 
-def _array(value: Any, source: str, key: str) -> np.ndarray:
-    if not isinstance(value, list) or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value):
-        raise fail(source, key, "expected a list of numbers (one per laser, in firing order)")
-    return np.asarray(value, dtype=np.float64)
-
-
-def _from_yaml(data: dict[str, Any], source: str, default_name: str) -> Sensor:
-    """Convert a YAML mapping (degrees, microseconds) into a validated Sensor."""
-    missing = [k for k in _REQUIRED if k not in data]
-    if missing:
-        raise fail(source, missing[0], "missing (required for a sensor without 'base')")
-    data = {**_DEFAULTS, **data}
-    values: dict[str, Any] = {"name": data.get("name", default_name), "source": data.get("source", source)}
+def _from_file(f: SensorFile, source: str) -> Sensor:
+    """Convert a validated sensor file (degrees, microseconds) into a Sensor (radians, seconds)."""
+    n = len(f.elevation_deg)
+    data = f.model_dump()
+    values: dict[str, Any] = {"name": f.name, "source": f.source or source}
     for field, (key, factor) in _ARRAY_KEYS.items():
-        if key in data:
-            values[field] = _array(data[key], source, key) * factor
-    n = len(values["elevation_rad"])
-    values.setdefault("azimuth_offset_rad", np.zeros(n))
-    values.setdefault("firing_offset_s", np.zeros(n))
+        values[field] = np.asarray(data[key] if data[key] is not None else np.zeros(n), dtype=np.float64) * factor
     for field, (key, factor) in _SCALAR_KEYS.items():
-        values[field] = _number(data[key], source, key) * factor
-    for key in ("beam_origin_offset_m", "rate_hz") + _MODEL_KEYS:
-        values[key] = _number(data[key], source, key)
-    columns = data["columns"]
-    if isinstance(columns, bool) or not isinstance(columns, int):
-        raise fail(source, "columns", f"expected a positive integer, got {columns!r}")
-    values["columns"] = columns
-    values["direction"] = data["direction"]
-    mount = data.get("mount", {}) or {}
-    if not isinstance(mount, dict) or set(mount) - set(_MOUNT_KEYS):
-        raise fail(source, "mount", f"expected a mapping with keys {', '.join(_MOUNT_KEYS)}")
-    m = [_number(mount.get(k, 0.0), source, f"mount.{k}") for k in _MOUNT_KEYS]
-    values["mount"] = (m[0], m[1], m[2], math.radians(m[3]), math.radians(m[4]), math.radians(m[5]))
+        values[field] = float(data[key]) * factor
+    for key in ("beam_origin_offset_m", "rate_hz", "columns", "direction") + _MODEL_KEYS:
+        values[key] = data[key]
     return build_sensor(values, source, yaml_names=True)
 
 
@@ -199,12 +158,6 @@ def build_sensor(values: dict[str, Any], source: str, yaml_names: bool = False) 
     max_r = scalar("max_range_m", 0.0, lo_open=True)
     if max_r <= min_r:
         raise bad("max_range_m", f"expected max_range_m > min_range_m ({min_r})")
-    try:
-        mount = tuple(float(v) for v in np.asarray(values["mount"], dtype=np.float64).reshape(6))
-    except (TypeError, ValueError):
-        raise bad("mount", "expected (x, y, z, roll, pitch, yaw)") from None
-    if not all(math.isfinite(v) for v in mount):
-        raise bad("mount", "expected finite numbers")
     return Sensor(
         name=name,
         elevation_rad=arrays["elevation_rad"],
@@ -223,20 +176,21 @@ def build_sensor(values: dict[str, Any], source: str, yaml_names: bool = False) 
         weak_drop_softness=scalar("weak_drop_softness", 0.0),
         intensity_ref_range_m=scalar("intensity_ref_range_m", 0.0, lo_open=True),
         intensity_falloff_exp=scalar("intensity_falloff_exp", 0.0),
-        mount=mount,  # type: ignore[arg-type]
         source=str(values.get("source", source)),
         start_azimuth_rad=scalar("start_azimuth_rad", -math.inf),
     )
 
 
-def load_sensor(name_or_path: str | os.PathLike, **overrides: Any) -> Sensor:
+def load_sensor(name_or_path: str | os.PathLike, yaml_overrides: dict[str, Any] | None = None, **overrides: Any) -> Sensor:
     """A preset by name (see ``list_presets``) or a user YAML file, validated.
 
-    ``overrides`` replace fields in code units (radians, seconds), e.g. ``columns=512``.
+    ``yaml_overrides`` replace fields in YAML keys and units (degrees, microseconds) before
+    validation, as a generation config's ``sensors: [{preset: ..., columns: 1024}]`` does;
+    ``overrides`` replace fields of the built Sensor in code units (radians, seconds), e.g.
+    ``columns=512``.
     """
-    data, source = _raw(name_or_path)
-    default_name = Path(os.fspath(name_or_path)).stem
-    sensor = _from_yaml(data, source, default_name)
+    f = sensor_file(name_or_path, yaml_overrides)
+    sensor = _from_file(f, sensor_source(name_or_path)[1])
     return sensor.with_overrides(**overrides) if overrides else sensor
 
 
@@ -247,7 +201,6 @@ def _deg(a: np.ndarray | float) -> Any:
 
 def sensor_to_yaml(sensor: Sensor) -> str:
     """The resolved sensor as YAML (degrees to 1e-10, microseconds to 1e-6), loadable by ``load_sensor``."""
-    x, y, z, roll, pitch, yaw = sensor.mount
     body = {
         "name": sensor.name,
         "source": sensor.source,
@@ -260,6 +213,5 @@ def sensor_to_yaml(sensor: Sensor) -> str:
         "direction": sensor.direction,
         "start_azimuth_deg": _deg(sensor.start_azimuth_rad),
         **{k: getattr(sensor, k) for k in _MODEL_KEYS},
-        "mount": dict(zip(_MOUNT_KEYS, [x, y, z, _deg(roll), _deg(pitch), _deg(yaw)])),
     }
     return yaml.safe_dump(body, sort_keys=False, default_flow_style=None, width=100)

@@ -41,7 +41,6 @@ class Sensor:
     weak_drop_softness: float
     intensity_ref_range_m: float
     intensity_falloff_exp: float
-    mount: Mount
     source: str
     start_azimuth_rad: float = np.pi
 
@@ -78,7 +77,7 @@ class Sensor:
     def with_overrides(self, **kw) -> Sensor:
         """A validated copy with some fields replaced (code units: radians, seconds, metres).
 
-        Example: ``sensor.with_overrides(columns=512, mount=(0, 0, 5, 0, np.radians(10), 0))``.
+        Example: ``sensor.with_overrides(columns=512, start_azimuth_rad=0.0)``.
         Raises SimlidarError naming the field when a value is invalid.
         """
         from simlidar.sensor.config import build_sensor

@@ -1,7 +1,7 @@
 # LiDARHuman26M (LiDARCap, CVPR 2022) sensor: WORKING ASSUMPTION, the paper does not name its LiDAR.
 # The same lab's later datasets (SLOPER4D, LiDARHuman51M) used a 128-beam Ouster OS1, so this is an OS1-128 in
 # mode 2048x10 (2,621,440 points/s). The real setups stood 5 m (scene 1) or 7 m (scene 2) above the ground,
-# tilted down: the scenes set the mount; the default mount here is level at the origin.
+# tilted down: the scenes set the mount (a sensor file describes the device, not where it stands).
 # Beam table: ouster_example tests/pcaps/OS-1-128_v2.3.0_1024x10.json (beam_altitude_angles; azimuth_offset_deg = -beam_azimuth_angles, because Ouster
 # measures the beam azimuth clockwise and simlidar counter-clockwise; beam_origin_offset_m =
 # lidar_origin_to_beam_origin_mm / 1000). Ouster fires all beams of a column at once (offset 0).
@@ -46,4 +46,3 @@ weak_drop_intensity: 0.005556
 weak_drop_softness: 0.25
 intensity_ref_range_m: 10.0
 intensity_falloff_exp: 2.0
-mount: {x_m: 0.0, y_m: 0.0, z_m: 0.0, roll_deg: 0.0, pitch_deg: 0.0, yaw_deg: 0.0}

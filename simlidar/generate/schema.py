@@ -1,0 +1,182 @@
+"""The generation-config schema (``docs/GENERATE.md``, ``configs/example.yaml``): one typed model
+per section, one default per setting, degrees and metres as people write them.
+
+``GenerationFile`` validates types, ranges and names of fields; ``simlidar.generate.config``
+then resolves what needs the world (sensor presets and files, scenes, motion files, bodies,
+distances against each sensor's range, paths through obstacles) before anything is written.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated, Any, Literal, Union
+
+from pydantic import Discriminator, Field, Tag, ValidationInfo, create_model, field_validator, model_validator
+
+from simlidar.schema import UNION_TAGS, Schema, field_error
+from simlidar.sensor.schema import SensorFile
+
+Distance = Annotated[float, Field(gt=0.0, le=10000.0)]
+Band = Annotated[list[Distance], Field(min_length=2, max_length=2)]
+Angle = Annotated[float, Field(ge=-360.0, le=360.0)]
+
+
+def _ordered_band(v: Any) -> Any:
+    if isinstance(v, list) and len(v) == 2 and v[0] > v[1]:
+        raise ValueError("a band [min, max] with min <= max")
+    return v
+
+
+def _kind(v: Any) -> str:
+    return "name" if isinstance(v, str) else "entry"
+
+
+class _Placement(Schema):
+    azimuth_deg: Angle | None = Field(None, description="world azimuth of the spot, deg (default: drawn in the scene's band)")
+    facing_deg: Angle | None = Field(None, description="turn from facing the sensor, deg (standing: default drawn)")
+
+
+class Standing(_Placement):
+    type: Literal["standing"]
+    distance: Distance | Band = Field(description="m from the sensor, or a band [a, b] drawn per shard")
+
+    _band = field_validator("distance")(classmethod(lambda cls, v: _ordered_band(v)))
+
+
+class Line(_Placement):
+    type: Literal["line"]
+    start: Distance = Field(alias="from", description="start distance, m")
+    end: Distance = Field(alias="to", description="end distance, m (back and forth if the motion goes further)")
+
+    @model_validator(mode="after")
+    def _distinct(self) -> Line:
+        if abs(self.end - self.start) < 1e-6:
+            raise field_error("to", f"a distance different from 'from' ({self.start})")
+        return self
+
+
+class Circle(_Placement):
+    type: Literal["circle"]
+    radius: Distance | Band = Field(description="m around the sensor, or a band drawn per shard")
+    clockwise: bool = False
+
+    _band = field_validator("radius")(classmethod(lambda cls, v: _ordered_band(v)))
+
+
+class RandomWalk(_Placement):
+    type: Literal["random_walk"]
+    min: Distance | None = Field(None, description="m (default: the scene's band)")
+    max: Distance | None = Field(None, description="m (default: the scene's band)")
+    span_deg: float = Field(90.0, gt=0.0, le=360.0)
+    seed: int | None = Field(None, ge=0, le=2**31 - 1, description="route seed (default: drawn per shard)")
+
+    @model_validator(mode="after")
+    def _band(self) -> RandomWalk:
+        if self.min is not None and self.max is not None and self.min >= self.max:
+            raise field_error("max", f"more than min ({self.min}), found {self.max}")
+        return self
+
+
+Placement = Annotated[Union[Standing, Line, Circle, RandomWalk], Field(discriminator="type")]
+PLACEMENT_TYPES = ("standing", "line", "circle", "random_walk")
+UNION_TAGS.update(PLACEMENT_TYPES + ("name", "entry"))
+
+# a sensor entry: a preset or file plus any sensor-file field as an override, in YAML units
+_SENSOR_OVERRIDES = {n: (f.annotation | None, None) for n, f in SensorFile.model_fields.items() if n not in ("name", "source")}
+SensorEntry = create_model("SensorEntry", __base__=Schema, preset=(str, Field(min_length=1)), **_SENSOR_OVERRIDES)
+
+
+class MotionEntry(Schema):
+    name: str | None = Field(None, min_length=1, description="a library action (simlidar motion list) or a motion file")
+    file: str | None = Field(None, min_length=1, description="AMASS .npz, BVH or native .npz, relative to the config file")
+    speed: float | None = Field(None, gt=0.0, le=10.0)
+    amplitude: float | None = Field(None, gt=0.0, le=10.0)
+    variation: float | None = Field(None, ge=0.0, le=10.0)
+    fps: float | None = Field(None, gt=0.0, le=1000.0)
+
+    @model_validator(mode="after")
+    def _one_source(self) -> MotionEntry:
+        if (self.name is None) == (self.file is None):
+            raise field_error("name", "exactly one of 'name' (a library action) or 'file'")
+        return self
+
+    @field_validator("file")
+    @classmethod
+    def _relative_to_config(cls, v: str | None, info: ValidationInfo) -> str | None:
+        base = (info.context or {}).get("base_dir")
+        if v is not None and base is not None and not Path(v).is_absolute():
+            v = str((Path(base) / v).resolve())
+        return v
+
+
+class Bodies(Schema):
+    model: str = Field("open", min_length=1, description="open, or a path to an SMPL .pkl/.npz")
+    count: int = Field(1, ge=1, le=1_000_000, description="bodies drawn from the shape space (body 0 = mean shape)")
+    betas: list[Annotated[list[float], Field(min_length=1)]] | None = Field(None, min_length=1,
+                                                                          description="explicit betas per body (count ignored)")
+    sigma: float = Field(1.0, ge=0.0, le=5.0, description="std of the drawn betas")
+
+
+class Simulation(Schema):
+    block_columns: int = Field(1, ge=1, le=65536, description="rolling shutter: columns sharing one body pose")
+    backend: Literal["default", "embree", "mitsuba"] = Field("default", description="static-scene ray caster")
+    noise: bool = Field(True, description="range noise, ray drop and weak-return drop from the sensor YAML")
+    store: Literal["all", "people"] = Field("all", description="which points are written")
+    scope: Literal["all", "people"] = Field("all", description="simulate whole sweeps or only the people's columns")
+    store_vertices: bool = Field(False, description="also store posed vertices per frame and person")
+    reflectivity: Annotated[list[Annotated[float, Field(ge=0.0, le=1.0)]], Field(min_length=2, max_length=2)] = Field(
+        [0.3, 0.7], description="band of clothing reflectivity drawn per person")
+
+    _band = field_validator("reflectivity")(classmethod(lambda cls, v: _ordered_band(v)))
+
+
+class Export(Schema):
+    lidarcap: bool = Field(True, description="write lidarcap_train.hdf5 / lidarcap_test.hdf5")
+    test_fraction: float = Field(0.25, ge=0.0, le=1.0, description="fraction of motions and of bodies held out for test")
+    full_joints: Literal["official", "fk", "posed"] = Field("official", description="official: J_regressor x posed vertices, beta = 0")
+    min_points: int = Field(1, ge=1, le=100_000, description="frames with fewer person points end a LiDARCap sequence")
+
+
+class GenerationFile(Schema):
+    """A generation config: sensors x scenes x motions x bodies x placements x repeats shards."""
+
+    name: str = Field("dataset", min_length=1, description="dataset name (recorded in the manifest)")
+    seed: int = Field(0, ge=0, le=2**32 - 1, description="master seed")
+    duration_s: float = Field(10.0, ge=0.05, le=3600.0, description="length of each sequence, s")
+    sensors: list[Annotated[Union[Annotated[str, Tag("name")], Annotated[SensorEntry, Tag("entry")]], Discriminator(_kind)]] = Field(
+        ["lidarhuman26m"], min_length=1, description="preset names, sensor YAML paths, or {preset: ..., <sensor field>: value}")
+    scenes: list[Annotated[str, Field(min_length=1)]] = Field(["patio"], min_length=1, description="scene names or YAML paths")
+    motions: list[Annotated[Union[Annotated[str, Tag("name")], Annotated[MotionEntry, Tag("entry")]], Discriminator(_kind)]] = Field(
+        ["walking"], min_length=1, description="library actions, motion files, or {name|file: ..., speed: ...}")
+    bodies: Bodies = Bodies()
+    people_per_scene: int = Field(1, ge=1, le=16)
+    placements: list[Placement] = Field([Line(type="line", **{"from": 12.0, "to": 28.0})], min_length=1)
+    repeats: int = Field(1, ge=1, le=1_000_000, description="seeds per combination")
+    simulation: Simulation = Simulation()
+    export: Export = Export()
+
+    @field_validator("sensors", "scenes", "motions", "placements", mode="before")
+    @classmethod
+    def _one_is_a_list(cls, v: Any) -> Any:
+        return [v] if isinstance(v, (str, dict)) else v
+
+    def canonical(self) -> dict:
+        """The config as the manifest and the sequence files record it (and its hash is taken
+        of): every section's defaults filled, list entries as written (motions and sensors as
+        mappings, motion files absolute)."""
+        out = self.model_dump(by_alias=True, exclude={"sensors", "motions", "placements"})
+        out["sensors"] = [{"preset": s} if isinstance(s, str) else s.model_dump(by_alias=True, exclude_unset=True, exclude_none=True)
+                          for s in self.sensors]  # fmt: skip
+        out["motions"] = [{"name": m} if isinstance(m, str) else m.model_dump(by_alias=True, exclude_unset=True, exclude_none=True)
+                          for m in self.motions]  # fmt: skip
+        out["placements"] = [p.model_dump(by_alias=True, exclude_unset=True, exclude_none=True) for p in self.placements]
+        return out
+
+    def resolved(self) -> dict:
+        """Every field with its value or default (``simlidar config show``)."""
+        out = self.model_dump(by_alias=True)
+        out["sensors"] = [{"preset": s} if isinstance(s, str) else s.model_dump(by_alias=True, exclude_none=True)
+                          for s in self.sensors]  # fmt: skip
+        out["motions"] = [{"name": m} if isinstance(m, str) else m.model_dump(by_alias=True, exclude_none=True)
+                          for m in self.motions]  # fmt: skip
+        return out

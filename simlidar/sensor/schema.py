@@ -1,0 +1,60 @@
+"""The sensor YAML schema (``docs/SENSORS.md``): degrees, microseconds, metres, hertz.
+
+A sensor file describes the device only; where it stands is the scene's ``sensor.mount`` (and,
+with moving platforms, the platform's). ``base:`` (a preset or file to start from) is resolved
+before validation, so the model always sees the merged mapping.
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, ClassVar, Literal
+
+from pydantic import Field, model_validator
+
+from simlidar.schema import Schema, field_error
+
+Degrees = Annotated[float, Field(ge=-360.0, le=360.0)]
+
+
+class SensorFile(Schema):
+    """One rotating multi-beam LiDAR. Per-laser lists are in firing (laser) order."""
+
+    moved: ClassVar[dict[str, str]] = {"mount": "a sensor file describes the device; the scene's sensor.mount places it"}
+
+    name: str | None = Field(None, min_length=1, description="preset name (default: the file's stem)")
+    source: str | None = Field(None, description="where the numbers come from (calibration file, datasheet)")
+    elevation_deg: list[Annotated[float, Field(ge=-90.0, le=90.0)]] = Field(min_length=1, max_length=4096,
+                                                                           description="per-laser elevation, deg, positive up")
+    azimuth_offset_deg: list[Annotated[float, Field(gt=-180.0, lt=180.0)]] | None = Field(
+        None, description="per-laser azimuth offset from the encoder angle, deg (default 0)")
+    firing_offset_us: list[Annotated[float, Field(ge=0.0)]] | None = Field(
+        None, description="per-laser firing time after the column start, us (default 0)")
+    beam_origin_offset_m: float = Field(0.0, ge=0.0, le=1.0, description="Ouster beam-origin offset from the axis, m")
+    columns: int = Field(ge=1, le=16384, description="firings (columns) per revolution")
+    rate_hz: float = Field(gt=0.0, le=100.0, description="revolutions per second")
+    direction: Literal["cw", "ccw"] = Field("cw", description="encoder rotation seen from above")
+    start_azimuth_deg: Degrees = Field(180.0, description="encoder azimuth at t = 0 (column 0), deg")
+    min_range_m: float = Field(0.0, ge=0.0)
+    max_range_m: float = Field(gt=0.0, le=10000.0)
+    noise_sigma_a_m: float = Field(0.0, ge=0.0, le=10.0, description="range noise sigma = a + b * range: a, m")
+    noise_sigma_b: float = Field(0.0, ge=0.0, le=1.0, description="range noise sigma = a + b * range: b")
+    drop_prob: float = Field(0.0, ge=0.0, le=1.0, description="random ray drop probability")
+    weak_drop_intensity: float = Field(0.0, ge=0.0, description="returns weaker than this are dropped (soft threshold)")
+    weak_drop_softness: float = Field(0.25, ge=0.0)
+    intensity_ref_range_m: float = Field(10.0, gt=0.0)
+    intensity_falloff_exp: float = Field(2.0, ge=0.0, le=8.0)
+
+    @model_validator(mode="after")
+    def _per_laser_lists_match(self) -> SensorFile:
+        n = len(self.elevation_deg)
+        for key in ("azimuth_offset_deg", "firing_offset_us"):
+            values = getattr(self, key)
+            if values is not None and len(values) != n:
+                raise field_error(key, f"expected {n} values (one per laser, as elevation_deg), found {len(values)}")
+        period_us = 1e6 / (self.rate_hz * self.columns)
+        if self.firing_offset_us is not None and max(self.firing_offset_us) >= period_us:
+            raise field_error("firing_offset_us", f"expected offsets below the column period {period_us:.4g} us, "
+                                                  f"found {max(self.firing_offset_us)}")  # fmt: skip
+        if self.max_range_m <= self.min_range_m:
+            raise field_error("max_range_m", f"expected more than min_range_m ({self.min_range_m}), found {self.max_range_m}")
+        return self
