@@ -25,9 +25,12 @@ def _train(args: argparse.Namespace) -> int:
 
 
 def _no_tensorboard() -> bool:
-    import importlib.util
-
-    return importlib.util.find_spec("tensorboard") is None
+    """True when train cannot write TensorBoard events: the same import train's writer needs."""
+    try:
+        import torch.utils.tensorboard  # noqa: F401
+    except ImportError:
+        return True
+    return False
 
 
 def _eval(args: argparse.Namespace) -> int:
@@ -55,9 +58,16 @@ def _predict(args: argparse.Namespace) -> int:
     from lidarcap.checkpoint import load_checkpoint, model_from_checkpoint
     from lidarcap.predict import predict_file
 
-    model = model_from_checkpoint(load_checkpoint(args.ckpt), args.device)
+    state = load_checkpoint(args.ckpt)
+    model = model_from_checkpoint(state, args.device)
     out = predict_file(model, args.input, args.out, args.person, args.batch_size, args.device)
     print(f"wrote {out}")
+    if args.view is not None:
+        from lidarcap.view import write_prediction_view
+
+        rrd = write_prediction_view(out, args.input, args.view or out.with_suffix(".rrd"), args.person,
+                                  state["config"].get("body"), state["config"].get("joints", "regressed"))
+        print(f"wrote {rrd} (prediction beside the ground truth); open it with: rerun {rrd}")
     return 0
 
 
@@ -116,7 +126,11 @@ def _device_options(p: argparse.ArgumentParser) -> None:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="lidarcap", description="LiDARCap: train, evaluate and run on LiDARCap-format data")
+    from simlidar import __version__
+
+    p = argparse.ArgumentParser(prog="lidarcap", description="Train, evaluate and run LiDARCap (CVPR 2022) 3D human pose "
+                                "estimation from LiDAR point clouds, on simulated or real LiDARCap-format data.")  # fmt: skip
+    p.add_argument("--version", action="version", version=f"lidarcap (simlidar {__version__})")
     sub = p.add_subparsers(dest="command", required=True)
 
     t = sub.add_parser("train", help="train (or resume) a model on DIR/lidarcap_{train,test}.hdf5")
@@ -155,6 +169,8 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--input", required=True, help="a LiDARCap-format HDF5 or a simlidar sequence file")
     r.add_argument("--out", required=True, help="output .npz")
     r.add_argument("--person", type=int, default=1, help="instance id of the person in a simlidar sequence")
+    r.add_argument("--view", nargs="?", const="", metavar="FILE.rrd",
+                   help="also write a Rerun recording: the predicted skeleton beside the ground truth (default: OUT with .rrd)")
     _device_options(r)
     r.set_defaults(func=_predict)
 

@@ -44,6 +44,22 @@ def test_every_format_holds_the_same_sweep(scans):
     assert "FIELDS x y z range intensity ring" in header and f"POINTS {n}" in header and "DATA binary" in header
 
 
+def test_pcd_and_ply_read_back_by_their_own_libraries_field_by_field(scans):
+    """Independent readers: pypcd4 for .pcd and plyfile for .ply give every field, type and value."""
+    from plyfile import PlyData
+    from pypcd4 import PointCloud
+
+    ref = read_points(scans / "s.h5")
+    pcd = PointCloud.from_path(scans / "s.pcd")
+    assert pcd.fields == tuple(POINT_FIELDS) and pcd.points == len(ref["x"])
+    ply = PlyData.read(str(scans / "s.ply"))["vertex"].data
+    assert ply.dtype.names == tuple(POINT_FIELDS) and len(ply) == len(ref["x"])
+    for k, dt in POINT_FIELDS.items():
+        assert pcd.pc_data[k].dtype == np.dtype(dt) and ply[k].dtype == np.dtype(dt), k
+        np.testing.assert_array_equal(pcd.pc_data[k], ref[k], err_msg=f"pcd {k}")
+        np.testing.assert_array_equal(ply[k], ref[k], err_msg=f"ply {k}")
+
+
 def test_rings_and_times_follow_the_sensor(scans):
     ref = read_points(scans / "s.h5")
     assert ref["ring"].min() >= 0 and ref["ring"].max() == 15

@@ -11,7 +11,8 @@ import yaml
 
 from simlidar.sensor import list_presets, load_sensor, sensor_to_yaml
 
-REF = Path(__file__).resolve().parents[2] / "shared" / "reference" / "sensors"
+# the real calibration files, shipped with the tests (tests/data/calibration/README.md: origin and licences)
+REF = Path(__file__).resolve().parent / "data" / "calibration"
 
 VELODYNE = {
     "vlp-16": "velodyne_VLP16db.yaml",
@@ -27,14 +28,17 @@ OUSTER = {
     "os2-128": "ouster_os2-128_1024x10.json",
     "lidarhuman26m": "ouster_os1-128_1024x10.json",
 }
-needs_ref = pytest.mark.skipif(not REF.is_dir(), reason=f"reference calibration folder {REF} not present")
 
 
 def test_every_named_preset_ships():
     assert set(list_presets()) == set(VELODYNE) | set(OUSTER) | {"waymo-top"}
 
 
-@needs_ref
+def test_calibration_files_ship_with_the_tests():
+    names = set(VELODYNE.values()) | set(OUSTER.values()) | {"LICENSE-velodyne.txt", "LICENSE-ouster.txt", "README.md"}
+    assert names <= {p.name for p in REF.iterdir()}
+
+
 @pytest.mark.parametrize("name", sorted(VELODYNE))
 def test_velodyne_preset_matches_calibration_file(name):
     lasers = sorted(yaml.safe_load((REF / VELODYNE[name]).read_text())["lasers"], key=lambda l: l["laser_id"])
@@ -45,7 +49,6 @@ def test_velodyne_preset_matches_calibration_file(name):
     assert s.beam_origin_offset_m == 0.0 and s.direction == "cw"
 
 
-@needs_ref
 @pytest.mark.parametrize("name", sorted(OUSTER))
 def test_ouster_preset_matches_calibration_file(name):
     meta = json.loads((REF / OUSTER[name]).read_text())

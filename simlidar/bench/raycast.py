@@ -77,11 +77,26 @@ def _best_time(fn, repeat: int) -> float:
     return min(times)
 
 
-def _open3d_cast(meshes, directions, origin):
+def open3d_status() -> str | None:
+    """None when Open3D imports, else why not: not installed, or its wheel cannot load a system
+    library (on a fresh Debian/Ubuntu machine: libusb-1.0-0)."""
+    import importlib.util
+
+    if importlib.util.find_spec("open3d") is None:
+        return "not installed (pip install -e '.[bench]')"
     try:
-        import open3d as o3d
-    except Exception:  # ImportError, or OSError from a missing system library
+        import open3d  # noqa: F401
+    except (ImportError, OSError) as e:
+        hint = " (apt-get install libusb-1.0-0)" if "libusb" in str(e) else ""
+        return f"installed but cannot load: {e}{hint}"
+    return None
+
+
+def _open3d_cast(meshes, directions, origin):
+    if open3d_status() is not None:
         return None
+    import open3d as o3d
+
     scene = o3d.t.geometry.RaycastingScene()
     for _, v, f in meshes:
         scene.add_triangles(o3d.core.Tensor(v.astype(np.float32)), o3d.core.Tensor(f.astype(np.uint32)))
@@ -119,7 +134,7 @@ def run(args: argparse.Namespace) -> int:
     for name, rate in rates.items():
         print(f"{name:<10}{rate / 1e6:>10.2f}{rate / OS1_128_RAYS_PER_S:>22.2f}{rate / fastest:>11.2f}")
     if o3d_fn is None:
-        print("open3d: not installed")
+        print(f"open3d: {open3d_status()}")
 
     body_v, body_f = body_like_mesh()
     rng = np.random.default_rng(1)

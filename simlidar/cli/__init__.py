@@ -7,11 +7,16 @@ import importlib
 import sys
 
 # module name -> registers its sub-commands; imported lazily-cheap (heavy imports go inside handlers)
-_COMMAND_MODULES = ["sensors", "scan", "body", "motion", "generate", "validate", "demo", "sweep", "bench"]
+_COMMAND_MODULES = ["sensors", "scan", "body", "motion", "generate", "validate", "demo", "sweep", "bench", "view", "export", "report"]
+DESCRIPTION = ("Simulate a rotating LiDAR scanning SMPL-format people in a scene and write labelled datasets "
+               "for human motion capture (LiDARCap); view, export and report on them.")
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="simlidar", description=__doc__)
+    from simlidar import __version__
+
+    parser = argparse.ArgumentParser(prog="simlidar", description=DESCRIPTION)
+    parser.add_argument("--version", action="version", version=f"simlidar {__version__}")
     sub = parser.add_subparsers(dest="command", required=True)
     for name in _COMMAND_MODULES:
         try:

@@ -1,0 +1,230 @@
+"""Sequences as ROS 2 recordings: a standalone MCAP file or a rosbag2 folder (``simlidar export``).
+
+Messages are the ROS 2 Humble definitions from rosbags' type store, serialised to CDR by rosbags;
+the containers are written by the ``mcap`` library (``.mcap``, profile ``ros2``, schemas in
+``ros2msg`` text, so Foxglove and ``ros2 bag`` read them) and by rosbags (a rosbag2 folder,
+``metadata.yaml`` + sqlite3 ``.db3`` or ``.mcap`` storage). Topics, one message of each per frame:
+
+    /points        sensor_msgs/msg/PointCloud2     every point field (docs/FORMAT.md), frame_id "sensor",
+                                                   stamp = the sweep's start; the per-point ``time`` is
+                                                   seconds since that stamp
+    /tf            tf2_msgs/msg/TFMessage          "world" -> "sensor": frames/world_from_sensor
+    /people/skeleton visualization_msgs/msg/MarkerArray  per person k: ns "person_k", a LINE_LIST of the 23
+                                                   SMPL bones (id 0) and a SPHERE_LIST of the 24 joints
+                                                   (id 1), frame_id "sensor" (people/joints_sensor),
+                                                   stamp = people/time_s (when the labels are taken)
+    /people/smpl   std_msgs/msg/String             JSON: per person id, betas, pose (72, axis-angle) and
+                                                   trans in the sensor frame, num_points, time
+
+Times: the simulated clock, ``start_time_s`` + ``frames/time_s`` (log time = header stamp of the
+cloud), nanoseconds. Sensor frame x forward, y left, z up; world z-up; metres.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Iterator
+
+import numpy as np
+
+from simlidar.body import SMPL_PARENTS
+from simlidar.errors import fail
+
+FORMATS = ("mcap", "rosbag2")
+TOPICS = {
+    "/points": "sensor_msgs/msg/PointCloud2",
+    "/tf": "tf2_msgs/msg/TFMessage",
+    "/people/skeleton": "visualization_msgs/msg/MarkerArray",
+    "/people/smpl": "std_msgs/msg/String",
+}
+BONES = np.array([(p, c) for c, p in enumerate(SMPL_PARENTS) if p >= 0], np.int64)  # (23, 2)
+# numpy dtype -> sensor_msgs/PointField datatype
+POINTFIELD_TYPES = {"int8": 1, "uint8": 2, "int16": 3, "uint16": 4, "int32": 5, "uint32": 6, "float32": 7, "float64": 8}
+_PEOPLE_RGB = [(0.12, 0.47, 0.71), (1.0, 0.5, 0.05), (0.17, 0.63, 0.17), (0.84, 0.15, 0.16), (0.58, 0.4, 0.74)]
+
+
+@dataclass
+class ExportOptions:
+    """``start_time_s``: the clock value of the sequence's first sweep (s); frame ids of the sensor
+    and the world; ``storage`` of a rosbag2 folder (``sqlite3`` or ``mcap``)."""
+
+    start_time_s: float = 0.0
+    sensor_frame: str = "sensor"
+    world_frame: str = "world"
+    storage: str = "sqlite3"
+
+
+def typestore():
+    """rosbags' ROS 2 Humble type store (message classes, definitions, CDR)."""
+    try:
+        from rosbags.typesys import Stores, get_typestore
+    except ImportError as e:
+        raise fail("simlidar export", None, f"the rosbags package (pip install 'rosbags>=0.10,<0.12'): {e}") from None
+    return get_typestore(Stores.ROS2_HUMBLE)
+
+
+def _ns(t_s: float) -> int:
+    return int(round(t_s * 1e9))
+
+
+def _stamp(ts, t_s: float):
+    ns = _ns(t_s)
+    return ts.types["builtin_interfaces/msg/Time"](sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+
+
+def _header(ts, t_s: float, frame_id: str):
+    return ts.types["std_msgs/msg/Header"](stamp=_stamp(ts, t_s), frame_id=frame_id)
+
+
+def pointcloud2(ts, points: dict[str, np.ndarray], t_s: float, frame_id: str):
+    """A PointCloud2 of one frame's points: every field, packed little-endian in the given order."""
+    names = list(points)
+    dtype = np.dtype([(k, np.asarray(points[k]).dtype.newbyteorder("<")) for k in names])
+    for k in names:
+        if dtype[k].name not in POINTFIELD_TYPES:
+            raise fail("points", k, f"a PointField type ({', '.join(POINTFIELD_TYPES)}), got {dtype[k].name}")
+    rec = np.empty(len(points[names[0]]), dtype)
+    for k in names:
+        rec[k] = points[k]
+    PF = ts.types["sensor_msgs/msg/PointField"]
+    fields = [PF(name=k, offset=dtype.fields[k][1], datatype=POINTFIELD_TYPES[dtype[k].name], count=1) for k in names]
+    return ts.types["sensor_msgs/msg/PointCloud2"](
+        header=_header(ts, t_s, frame_id), height=1, width=len(rec), fields=fields, is_bigendian=False,
+        point_step=dtype.itemsize, row_step=dtype.itemsize * len(rec), data=rec.view(np.uint8).reshape(-1), is_dense=True,
+    )  # fmt: skip
+
+
+def tf_message(ts, world_from_sensor: np.ndarray, t_s: float, parent: str, child: str):
+    """A TFMessage holding ``parent`` -> ``child`` = ``world_from_sensor`` (4x4)."""
+    from scipy.spatial.transform import Rotation
+
+    t = ts.types
+    qx, qy, qz, qw = Rotation.from_matrix(world_from_sensor[:3, :3]).as_quat()
+    x, y, z = (float(v) for v in world_from_sensor[:3, 3])
+    tr = t["geometry_msgs/msg/Transform"](translation=t["geometry_msgs/msg/Vector3"](x=x, y=y, z=z),
+                                          rotation=t["geometry_msgs/msg/Quaternion"](x=qx, y=qy, z=qz, w=qw))  # fmt: skip
+    return t["tf2_msgs/msg/TFMessage"](transforms=[t["geometry_msgs/msg/TransformStamped"](
+        header=_header(ts, t_s, parent), child_frame_id=child, transform=tr)])  # fmt: skip
+
+
+def _marker(ts, kind: int, ns: str, mid: int, pts: np.ndarray, rgb, scale: float, t_s: float, frame_id: str, life_s: float):
+    t = ts.types
+    P = t["geometry_msgs/msg/Point"]
+    life = _ns(life_s)
+    return t["visualization_msgs/msg/Marker"](
+        header=_header(ts, t_s, frame_id), ns=ns, id=mid, type=kind, action=0,
+        pose=t["geometry_msgs/msg/Pose"](position=P(x=0.0, y=0.0, z=0.0),
+                                         orientation=t["geometry_msgs/msg/Quaternion"](x=0.0, y=0.0, z=0.0, w=1.0)),
+        scale=t["geometry_msgs/msg/Vector3"](x=scale, y=scale, z=scale),
+        color=t["std_msgs/msg/ColorRGBA"](r=rgb[0], g=rgb[1], b=rgb[2], a=1.0),
+        lifetime=t["builtin_interfaces/msg/Duration"](sec=life // 1_000_000_000, nanosec=life % 1_000_000_000),
+        frame_locked=False, points=[P(x=float(a), y=float(b), z=float(c)) for a, b, c in pts], colors=[],
+        texture_resource="", texture=t["sensor_msgs/msg/CompressedImage"](header=_header(ts, 0.0, ""), format="",
+                                                                          data=np.zeros(0, np.uint8)),
+        uv_coordinates=[], text="", mesh_resource="",
+        mesh_file=t["visualization_msgs/msg/MeshFile"](filename="", data=np.zeros(0, np.uint8)), mesh_use_embedded_materials=False,
+    )  # fmt: skip
+
+
+def skeleton_markers(ts, joints: np.ndarray, times_s: np.ndarray, frame_id: str, life_s: float):
+    """A MarkerArray of K skeletons (K, 24, 3): per person k (1-based) ns ``person_k``, id 0 = the
+    23 bones as a LINE_LIST (parent, child pairs), id 1 = the 24 joints as a SPHERE_LIST."""
+    markers = []
+    for k, (j, t_s) in enumerate(zip(joints, times_s), start=1):
+        rgb = _PEOPLE_RGB[(k - 1) % len(_PEOPLE_RGB)]
+        markers.append(_marker(ts, 5, f"person_{k}", 0, j[BONES].reshape(-1, 3), rgb, 0.03, t_s, frame_id, life_s))
+        markers.append(_marker(ts, 7, f"person_{k}", 1, j, rgb, 0.06, t_s, frame_id, life_s))
+    return ts.types["visualization_msgs/msg/MarkerArray"](markers=markers)
+
+
+def sequence_messages(seq_path: str | Path, opts: ExportOptions = ExportOptions()) -> Iterator[tuple[str, int, object]]:
+    """(topic, log time ns, message) of every frame of a sequence file, in time order."""
+    from simlidar.formats.sequence import SequenceFile
+    from simlidar.simulate.sweep import POINT_FIELDS
+
+    ts = typestore()
+    with SequenceFile(seq_path) as seq:
+        poses = seq.f["frames/world_from_sensor"][()]
+        times = seq.f["frames/time_s"][()] + opts.start_time_s
+        joints, ptime = seq.people("joints_sensor"), seq.people("time_s") + opts.start_time_s
+        betas, pose_s, trans_s, npts = seq.people("betas"), seq.people("pose_sensor"), seq.people("trans_sensor"), seq.people("num_points")
+        life = float(np.median(np.diff(times))) if len(times) > 1 else 0.1
+        stored = list(seq.f["points"].keys())
+        order = [k for k in POINT_FIELDS if k in stored] + sorted(set(stored) - set(POINT_FIELDS))  # x, y, z first
+        for f in range(len(seq)):
+            t_ns = _ns(times[f])
+            yield "/tf", t_ns, tf_message(ts, poses[f], times[f], opts.world_frame, opts.sensor_frame)
+            yield "/points", t_ns, pointcloud2(ts, seq.frame(f, order), times[f], opts.sensor_frame)
+            yield "/people/skeleton", t_ns, skeleton_markers(ts, joints[f], ptime[f], opts.sensor_frame, life)
+            people = [{"id": k + 1, "betas": betas[k].tolist(), "pose": pose_s[f, k].tolist(), "trans": trans_s[f, k].tolist(),
+                       "num_points": int(npts[f, k]), "time_s": float(ptime[f, k])} for k in range(joints.shape[1])]  # fmt: skip
+            doc = {"frame": f, "frame_id": opts.sensor_frame, "convention": "SMPL, sensor frame, metres, radians", "people": people}
+            yield "/people/smpl", t_ns, ts.types["std_msgs/msg/String"](data=json.dumps(doc))
+
+
+def write_mcap(seq_path: str | Path, out: str | Path, opts: ExportOptions = ExportOptions()) -> dict[str, int]:
+    """Write a sequence as one ``.mcap`` file (ros2 profile); returns messages per topic."""
+    from mcap.well_known import MessageEncoding, SchemaEncoding
+    from mcap.writer import CompressionType, Writer
+
+    from simlidar.atomic import atomic_path
+
+    ts = typestore()
+    counts = {t: 0 for t in TOPICS}
+    with atomic_path(out, suffix=".mcap") as tmp, open(tmp, "wb") as fh:
+        w = Writer(fh, compression=CompressionType.ZSTD)
+        w.start(profile="ros2", library="simlidar")
+        channels = {}
+        for topic, typename in TOPICS.items():
+            text, _ = ts.generate_msgdef(typename, ros_version=2)
+            schema = w.register_schema(name=typename, encoding=SchemaEncoding.ROS2, data=text.encode())
+            channels[topic] = w.register_channel(topic=topic, message_encoding=MessageEncoding.CDR, schema_id=schema)
+        for topic, t_ns, msg in sequence_messages(seq_path, opts):
+            data = ts.serialize_cdr(msg, TOPICS[topic])
+            w.add_message(channel_id=channels[topic], log_time=t_ns, publish_time=t_ns, data=bytes(data), sequence=counts[topic])
+            counts[topic] += 1
+        w.finish()
+    return counts
+
+
+def write_rosbag2(seq_path: str | Path, out: str | Path, opts: ExportOptions = ExportOptions()) -> dict[str, int]:
+    """Write a sequence as a rosbag2 folder ``out`` (which must not exist yet); returns messages per topic."""
+    import os
+    import shutil
+
+    from rosbags.rosbag2 import StoragePlugin, Writer
+
+    ts = typestore()
+    out = Path(out)
+    if out.exists():
+        raise fail(str(out), None, "a new rosbag2 folder (it exists; remove it or pick another --out)")
+    if opts.storage not in ("sqlite3", "mcap"):
+        raise fail("--storage", opts.storage, "sqlite3 or mcap")
+    plugin = StoragePlugin.MCAP if opts.storage == "mcap" else StoragePlugin.SQLITE3
+    out.parent.mkdir(parents=True, exist_ok=True)
+    partial = out.parent / f".{out.name}.partial"  # the bag is built inside, under its final name
+    shutil.rmtree(partial, ignore_errors=True)
+    partial.mkdir()
+    tmp = partial / out.name
+    counts = {t: 0 for t in TOPICS}
+    try:
+        with Writer(tmp, version=8, storage_plugin=plugin) as w:
+            conns = {topic: w.add_connection(topic, typename, typestore=ts) for topic, typename in TOPICS.items()}
+            for topic, t_ns, msg in sequence_messages(seq_path, opts):
+                w.write(conns[topic], t_ns, ts.serialize_cdr(msg, TOPICS[topic]))
+                counts[topic] += 1
+        os.replace(tmp, out)  # the bag appears complete or not at all
+    finally:
+        shutil.rmtree(partial, ignore_errors=True)
+    return counts
+
+
+def export_sequence(seq_path: str | Path, out: str | Path, fmt: str, opts: ExportOptions = ExportOptions()) -> dict[str, int]:
+    """Export one sequence file as ``fmt`` (``mcap`` or ``rosbag2``) to ``out``."""
+    if fmt == "mcap":
+        return write_mcap(seq_path, out, opts)
+    if fmt == "rosbag2":
+        return write_rosbag2(seq_path, out, opts)
+    raise fail("--format", fmt, f"one of {', '.join(FORMATS)}")
