@@ -26,7 +26,7 @@ def run(args: argparse.Namespace) -> int:
     manifest = run_generation(cfg, args.out, workers=args.workers, engine=args.engine,
                               ray_address=args.ray_address, resume=args.resume)
     print(summarize(manifest))
-    if cfg.raw["export"].get("lidarcap", True) and not args.no_export:
+    if cfg.model.export.lidarcap and not args.no_export:
         print(export(cfg, args.out, manifest))
     return 0
 
@@ -40,9 +40,8 @@ def summarize(manifest: dict) -> str:
 def export(cfg, out_dir, manifest) -> str:
     from simlidar.formats.lidarcap import export_lidarcap
 
-    e = cfg.raw["export"]
-    s = export_lidarcap(out_dir, manifest, body_model=cfg.raw["bodies"].get("model", "open"),
-                        test_fraction=float(e["test_fraction"]), full_joints=e["full_joints"],
-                        min_points=int(e["min_points"]), seed=int(cfg.raw["seed"]))
+    e = cfg.model.export
+    s = export_lidarcap(out_dir, manifest, body_model=cfg.model.bodies.model, test_fraction=e.test_fraction,
+                        full_joints=e.full_joints, min_points=e.min_points, seed=cfg.model.seed)
     msg = f"LiDARCap export: {s['train_frames']} train / {s['test_frames']} test frames"
     return msg + (f" ({s['note']})" if "note" in s else "")

@@ -82,7 +82,8 @@ PLACEMENT_TYPES = ("standing", "line", "circle", "random_walk")
 UNION_TAGS.update(PLACEMENT_TYPES + ("name", "entry"))
 
 # a sensor entry: a preset or file plus any sensor-file field as an override, in YAML units
-_SENSOR_OVERRIDES = {n: (f.annotation | None, None) for n, f in SensorFile.model_fields.items() if n not in ("name", "source")}
+_SENSOR_OVERRIDES = {n: ((Annotated[f.annotation, *f.metadata] if f.metadata else f.annotation) | None, None)
+                     for n, f in SensorFile.model_fields.items() if n not in ("name", "source")}  # the file's types and bounds
 SensorEntry = create_model("SensorEntry", __base__=Schema, preset=(str, Field(min_length=1)), **_SENSOR_OVERRIDES)
 
 
@@ -179,4 +180,5 @@ class GenerationFile(Schema):
                           for s in self.sensors]  # fmt: skip
         out["motions"] = [{"name": m} if isinstance(m, str) else m.model_dump(by_alias=True, exclude_none=True)
                           for m in self.motions]  # fmt: skip
+        out["placements"] = [{"type": p["type"], **p} for p in out["placements"]]  # null = drawn per shard
         return out
