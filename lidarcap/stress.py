@@ -11,8 +11,10 @@ sensor and the distance change. People stay at the distance:
   and forth on a radial ``line`` from d - 1 to d + 1 m (azimuth drawn), facing along it.
 
 Each setting's sets are cached under ``OUT/sets/`` (one ``simlidar generate`` folder per group,
-named by its config hash; an interrupted one is finished with the generator's resume), merged into
-one LiDARCap file per setting, and scored with ``lidarcap.evaluate.evaluate_file``.
+named by its config hash; an interrupted one is finished with the generator's resume, and the
+temporary files a kill leaves under ``OUT`` are removed on the next run), merged into one LiDARCap
+file per setting, and scored with ``lidarcap.evaluate.evaluate_file``. Generation workers never see
+Ctrl-C (``simlidar.interrupts``): it gives one line and exit 130, and a re-run reuses what is done.
 Outputs: ``OUT/stress.csv`` (one row per sensor and distance) and ``OUT/stress_<metric>.png``
 (metric against distance per sensor, with the mean number of points on the person on a second
 axis: the LiDARCap paper's Fig. 9a for any sensor).
@@ -30,7 +32,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-from simlidar.atomic import atomic_path, write_text_atomic
+from simlidar.atomic import atomic_path, leftover_temporaries, write_text_atomic
 from simlidar.errors import fail
 
 DEFAULT_MOTIONS = ("walking", "waving", "boxing", "squatting", "jumping_jacks", "picking_up")
@@ -193,6 +195,10 @@ def run_stress(ckpt: str | Path, spec: StressSpec, out_dir: str | Path, workers:
     out = Path(out_dir)
     sets_dir = out / "sets"
     sets_dir.mkdir(parents=True, exist_ok=True)
+    # temporary files of a killed run: stress.csv and the plots next to OUT's other files, every
+    # file under sets/ (which is all this command's; a group's own folder is also swept by resume)
+    leftover_temporaries(out, remove=True, recursive=False)
+    leftover_temporaries(sets_dir, remove=True)
     moving = travelling_motions(spec.motions, spec.frames / 10.0)
     rows = []
     settings = [(s, d) for s in spec.sensors for d in spec.distances]

@@ -24,9 +24,10 @@ import torch
 from torch.utils.data import DataLoader
 from tqdm import tqdm
 
-from simlidar.atomic import write_text_atomic
+from simlidar.atomic import leftover_temporaries, write_text_atomic
 from simlidar.body import load_body
 from simlidar.errors import fail
+from simlidar.interrupts import sigint_deferred, worker_context
 from lidarcap.checkpoint import load_checkpoint, save_checkpoint
 from lidarcap.data import LiDARCapWindows, find_split, read_labels
 from lidarcap.evaluate import evaluate_file
@@ -120,7 +121,9 @@ def train_epoch(model, loss_fn, loader, opt, device, bar_desc: str) -> tuple[dic
     model.train()
     sums: dict[str, float] = {}
     seen, t0 = 0, time.perf_counter()
-    bar = tqdm(loader, desc=bar_desc, leave=False, dynamic_ncols=True)
+    with sigint_deferred():  # a Ctrl-C while the loader starts its workers is raised once they run
+        batches = iter(loader)
+    bar = tqdm(batches, total=len(loader), desc=bar_desc, leave=False, dynamic_ncols=True)
     for batch in bar:
         batch = {k: v.to(device) for k, v in batch.items()}
         pred = model(batch["points"])
@@ -175,9 +178,11 @@ def train(data_dir: str | Path, out_dir: str | Path, config: ModelConfig, opts: 
     loader = DataLoader(
         train_set, batch_size=opts.batch_size, shuffle=True, num_workers=opts.workers, drop_last=False,
         persistent_workers=opts.workers > 0,
+        multiprocessing_context=worker_context() if opts.workers > 0 else None,  # workers never see Ctrl-C
     )  # fmt: skip
     writer = tensorboard_writer(out / "tb")
     out.mkdir(parents=True, exist_ok=True)
+    leftover_temporaries(out, remove=True)  # temporary files of a killed run (simlidar.atomic)
     data_info = record_data(out, data_dir, state.get("data") if state is not None else None)
     for epoch in range(start_epoch, opts.epochs):
         parts, rate = train_epoch(model, loss_fn, loader, opt, device, f"epoch {epoch + 1}/{opts.epochs}")

@@ -8,15 +8,14 @@ bytes do not depend on the engine or the worker count.
 
 from __future__ import annotations
 
+import contextlib
 import json
-import multiprocessing as mp
-import signal
 from pathlib import Path
 
 from tqdm import tqdm
 
 from simlidar import __version__
-from simlidar.atomic import write_text_atomic
+from simlidar.atomic import leftover_temporaries, write_text_atomic
 from simlidar.errors import fail
 from simlidar.generate.config import GenerationConfig, ShardSpec
 from simlidar.generate.shard import run_shard, sha256_file, shard_path
@@ -53,10 +52,6 @@ def _pool_shard(args: tuple) -> dict:
     return run_shard(spec, out_dir, config_json)
 
 
-def _ignore_sigint() -> None:
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-
-
 def run_generation(cfg: GenerationConfig, out_dir: str | Path, workers: int = 1, engine: str = "local",
                    ray_address: str | None = None, resume: bool = False, quiet: bool = False) -> dict:
     """Generate every shard of ``cfg`` into ``out_dir``; returns the final manifest."""
@@ -71,8 +66,13 @@ def run_generation(cfg: GenerationConfig, out_dir: str | Path, workers: int = 1,
     if old is not None and old.get("config_hash") != cfg.config_hash:
         raise fail(str(out / MANIFEST), "config_hash", "differs from this config; --resume needs the same config")
     (out / "sequences").mkdir(parents=True, exist_ok=True)
-    for stale in (out / "sequences").glob(".*.tmp"):  # left by a killed run
-        stale.unlink()
+    # temporary files left by a killed run: anywhere under the folder on --resume (sequences,
+    # manifest, LiDARCap export, preview), and next to the manifest and the shards otherwise
+    if resume:
+        leftover_temporaries(out, remove=True)
+    else:
+        for folder in (out, out / "sequences"):
+            leftover_temporaries(folder, remove=True, recursive=False)
     done: dict[str, dict] = {}
     if old is not None:
         for e in old.get("shards", []):
@@ -102,8 +102,14 @@ def run_generation(cfg: GenerationConfig, out_dir: str | Path, workers: int = 1,
             for s in todo:
                 finished(run_shard(s, out, config_json, progress=bar.update), counted=True)
         else:
-            ctx = mp.get_context("spawn")
-            with ctx.Pool(workers, initializer=_ignore_sigint, maxtasksperchild=8) as pool:
+            from simlidar.interrupts import sigint_deferred, worker_context
+
+            # the workers (replacements of maxtasksperchild included) start with SIGINT blocked
+            # and then ignore it, and a Ctrl-C while the pool is created is held back until it
+            # exists: Ctrl-C reaches this process alone (simlidar/interrupts.py)
+            with contextlib.ExitStack() as stack:
+                with sigint_deferred():
+                    pool = stack.enter_context(worker_context("spawn").Pool(workers, maxtasksperchild=8))
                 try:
                     for entry in pool.imap_unordered(_pool_shard, [(s, str(out), config_json) for s in todo]):
                         finished(entry, counted=False)

@@ -1,4 +1,5 @@
-"""Check a generated dataset: manifest, checksums, schema, shapes, NaNs and label ranges."""
+"""Check a generated dataset: manifest, checksums, schema, shapes, NaNs, label ranges, and no
+temporary files left by an interrupted write."""
 
 from __future__ import annotations
 
@@ -9,6 +10,7 @@ import h5py
 import numpy as np
 import yaml
 
+from simlidar.atomic import leftover_temporaries
 from simlidar.formats.lidarcap import KEYS as LIDARCAP_KEYS
 from simlidar.formats.sequence import PEOPLE_FIELDS
 from simlidar.generate.engine import MANIFEST
@@ -28,6 +30,8 @@ def validate_dataset(out_dir: str | Path) -> list[str]:
         manifest = json.loads(mpath.read_text())
     except json.JSONDecodeError as e:
         return [f"{mpath}: not JSON ({e})"]
+    for tmp in leftover_temporaries(out):
+        problems.append(f"{tmp}: temporary file left by an interrupted write; re-run with --resume (it removes them)")
     if not manifest.get("complete"):
         problems.append(f"{mpath}: incomplete ({len(manifest.get('shards', []))}/{manifest.get('num_shards')} shards); run generate --resume")
     for e in manifest.get("shards", []):
