@@ -1,4 +1,4 @@
-"""The ``lidarcap`` command line: train, eval, predict, stress, bench, convert-lidarhuman26m."""
+"""The ``lidarcap`` command line: train, eval, predict, stress, sweep, bench, convert-lidarhuman26m."""
 
 from __future__ import annotations
 
@@ -187,6 +187,10 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--workers", type=int, default=1, help="generation worker processes")
     _device_options(s)
     s.set_defaults(func=_stress)
+
+    from lidarcap.sweep_eval import register as register_sweep
+
+    register_sweep(sub)  # lidarcap sweep distance|density --ckpt: simlidar sweep + metrics per setting
 
     b = sub.add_parser("bench", help="training samples/s and inference frames/s at the official sizes")
     _device_options(b)

@@ -12,7 +12,7 @@ from scipy.spatial.transform import Rotation
 from simlidar.cli import main
 from simlidar.formats.ros import POINTFIELD_TYPES, TOPICS
 from simlidar.formats.sequence import SequenceFile
-from simlidar.simulate.sweep import POINT_FIELDS
+from simlidar.formats.point_fields import POINT_FIELDS
 
 pytest.importorskip("rosbags")
 pytest.importorskip("mcap_ros2")

@@ -9,7 +9,7 @@ import trimesh
 
 from simlidar.cli import main
 from simlidar.formats.points import read_points
-from simlidar.simulate.sweep import POINT_FIELDS
+from simlidar.formats.point_fields import POINT_FIELDS
 
 
 @pytest.fixture(scope="module")

@@ -81,7 +81,8 @@ def test_bad_input_fails_before_work(tmp_path, capsys):
 
 @pytest.mark.slow
 def test_distance_cli_with_checkpoint(tmp_path):
-    """A (random-weight) LiDARCap checkpoint is scored on the sweep's clouds: metrics per row."""
+    """``lidarcap sweep distance --ckpt``: a (random-weight) LiDARCap checkpoint is scored on the
+    sweep's clouds, metrics per row (simlidar sweep itself has no --ckpt: it never imports lidarcap)."""
     from lidarcap.checkpoint import save_checkpoint
     from lidarcap.model import LiDARCap, ModelConfig
 
@@ -90,9 +91,11 @@ def test_distance_cli_with_checkpoint(tmp_path):
     cfg = ModelConfig()
     ckpt = tmp_path / "random.pt"
     save_checkpoint(ckpt, {"model": LiDARCap(cfg).state_dict(), "config": cfg.to_dict(), "epoch": 0})
-    rc = main(["sweep", "distance", "--sensor", "lidarhuman26m", "--columns", "512", "--distances", "12,24",
-               "--frames", "4", "--orientations", "1", "--motion", "walking", "--ckpt", str(ckpt), "--no-progress",
-               "--out", str(tmp_path / "out")])
+    from lidarcap.cli import main as lidarcap_main
+
+    rc = lidarcap_main(["sweep", "distance", "--sensor", "lidarhuman26m", "--columns", "512", "--distances", "12,24",
+                        "--frames", "4", "--orientations", "1", "--motion", "walking", "--ckpt", str(ckpt),
+                        "--no-progress", "--out", str(tmp_path / "out")])
     assert rc == 0
     rows = list(csv.DictReader(open(tmp_path / "out" / "sweep.csv")))
     for r in rows:

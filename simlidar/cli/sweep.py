@@ -39,7 +39,6 @@ def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--mount-height", type=float, default=5.0, help="sensor height above the ground, m (default 5, the paper's scene 1)")
     p.add_argument("--pitch-deg", type=float, default=12.0, help="sensor tilted down by this many degrees (default 12)")
     p.add_argument("--noiseless", action="store_true", help="switch range noise and ray drop off")
-    p.add_argument("--ckpt", help="LiDARCap checkpoint: also report its metrics per setting (needs --frames >= 16)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--out", required=True, help="output folder (sweep.csv, sweep.png)")
@@ -47,20 +46,28 @@ def _common(p: argparse.ArgumentParser) -> None:
 
 def register(sub) -> None:
     p = sub.add_parser("sweep", help="distance and density sweeps: points on a person per setting")
+    add_sweep_kinds(p)
+
+
+def add_sweep_kinds(p: argparse.ArgumentParser, wrap=None) -> list[argparse.ArgumentParser]:
+    """Add the ``distance`` and ``density`` kinds to ``p``; returns their parsers. ``wrap(args, run)``,
+    when given, runs instead of the kind and calls ``run(args, capture_factory)`` itself: how
+    ``lidarcap sweep ... --ckpt`` adds its scores without simlidar importing lidarcap."""
     s = p.add_subparsers(dest="sweep_kind", required=True)
     d = s.add_parser("distance", help="one sensor, points on the person against distance")
     d.add_argument("--sensor", required=True, help="preset name or sensor YAML")
     d.add_argument("--distances", default="12:28:2", help="metres, start:stop:step or a comma list (default 12:28:2)")
     d.add_argument("--columns", type=int, help="override the sensor's columns per revolution")
     _common(d)
-    d.set_defaults(func=_distance)
+    d.set_defaults(func=_distance if wrap is None else (lambda args: wrap(args, _distance)))
     q = s.add_parser("density", help="sensors x columns x noise at one (or more) distances")
     q.add_argument("--sensors", required=True, help="comma list of presets or sensor YAMLs")
     q.add_argument("--columns", help="comma list of columns per revolution (default: each sensor's own)")
     q.add_argument("--noise", help="comma list of range-noise sigmas, m (default: each sensor's own)")
     q.add_argument("--distance", required=True, help="metres: one value, a comma list or start:stop:step")
     _common(q)
-    q.set_defaults(func=_density)
+    q.set_defaults(func=_density if wrap is None else (lambda args: wrap(args, _density)))
+    return [d, q]
 
 
 def _setup(args):
@@ -91,17 +98,17 @@ def _print(results, out: str) -> None:
     print(f"wrote {out}/sweep.csv and {out}/sweep.png")
 
 
-def _distance(args) -> int:
+def _distance(args, capture_factory=None) -> int:
     from simlidar.sweep import distance_sweep
 
     distances = parse_numbers(args.distances, "--distances")
     results = distance_sweep(args.sensor, distances, _setup(args), args.out, columns=args.columns,
-                             noiseless=args.noiseless, ckpt=args.ckpt, progress=not args.no_progress)
+                             noiseless=args.noiseless, capture_factory=capture_factory, progress=not args.no_progress)
     _print(results, args.out)
     return 0
 
 
-def _density(args) -> int:
+def _density(args, capture_factory=None) -> int:
     from simlidar.sweep import density_sweep
 
     sensors = [s.strip() for s in args.sensors.split(",") if s.strip()]
@@ -109,6 +116,6 @@ def _density(args) -> int:
     noise = parse_numbers(args.noise, "--noise") if args.noise else None
     distances = parse_numbers(args.distance, "--distance")
     results = density_sweep(sensors, columns, noise, distances, _setup(args), args.out, noiseless=args.noiseless,
-                            ckpt=args.ckpt, progress=not args.no_progress)
+                            capture_factory=capture_factory, progress=not args.no_progress)
     _print(results, args.out)
     return 0

@@ -142,7 +142,7 @@ def skeleton_markers(ts, joints: np.ndarray, times_s: np.ndarray, frame_id: str,
 def sequence_messages(seq_path: str | Path, opts: ExportOptions = ExportOptions()) -> Iterator[tuple[str, int, object]]:
     """(topic, log time ns, message) of every frame of a sequence file, in time order."""
     from simlidar.formats.sequence import SequenceFile
-    from simlidar.simulate.sweep import POINT_FIELDS
+    from simlidar.formats.point_fields import POINT_FIELDS
 
     ts = typestore()
     with SequenceFile(seq_path) as seq:

@@ -16,7 +16,7 @@ from simlidar.formats.sequence import PEOPLE_FIELDS
 from simlidar.generate.engine import MANIFEST
 from simlidar.generate.shard import sha256_file
 from simlidar.scene import CLASS_NAMES
-from simlidar.simulate.sweep import POINT_FIELDS
+from simlidar.formats.point_fields import POINT_FIELDS
 
 
 def validate_dataset(out_dir: str | Path) -> list[str]:

@@ -13,19 +13,11 @@ from typing import Callable
 
 import numpy as np
 
+from simlidar.formats.point_fields import POINT_FIELDS
 from simlidar.raycast import Hits, make_raycaster
 from simlidar.scene import PERSON_CLASS, Scene
 from simlidar.sensor import Sensor, apply_returns, sweep_rays, world_from_sensor
 from simlidar.simulate.bodycast import block_map, cast_body
-
-# Per-point fields of a sweep, with their dtypes (the HDF5 and PLY writers use this table).
-POINT_FIELDS: dict[str, str] = {
-    "x": "float32", "y": "float32", "z": "float32",
-    "range": "float32", "intensity": "float32",
-    "ring": "int16", "laser": "int16", "column": "int32", "time": "float32",
-    "label": "uint8", "instance": "uint16", "geom_id": "int32", "prim_id": "int32",
-    "body_part": "int8", "body_vertex": "int32",
-}
 
 
 @dataclass

@@ -3,12 +3,18 @@
 ``distance_sweep``: one sensor, many distances. ``density_sweep``: sensors x columns x range
 noise at one or more distances. Both cast the static scene once per (sensor, columns) and reuse
 it for every distance, noise level, pose, orientation and body.
+
+``capture_factory`` (optional, every entry point): a callable returning a fresh collector with
+``add(track, points_sensor, person, time_s, world_from_sensor)`` and ``score(fps) -> dict`` per
+(setting, distance); its scores become extra CSV columns. simlidar ships none: LiDARCap's
+(``lidarcap sweep ... --ckpt``) lives in ``lidarcap.sweep_eval``, so simlidar never imports lidarcap.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Callable
 
 import numpy as np
 
@@ -49,7 +55,7 @@ def check_distances(distances_m: list[float], sensors, source: str = "--distance
 
 
 def run_settings(settings: list[SensorSetting], distances_m: list[float], setup: SweepSetup,
-                 ckpt: str | None = None, progress: bool = True) -> list[SettingResult]:
+                 capture_factory: Callable[[], object] | None = None, progress: bool = True) -> list[SettingResult]:
     """Simulate every (setting, distance); settings that differ only in noise share one static cast."""
     from tqdm import tqdm
 
@@ -64,12 +70,6 @@ def run_settings(settings: list[SensorSetting], distances_m: list[float], setup:
         raise fail("sweep", "--motion", f"one of {', '.join(list_actions())}, got {setup.motion!r}")
     scene = load_scene(setup.scene)
     body = load_body(setup.body)
-    capture_factory = None
-    if ckpt is not None:
-        from simlidar.sweep.capture import CaptureEval
-
-        proto = CaptureEval.from_checkpoint(ckpt)
-        capture_factory = lambda: CaptureEval(proto.model, proto.body, seed=setup.seed)  # noqa: E731
     total = len(settings) * len(distances_m) * setup.bodies * setup.orientations * setup.frames
     results: list[SettingResult] = []
     casts: dict[tuple, CountSweep] = {}
@@ -95,10 +95,10 @@ def write_outputs(results: list[SettingResult], out_dir: str | Path, title: str)
 
 
 def distance_sweep(sensor: str, distances_m: list[float], setup: SweepSetup, out_dir: str | Path,
-                   columns: int | None = None, noiseless: bool = False, ckpt: str | None = None,
-                   progress: bool = True) -> list[SettingResult]:
+                   columns: int | None = None, noiseless: bool = False,
+                   capture_factory: Callable[[], object] | None = None, progress: bool = True) -> list[SettingResult]:
     """Points on the person against distance for one sensor; writes sweep.csv and sweep.png."""
-    results = run_settings([SensorSetting(sensor, columns, None, noiseless)], distances_m, setup, ckpt, progress)
+    results = run_settings([SensorSetting(sensor, columns, None, noiseless)], distances_m, setup, capture_factory, progress)
     write_outputs(results, out_dir, f"{sensor}: {setup.motion}, {setup.bodies} bodies x {setup.orientations} "
                                     f"orientations x {setup.frames} frames, mount {setup.mount_height_m:g} m "
                                     f"pitch {setup.pitch_deg:g} deg")
@@ -107,11 +107,11 @@ def distance_sweep(sensor: str, distances_m: list[float], setup: SweepSetup, out
 
 def density_sweep(sensors: list[str], columns: list[int] | None, noise_m: list[float] | None,
                   distances_m: list[float], setup: SweepSetup, out_dir: str | Path, noiseless: bool = False,
-                  ckpt: str | None = None, progress: bool = True) -> list[SettingResult]:
+                  capture_factory: Callable[[], object] | None = None, progress: bool = True) -> list[SettingResult]:
     """Sensors x columns x noise at the given distances; writes sweep.csv and sweep.png."""
     settings = [SensorSetting(s, c, n, noiseless) for s in sensors for c in (columns or [None])
                 for n in (noise_m if noise_m else [None])]
-    results = run_settings(settings, distances_m, setup, ckpt, progress)
+    results = run_settings(settings, distances_m, setup, capture_factory, progress)
     write_outputs(results, out_dir, f"density at {', '.join(f'{d:g}' for d in distances_m)} m: {setup.motion}, "
                                     f"mount {setup.mount_height_m:g} m pitch {setup.pitch_deg:g} deg")
     return results

@@ -1,5 +1,10 @@
-"""LiDARCap metrics on a sweep's in-memory clouds (``lidarcap.inference.predict_frames`` and
-``lidarcap.evaluate.score_rotations``), one setting at a time.
+"""LiDARCap metrics on the in-memory clouds of ``simlidar sweep`` (``lidarcap sweep distance|density
+--ckpt``): ``lidarcap.inference.predict_frames`` and ``lidarcap.evaluate.score_predictions``, one
+setting at a time.
+
+simlidar knows nothing of LiDARCap: its sweeps take a ``capture_factory`` (any callable returning
+an object with ``add`` and ``score``, see ``simlidar.sweep.counts.CountSweep.run``); this module
+provides the LiDARCap one and the command that passes it (``sweep_command``).
 
 Each track (body, orientation) is one sequence of consecutive sweeps. Points are the person's
 points in the sensor frame, fixed to 512 as the official preprocessing does; the ground-truth
@@ -52,3 +57,26 @@ class CaptureEval:
         gt = np.stack(self.poses)
         pred = predict_frames(self.model, np.stack(self.clouds), seq, device=self.device)
         return score_predictions(self.model, self.body, pred, gt, seq, fps)["model"]
+
+
+def capture_factory(ckpt: str, seed: int = 0, device: str = "cpu"):
+    """A ``capture_factory`` for ``simlidar.sweep.run_settings``: one fresh ``CaptureEval`` per
+    (setting, distance), all sharing the checkpoint's model and body (loaded once)."""
+    proto = CaptureEval.from_checkpoint(ckpt, device=device)
+    return lambda: CaptureEval(proto.model, proto.body, seed=seed, device=device)
+
+
+def register(sub) -> None:
+    """``lidarcap sweep distance|density --ckpt CKPT ...``: ``simlidar sweep`` plus the checkpoint's
+    six metrics per setting (the same options as ``simlidar sweep``)."""
+    from simlidar.cli.sweep import add_sweep_kinds
+
+    p = sub.add_parser("sweep", help="simlidar sweep distance|density plus a checkpoint's metrics per setting")
+    for kind in add_sweep_kinds(p, sweep_command):
+        kind.add_argument("--ckpt", required=True, help="LiDARCap checkpoint scored per setting (use --frames >= 16)")
+        kind.add_argument("--device", default="cpu", help="torch device for the model (default cpu)")
+
+
+def sweep_command(args, run) -> int:
+    """Run one ``simlidar sweep`` kind (``run(args, capture_factory)``) with the checkpoint's scorer."""
+    return run(args, capture_factory(args.ckpt, seed=args.seed, device=args.device))
