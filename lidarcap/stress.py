@@ -139,8 +139,11 @@ def build_group(config: dict, sets_dir: Path, workers: int = 1) -> tuple[Path, d
 
 
 def merge_lidarcap(paths: list[Path], out: Path) -> Path:
-    """Concatenate LiDARCap files (official keys) into ``out``, keeping every sequence boundary."""
-    keys = ("pose", "shape", "trans", "point_clouds", "points_num", "full_joints")
+    """Concatenate LiDARCap files (official keys and ``is_padding``) into ``out``, keeping every
+    sequence boundary (each input is padded to multiples of 16, so the result is too)."""
+    from simlidar.formats.lidarcap import KEYS
+
+    keys = (*KEYS, "is_padding")
     arrays: dict[str, list[np.ndarray]] = {k: [] for k in keys}
     starts, n, attrs = [], 0, {}
     for p in paths:

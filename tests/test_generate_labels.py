@@ -38,9 +38,7 @@ def test_person_points_lie_on_the_posed_mesh_at_their_time(noiseless_run):
     cfg, out, manifest = noiseless_run
     spec = cfg.shards[0]
     body = load_body("open")
-    from simlidar.scene import load_scene
-
-    scene = load_scene(spec.scene)
+    scene = spec.scene  # the resolved Scene
     with SequenceFile(out / manifest["shards"][0]["file"]) as seq:
         assert seq.people("num_points").min() > 20, "both people should be seen"
         for f in range(len(seq)):

@@ -71,16 +71,12 @@ def add_sweep_kinds(p: argparse.ArgumentParser, wrap=None) -> list[argparse.Argu
 
 
 def _setup(args):
-    from simlidar.errors import fail
+    from simlidar.schema import validate
     from simlidar.sweep import SweepSetup
 
-    for name in ("bodies", "orientations", "frames"):
-        if getattr(args, name) < 1:
-            raise fail("sweep", f"--{name}", f"a positive integer, got {getattr(args, name)}")
-    if not 0.0 < args.mount_height < 100.0 or not -60.0 <= args.pitch_deg <= 60.0:
-        raise fail("sweep", "--mount-height/--pitch-deg", "a height in (0, 100) m and a pitch in [-60, 60] deg")
-    return SweepSetup(motion=args.motion, bodies=args.bodies, orientations=args.orientations, frames=args.frames,
-                      scene=args.scene, mount_height_m=args.mount_height, pitch_deg=args.pitch_deg, seed=args.seed)
+    values = {"motion": args.motion, "bodies": args.bodies, "orientations": args.orientations, "frames": args.frames,
+              "scene": args.scene, "mount_height_m": args.mount_height, "pitch_deg": args.pitch_deg, "seed": args.seed}
+    return validate(SweepSetup, values, "simlidar sweep")
 
 
 def _print(results, out: str) -> None:

@@ -12,16 +12,17 @@ from __future__ import annotations
 from dataclasses import dataclass, field, replace
 
 import numpy as np
+from pydantic import Field
 
+from simlidar.schema import Schema
 from simlidar.sensor import Sensor, world_from_sensor
 from simlidar.sweep.analytic import Silhouette, expected_points, silhouette
 
 NUM_PARTS = 24
 
 
-@dataclass(frozen=True)
-class SweepSetup:
-    """What stays fixed across a sweep's settings.
+class SweepSetup(Schema):
+    """What stays fixed across a sweep's settings (validated like every config: ``simlidar.schema``).
 
     The default mount is the paper's scene 1 (5 m above the ground, tilted 12 deg down, as the
     ``patio`` scene) placed in ``open-field`` (no occluders), so a person 11-28 m away is seen
@@ -32,15 +33,15 @@ class SweepSetup:
     """
 
     motion: str = "standing"
-    bodies: int = 1
-    orientations: int = 4
-    frames: int = 10
+    bodies: int = Field(1, ge=1, le=1000)
+    orientations: int = Field(4, ge=1, le=360)
+    frames: int = Field(10, ge=1, le=100_000)
     scene: str = "open-field"
-    mount_height_m: float = 5.0
-    pitch_deg: float = 12.0
+    mount_height_m: float = Field(5.0, gt=0.0, lt=100.0)
+    pitch_deg: float = Field(12.0, ge=-60.0, le=60.0)
     body: str = "open"
-    seed: int = 0
-    block_columns: int = 1
+    seed: int = Field(0, ge=0)
+    block_columns: int = Field(1, ge=1, le=65536)
 
 
 @dataclass
