@@ -84,8 +84,11 @@ def _stress(args: argparse.Namespace) -> int:
         raise fail("--sensors", None, "a comma list of sensor presets or sensor YAML paths")
     motions = [m.strip() for m in args.motions.split(",") if m.strip()] if args.motions else list(DEFAULT_MOTIONS)
     body = load_checkpoint(args.ckpt)["config"]["body"]
-    spec = StressSpec(sensors=sensors, distances=parse_distances(args.distances), motions=motions, scene=args.scene,
-                      frames=args.frames, bodies=args.bodies, seed=args.seed, body_model=body)  # fmt: skip
+    from simlidar.schema import validate
+
+    spec = validate(StressSpec, {"sensors": sensors, "distances": parse_distances(args.distances), "motions": motions,
+                                 "scene": args.scene, "frames": args.frames, "bodies": args.bodies, "seed": args.seed,
+                                 "body_model": body}, "lidarcap stress")  # fmt: skip
     rows = run_stress(args.ckpt, spec, args.out, workers=args.workers, device=args.device, batch_size=args.batch_size)
     print(format_rows(rows))
     print(f"wrote {Path(args.out) / 'stress.csv'} and {Path(args.out)}/stress_*.png")

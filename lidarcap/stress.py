@@ -26,36 +26,38 @@ import csv
 import hashlib
 import io
 import json
-from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Annotated
 
 import h5py
 import numpy as np
+from pydantic import Field
 
 from simlidar.atomic import atomic_path, leftover_temporaries, write_text_atomic
 from simlidar.errors import fail
+from simlidar.schema import Schema
 
 DEFAULT_MOTIONS = ("walking", "waving", "boxing", "squatting", "jumping_jacks", "picking_up")
 METRICS = ("mpjpe_mm", "pa_mpjpe_mm", "pve_mm", "pck_0.3", "pck_0.5", "accel_m_per_s2")
 LINE_HALF_LENGTH_M = 1.0
 
 
-@dataclass
-class StressSpec:
-    """One stress run: every sensor x distance, the same people in each.
+class StressSpec(Schema):
+    """One stress run: every sensor x distance, the same people in each (validated like every
+    config: ``simlidar.schema``).
 
     sensors: preset names or sensor YAML paths; distances: metres from the sensor; motions: library
     actions; frames: frames per sequence (duration = frames / sensor rate); bodies: body count
     (body 0 = the mean shape, as ``simlidar generate``); body_model: the checkpoint's SMPL layer.
     """
 
-    sensors: list[str]
-    distances: list[float]
-    motions: list[str] = field(default_factory=lambda: list(DEFAULT_MOTIONS))
+    sensors: list[Annotated[str, Field(min_length=1)]] = Field(min_length=1)
+    distances: list[Annotated[float, Field(gt=LINE_HALF_LENGTH_M, le=1000.0)]] = Field(min_length=1)
+    motions: list[Annotated[str, Field(min_length=1)]] = Field(list(DEFAULT_MOTIONS), min_length=1)
     scene: str = "open-field"
-    frames: int = 32
-    bodies: int = 2
-    seed: int = 0
+    frames: int = Field(32, ge=1, le=100_000)
+    bodies: int = Field(2, ge=1, le=1000)
+    seed: int = Field(0, ge=0)
     body_model: str = "open"
 
 

@@ -348,3 +348,21 @@ def test_eval_on_a_missing_or_empty_file_is_one_line_and_exit_2(tmp_path, capsys
     assert lidarcap_main(["eval", "--ckpt", str(ckpt), "--data", str(tmp_path / "lidarcap_test.hdf5")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "empty" in err[0]
+
+
+def test_validate_refuses_files_the_official_loader_would_cut_wrong(two_by_two, tmp_path):
+    import shutil
+
+    from simlidar.generate.validate import validate_dataset
+
+    out, _ = two_by_two
+    assert not [p for p in validate_dataset(out) if "lidarcap" in p]
+    bad = tmp_path / "bad"
+    shutil.copytree(out, bad)
+    with h5py.File(bad / "lidarcap_test.hdf5", "a") as f:  # drop the last frame: N is no longer 16 k
+        for k in list(f.keys()):
+            data = f[k][:-1]
+            del f[k]
+            f[k] = data
+    problems = validate_dataset(bad)
+    assert any("lidarcap_test.hdf5" in p and "multiple of 16" in p for p in problems)

@@ -112,6 +112,11 @@ def _check_lidarcap(path: Path) -> list[str]:
         if missing:
             return [f"{path}: missing keys {missing}"]
         n = f["pose"].shape[0]
+        if n == 0 or n % 16:  # the official loader cuts windows of 16 blindly; its eval needs N = 16 k > 0
+            p.append(f"{path}: {n} frames, expected a non-zero multiple of 16 (every sequence padded)")
+        starts = np.asarray(f.attrs.get("sequence_starts", []), dtype=np.int64)
+        if len(starts) and np.any(np.diff(np.concatenate([starts, [n]])) % 16):
+            p.append(f"{path}: a sequence whose padded length is not a multiple of 16 (a window would cross it)")
         for k, shape in LIDARCAP_KEYS.items():
             if f[k].shape != (n, *shape):
                 p.append(f"{path}: {k} has shape {f[k].shape}, expected {(n, *shape)}")
