@@ -36,6 +36,15 @@ def encoder_azimuth(sensor: Sensor, time_s: np.ndarray) -> np.ndarray:
     return sensor.start_azimuth_rad + sign * 2.0 * np.pi * sensor.rate_hz * np.asarray(time_s, dtype=np.float64)
 
 
+def ray_grid(sensor: Sensor) -> tuple[np.ndarray, float]:
+    """The grid of ``sweep_rays`` in closed form, (k (L,), step): ray (c, l) has azimuth
+    k[l] + step * c modulo 2 pi (rad, sensor frame), with k[l] = encoder_azimuth(firing_offset[l])
+    + azimuth_offset[l] and step = -/+ 2 pi / columns (cw/ccw). The angular body caster inverts it."""
+    sign = -1.0 if sensor.direction == "cw" else 1.0
+    k = encoder_azimuth(sensor, sensor.firing_offset_s) + sensor.azimuth_offset_rad
+    return k.astype(np.float64), sign * 2.0 * np.pi / sensor.columns
+
+
 def sweep_rays(sensor: Sensor, columns: slice | np.ndarray | None = None) -> SweepRays:
     """Rays of one revolution, or only the given columns (a slice or an array of column indices).
 

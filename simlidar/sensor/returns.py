@@ -1,4 +1,7 @@
-"""From true ranges to what the sensor reports: range noise, intensity, ray drop, range limits."""
+"""The return model: from true ranges to what the sensor reports (range noise, intensity, ray drop,
+range limits). ``apply_returns`` is the one entry point the simulator calls, per sweep, after the
+scan pattern (``simlidar.sensor.pattern``) fired its rays and the platform (``simlidar.platform``)
+posed them; a richer model (beam divergence, multiple returns) replaces it here."""
 
 from __future__ import annotations
 

@@ -23,6 +23,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from simlidar.sensor.rays import ray_grid  # the closed form of the one rotating ray grid (sensor/rays.py)
+
 if TYPE_CHECKING:
     from simlidar.sensor import Sensor
     from simlidar.simulate.sweep import StaticScan
@@ -49,14 +51,6 @@ class BodyHits:
 
     def __len__(self) -> int:
         return int(self.ray.shape[0])
-
-
-def ray_grid(sensor: Sensor) -> tuple[np.ndarray, float]:
-    """(k (L,), step): ray (c, l) has azimuth k[l] + step * c modulo 2 pi (rad, sensor frame)."""
-    sign = -1.0 if sensor.direction == "cw" else 1.0
-    omega = sign * 2.0 * np.pi * sensor.rate_hz
-    k = sensor.start_azimuth_rad + omega * sensor.firing_offset_s + sensor.azimuth_offset_rad
-    return k.astype(np.float64), sign * 2.0 * np.pi / sensor.columns
 
 
 def block_map(n_columns: int, blocks: list[np.ndarray]) -> np.ndarray:

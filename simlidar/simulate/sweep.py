@@ -16,7 +16,8 @@ import numpy as np
 from simlidar.formats.point_fields import POINT_FIELDS
 from simlidar.raycast import Hits, make_raycaster
 from simlidar.scene import PERSON_CLASS, Scene
-from simlidar.sensor import Sensor, apply_returns, sweep_rays, world_from_sensor
+from simlidar.sensor import Sensor, apply_returns, world_from_sensor
+from simlidar.sensor.pattern import make_pattern
 from simlidar.simulate.bodycast import block_map, cast_body
 
 
@@ -105,7 +106,7 @@ def cast_static(sensor: Sensor, scene: Scene, mount=None, backend: str = "defaul
     """Cast every ray of one sweep against the static scene, once. ``mount`` overrides the
     scene's (x, y, z, roll, pitch, yaw in metres/radians)."""
     T = world_from_sensor(mount if mount is not None else scene.sensor_mount)
-    rays = sweep_rays(sensor)
+    rays = make_pattern(sensor).frame_rays()
     R, p = T[:3, :3], T[:3, 3]
     origins_w = rays.origins @ R.T + p
     dirs_w = rays.directions @ R.T

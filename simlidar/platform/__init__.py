@@ -1,0 +1,52 @@
+"""Platforms: what carries the sensor, as its world pose at any time (``Platform.world_from_sensor``).
+
+    static      {type: static}                                       the scene's mount (default)
+    linear      {type: linear, speed_mps, heading_deg, yaw_rate_deg_s} driving from the mount
+    trajectory  {type: trajectory, file}                             a CSV of t, x, y, z, roll, pitch, yaw
+    attached    {type: attached, joint, person, offset_m}            rides on a person's joint
+
+``make_platform(spec, mount)`` builds one from a config entry (YAML units: degrees), ``from_record``
+rebuilds one from what a sequence file stores. A new platform is a ``Platform`` subclass with
+``world_from_sensor`` and ``record``, added to both functions (docs/ARCHITECTURE.md).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from simlidar.platform.base import Platform, pose_matrices, rotate_vectors, transform_points
+from simlidar.platform.linear import LinearPlatform
+from simlidar.platform.static import StaticPlatform
+from simlidar.platform.trajectory import TrajectoryPlatform, read_trajectory
+
+__all__ = ["LinearPlatform", "Platform", "StaticPlatform", "TrajectoryPlatform", "from_record", "make_platform",
+           "pose_matrices", "read_trajectory", "rotate_vectors", "transform_points"]
+
+
+def make_platform(spec: dict | None, mount: np.ndarray) -> Platform:
+    """The platform of a config entry ``spec`` (None or {type: static} = the mount) starting from
+    ``mount`` (4,4), the scene's world-from-sensor."""
+    spec = dict(spec or {"type": "static"})
+    kind = spec.get("type", "static")
+    if kind == "static":
+        return StaticPlatform(mount)
+    if kind == "linear":
+        h = spec.get("heading_deg")
+        return LinearPlatform(mount, float(spec["speed_mps"]), None if h is None else np.radians(float(h)),
+                              np.radians(float(spec.get("yaw_rate_deg_s", 0.0))))
+    if kind == "trajectory":
+        return TrajectoryPlatform.from_file(spec["file"])
+    raise ValueError(f"unknown platform type {kind!r}")
+
+
+def from_record(record: dict) -> Platform:
+    """Rebuild the platform a sequence file stored (``Platform.record()``)."""
+    kind = record["type"]
+    if kind == "static":
+        return StaticPlatform(np.asarray(record["world_from_sensor"]))
+    if kind == "linear":
+        return LinearPlatform(np.asarray(record["start_world_from_sensor"]), record["speed_mps"],
+                              np.radians(record["heading_deg"]), np.radians(record["yaw_rate_deg_s"]))
+    if kind == "trajectory":
+        return TrajectoryPlatform(np.asarray(record["samples"]), record.get("file", ""))
+    raise ValueError(f"unknown platform type {kind!r}")

@@ -1,0 +1,64 @@
+"""The platform interface: the sensor's world pose at any time, vectorised over times.
+
+Frames: ``world_from_sensor(t)`` (N,4,4) float64 maps sensor-frame points into the z-up world at
+absolute sequence time t (seconds since the sequence start): ``p_w = R p_s + p``. Every platform
+is rebuilt from its ``record()`` (a JSON-able dict the sequence file stores), so a reader can
+pose any point at its own firing time without the config (``simlidar.formats.points_in_world``).
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+
+import numpy as np
+
+
+def pose_matrices(rotations: np.ndarray, positions: np.ndarray) -> np.ndarray:
+    """(N,4,4) float64 rigid poses from rotations (N,3,3) and positions (N,3), metres."""
+    n = len(positions)
+    out = np.zeros((n, 4, 4), dtype=np.float64)
+    out[:, :3, :3] = rotations
+    out[:, :3, 3] = positions
+    out[:, 3, 3] = 1.0
+    return out
+
+
+def transform_points(poses: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """(N,3) float64: point i moved by pose i (``poses`` (N,4,4), ``points`` (N,3))."""
+    pts = np.asarray(points, dtype=np.float64)
+    return np.einsum("nij,nj->ni", poses[:, :3, :3], pts) + poses[:, :3, 3]
+
+
+def rotate_vectors(poses: np.ndarray, vectors: np.ndarray) -> np.ndarray:
+    """(N,3) float64: vector i rotated by pose i (no translation)."""
+    return np.einsum("nij,nj->ni", poses[:, :3, :3], np.asarray(vectors, dtype=np.float64))
+
+
+class Platform(ABC):
+    """Carries the sensor: its world pose as a function of absolute time (s)."""
+
+    type: str = ""
+    is_static: bool = False  # True: one pose for all time (the simulator's fast path)
+
+    @abstractmethod
+    def world_from_sensor(self, times_s: np.ndarray) -> np.ndarray:
+        """(N,4,4) float64 world-from-sensor poses at absolute times ``times_s`` (N,), seconds."""
+
+    @abstractmethod
+    def record(self) -> dict:
+        """A JSON-able definition from which ``simlidar.platform.from_record`` rebuilds this platform."""
+
+    def pose(self, time_s: float) -> np.ndarray:
+        """(4,4) float64 pose at one time."""
+        return self.world_from_sensor(np.array([float(time_s)]))[0]
+
+    def max_travel(self, t0: float, t1: float, samples: int = 9) -> tuple[float, float]:
+        """Upper estimate of how far the sensor moves (m) and turns (rad) from the pose at the middle
+        of [t0, t1] within it (sampled at ``samples`` times; used to pad angular windows)."""
+        times = np.linspace(t0, t1, samples)
+        poses = self.world_from_sensor(times)
+        mid = self.world_from_sensor(np.array([0.5 * (t0 + t1)]))[0]
+        dist = float(np.linalg.norm(poses[:, :3, 3] - mid[:3, 3], axis=1).max())
+        rel = np.einsum("ji,njk->nik", mid[:3, :3], poses[:, :3, :3])  # mid^T R(t)
+        cos = np.clip((np.trace(rel, axis1=1, axis2=2) - 1.0) / 2.0, -1.0, 1.0)
+        return dist, float(np.arccos(cos).max())

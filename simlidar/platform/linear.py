@@ -1,0 +1,50 @@
+"""``{type: linear, speed_mps, heading_deg, yaw_rate_deg_s}``: a vehicle driving from the mount.
+
+At t = 0 the sensor is on its start pose (the scene's mount). It travels at ``speed_mps`` along
+the world heading h (rad, ccw from +x; default the mount's yaw: straight ahead), and the whole
+platform turns at ``yaw_rate`` w (rad/s) about the world z axis, so it drives on a circle of
+radius v / w (a straight line when w = 0):
+
+    yaw offset    psi(t) = w t
+    position      p(t) = p0 + v [ (sin(h + w t) - sin h) / w,  (cos h - cos(h + w t)) / w,  0 ]
+                  (p0 + v t [cos h, sin h, 0] for w = 0)
+    orientation   R(t) = Rz(w t) R0
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from simlidar.platform.base import Platform, pose_matrices
+
+
+class LinearPlatform(Platform):
+    """Constant speed (m/s) and yaw rate (rad/s) from ``start`` (4,4) at t = 0; ``heading_rad`` is
+    the world direction of travel at t = 0 (None: the start pose's yaw)."""
+
+    type = "linear"
+
+    def __init__(self, start: np.ndarray, speed_mps: float, heading_rad: float | None = None,
+                 yaw_rate_rad_s: float = 0.0):
+        self.start = np.asarray(start, dtype=np.float64).reshape(4, 4)
+        self.speed = float(speed_mps)
+        fwd = self.start[:3, 0]
+        self.heading = float(np.arctan2(fwd[1], fwd[0])) if heading_rad is None else float(heading_rad)
+        self.yaw_rate = float(yaw_rate_rad_s)
+
+    def world_from_sensor(self, times_s: np.ndarray) -> np.ndarray:
+        t = np.asarray(times_s, dtype=np.float64).reshape(-1)
+        h, w, v = self.heading, self.yaw_rate, self.speed
+        if w == 0.0:
+            d = np.stack([v * t * np.cos(h), v * t * np.sin(h), np.zeros_like(t)], axis=1)
+        else:
+            d = np.stack([v * (np.sin(h + w * t) - np.sin(h)) / w, v * (np.cos(h) - np.cos(h + w * t)) / w,
+                          np.zeros_like(t)], axis=1)
+        c, s = np.cos(w * t), np.sin(w * t)
+        rz = np.zeros((len(t), 3, 3))
+        rz[:, 0, 0], rz[:, 0, 1], rz[:, 1, 0], rz[:, 1, 1], rz[:, 2, 2] = c, -s, s, c, 1.0
+        return pose_matrices(rz @ self.start[:3, :3], self.start[:3, 3] + d)
+
+    def record(self) -> dict:
+        return {"type": "linear", "start_world_from_sensor": self.start.tolist(), "speed_mps": self.speed,
+                "heading_deg": float(np.degrees(self.heading)), "yaw_rate_deg_s": float(np.degrees(self.yaw_rate))}

@@ -1,0 +1,24 @@
+"""``{type: static}``: the sensor stands on the scene's mount for the whole sequence (today's setup)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from simlidar.platform.base import Platform
+
+
+class StaticPlatform(Platform):
+    """One pose ``world_from_sensor`` (4,4) for every time."""
+
+    type = "static"
+    is_static = True
+
+    def __init__(self, world_from_sensor: np.ndarray):
+        self.T = np.asarray(world_from_sensor, dtype=np.float64).reshape(4, 4)
+
+    def world_from_sensor(self, times_s: np.ndarray) -> np.ndarray:
+        n = np.asarray(times_s).reshape(-1).shape[0]
+        return np.broadcast_to(self.T, (n, 4, 4)).copy()
+
+    def record(self) -> dict:
+        return {"type": "static", "world_from_sensor": self.T.tolist()}
