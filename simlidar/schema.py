@@ -29,6 +29,7 @@ from simlidar.errors import SimlidarError, fail
 # tags of discriminated unions (placement and scene-object types): pydantic puts the tag into an
 # error's location; a user thinks of ``placements[0].from``, not ``placements[0].line.from``
 UNION_TAGS: set[str] = set()
+UNION_FIELDS: set[str] = set()  # fields (not list items) holding such a union, e.g. a sensor's ``platform``
 _TYPE_LABELS = {"float", "int", "str", "bool", "list", "dict"}  # union members pydantic names in a location
 
 
@@ -65,7 +66,7 @@ def dotted(loc: tuple | list) -> str:
     out = ""
     parts = list(loc)
     for i, p in enumerate(parts):
-        if isinstance(p, str) and p in UNION_TAGS and i > 0 and isinstance(parts[i - 1], int):
+        if isinstance(p, str) and p in UNION_TAGS and i > 0 and (isinstance(parts[i - 1], int) or parts[i - 1] in UNION_FIELDS):
             continue
         if isinstance(p, str) and (p in _TYPE_LABELS or not p.isidentifier()):  # e.g. 'constrained-float'
             continue

@@ -15,7 +15,28 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--backend", default="default", help="static-scene ray-casting backend: embree, mitsuba or default (bodies use the angular caster)")
     p.add_argument("--seed", type=int, default=0, help="seed for noise and ray drop")
     p.add_argument("--no-noise", action="store_true", help="turn range noise and ray drop off")
+    p.add_argument("--platform", default=None, metavar="YAML",
+                   help="what carries the sensor, as in a generation config's sensor entry: '{type: linear, speed_mps: 10}', "
+                        "'{type: trajectory, file: path.csv}' (default: static on the scene's mount)")
     p.set_defaults(func=run)
+
+
+def parse_platform(text: str | None) -> dict | None:
+    """``--platform`` (a YAML mapping) validated by the generation schema's platform entry."""
+    if text is None:
+        return None
+    import yaml
+
+    from simlidar.errors import fail
+    from simlidar.generate.schema import SensorEntry
+    from simlidar.schema import validate
+
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError:
+        raise fail("--platform", None, f"a YAML mapping such as '{{type: linear, speed_mps: 10}}', found {text!r}") from None
+    entry = validate(SensorEntry, {"preset": "-", "platform": data}, "--platform", base_dir=".")
+    return entry.platform.model_dump(exclude_none=True)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -41,10 +62,22 @@ def run(args: argparse.Namespace) -> int:
         from simlidar.simulate.people import standing_person
 
         bodies.append(standing_person(scene, args.person_distance))
-    static = cast_static(sensor, scene, backend=args.backend)
+    spec = parse_platform(args.platform)
+    attrs = {"sensor": sensor.name, "scene": scene.name, "seed": args.seed}
+    if spec is None or spec["type"] == "static":
+        static = cast_static(sensor, scene, backend=args.backend)
+        attrs["world_from_sensor"] = static.world_from_sensor.tolist()
+    else:  # a moving sensor: every ray posed at its own firing time; points in the sensor frame of that instant
+        from simlidar.platform import make_platform
+        from simlidar.sensor import world_from_sensor
+        from simlidar.simulate.sweep import cast_moving, prepare_moving
+
+        platform = make_platform(spec, world_from_sensor(scene.sensor_mount))
+        static = cast_moving(prepare_moving(sensor, scene, platform, backend=args.backend), 0.0)
+        ends = platform.world_from_sensor(np.array([0.0, sensor.sweep_period_s]))
+        attrs.update(world_from_sensor=ends[0].tolist(), world_from_sensor_end=ends[1].tolist(), platform=platform.record())
     pts = simulate_sweep(static, bodies, 0.0, np.random.default_rng(args.seed))
-    attrs = {"sensor": sensor.name, "scene": scene.name, "seed": args.seed,
-             "world_from_sensor": static.world_from_sensor.tolist(), "frame": "sensor (x forward, y left, z up), metres"}
+    attrs["frame"] = "sensor (x forward, y left, z up), metres" + (", at each point's firing time" if static.moving else "")
     write_points(out, pts.fields, attrs)
     labels, counts = np.unique(pts["label"], return_counts=True)
     per = ", ".join(f"{CLASS_NAMES.get(int(l), l)} {c}" for l, c in zip(labels, counts))

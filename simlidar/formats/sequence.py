@@ -46,7 +46,7 @@ class SequenceWriter:
     """Append frames to a new sequence file. Use as a context manager."""
 
     def __init__(self, path: str | os.PathLike, num_people: int, betas: np.ndarray, attrs: dict,
-                 store_vertices: int = 0):
+                 store_vertices: int = 0, moving: bool = False):
         self.path = Path(path)
         self.f = h5py.File(self.path, "w", libver=("earliest", "v110"), track_order=False)
         self.num_people = num_people
@@ -59,6 +59,10 @@ class SequenceWriter:
         self.frames_time = fr.create_dataset("time_s", shape=(0,), maxshape=(None,), dtype="float64", chunks=(1024,), track_times=False)
         self.frames_pose = fr.create_dataset("world_from_sensor", shape=(0, 4, 4), maxshape=(None, 4, 4), dtype="float64",
                                              chunks=(256, 4, 4), track_times=False)
+        self.frames_pose_end = None
+        if moving:  # a moving platform: frames/world_from_sensor is the pose at sweep start, this at its end
+            self.frames_pose_end = fr.create_dataset("world_from_sensor_end", shape=(0, 4, 4), maxshape=(None, 4, 4),
+                                                     dtype="float64", chunks=(256, 4, 4), track_times=False)
         self.offsets = [0]
         pg = self.f.create_group("people")
         pg.create_dataset("betas", data=np.asarray(betas, dtype=np.float64).reshape(num_people, -1), track_times=False)
@@ -74,8 +78,10 @@ class SequenceWriter:
             self.f.attrs[k] = v if isinstance(v, (int, float, str)) else json.dumps(v, sort_keys=True)
         self.f.attrs["format_version"] = FORMAT_VERSION
 
-    def append(self, points: dict[str, np.ndarray], time_s: float, world_from_sensor: np.ndarray, people: dict[str, np.ndarray]) -> None:
-        """Append one frame: ``points`` (field -> (n,)), ``people`` (field -> (K, ...))."""
+    def append(self, points: dict[str, np.ndarray], time_s: float, world_from_sensor: np.ndarray, people: dict[str, np.ndarray],
+               world_from_sensor_end: np.ndarray | None = None) -> None:
+        """Append one frame: ``points`` (field -> (n,)), ``people`` (field -> (K, ...)); the sensor pose
+        at the sweep's start (and, for a moving platform, ``world_from_sensor_end`` at its end)."""
         n = len(points["x"])
         start = self.offsets[-1]
         for name, ds in self.points.items():
@@ -88,6 +94,9 @@ class SequenceWriter:
         self.frames_time[f] = time_s
         self.frames_pose.resize((f + 1, 4, 4))
         self.frames_pose[f] = world_from_sensor
+        if self.frames_pose_end is not None:
+            self.frames_pose_end.resize((f + 1, 4, 4))
+            self.frames_pose_end[f] = world_from_sensor_end
         for name, ds in self.people.items():
             ds.resize((f + 1, *ds.shape[1:]))
             ds[f] = people[name]

@@ -42,6 +42,7 @@ class ShardSpec:
     body_model: str
     motion_key: str = ""    # the primary person's motion clip (for the train/test split)
     body_key: int = 0       # the primary person's body index (for the train/test split)
+    platform: dict | None = None  # the sensor entry's platform ({type: linear, ...}; None = static on the mount)
 
 
 @dataclass
@@ -104,11 +105,12 @@ def _resolve_world(cfg: GenerationConfig, src: str):
     raw = cfg.raw
     sensors = []
     for i, s in enumerate(raw["sensors"]):
-        over = {k: v for k, v in s.items() if k != "preset"}
+        over = {k: v for k, v in s.items() if k not in ("preset", "platform")}
         try:
             sensors.append(load_sensor(s["preset"], yaml_overrides=over))
         except SimlidarError as e:
             raise SimlidarError(f"{src}: sensors[{i}]: {e}") from None
+        _check_platform(s.get("platform"), sensors[-1], float(cfg.model.duration_s), src, f"sensors[{i}].platform")
     scenes = []
     for i, name in enumerate(raw["scenes"]):
         try:
@@ -127,6 +129,22 @@ def _resolve_world(cfg: GenerationConfig, src: str):
     except SimlidarError as e:
         raise SimlidarError(f"{src}: bodies.model: {e}") from None
     return sensors, scenes, arrays
+
+
+def _check_platform(platform: dict | None, sensor, duration_s: float, src: str, where: str) -> None:
+    """A trajectory file must read and cover every sweep of the sequence: [0, duration + one sweep]."""
+    if not platform or platform["type"] != "trajectory":
+        return
+    from simlidar.platform import read_trajectory
+
+    try:
+        rows = read_trajectory(platform["file"])
+    except SimlidarError as e:
+        raise SimlidarError(f"{src}: {where}.file: {e}") from None
+    end = max(1, int(round(duration_s * sensor.rate_hz))) / sensor.rate_hz
+    if rows[0, 0] > 0.0 or rows[-1, 0] < end:
+        raise fail(src, f"{where}.file", f"a trajectory covering t = 0 .. {end:g} s (every sweep of the sequence), "
+                                         f"found {rows[0, 0]:g} .. {rows[-1, 0]:g} s")
 
 
 def _expand(cfg: GenerationConfig, src: str) -> list[ShardSpec]:
@@ -162,7 +180,7 @@ def _expand(cfg: GenerationConfig, src: str) -> list[ShardSpec]:
         sname = f"{index:05d}_{sensors[si].name}_{scenes[ci].name}_{_slug(raw['motions'][mi])}_b{bi}_p{pi}_r{ri}"
         shards.append(ShardSpec(index=index, name=sname, sensor=sensors[si], scene=scenes[ci], people=tuple(people),
                                 duration_s=duration, seed=seed, simulation=sim, body_model=raw["bodies"]["model"],
-                                motion_key=motion_key, body_key=bi))  # fmt: skip
+                                motion_key=motion_key, body_key=bi, platform=raw["sensors"][si].get("platform")))  # fmt: skip
     _check_placements(shards, src)
     return shards
 

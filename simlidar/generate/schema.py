@@ -13,7 +13,7 @@ from typing import Annotated, Any, Literal, Union
 
 from pydantic import Discriminator, Field, Tag, ValidationInfo, create_model, field_validator, model_validator
 
-from simlidar.schema import UNION_TAGS, Schema, field_error
+from simlidar.schema import UNION_FIELDS, UNION_TAGS, Schema, field_error
 from simlidar.sensor.schema import SensorFile
 
 Distance = Annotated[float, Field(gt=0.0, le=10000.0)]
@@ -81,10 +81,47 @@ Placement = Annotated[Union[Standing, Line, Circle, RandomWalk], Field(discrimin
 PLACEMENT_TYPES = ("standing", "line", "circle", "random_walk")
 UNION_TAGS.update(PLACEMENT_TYPES + ("name", "entry"))
 
+class StaticPlatformEntry(Schema):
+    """The sensor stays on the scene's mount (the default when ``platform`` is not given)."""
+
+    type: Literal["static"]
+
+
+class LinearPlatformEntry(Schema):
+    """A vehicle driving from the scene's mount at constant speed and yaw rate (simlidar.platform.linear)."""
+
+    type: Literal["linear"]
+    speed_mps: float = Field(ge=0.0, le=100.0, description="speed along the heading, m/s")
+    heading_deg: Angle | None = Field(None, description="world direction of travel at t = 0, deg ccw from +x (default: the mount's yaw)")
+    yaw_rate_deg_s: float = Field(0.0, ge=-360.0, le=360.0, description="turn rate about the world z axis, deg/s (0: a straight line)")
+
+
+class TrajectoryPlatformEntry(Schema):
+    """A recorded path: CSV rows t, x, y, z, roll, pitch, yaw (s, world m, deg), linear + slerp."""
+
+    type: Literal["trajectory"]
+    file: str = Field(min_length=1, description="trajectory CSV, relative to the config file")
+
+    @field_validator("file")
+    @classmethod
+    def _relative_to_config(cls, v: str, info: ValidationInfo) -> str:
+        base = (info.context or {}).get("base_dir")
+        if base is not None and not Path(v).is_absolute():
+            v = str((Path(base) / v).resolve())
+        return v
+
+
+PlatformEntry = Annotated[Union[StaticPlatformEntry, LinearPlatformEntry, TrajectoryPlatformEntry], Field(discriminator="type")]
+PLATFORM_TYPES = ("static", "linear", "trajectory")
+UNION_TAGS.update(PLATFORM_TYPES)
+UNION_FIELDS.add("platform")
+
 # a sensor entry: a preset or file plus any sensor-file field as an override, in YAML units
 _SENSOR_OVERRIDES = {n: ((Annotated[f.annotation, *f.metadata] if f.metadata else f.annotation) | None, None)
                      for n, f in SensorFile.model_fields.items() if n not in ("name", "source")}  # the file's types and bounds
-SensorEntry = create_model("SensorEntry", __base__=Schema, preset=(str, Field(min_length=1)), **_SENSOR_OVERRIDES)
+SensorEntry = create_model("SensorEntry", __base__=Schema, preset=(str, Field(min_length=1)),
+                           platform=(PlatformEntry | None, Field(None, description="what carries the sensor (default: static on the scene's mount)")),
+                           **_SENSOR_OVERRIDES)
 
 
 class MotionEntry(Schema):

@@ -29,10 +29,12 @@ def sha256_file(path: str | Path) -> str:
 
 
 def build_shard(spec: ShardSpec):
-    """The spec's resolved (sensor, scene, people, static scan), ready to simulate."""
+    """The spec's resolved (sensor, scene, people, static scan), ready to simulate. With a moving
+    platform the last item is a ``MovingScene`` (the scene's caster, cast per sweep), else the
+    ``StaticScan`` cast once for the whole sequence (the fast path)."""
     from simlidar.body import load_body
     from simlidar.simulate.people import Person, placed_motion
-    from simlidar.simulate.sweep import cast_static
+    from simlidar.simulate.sweep import cast_static, prepare_moving
 
     sensor, scene = spec.sensor, spec.scene
     if not spec.simulation.noise:
@@ -40,16 +42,30 @@ def build_shard(spec: ShardSpec):
     body = load_body(spec.body_model)
     people = [Person(body, placed_motion(p, scene, spec.duration_s), np.asarray(p["betas"]), p["reflectivity"])
               for p in spec.people]
+    platform = shard_platform(spec)
+    if platform is not None:
+        return sensor, scene, people, prepare_moving(sensor, scene, platform, backend=spec.simulation.backend)
     static = cast_static(sensor, scene, backend=spec.simulation.backend)
     return sensor, scene, people, static
+
+
+def shard_platform(spec: ShardSpec):
+    """The shard's moving ``simlidar.platform.Platform``, or None for a sensor on the scene's mount."""
+    if not spec.platform or spec.platform.get("type", "static") == "static":
+        return None
+    from simlidar.platform import make_platform
+    from simlidar.sensor import world_from_sensor
+
+    return make_platform(spec.platform, world_from_sensor(spec.scene.sensor_mount))
 
 
 def iter_frames(spec: ShardSpec, built=None):
     """Yield (frame index, sweep start time, SweepPoints, ground truth dict) for every frame."""
     from simlidar.simulate.people import smpl_to_frame
-    from simlidar.simulate.sweep import simulate_sweep
+    from simlidar.simulate.sweep import MovingScene, cast_moving, simulate_sweep
 
     sensor, scene, people, static = built or build_shard(spec)
+    moving = static if isinstance(static, MovingScene) else None
     T = static.world_from_sensor
     S = np.linalg.inv(T)
     rng = np.random.default_rng([spec.seed, spec.index])
@@ -60,6 +76,8 @@ def iter_frames(spec: ShardSpec, built=None):
     store_vertices = spec.simulation.store_vertices
     for f in range(n_frames):
         t0 = f / sensor.rate_hz
+        if moving is not None:  # the scene cast per sweep, every ray posed at its firing time
+            static = cast_moving(moving, t0)
         pts = simulate_sweep(static, instances, t0, rng, block_columns=block, scope=scope)
         gt: dict[str, list] = {k: [] for k in ("pose", "trans", "pose_sensor", "trans_sensor", "joints_world",
                                              "joints_sensor", "num_points", "time_s")}
@@ -72,6 +90,8 @@ def iter_frames(spec: ShardSpec, built=None):
                 verts, joints = person.posed(t)
             else:
                 joints = person.joints(t)
+            if moving is not None:  # the sensor frame at the labels' time
+                S = np.linalg.inv(moving.platform.pose(float(t[0])))
             ps, ts = smpl_to_frame(pose, trans, person.pelvis_rest, S)
             gt["pose"].append(pose[0]); gt["trans"].append(trans[0])
             gt["pose_sensor"].append(ps[0]); gt["trans_sensor"].append(ts[0])
@@ -109,18 +129,26 @@ def _run_shard(spec: ShardSpec, out_dir: str | Path, config_json: str, progress)
         "frame_convention": "points in the sensor frame (x forward, y left, z up), metres",
         "block_columns": spec.simulation.block_columns,
     }
+    platform = shard_platform(spec)
+    if platform is not None:  # what a reader needs to pose every point at its own firing time
+        attrs["platform"] = platform.record()
     store = spec.simulation.store
     n_vert = people[0].body.num_vertices if spec.simulation.store_vertices else 0
     frames = points = 0
+    period = sensor.sweep_period_s
     with atomic_path(final) as tmp:
         betas = np.stack([p.betas for p in people])
-        with SequenceWriter(tmp, len(people), betas, attrs, store_vertices=n_vert) as w:
+        with SequenceWriter(tmp, len(people), betas, attrs, store_vertices=n_vert, moving=platform is not None) as w:
             for f, t0, pts, gt in iter_frames(spec, built):
                 fields = pts.fields
                 if store == "people":
                     keep = fields["instance"] > 0
                     fields = {k: v[keep] for k, v in fields.items()}
-                w.append(fields, t0, static.world_from_sensor, gt)
+                if platform is None:
+                    w.append(fields, t0, static.world_from_sensor, gt)
+                else:  # the sensor's pose at the sweep's start and end
+                    ends = platform.world_from_sensor(np.array([t0, t0 + period]))
+                    w.append(fields, t0, ends[0], gt, world_from_sensor_end=ends[1])
                 frames += 1
                 points += len(fields["x"])
                 if progress:

@@ -1,9 +1,13 @@
 """One LiDAR sweep of a static scene plus moving bodies: cast, returns, labels.
 
-The static scene is cast once per (sensor, mount) and cached (the scene does not move); bodies
-are cast per frame only inside their angular window, posed per block of columns at the time
-those columns fire (rolling shutter). Points come out in the sensor frame (x forward, y left,
-z up), metres.
+The scan pattern (``simlidar.sensor.pattern``) gives the sweep's rays in the sensor frame. For a
+sensor on a static mount the static scene is cast once per (sensor, mount) and cached
+(``cast_static``: the fast path); for a moving platform (``simlidar.platform``) every ray is
+posed at its own firing time and the scene is cast once per sweep (``prepare_moving`` +
+``cast_moving``). Bodies are cast per frame only inside their angular window, posed per block of
+columns at the time those columns fire (rolling shutter). Hits become returns through the return
+model (``simlidar.sensor.returns.apply_returns``). Points come out in the sensor frame (x forward,
+y left, z up) of their own firing instant, metres.
 """
 
 from __future__ import annotations
@@ -100,6 +104,13 @@ class StaticScan:
     time_s32: np.ndarray | None = None     # (N,) float32 firing time of each ray within the sweep, s
     origins_s32: np.ndarray | None = None  # (N,3) float32 beam origins, sensor frame
     dirs_s32: np.ndarray | None = None     # (N,3) float32 beam directions, sensor frame
+    platform: object | None = None  # a moving simlidar.platform.Platform (None: the sensor stands on world_from_sensor)
+    t0: float = 0.0                 # moving: the sweep's start time these world rays were posed for, s
+
+    @property
+    def moving(self) -> bool:
+        """True when every ray was posed by a moving platform at its own firing time (``cast_moving``)."""
+        return self.platform is not None
 
 
 def cast_static(sensor: Sensor, scene: Scene, mount=None, backend: str = "default") -> StaticScan:
@@ -110,10 +121,21 @@ def cast_static(sensor: Sensor, scene: Scene, mount=None, backend: str = "defaul
     R, p = T[:3, :3], T[:3, 3]
     origins_w = rays.origins @ R.T + p
     dirs_w = rays.directions @ R.T
+    caster = _scene_caster(scene, backend)
+    hits = caster.cast(origins_w, dirs_w, t_max=sensor.max_range_m * 1.5)
+    return _static_scan(sensor, scene, T, origins_w, dirs_w, rays, hits)
+
+
+def _scene_caster(scene: Scene, backend: str):
     caster = make_raycaster(backend)
     for m in scene.meshes:
         caster.add_mesh(m.name, m.vertices, m.faces)
-    hits = caster.cast(origins_w, dirs_w, t_max=sensor.max_range_m * 1.5)
+    return caster
+
+
+def _static_scan(sensor: Sensor, scene: Scene, T: np.ndarray, origins_w: np.ndarray, dirs_w: np.ndarray, rays,
+                 hits: Hits, **extra) -> StaticScan:
+    """The per-ray tables of a static-scene cast (world rays ``origins_w``/``dirs_w``)."""
     refl = np.array([m.reflectivity for m in scene.meshes], dtype=np.float32)
     sem = np.array([m.semantic_id for m in scene.meshes], dtype=np.uint8)
     hit = hits.geom_id >= 0
@@ -124,17 +146,58 @@ def cast_static(sensor: Sensor, scene: Scene, mount=None, backend: str = "defaul
                       ray_label=np.where(hit, sem[g], 0).astype(np.uint8),
                       column_time=rays.time_s.reshape(-1, sensor.num_beams)[:, 0].copy(),
                       time_s32=rays.time_s.astype(np.float32),
-                      origins_s32=rays.origins.astype(np.float32), dirs_s32=rays.directions.astype(np.float32))
+                      origins_s32=rays.origins.astype(np.float32), dirs_s32=rays.directions.astype(np.float32), **extra)
 
 
-def _angular_window(static: StaticScan, verts_w: np.ndarray, margin_m: float) -> np.ndarray:
-    """Column indices whose rays can reach the body whose vertices (any frames) are ``verts_w``."""
+@dataclass
+class MovingScene:
+    """The static scene seen from a moving sensor: the caster is built once, the pattern's rays are
+    posed through the platform and cast once per sweep (``cast_moving``)."""
+
+    sensor: Sensor
+    scene: Scene
+    platform: object  # simlidar.platform.Platform
+    rays: object      # the pattern's frame rays (simlidar.sensor.SweepRays), sensor frame
+    caster: object
+
+    @property
+    def world_from_sensor(self) -> np.ndarray:
+        """(4,4) the sensor's pose at t = 0."""
+        return self.platform.pose(0.0)
+
+
+def prepare_moving(sensor: Sensor, scene: Scene, platform, backend: str = "default") -> MovingScene:
+    """Build the static scene's caster once for a sensor carried by ``platform`` (not static)."""
+    return MovingScene(sensor, scene, platform, make_pattern(sensor).frame_rays(), _scene_caster(scene, backend))
+
+
+def cast_moving(moving: MovingScene, t0: float) -> StaticScan:
+    """Cast the sweep starting at absolute time ``t0`` (s): every ray posed in the world at its own
+    firing time t0 + time_s (``platform.world_from_sensor``, one pose per ray), then cast against
+    the static scene. The scan's ``world_from_sensor`` is the pose at mid-sweep (it centres the
+    people's angular windows; points stay in the sensor frame of their own firing instant)."""
+    from simlidar.platform import rotate_vectors, transform_points
+
+    sensor, rays, platform = moving.sensor, moving.rays, moving.platform
+    poses = platform.world_from_sensor(t0 + rays.time_s)
+    origins_w = transform_points(poses, rays.origins)
+    dirs_w = rotate_vectors(poses, rays.directions)
+    hits = moving.caster.cast(origins_w, dirs_w, t_max=sensor.max_range_m * 1.5)
+    mid = platform.pose(t0 + 0.5 * sensor.sweep_period_s)
+    return _static_scan(sensor, moving.scene, mid, origins_w, dirs_w, rays, hits, platform=platform, t0=float(t0))
+
+
+def _angular_window(static: StaticScan, verts_w: np.ndarray, margin_m: float, turn_rad: float = 0.0) -> np.ndarray:
+    """Column indices whose rays can reach the body whose vertices (any frames) are ``verts_w``;
+    ``turn_rad`` widens the window by how far a moving sensor turns within the sweep."""
     sensor = static.sensor
     T = static.world_from_sensor
     pts = (verts_w.reshape(-1, 3) - T[:3, 3]) @ T[:3, :3]  # sensor frame
     az = np.arctan2(pts[:, 1], pts[:, 0])
     dist = np.maximum(np.hypot(pts[:, 0], pts[:, 1]), 1e-3)
     pad = margin_m / dist.min() + np.abs(sensor.azimuth_offset_rad).max() + sensor.beam_origin_offset_m / dist.min()
+    if turn_rad:
+        pad = pad + turn_rad
     # azimuth of every column's encoder angle (beam 0 offset removed) — from the ray table
     L = sensor.num_beams
     col_az = static.rays.azimuth_rad.reshape(-1, L)[:, 0] - sensor.azimuth_offset_rad[0]
@@ -166,6 +229,9 @@ def simulate_sweep(
     ``scope``: "all" returns the whole sweep; "people" only the columns of the people's angular
     windows (every return there, people and background; the rest of the sweep is skipped, which
     is what LiDARCap-style data needs, several times faster).
+    A moving scan (``static.moving``, from ``cast_moving``) casts bodies per block through a
+    ray-casting backend in the world ("angular" falls back to "default"), its windows widened by
+    the sensor's travel and turn within the sweep.
     Returns the valid returns only (misses, out-of-range and dropped rays are removed).
     """
     sensor, rays, sh = static.sensor, static.rays, static.hits
@@ -185,15 +251,24 @@ def simulate_sweep(
     if scope not in ("all", "people"):
         raise ValueError(f"scope must be 'all' or 'people', got {scope!r}")
     in_window = np.zeros(sensor.columns, dtype=bool) if scope == "people" else None
+    turn = 0.0
+    if static.moving:
+        # a moving sensor: the world rays are exact per ray, which the angular caster's fixed ray
+        # grid is not, so bodies are cast per block through a ray-casting backend in the world;
+        # the windows (centred on the mid-sweep pose) widen by the sensor's travel and turn
+        if body_caster == "angular":
+            body_caster = "default"
+        travel, turn = static.platform.max_travel(t0, t0 + period)
+        margin_m = margin_m + travel
     for k, body in enumerate(bodies, start=1):
         # window: the body at mid-sweep, padded by how far its root moves within the sweep
         mid = t0 + 0.5 * period
         roots = body.root_fn(np.array([t0, mid, t0 + period]))
         drift = float(np.linalg.norm(roots - roots[1], axis=1).max())
         if body.joints_fn is not None:  # bound the mesh by its joints: no skinning needed
-            cols = _angular_window(static, body.joints_fn(np.array([mid])), margin_m + drift + body.reach_m)
+            cols = _angular_window(static, body.joints_fn(np.array([mid])), margin_m + drift + body.reach_m, turn)
         else:
-            cols = _angular_window(static, body.pose_fn(np.array([mid])), margin_m + drift)
+            cols = _angular_window(static, body.pose_fn(np.array([mid])), margin_m + drift, turn)
         if len(cols) == 0:
             continue
         person_time[k - 1] = t0 + _window_mid_time(col_time, cols, sensor.columns)

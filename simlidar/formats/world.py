@@ -1,0 +1,44 @@
+"""Points of a sequence file in the world frame, exactly: each posed at its own firing instant.
+
+A real sensor reports every point in its own frame at the instant it fired; on a moving platform
+that frame moves during the sweep (ego-motion distortion). The sequence file stores what undoes
+it: per-point ``points/time`` (s since the sweep start), ``frames/time_s`` (the sweep start) and the
+platform definition (attribute ``platform``, JSON, ``simlidar.platform.Platform.record()``). A file
+without that attribute comes from a static sensor: every point of frame f uses
+``frames/world_from_sensor[f]``.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+
+import h5py
+import numpy as np
+
+
+def sequence_platform(f: h5py.File):
+    """The file's moving platform (``simlidar.platform.Platform``), or None for a static sensor."""
+    if "platform" not in f.attrs:
+        return None
+    from simlidar.platform import from_record
+
+    return from_record(json.loads(f.attrs["platform"]))
+
+
+def points_in_world(sequence_path: str | os.PathLike, frame: int) -> np.ndarray:
+    """(N,3) float64 world coordinates (m) of frame ``frame``'s points, in the order of its point
+    table: p_w = R(t) p_s + p(t) with (R, p) the sensor's world pose at each point's absolute
+    firing time t = frames/time_s[frame] + points/time."""
+    with h5py.File(sequence_path, "r") as f:
+        off = f["frames/offsets"]
+        a, b = int(off[frame]), int(off[frame + 1])
+        xyz = np.stack([f["points"][k][a:b] for k in ("x", "y", "z")], axis=1).astype(np.float64)
+        platform = sequence_platform(f)
+        if platform is None:
+            T = f["frames/world_from_sensor"][frame]
+            return xyz @ T[:3, :3].T + T[:3, 3]
+        t = float(f["frames/time_s"][frame]) + f["points/time"][a:b].astype(np.float64)
+    from simlidar.platform import transform_points
+
+    return transform_points(platform.world_from_sensor(t), xyz)
