@@ -253,7 +253,7 @@ def find_split(data: str | Path, split: str) -> Path:
     if not path.is_file():
         where = str(data) if data.is_dir() else str(path)
         raise fail(where, None if path == data else f"lidarcap_{split}.hdf5",
-                   "a LiDARCap-format file (not found)" + (f" in the --data folder" if data.is_dir() else ""))  # fmt: skip
+                   "a LiDARCap-format file (not found)" + (" in the --data folder" if data.is_dir() else ""))  # fmt: skip
     try:
         with h5py.File(path, "r") as f:
             frames = f["pose"].shape[0] if "pose" in f else None
