@@ -159,3 +159,35 @@ def test_platform_config_checks(tmp_path):
         load_generation_config({**base, "sensors": [{"preset": "vlp-16", "platform": {"type": "trajectory", "file": str(short)}}]})
     with pytest.raises(SimlidarError, match=r"sensors\[0\]\.platform\.speed_mps"):
         load_generation_config({**base, "sensors": [{"preset": "vlp-16", "platform": {"type": "linear", "speed_mps": -1.0}}]})
+
+
+def test_long_trajectory_sequence_maps_back_exactly(tmp_path):
+    """A 2,001-row trajectory CSV (too big for an HDF5 attribute: stored as platform/samples):
+    a curving drive, every static point back on the street's triangles within 1 mm."""
+    from simlidar.generate.config import load_generation_config
+    from simlidar.generate.shard import run_shard, shard_path
+
+    t = np.linspace(0.0, 2.0, 2001)
+    rows = np.column_stack([t, 8.0 * t, 0.5 * np.sin(t), 1.9 + 0.02 * np.sin(20 * t), 2.0 * np.sin(15 * t),
+                            np.zeros_like(t), 10.0 * t])
+    csv = tmp_path / "curve.csv"
+    csv.write_text("t,x,y,z,roll,pitch,yaw\n" + "\n".join(",".join(repr(float(v)) for v in r) for r in rows))
+    cfg = load_generation_config({
+        "duration_s": 0.2, "scenes": ["street"], "motions": ["waving"],
+        "sensors": [{"preset": "vlp-16", "columns": 256, "platform": {"type": "trajectory", "file": str(csv)}}],
+        "placements": [{"type": "standing", "distance": 30.0, "azimuth_deg": 0.0}],
+        "simulation": {"noise": False}, "export": {"lidarcap": False}})
+    spec = cfg.shards[0]
+    run_shard(spec, tmp_path, json.dumps(cfg.raw))
+    path = shard_path(tmp_path, spec)
+    with h5py.File(path) as f:
+        assert f["platform/samples"].shape == (2001, 7) and json.loads(f.attrs["platform"])["type"] == "trajectory"
+        geom, prim, off = f["points/geom_id"][()], f["points/prim_id"][()], f["frames/offsets"][()]
+    scene = spec.scene
+    for frame in (0, 1):
+        pw = points_in_world(path, frame)
+        g, p = geom[off[frame]:off[frame + 1]], prim[off[frame]:off[frame + 1]]
+        for gi in np.unique(g[g < len(scene.meshes)]):
+            sel = g == gi
+            tri = np.asarray(scene.meshes[gi].vertices, dtype=np.float64)[np.asarray(scene.meshes[gi].faces)[p[sel]]]
+            assert _triangle_distance(pw[sel], tri[:, 0], tri[:, 1], tri[:, 2]).max() < 1e-3

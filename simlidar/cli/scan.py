@@ -75,7 +75,8 @@ def run(args: argparse.Namespace) -> int:
         platform = make_platform(spec, world_from_sensor(scene.sensor_mount))
         static = cast_moving(prepare_moving(sensor, scene, platform, backend=args.backend), 0.0)
         ends = platform.world_from_sensor(np.array([0.0, sensor.sweep_period_s]))
-        attrs.update(world_from_sensor=ends[0].tolist(), world_from_sensor_end=ends[1].tolist(), platform=platform.record())
+        sweep = platform.window(0.0, sensor.sweep_period_s) if hasattr(platform, "window") else platform  # a path: this sweep's rows
+        attrs.update(world_from_sensor=ends[0].tolist(), world_from_sensor_end=ends[1].tolist(), platform=sweep.record())
     pts = simulate_sweep(static, bodies, 0.0, np.random.default_rng(args.seed))
     attrs["frame"] = "sensor (x forward, y left, z up), metres" + (", at each point's firing time" if static.moving else "")
     write_points(out, pts.fields, attrs)

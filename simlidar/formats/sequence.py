@@ -46,7 +46,7 @@ class SequenceWriter:
     """Append frames to a new sequence file. Use as a context manager."""
 
     def __init__(self, path: str | os.PathLike, num_people: int, betas: np.ndarray, attrs: dict,
-                 store_vertices: int = 0, moving: bool = False):
+                 store_vertices: int = 0, moving: bool = False, platform_samples=None):
         self.path = Path(path)
         self.f = h5py.File(self.path, "w", libver=("earliest", "v110"), track_order=False)
         self.num_people = num_people
@@ -63,6 +63,9 @@ class SequenceWriter:
         if moving:  # a moving platform: frames/world_from_sensor is the pose at sweep start, this at its end
             self.frames_pose_end = fr.create_dataset("world_from_sensor_end", shape=(0, 4, 4), maxshape=(None, 4, 4),
                                                      dtype="float64", chunks=(256, 4, 4), track_times=False)
+        if platform_samples is not None:  # a trajectory platform's rows (attribute platform holds the rest)
+            self.f.create_group("platform").create_dataset("samples", data=np.asarray(platform_samples, dtype=np.float64),
+                                                           track_times=False)
         self.offsets = [0]
         pg = self.f.create_group("people")
         pg.create_dataset("betas", data=np.asarray(betas, dtype=np.float64).reshape(num_people, -1), track_times=False)

@@ -23,7 +23,10 @@ def sequence_platform(f: h5py.File):
         return None
     from simlidar.platform import from_record
 
-    return from_record(json.loads(f.attrs["platform"]))
+    record = json.loads(f.attrs["platform"])
+    if "platform/samples" in f:  # a path's samples are stored as a dataset, not in the attribute
+        record["samples"] = f["platform/samples"][()]
+    return from_record(record)
 
 
 def points_in_world(sequence_path: str | os.PathLike, frame: int) -> np.ndarray:

@@ -130,15 +130,18 @@ def _run_shard(spec: ShardSpec, out_dir: str | Path, config_json: str, progress)
         "block_columns": spec.simulation.block_columns,
     }
     platform = shard_platform(spec)
+    samples = None
     if platform is not None:  # what a reader needs to pose every point at its own firing time
         attrs["platform"] = platform.record()
+        samples = attrs["platform"].pop("samples", None)  # a path's samples: dataset platform/samples
     store = spec.simulation.store
     n_vert = people[0].body.num_vertices if spec.simulation.store_vertices else 0
     frames = points = 0
     period = sensor.sweep_period_s
     with atomic_path(final) as tmp:
         betas = np.stack([p.betas for p in people])
-        with SequenceWriter(tmp, len(people), betas, attrs, store_vertices=n_vert, moving=platform is not None) as w:
+        with SequenceWriter(tmp, len(people), betas, attrs, store_vertices=n_vert, moving=platform is not None,
+                            platform_samples=samples) as w:
             for f, t0, pts, gt in iter_frames(spec, built):
                 fields = pts.fields
                 if store == "people":

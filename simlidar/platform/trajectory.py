@@ -80,5 +80,11 @@ class TrajectoryPlatform(Platform):
         pos = np.stack([np.interp(tc, self.t, self.samples[:, k]) for k in (1, 2, 3)], axis=1)
         return pose_matrices(self._slerp(tc).as_matrix(), pos)
 
+    def window(self, t0: float, t1: float) -> TrajectoryPlatform:
+        """The same path cut to the samples that bracket [t0, t1] (identical poses inside it)."""
+        lo = max(0, int(np.searchsorted(self.t, t0, side="right")) - 1)
+        hi = min(len(self.t), int(np.searchsorted(self.t, t1, side="left")) + 1)
+        return TrajectoryPlatform(self.samples[lo:max(hi, lo + 2)], self.file)
+
     def record(self) -> dict:
         return {"type": "trajectory", "file": self.file, "columns": list(COLUMNS), "samples": self.samples.tolist()}
