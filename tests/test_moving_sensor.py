@@ -191,3 +191,39 @@ def test_long_trajectory_sequence_maps_back_exactly(tmp_path):
             sel = g == gi
             tri = np.asarray(scene.meshes[gi].vertices, dtype=np.float64)[np.asarray(scene.meshes[gi].faces)[p[sel]]]
             assert _triangle_distance(pw[sel], tri[:, 0], tri[:, 1], tri[:, 2]).max() < 1e-3
+
+
+def test_attached_sensor_follows_the_head_and_never_sees_its_wearer(tmp_path):
+    from simlidar.generate.config import load_generation_config
+    from simlidar.generate.shard import build_shard, run_shard, shard_path
+    from simlidar.platform.attached import BODY_FROM_SENSOR
+
+    offset = [0.0, 0.25, 0.05]
+    cfg = load_generation_config({
+        "duration_s": 0.2, "scenes": ["street"], "motions": ["walking"],
+        "sensors": [{"preset": "vlp-16", "columns": 256, "platform": {"type": "attached", "joint": "head", "offset_m": offset}}],
+        "placements": [{"type": "line", "from": 6.0, "to": 10.0, "azimuth_deg": 0.0}],
+        "simulation": {"noise": False}, "export": {"lidarcap": False}})
+    spec = cfg.shards[0]
+    run_shard(spec, tmp_path, json.dumps(cfg.raw))
+    path = shard_path(tmp_path, spec)
+    _, scene, people, _ = build_shard(spec)
+    with h5py.File(path) as f:
+        t0, start, end = f["frames/time_s"][()], f["frames/world_from_sensor"][()], f["frames/world_from_sensor_end"][()]
+        inst, geom, prim, off = f["points/instance"][()], f["points/geom_id"][()], f["points/prim_id"][()], f["frames/offsets"][()]
+        assert json.loads(f.attrs["platform"])["joint"] == "head" and f["people/num_points"][()].sum() == 0
+    assert len(inst) > 1000 and not (inst == 1).any()  # the wearer is never cast
+    for times, poses in ((t0, start), (t0 + 0.1, end)):
+        rot, pos = people[0].joint_frames(times)
+        head_r, head_p = rot[:, 15], pos[:, 15]
+        np.testing.assert_allclose(poses[:, :3, :3], head_r @ BODY_FROM_SENSOR, atol=1e-6)
+        np.testing.assert_allclose(poses[:, :3, 3], head_p + head_r @ np.array(offset), atol=1e-6)
+    assert np.all(start[:, 2, 3] > 1.5)  # on top of a walking person's head, above the road
+    assert np.linalg.norm(end[:, :3, 3] - start[:, :3, 3], axis=1).min() > 0.05  # it walks
+    for frame in (0, 1):  # the stored (sampled) path maps every static point back onto the scene
+        pw = points_in_world(path, frame)
+        g, p = geom[off[frame]:off[frame + 1]], prim[off[frame]:off[frame + 1]]
+        for gi in np.unique(g):
+            sel = g == gi
+            tri = np.asarray(scene.meshes[gi].vertices, dtype=np.float64)[np.asarray(scene.meshes[gi].faces)[p[sel]]]
+            assert _triangle_distance(pw[sel], tri[:, 0], tri[:, 1], tri[:, 2]).max() < 1e-3

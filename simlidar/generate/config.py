@@ -110,7 +110,8 @@ def _resolve_world(cfg: GenerationConfig, src: str):
             sensors.append(load_sensor(s["preset"], yaml_overrides=over))
         except SimlidarError as e:
             raise SimlidarError(f"{src}: sensors[{i}]: {e}") from None
-        _check_platform(s.get("platform"), sensors[-1], float(cfg.model.duration_s), src, f"sensors[{i}].platform")
+        _check_platform(s.get("platform"), sensors[-1], float(cfg.model.duration_s), src, f"sensors[{i}].platform",
+                        cfg.model.people_per_scene)
     scenes = []
     for i, name in enumerate(raw["scenes"]):
         try:
@@ -131,8 +132,13 @@ def _resolve_world(cfg: GenerationConfig, src: str):
     return sensors, scenes, arrays
 
 
-def _check_platform(platform: dict | None, sensor, duration_s: float, src: str, where: str) -> None:
-    """A trajectory file must read and cover every sweep of the sequence: [0, duration + one sweep]."""
+def _check_platform(platform: dict | None, sensor, duration_s: float, src: str, where: str, cfg_people: int = 1) -> None:
+    """A trajectory file must read and cover every sweep of the sequence: [0, duration + one sweep];
+    an attached sensor must ride on a person of the sequence."""
+    if platform and platform["type"] == "attached":
+        k = int(platform.get("person", 1))
+        if k > cfg_people:
+            raise fail(src, f"{where}.person", f"a person of the sequence (people_per_scene is {cfg_people}), found {k}")
     if not platform or platform["type"] != "trajectory":
         return
     from simlidar.platform import read_trajectory

@@ -111,8 +111,29 @@ class TrajectoryPlatformEntry(Schema):
         return v
 
 
-PlatformEntry = Annotated[Union[StaticPlatformEntry, LinearPlatformEntry, TrajectoryPlatformEntry], Field(discriminator="type")]
-PLATFORM_TYPES = ("static", "linear", "trajectory")
+class AttachedPlatformEntry(Schema):
+    """Rides on a person's joint (a head- or backpack-mounted unit, simlidar.platform.attached); the
+    wearer's own body is not cast."""
+
+    type: Literal["attached"]
+    joint: str = Field("head", description="SMPL joint name (head, spine3, pelvis, ...)")
+    person: int = Field(1, ge=1, le=16, description="which person of the sequence wears it (1-based)")
+    offset_m: Annotated[list[Annotated[float, Field(ge=-2.0, le=2.0)]], Field(min_length=3, max_length=3)] = Field(
+        [0.0, 0.25, 0.05], description="sensor origin in the joint's frame (x left, y up, z forward), m")
+
+    @field_validator("joint")
+    @classmethod
+    def _smpl_joint(cls, v: str) -> str:
+        from simlidar.body.skeleton import SMPL_JOINT_NAMES
+
+        if v not in SMPL_JOINT_NAMES:
+            raise ValueError(f"one of {', '.join(SMPL_JOINT_NAMES)}")
+        return v
+
+
+PlatformEntry = Annotated[Union[StaticPlatformEntry, LinearPlatformEntry, TrajectoryPlatformEntry, AttachedPlatformEntry],
+                          Field(discriminator="type")]
+PLATFORM_TYPES = ("static", "linear", "trajectory", "attached")
 UNION_TAGS.update(PLATFORM_TYPES)
 UNION_FIELDS.add("platform")
 

@@ -42,21 +42,29 @@ def build_shard(spec: ShardSpec):
     body = load_body(spec.body_model)
     people = [Person(body, placed_motion(p, scene, spec.duration_s), np.asarray(p["betas"]), p["reflectivity"])
               for p in spec.people]
-    platform = shard_platform(spec)
+    platform = shard_platform(spec, people)
     if platform is not None:
         return sensor, scene, people, prepare_moving(sensor, scene, platform, backend=spec.simulation.backend)
     static = cast_static(sensor, scene, backend=spec.simulation.backend)
     return sensor, scene, people, static
 
 
-def shard_platform(spec: ShardSpec):
-    """The shard's moving ``simlidar.platform.Platform``, or None for a sensor on the scene's mount."""
+def shard_platform(spec: ShardSpec, people: list):
+    """The shard's moving ``simlidar.platform.Platform``, or None for a sensor on the scene's mount;
+    ``people`` (``Person``) carry an attached sensor, whose path is sampled over every sweep."""
     if not spec.platform or spec.platform.get("type", "static") == "static":
         return None
     from simlidar.platform import make_platform
     from simlidar.sensor import world_from_sensor
 
-    return make_platform(spec.platform, world_from_sensor(spec.scene.sensor_mount))
+    n_frames = max(1, int(round(spec.duration_s * spec.sensor.rate_hz)))
+    return make_platform(spec.platform, world_from_sensor(spec.scene.sensor_mount), people,
+                         span_s=(0.0, n_frames / spec.sensor.rate_hz))
+
+
+def _wearer(spec: ShardSpec) -> int:
+    """0-based index of the person wearing an attached sensor, -1 if none."""
+    return int(spec.platform.get("person", 1)) - 1 if spec.platform and spec.platform.get("type") == "attached" else -1
 
 
 def iter_frames(spec: ShardSpec, built=None):
@@ -71,6 +79,8 @@ def iter_frames(spec: ShardSpec, built=None):
     rng = np.random.default_rng([spec.seed, spec.index])
     n_frames = max(1, int(round(spec.duration_s * sensor.rate_hz)))
     instances = [p.instance() for p in people]
+    if _wearer(spec) >= 0:  # the wearer of an attached sensor is not cast (docs/GENERATE.md)
+        instances[_wearer(spec)].cast = False
     block = spec.simulation.block_columns
     scope = spec.simulation.scope
     store_vertices = spec.simulation.store_vertices
@@ -117,6 +127,8 @@ def run_shard(spec: ShardSpec, out_dir: str | Path, config_json: str = "{}",
 
 
 def _run_shard(spec: ShardSpec, out_dir: str | Path, config_json: str, progress) -> dict:
+    from simlidar.simulate.sweep import MovingScene
+
     built = build_shard(spec)
     sensor, scene, people, static = built
     final = shard_path(out_dir, spec)
@@ -129,7 +141,7 @@ def _run_shard(spec: ShardSpec, out_dir: str | Path, config_json: str, progress)
         "frame_convention": "points in the sensor frame (x forward, y left, z up), metres",
         "block_columns": spec.simulation.block_columns,
     }
-    platform = shard_platform(spec)
+    platform = static.platform if isinstance(static, MovingScene) else None
     samples = None
     if platform is not None:  # what a reader needs to pose every point at its own firing time
         attrs["platform"] = platform.record()

@@ -73,6 +73,18 @@ class Person:
             j = self.body.posed_joints(pose, np.repeat(self.betas[None], len(pose), axis=0), trans)
         return j.double().numpy()
 
+    def joint_frames(self, times_s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """World rotations (N,24,3,3) and positions (N,24,3) of every joint at times (s), float64:
+        forward kinematics of the motion (a joint's rotation maps its rest axes, the body's, into the world)."""
+        from simlidar.body.lbs import forward_kinematics
+
+        pose, trans = self.motion.at_times(np.asarray(times_s, dtype=np.float64), rotmats=True)
+        n = len(pose)
+        with torch.no_grad():
+            rest = self.body.rest_joints(self.betas[None]).double().expand(n, -1, -1)
+            posed, transforms = forward_kinematics(torch.as_tensor(pose, dtype=torch.float64), rest, self.body.parents_list)
+        return transforms[..., :3].numpy(), posed.numpy() + np.asarray(trans, dtype=np.float64)[:, None]
+
     def instance(self) -> BodyInstance:
         return BodyInstance(pose_fn=lambda t: self.posed(t)[0], root_fn=lambda t: self.state_at(t)[1],
                             faces=self.body.faces_np, vertex_parts=self._vertex_parts,

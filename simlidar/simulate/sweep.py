@@ -65,6 +65,7 @@ class BodyInstance:
     face_ring: np.ndarray | None = None  # (F,R) vertices near each triangle (-1 padded), see face_rings()
     joints_fn: Callable[[np.ndarray], np.ndarray] | None = None  # times -> (N,J,3) joints (forward kinematics only)
     reach_m: float = 0.0  # no vertex is farther than this from its nearest joint (bounds the mesh by its joints)
+    cast: bool = True  # False: not seen by this sensor (the wearer of an attached sensor)
 
 
 def face_rings(faces: np.ndarray, n_vertices: int) -> np.ndarray:
@@ -261,6 +262,8 @@ def simulate_sweep(
         travel, turn = static.platform.max_travel(t0, t0 + period)
         margin_m = margin_m + travel
     for k, body in enumerate(bodies, start=1):
+        if not body.cast:
+            continue
         # window: the body at mid-sweep, padded by how far its root moves within the sweep
         mid = t0 + 0.5 * period
         roots = body.root_fn(np.array([t0, mid, t0 + period]))
