@@ -10,8 +10,9 @@ platform's job (``simlidar.platform``), turning hits into returns the return mod
 ``RotatingPattern`` is the spinning multi-beam LiDAR of the real per-laser tables. It has no grid
 maths of its own: every ray comes from ``simlidar.sensor.rays.sweep_rays`` (the one
 implementation of the rotating ray grid), so its rays are today's, bit for bit. A new pattern
-(a Risley-prism rosette, a solid-state raster) is a class with the same three members,
-registered in ``PATTERNS``.
+(``simlidar.sensor.risley``: a Risley-prism rosette; a solid-state raster) is a class with the
+same members, registered in ``PATTERNS``; ``angular_grid = False`` tells the simulator its rays
+are not the rotating grid, so bodies go through a ray-casting backend.
 """
 
 from __future__ import annotations
@@ -42,6 +43,7 @@ class RotatingPattern:
     fires ``firing_offset_s[l]`` later (``simlidar.sensor.rays.sweep_rays``)."""
 
     kind = "rotating"
+    angular_grid = True  # the rays form the regular (column, laser) grid the angular body caster inverts
 
     def __init__(self, sensor: Sensor):
         self.sensor = sensor
@@ -71,13 +73,26 @@ class RotatingPattern:
         return sweep_rays(self.sensor)
 
 
-PATTERNS: dict[str, type] = {"rotating": RotatingPattern}
+def _risley(name: str):
+    def make(sensor: Sensor | None = None, frame_index: int = 0):
+        from simlidar.sensor.risley import RISLEY_DESIGNS, RisleyPattern
+
+        return RisleyPattern(RISLEY_DESIGNS[name], sensor, frame_index)
+
+    return make
 
 
-def make_pattern(sensor: Sensor, kind: str = "rotating") -> ScanPattern:
-    """The scan pattern ``kind`` (a key of ``PATTERNS``) of ``sensor``."""
+# name -> factory(sensor) of a pattern; "rotating" is every preset's own; "risley-mid40" the
+# designed rosette (its sensor: simlidar.sensor.risley.risley_sensor)
+PATTERNS: dict[str, object] = {"rotating": RotatingPattern, "risley-mid40": _risley("mid40")}
+
+
+def make_pattern(sensor: Sensor | None, kind: str = "rotating") -> ScanPattern:
+    """The scan pattern ``kind`` (a key of ``PATTERNS``); a Risley pattern makes its own sensor when
+    ``sensor`` is None."""
     if kind not in PATTERNS:
         from simlidar.errors import fail
 
-        raise fail(f"sensor '{sensor.name}'", "pattern", f"one of {', '.join(sorted(PATTERNS))}, found {kind!r}")
+        raise fail("--pattern" if sensor is None else f"sensor '{sensor.name}'", "pattern",
+                   f"one of {', '.join(sorted(PATTERNS))}, found {kind!r}")
     return PATTERNS[kind](sensor)

@@ -107,6 +107,7 @@ class StaticScan:
     dirs_s32: np.ndarray | None = None     # (N,3) float32 beam directions, sensor frame
     platform: object | None = None  # a moving simlidar.platform.Platform (None: the sensor stands on world_from_sensor)
     t0: float = 0.0                 # moving: the sweep's start time these world rays were posed for, s
+    angular_grid: bool = True       # the rays are the rotating (column, laser) grid (False: any other pattern)
 
     @property
     def moving(self) -> bool:
@@ -114,17 +115,21 @@ class StaticScan:
         return self.platform is not None
 
 
-def cast_static(sensor: Sensor, scene: Scene, mount=None, backend: str = "default") -> StaticScan:
+def cast_static(sensor: Sensor, scene: Scene, mount=None, backend: str = "default", pattern=None) -> StaticScan:
     """Cast every ray of one sweep against the static scene, once. ``mount`` overrides the
-    scene's (x, y, z, roll, pitch, yaw in metres/radians)."""
+    scene's (x, y, z, roll, pitch, yaw in metres/radians); ``pattern`` (default: the sensor's
+    rotating pattern) is any ``simlidar.sensor.pattern.ScanPattern``."""
     T = world_from_sensor(mount if mount is not None else scene.sensor_mount)
-    rays = make_pattern(sensor).frame_rays()
+    pattern = pattern if pattern is not None else make_pattern(sensor)
+    rays = pattern.frame_rays()
     R, p = T[:3, :3], T[:3, 3]
     origins_w = rays.origins @ R.T + p
     dirs_w = rays.directions @ R.T
     caster = _scene_caster(scene, backend)
     hits = caster.cast(origins_w, dirs_w, t_max=sensor.max_range_m * 1.5)
-    return _static_scan(sensor, scene, T, origins_w, dirs_w, rays, hits)
+    if getattr(pattern, "angular_grid", True):
+        return _static_scan(sensor, scene, T, origins_w, dirs_w, rays, hits)
+    return _static_scan(sensor, scene, T, origins_w, dirs_w, rays, hits, angular_grid=False)
 
 
 def _scene_caster(scene: Scene, backend: str):
@@ -160,6 +165,7 @@ class MovingScene:
     platform: object  # simlidar.platform.Platform
     rays: object      # the pattern's frame rays (simlidar.sensor.SweepRays), sensor frame
     caster: object
+    angular_grid: bool = True
 
     @property
     def world_from_sensor(self) -> np.ndarray:
@@ -167,9 +173,12 @@ class MovingScene:
         return self.platform.pose(0.0)
 
 
-def prepare_moving(sensor: Sensor, scene: Scene, platform, backend: str = "default") -> MovingScene:
-    """Build the static scene's caster once for a sensor carried by ``platform`` (not static)."""
-    return MovingScene(sensor, scene, platform, make_pattern(sensor).frame_rays(), _scene_caster(scene, backend))
+def prepare_moving(sensor: Sensor, scene: Scene, platform, backend: str = "default", pattern=None) -> MovingScene:
+    """Build the static scene's caster once for a sensor carried by ``platform`` (not static);
+    ``pattern`` as for ``cast_static``."""
+    rays = (pattern if pattern is not None else make_pattern(sensor)).frame_rays()
+    return MovingScene(sensor, scene, platform, rays, _scene_caster(scene, backend),
+                       angular_grid=getattr(pattern, "angular_grid", True))
 
 
 def cast_moving(moving: MovingScene, t0: float) -> StaticScan:
@@ -185,7 +194,8 @@ def cast_moving(moving: MovingScene, t0: float) -> StaticScan:
     dirs_w = rotate_vectors(poses, rays.directions)
     hits = moving.caster.cast(origins_w, dirs_w, t_max=sensor.max_range_m * 1.5)
     mid = platform.pose(t0 + 0.5 * sensor.sweep_period_s)
-    return _static_scan(sensor, moving.scene, mid, origins_w, dirs_w, rays, hits, platform=platform, t0=float(t0))
+    return _static_scan(sensor, moving.scene, mid, origins_w, dirs_w, rays, hits, platform=platform, t0=float(t0),
+                        angular_grid=moving.angular_grid)
 
 
 def _angular_window(static: StaticScan, verts_w: np.ndarray, margin_m: float, turn_rad: float = 0.0) -> np.ndarray:
@@ -253,12 +263,11 @@ def simulate_sweep(
         raise ValueError(f"scope must be 'all' or 'people', got {scope!r}")
     in_window = np.zeros(sensor.columns, dtype=bool) if scope == "people" else None
     turn = 0.0
-    if static.moving:
-        # a moving sensor: the world rays are exact per ray, which the angular caster's fixed ray
-        # grid is not, so bodies are cast per block through a ray-casting backend in the world;
-        # the windows (centred on the mid-sweep pose) widen by the sensor's travel and turn
-        if body_caster == "angular":
-            body_caster = "default"
+    if (static.moving or not static.angular_grid) and body_caster == "angular":
+        # the angular caster inverts the rotating grid of a fixed sensor; the exact rays of a
+        # moving sensor or of another pattern are cast per block through a ray-casting backend
+        body_caster = "default"
+    if static.moving:  # the windows (centred on the mid-sweep pose) widen by the sensor's travel and turn
         travel, turn = static.platform.max_travel(t0, t0 + period)
         margin_m = margin_m + travel
     for k, body in enumerate(bodies, start=1):
