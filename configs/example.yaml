@@ -45,3 +45,6 @@ export:
   test_fraction: 0.25         # fraction of motions and of bodies held out for test
   full_joints: official       # official (J_regressor x posed vertices, beta = 0, no translation), fk (FK skeleton) or posed
   min_points: 1               # frames with fewer person points end a LiDARCap sequence
+  crop: exact                 # exact: the person's points; realistic: a tracker's box, ground removed (needs store: all)
+  crop_margin_m: 0.3          # realistic crop: margin of the box around the person's joints, m
+  ground_threshold_m: 0.1     # realistic crop: points this close to the fitted ground plane are dropped, m

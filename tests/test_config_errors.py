@@ -101,6 +101,8 @@ GENERATION = {
     "unknown scene": (_set("scenes", ["moon"]), "scenes[0]", "unknown scene"),
     "missing body model": (_set("bodies.model", "no/such/smpl.pkl"), "bodies.model", "no/such/smpl.pkl"),
     "betas not lists": (_set("bodies.betas", [0.1, 0.2]), "bodies.betas[0]", "list"),
+    "realistic crop without the scene's points": (_set("export.crop", "realistic"), "export", "simulation.store must be 'all'"),
+    "unknown crop": (_set("export.crop", "tight"), "export.crop", "'realistic'"),
     "top level not a mapping": (lambda cfg: cfg.clear() or cfg.update({"__list__": True}), None, "mapping"),
 }
 

@@ -40,8 +40,11 @@ def summarize(manifest: dict) -> str:
 def export(cfg, out_dir, manifest) -> str:
     from simlidar.formats.lidarcap import export_lidarcap
 
+    from simlidar.formats.lidarcap import Crop
+
     e = cfg.model.export
+    crop = Crop(e.crop_margin_m, e.ground_threshold_m) if e.crop == "realistic" else None
     s = export_lidarcap(out_dir, manifest, body_model=cfg.model.bodies.model, test_fraction=e.test_fraction,
-                        full_joints=e.full_joints, min_points=e.min_points, seed=cfg.model.seed)
+                        full_joints=e.full_joints, min_points=e.min_points, seed=cfg.model.seed, crop=crop)
     msg = f"LiDARCap export: {s['train_frames']} train / {s['test_frames']} test frames"
     return msg + (f" ({s['note']})" if "note" in s else "")

@@ -17,7 +17,9 @@ converted into it as DESIGN.md §3 says; points are the person's returns in that
   up with the first 512 % n rows of that; n >= 512 are drawn with replacement (seeded).
   ``points_num`` = min(512, n).
 - ``boundary_label`` (read unconditionally by the official loader): per stored point, 1.0 where
-  the point lies on the person, 0.0 where not (every stored point is the person's here).
+  the point lies on the person, 0.0 where not. With the default exact crop every stored point is
+  the person's; a realistic crop (``Crop``: a box around the tracked person, ground removed by a
+  plane fit, attribute ``crop``) also keeps ground near the feet, mixed pixels and nearby objects.
 - ``full_joints`` (attribute ``full_joints_convention``): ``official`` = SMPL's ``J_regressor``
   applied to the posed vertices with beta = 0 and no translation (what the official
   preprocessing, loss and metrics use); ``fk`` = the forward-kinematics skeleton, beta = 0, no
@@ -32,6 +34,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+from dataclasses import dataclass
 from pathlib import Path
 
 import h5py
@@ -48,18 +51,22 @@ KEYS = {"pose": (72,), "shape": (10,), "trans": (3,), "point_clouds": (NUM_POINT
 JOINT_CONVENTIONS = ("official", "fk", "posed")
 
 
-def fix_points_num(points: np.ndarray, rng: np.random.Generator, num: int = NUM_POINTS) -> np.ndarray:
-    """(n, 3) -> (num, 3) as the official preprocessing: NaN rows removed; n < num repeated in place
-    (each row num // n times) and topped up with the first num % n rows of that; n >= num drawn
-    with replacement from ``rng``."""
-    points = points[~np.isnan(points).any(axis=1)]
-    n = len(points)
-    if n == 0:
+def fill_rows(n: int, rng: np.random.Generator, num: int = NUM_POINTS) -> np.ndarray:
+    """Row indices (num,) of the official 512-point fill of n >= 1 points: n < num repeated in
+    place (each row num // n times) and topped up with the first num % n rows of that; n >= num
+    drawn with replacement from ``rng``."""
+    if n < 1:
         raise ValueError("no points to fix")
     if n < num:
-        rep = np.repeat(points, num // n, axis=0)
-        return np.concatenate([rep, rep[: num % n]], axis=0)
-    return points[rng.integers(0, n, num)]
+        rep = np.repeat(np.arange(n), num // n)
+        return np.concatenate([rep, rep[: num % n]])
+    return rng.integers(0, n, num)
+
+
+def fix_points_num(points: np.ndarray, rng: np.random.Generator, num: int = NUM_POINTS) -> np.ndarray:
+    """(n, 3) -> (num, 3) as the official preprocessing: NaN rows removed, then ``fill_rows``."""
+    points = points[~np.isnan(points).any(axis=1)]
+    return points[fill_rows(len(points), rng, num)]
 
 
 def pad_to_window(arrays: dict[str, np.ndarray], window: int = WINDOW) -> tuple[dict[str, np.ndarray], np.ndarray]:
@@ -110,7 +117,7 @@ class _Appender:
 
 
 def export_lidarcap(out_dir: str | Path, manifest: dict, body_model: str = "open", test_fraction: float = 0.25,
-                    full_joints: str = "official", min_points: int = 1, seed: int = 0) -> dict:
+                    full_joints: str = "official", min_points: int = 1, seed: int = 0, crop: Crop | None = None) -> dict:
     """Write ``lidarcap_{train,test}.hdf5`` and ``lidarcap_split.json`` into ``out_dir`` from the
     finished shards listed in ``manifest``. A split without frames is not written (and a stale
     file of that name is removed). Returns the split summary."""
@@ -148,7 +155,7 @@ def export_lidarcap(out_dir: str | Path, manifest: dict, body_model: str = "open
             with atomic_path(final) as tmp, h5py.File(tmp, "w", libver=("earliest", "v110")) as f:
                 app = _Appender(f)
                 for file, k in people:
-                    for arrays, (a, b) in _person_sequences(out / file, k, body, full_joints, min_points, rng):
+                    for arrays, (a, b) in _person_sequences(out / file, k, body, full_joints, min_points, rng, crop):
                         start = app.n
                         length = app.add(arrays)
                         split_log.append({"file": file, "person": k + 1, "frames": [a, b], "split": name,
@@ -164,6 +171,8 @@ def export_lidarcap(out_dir: str | Path, manifest: dict, body_model: str = "open
                 f.attrs["window"] = WINDOW
                 f.attrs["num_points_fix"] = "official: fewer repeated in place (np.repeat) and topped up from the start; more drawn with replacement"
                 f.attrs["boundary_label"] = "1.0 where the stored point lies on the person, 0.0 where not"
+                if crop is not None:  # exact crops keep the attributes (and bytes) of earlier exports
+                    f.attrs["crop"] = json.dumps(crop.record())
         except _NoFrames:
             final.unlink(missing_ok=True)  # a stale file from an earlier export must not survive
     summary = {"train_frames": counts["train"], "test_frames": counts["test"], "test_motions": sorted(test_m),
@@ -177,9 +186,40 @@ def export_lidarcap(out_dir: str | Path, manifest: dict, body_model: str = "open
     return summary
 
 
-def _person_sequences(path: Path, k: int, body, full_joints: str, min_points: int, rng: np.random.Generator):
+@dataclass(frozen=True)
+class Crop:
+    """A realistic crop, as a real capture pipeline cuts a person out of a sweep: every point
+    inside a box around the tracked person (the joints' horizontal extent plus ``margin_m``, from
+    ``margin_m`` below the lowest joint to ``margin_m`` above the highest, world frame), minus the
+    ground: a plane z = a x + b y + c fitted by least squares to the box's points below the
+    lowest joint, and every point within ``ground_threshold_m`` of it removed. Ground points near
+    the feet beyond the threshold (range noise), mixed-pixel points and nearby objects survive,
+    as they do in real crops; ``boundary_label`` says which points are the person's."""
+
+    margin_m: float = 0.3
+    ground_threshold_m: float = 0.1
+
+    def record(self) -> dict:
+        return {"mode": "realistic", "margin_m": self.margin_m, "ground_threshold_m": self.ground_threshold_m}
+
+    def select(self, xyz_w: np.ndarray, joints_w: np.ndarray) -> np.ndarray:
+        """Bool (P,) of the frame's points (world, metres) kept for a person with joints (24, 3)."""
+        lo, hi = joints_w.min(0) - self.margin_m, joints_w.max(0) + self.margin_m
+        box = np.all((xyz_w >= lo) & (xyz_w <= hi), axis=1)
+        low = box & (xyz_w[:, 2] < joints_w[:, 2].min())
+        if low.sum() < 3:
+            return box
+        a = np.c_[xyz_w[low, :2], np.ones(int(low.sum()))]
+        coef, *_ = np.linalg.lstsq(a, xyz_w[low, 2], rcond=None)
+        height = xyz_w[:, 2] - (xyz_w[:, :2] @ coef[:2] + coef[2])
+        return box & (height > self.ground_threshold_m)
+
+
+def _person_sequences(path: Path, k: int, body, full_joints: str, min_points: int, rng: np.random.Generator,
+                      crop: Crop | None = None):
     """Yield (arrays for the official keys, (first, end) frame) for each run of frames in which
-    person ``k`` (0-based) has at least ``min_points`` points."""
+    person ``k`` (0-based) has at least ``min_points`` points. ``crop`` None keeps the person's
+    points only (exact); a ``Crop`` keeps what a real pipeline's crop keeps."""
     with SequenceFile(path) as seq:
         npts = seq.people("num_points")[:, k]
         ok = npts >= max(1, min_points)
@@ -189,17 +229,30 @@ def _person_sequences(path: Path, k: int, body, full_joints: str, min_points: in
         betas = seq.people("betas")[k]
         pose_s = seq.people("pose_sensor")[:, k]
         trans_s = seq.people("trans_sensor")[:, k]
+        joints_w = seq.people("joints_world")[:, k] if crop is not None else None
+        poses_w = seq.f["frames/world_from_sensor"] if crop is not None else None
         inst = seq.f["points/instance"]
         xyz_ds = [seq.f["points/x"], seq.f["points/y"], seq.f["points/z"]]
         for a, b in zip(edges[::2], edges[1::2]):
             clouds = np.empty((b - a, NUM_POINTS, 3))
+            labels = np.empty((b - a, NUM_POINTS))
             num = np.empty(b - a, dtype=np.int64)
             for f in range(a, b):
                 lo, hi = int(seq.offsets[f]), int(seq.offsets[f + 1])
-                sel = inst[lo:hi] == k + 1
-                pts = np.stack([d[lo:hi][sel] for d in xyz_ds], axis=1).astype(np.float64)
-                clouds[f - a] = fix_points_num(pts, rng)
-                num[f - a] = min(NUM_POINTS, len(pts))
+                on_person = inst[lo:hi] == k + 1
+                xyz = np.stack([d[lo:hi] for d in xyz_ds], axis=1).astype(np.float64)
+                if crop is None:
+                    sel = on_person
+                else:  # the crop does not know the labels: it may lose the soles of the feet, as real crops do
+                    T = poses_w[f]
+                    sel = crop.select(xyz @ T[:3, :3].T + T[:3, 3], joints_w[f].astype(np.float64))
+                    if not sel.any():
+                        sel = on_person
+                keep = np.flatnonzero(sel)
+                rows = keep[fill_rows(len(keep), rng)]
+                clouds[f - a] = xyz[rows]
+                labels[f - a] = on_person[rows]
+                num[f - a] = min(NUM_POINTS, len(keep))
             with torch.no_grad():
                 if full_joints == "official":
                     joints = body.regressed_joints(pose_s[a:b]).numpy()
@@ -210,5 +263,4 @@ def _person_sequences(path: Path, k: int, body, full_joints: str, min_points: in
             shape = np.zeros((b - a, 10))
             shape[:, : min(10, len(betas))] = betas[:10]
             yield {"pose": pose_s[a:b], "shape": shape, "trans": trans_s[a:b], "point_clouds": clouds,
-                   "points_num": num.astype(np.float64), "full_joints": joints,
-                   "boundary_label": np.ones((b - a, NUM_POINTS))}, (int(a), int(b))
+                   "points_num": num.astype(np.float64), "full_joints": joints, "boundary_label": labels}, (int(a), int(b))

@@ -9,9 +9,11 @@ distances against each sensor's range, paths through obstacles) before anything 
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated, Any, Literal, Union
+from typing import Annotated, Any, ClassVar, Literal, Union
 
 from pydantic import Discriminator, Field, Tag, ValidationInfo, create_model, field_validator, model_validator
+
+from pydantic_core import PydanticCustomError
 
 from simlidar.schema import UNION_FIELDS, UNION_TAGS, Schema, field_error
 from simlidar.sensor.schema import SensorFile
@@ -194,6 +196,14 @@ class Export(Schema):
     test_fraction: float = Field(0.25, ge=0.0, le=1.0, description="fraction of motions and of bodies held out for test")
     full_joints: Literal["official", "fk", "posed"] = Field("official", description="official: J_regressor x posed vertices, beta = 0")
     min_points: int = Field(1, ge=1, le=100_000, description="frames with fewer person points end a LiDARCap sequence")
+    crop: Literal["exact", "realistic"] = Field("exact", description="exact: the person's points only; realistic: a "
+                                                "tracker's box around the person, ground removed by a plane fit")
+    crop_margin_m: float = Field(0.3, ge=0.0, le=2.0, description="realistic crop: margin of the box around the joints, m")
+    ground_threshold_m: float = Field(0.1, ge=0.0, le=1.0, description="realistic crop: points this close to the fitted ground are removed, m")
+
+    # fields added after the first release: recorded in the canonical config only when not at
+    # their default, so configs that do not use them keep their hash and their bytes
+    late_fields: ClassVar[tuple[str, ...]] = ("crop", "crop_margin_m", "ground_threshold_m")
 
 
 class GenerationFile(Schema):
@@ -219,11 +229,23 @@ class GenerationFile(Schema):
     def _one_is_a_list(cls, v: Any) -> Any:
         return [v] if isinstance(v, (str, dict)) else v
 
+    @model_validator(mode="after")
+    def _realistic_crop_needs_the_scene(self) -> GenerationFile:
+        if self.export.crop == "realistic" and self.simulation.store != "all":
+            raise PydanticCustomError("field", "crop: realistic needs the points around the person: simulation.store must be "
+                                      "'all', found {store!r}", {"key": "export", "store": self.simulation.store})  # fmt: skip
+        return self
+
     def canonical(self) -> dict:
         """The config as the manifest and the sequence files record it (and its hash is taken
         of): every section's defaults filled, list entries as written (motions and sensors as
         mappings, motion files absolute)."""
         out = self.model_dump(by_alias=True, exclude={"sensors", "motions", "placements"})
+        for section in ("bodies", "simulation", "export"):
+            model = getattr(self, section)
+            for name in getattr(model, "late_fields", ()):
+                if getattr(model, name) == type(model).model_fields[name].default:
+                    del out[section][name]
         out["sensors"] = [{"preset": s} if isinstance(s, str) else s.model_dump(by_alias=True, exclude_unset=True, exclude_none=True)
                           for s in self.sensors]  # fmt: skip
         out["motions"] = [{"name": m} if isinstance(m, str) else m.model_dump(by_alias=True, exclude_unset=True, exclude_none=True)
