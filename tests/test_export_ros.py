@@ -122,3 +122,29 @@ def test_export_refuses_what_it_cannot_write(sequence, tmp_path, capsys):
     (tmp_path / "bag").mkdir()
     assert main(["export", str(sequence), "--format", "rosbag2", "--out", str(tmp_path / "bag")]) == 2
     assert "exists" in capsys.readouterr().err
+
+
+def test_moving_platform_publishes_the_sweep_end_pose_too(tmp_path):
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+
+    from simlidar.generate.config import load_generation_config
+    from simlidar.generate.engine import run_generation
+
+    cfg = {**TINY, "sensors": [{"preset": "vlp-16", "columns": 512, "platform": {"type": "linear", "speed_mps": 10.0}}]}
+    manifest = run_generation(load_generation_config(cfg), tmp_path / "drive", quiet=True)
+    seq_path = tmp_path / "drive" / manifest["shards"][0]["file"]
+    out = tmp_path / "drive.mcap"
+    assert main(["export", str(seq_path), "--format", "mcap", "--out", str(out)]) == 0
+    with open(out, "rb") as fh:
+        msgs = [(c.topic, m.log_time, d) for _, c, m, d in make_reader(fh, decoder_factories=[DecoderFactory()]).iter_decoded_messages()]
+    with SequenceFile(seq_path) as seq:
+        n, times = len(seq), seq.f["frames/time_s"][()]
+        start, end = seq.f["frames/world_from_sensor"][()], seq.f["frames/world_from_sensor_end"][()]
+    tfs = [(t, d.transforms[0].transform.translation) for topic, t, d in msgs if topic == "/tf"]
+    assert sum(topic == "/points" for topic, _, _ in msgs) == n and len(tfs) == 2 * n
+    for f in range(n):
+        (t0, a), (t1, b) = tfs[2 * f], tfs[2 * f + 1]
+        assert t0 == round(times[f] * 1e9) and t1 == round((times[f] + 0.1) * 1e9)  # vlp-16 at 10 Hz
+        np.testing.assert_allclose([a.x, a.y, a.z], start[f, :3, 3], atol=1e-9)
+        np.testing.assert_allclose([b.x, b.y, b.z], end[f, :3, 3], atol=1e-9)

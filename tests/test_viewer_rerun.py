@@ -189,3 +189,27 @@ def test_web_viewer_shows_the_recording(tiny_dataset, tmp_path):
         stop_process_group(proc)
     shutil.copy(tmp_path / "viewer.png", tmp_path.parent / "web_viewer_screenshot.png")  # kept for a person to look at
     assert _shows_points(tmp_path / "viewer.png"), f"the web viewer shows no points ({tmp_path / 'viewer.png'})"
+
+
+def test_moving_sensor_points_are_motion_compensated(tmp_path):
+    """A 10 m/s platform: the recording's points, carried into the world with the sweep-start
+    pose, land where points_in_world puts them (each at its own firing pose), not up to 1 m off."""
+    from simlidar.formats import points_in_world
+    from simlidar.generate.config import load_generation_config
+    from simlidar.generate.engine import run_generation
+
+    cfg = {**TINY, "sensors": [{"preset": "vlp-16", "columns": 512, "platform": {"type": "linear", "speed_mps": 10.0}}],
+           "scenes": ["street"], "bodies": {"count": 1}, "people_per_scene": 1}  # fmt: skip
+    manifest = run_generation(load_generation_config(cfg), tmp_path / "drive", quiet=True)
+    seq_path = tmp_path / "drive" / manifest["shards"][0]["file"]
+    rrd = tmp_path / "drive.rrd"
+    assert main(["view", str(seq_path), "--out", str(rrd)]) == 0
+    table = read_rrd(rrd)
+    positions = column(table, "/world/sensor/points:Points3D:positions")
+    with SequenceFile(seq_path) as seq:
+        poses = seq.f["frames/world_from_sensor"][()]
+        for f in range(len(seq)):
+            world = np.asarray(positions[f], np.float64) @ poses[f, :3, :3].T + poses[f, :3, 3]
+            np.testing.assert_allclose(world, points_in_world(seq_path, f), atol=1e-4)
+            raw = np.stack([seq.frame(f, ["x", "y", "z"])[k] for k in "xyz"], 1) @ poses[f, :3, :3].T + poses[f, :3, 3]
+            assert np.abs(raw - points_in_world(seq_path, f)).max() > 0.5  # what mapping with one pose would do

@@ -3,12 +3,14 @@
 Messages are the ROS 2 Humble definitions from rosbags' type store, serialised to CDR by rosbags;
 the containers are written by the ``mcap`` library (``.mcap``, profile ``ros2``, schemas in
 ``ros2msg`` text, so Foxglove and ``ros2 bag`` read them) and by rosbags (a rosbag2 folder,
-``metadata.yaml`` + sqlite3 ``.db3`` or ``.mcap`` storage). Topics, one message of each per frame:
+``metadata.yaml`` version 8 + sqlite3 ``.db3`` or ``.mcap`` storage). Topics, one message of each per frame:
 
     /points        sensor_msgs/msg/PointCloud2     every point field (docs/FORMAT.md), frame_id "sensor",
                                                    stamp = the sweep's start; the per-point ``time`` is
                                                    seconds since that stamp
-    /tf            tf2_msgs/msg/TFMessage          "world" -> "sensor": frames/world_from_sensor
+    /tf            tf2_msgs/msg/TFMessage          "world" -> "sensor": frames/world_from_sensor (a moving
+                                                   platform: also frames/world_from_sensor_end, stamped at
+                                                   the sweep's end, so two per frame)
     /people/skeleton visualization_msgs/msg/MarkerArray  per person k: ns "person_k", a LINE_LIST of the 23
                                                    SMPL bones (id 0) and a SPHERE_LIST of the 24 joints
                                                    (id 1), frame_id "sensor" (people/joints_sensor),
@@ -139,6 +141,16 @@ def skeleton_markers(ts, joints: np.ndarray, times_s: np.ndarray, frame_id: str,
     return ts.types["visualization_msgs/msg/MarkerArray"](markers=markers)
 
 
+def _sweep_period(attrs: dict, times: np.ndarray) -> float:
+    """One sweep, s: 1 / the sensor's rate_hz (resolved sensor YAML), else the frame interval."""
+    import yaml
+
+    try:
+        return 1.0 / float((yaml.safe_load(attrs.get("sensor", "")) or {})["rate_hz"])
+    except (KeyError, TypeError, ValueError, ZeroDivisionError, yaml.YAMLError):
+        return float(np.median(np.diff(times))) if len(times) > 1 else 0.1
+
+
 def sequence_messages(seq_path: str | Path, opts: ExportOptions = ExportOptions()) -> Iterator[tuple[str, int, object]]:
     """(topic, log time ns, message) of every frame of a sequence file, in time order."""
     from simlidar.formats.sequence import SequenceFile
@@ -150,12 +162,16 @@ def sequence_messages(seq_path: str | Path, opts: ExportOptions = ExportOptions(
         times = seq.f["frames/time_s"][()] + opts.start_time_s
         joints, ptime = seq.people("joints_sensor"), seq.people("time_s") + opts.start_time_s
         betas, pose_s, trans_s, npts = seq.people("betas"), seq.people("pose_sensor"), seq.people("trans_sensor"), seq.people("num_points")
-        life = float(np.median(np.diff(times))) if len(times) > 1 else 0.1
+        life = _sweep_period(seq.attrs, times)
         stored = list(seq.f["points"].keys())
         order = [k for k in POINT_FIELDS if k in stored] + sorted(set(stored) - set(POINT_FIELDS))  # x, y, z first
+        ends = seq.f["frames/world_from_sensor_end"][()] if "world_from_sensor_end" in seq.f["frames"] else None
         for f in range(len(seq)):
             t_ns = _ns(times[f])
             yield "/tf", t_ns, tf_message(ts, poses[f], times[f], opts.world_frame, opts.sensor_frame)
+            if ends is not None:  # a moving platform: the pose at the sweep's end too, for deskewing by tf
+                t_end = times[f] + life
+                yield "/tf", _ns(t_end), tf_message(ts, ends[f], t_end, opts.world_frame, opts.sensor_frame)
             yield "/points", t_ns, pointcloud2(ts, seq.frame(f, order), times[f], opts.sensor_frame)
             yield "/people/skeleton", t_ns, skeleton_markers(ts, joints[f], ptime[f], opts.sensor_frame, life)
             people = [{"id": k + 1, "betas": betas[k].tolist(), "pose": pose_s[f, k].tolist(), "trans": trans_s[f, k].tolist(),

@@ -4,7 +4,9 @@ Entity tree (world frame z-up, metres; ``docs/TOOLS.md`` shows it too):
 
     /world                          view coordinates: right-handed, z up (static)
     /world/sensor                   Transform3D per frame: world_from_sensor (frames/world_from_sensor)
-    /world/sensor/points            Points3D per frame, sensor-frame x, y, z, coloured by ``color``
+    /world/sensor/points            Points3D per frame, sensor-frame x, y, z, coloured by ``color`` (a
+                                    moving platform: motion-compensated, each point posed at its firing
+                                    time, in the sensor frame at the sweep's start)
     /world/sensor/axes              the sensor's axes (x forward red, y left green, z up blue)
     /world/sensor_trajectory        LineStrips3D of every frame's sensor position (static)
     /world/people/<k>/skeleton      LineStrips3D per frame: person k's 23 SMPL bones (SMPL_PARENTS), world frame
@@ -27,7 +29,7 @@ import numpy as np
 from simlidar.atomic import atomic_path
 from simlidar.body import SMPL_PARENTS
 from simlidar.errors import fail
-from simlidar.viz.colors import COLOR_MODES, person_color, point_colors
+from simlidar.viz.colors import BACKGROUND_RGB, COLOR_MODES, person_color, point_colors
 
 APP_ID = "simlidar"
 BONES = np.array([(p, c) for c, p in enumerate(SMPL_PARENTS) if p >= 0], np.int64)  # (23, 2) parent, child
@@ -119,6 +121,16 @@ def _posed_vertices(body, pose: np.ndarray, betas: np.ndarray, trans: np.ndarray
     return np.concatenate(out).astype(np.float32)
 
 
+def _in_sweep_start_frame(seq_path: str | Path, f: int, world_from_sensor: np.ndarray) -> np.ndarray:
+    """(N, 3) float32: frame ``f``'s points of a moving platform, each posed in the world at its own
+    firing time (``simlidar.formats.points_in_world``), then expressed in the sensor frame at the
+    sweep's start (``world_from_sensor``): the motion-compensated sweep."""
+    from simlidar.formats import points_in_world
+
+    R, t = world_from_sensor[:3, :3], world_from_sensor[:3, 3]
+    return ((points_in_world(seq_path, f) - t) @ R).astype(np.float32)
+
+
 def write_sequence_recording(seq_path: str | Path, out: str | Path, opts: ViewOptions = ViewOptions(),
                              prediction: dict[int, np.ndarray] | None = None) -> Path:
     """Write a simlidar sequence file (docs/FORMAT.md) as a Rerun recording ``out`` (.rrd).
@@ -136,6 +148,7 @@ def write_sequence_recording(seq_path: str | Path, out: str | Path, opts: ViewOp
         beams, sweep_s = _sensor_info(attrs)
         poses = seq.f["frames/world_from_sensor"][()]
         times = seq.f["frames/time_s"][()]
+        moving = "world_from_sensor_end" in seq.f["frames"]  # a moving platform (docs/FORMAT.md)
         joints = seq.people("joints_world")  # (F, K, 24, 3)
         n_frames, n_people = joints.shape[:2]
         meshes, faces = {}, None
@@ -169,6 +182,8 @@ def write_sequence_recording(seq_path: str | Path, out: str | Path, opts: ViewOp
             rec.log("world/sensor", rr.Transform3D(translation=poses[f, :3, 3], mat3x3=poses[f, :3, :3]))
             pts = seq.frame(f)
             xyz = np.stack([pts["x"], pts["y"], pts["z"]], 1)
+            if moving:  # each point at its own firing pose, shown in the sweep-start sensor frame
+                xyz = _in_sweep_start_frame(seq_path, f, poses[f])
             radii = np.where(pts["instance"] > 0, 1.5 * opts.point_radius_m, opts.point_radius_m).astype(np.float32)
             rec.log("world/sensor/points", rr.Points3D(xyz, colors=point_colors(pts, opts.color, beams, sweep_s), radii=radii))
             for k in range(n_people):
@@ -185,7 +200,8 @@ def write_sequence_recording(seq_path: str | Path, out: str | Path, opts: ViewOp
 
 def write_lidarcap_recording(path: str | Path, out: str | Path, opts: ViewOptions = ViewOptions(), prediction: dict | None = None) -> Path:
     """Write a LiDARCap-format file (DESIGN.md §4) as a Rerun recording ``out``: the 512 stored
-    points and the ground-truth skeleton ``full_joints + trans`` per row, sensor frame;
+    points (grey where ``boundary_label`` says off the person, darker on padding rows) and the
+    ground-truth skeleton ``full_joints + trans`` per row, sensor frame;
     ``prediction`` (frame -> (24, 3) joints, sensor frame) adds ``/world/prediction``."""
     import h5py
 
@@ -198,6 +214,7 @@ def write_lidarcap_recording(path: str | Path, out: str | Path, opts: ViewOption
         trans = f["trans"][()]
         gt = f["full_joints"][()] + trans[:, None, :] if "full_joints" in f else None
         padding = f["is_padding"][()].astype(bool) if "is_padding" in f else np.zeros(n, bool)
+        boundary = f["boundary_label"] if "boundary_label" in f else None
         fps = float(f.attrs.get("fps", 10.0))
         first = gt[0, 0] if gt is not None else np.asarray(f["point_clouds"][0]).mean(0)
         rec = new_recording(tmp, Path(path).stem, default_blueprint(first, np.zeros(3)))
@@ -205,8 +222,10 @@ def write_lidarcap_recording(path: str | Path, out: str | Path, opts: ViewOption
         for i in range(0, n, max(opts.stride, 1)):
             _set_frame(rec, i, i / fps)
             pts = np.asarray(f["point_clouds"][i], np.float32)
-            rgb = (120, 120, 120) if padding[i] else person_color(1)
-            rec.log("world/sensor/points", rr.Points3D(pts, colors=[rgb], radii=[1.5 * opts.point_radius_m]))
+            rgb = np.tile(np.asarray((120, 120, 120) if padding[i] else person_color(1), np.uint8), (len(pts), 1))
+            if boundary is not None:  # a realistic crop: points off the person (boundary_label 0) grey
+                rgb[boundary[i] <= 0.5] = BACKGROUND_RGB
+            rec.log("world/sensor/points", rr.Points3D(pts, colors=rgb, radii=[1.5 * opts.point_radius_m]))
             if gt is not None:
                 log_skeleton(rec, "world/people/1", gt[i], person_color(1))
             if prediction is not None and i in prediction:
