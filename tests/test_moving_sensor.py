@@ -10,7 +10,7 @@ import h5py
 import numpy as np
 import pytest
 
-from simlidar.formats import points_in_world
+from simlidar.formats import deskewed_points, points_in_world
 
 SPEED = 10.0
 
@@ -47,7 +47,7 @@ def drive_by(tmp_path_factory):
     out = tmp_path_factory.mktemp("drive")
     cfg = load_generation_config({
         "duration_s": 0.1, "seed": 1, "scenes": ["street"], "motions": ["walking"],
-        "sensors": [{"preset": "vlp-16", "columns": 512, "platform": {"type": "linear", "speed_mps": SPEED}}],
+        "sensors": [{"preset": "vlp-16", "columns": 512, "platform": {"type": "linear", "speed_mps": SPEED}, "deskew": True}],
         "placements": [{"type": "standing", "distance": 8.0, "azimuth_deg": 15.0, "facing_deg": 90.0}],
         "simulation": {"noise": False, "store": "all"}, "export": {"lidarcap": False}})
     spec = cfg.shards[0]
@@ -101,6 +101,11 @@ def test_static_points_lie_on_the_scene_exactly_in_the_world(drive_by):
     shift = np.linalg.norm(naive - pw, axis=1)
     np.testing.assert_allclose(shift, SPEED * t, rtol=1e-4, atol=1e-5)  # off by speed x firing time
     assert shift.max() == pytest.approx(SPEED / spec.sensor.rate_hz, rel=0.01)  # up to ~1 m at 10 m/s, 10 Hz
+    # deskew: true stores every point in the sweep-start sensor frame; that frame's pose puts them on the scene
+    with h5py.File(path) as f:
+        desk = np.stack([f["points"][f"{k}_deskewed"][()] for k in "xyz"], axis=1).astype(np.float64)
+    np.testing.assert_allclose(desk, deskewed_points(path, 0), atol=1e-4)
+    assert distances((desk @ T0[:3, :3].T + T0[:3, 3])[on_scene]).max() < 1e-3
     off = distances(naive[on_scene])
     # the naive cloud leaves the surfaces facing the motion (ground and facades run along it)
     assert off.max() > 0.3 and np.mean(off > 1e-2) > 0.01

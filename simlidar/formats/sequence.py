@@ -46,14 +46,15 @@ class SequenceWriter:
     """Append frames to a new sequence file. Use as a context manager."""
 
     def __init__(self, path: str | os.PathLike, num_people: int, betas: np.ndarray, attrs: dict,
-                 store_vertices: int = 0, moving: bool = False, platform_samples=None):
+                 store_vertices: int = 0, moving: bool = False, platform_samples=None,
+                 extra_point_fields: dict[str, str] | None = None):
         self.path = Path(path)
         self.f = h5py.File(self.path, "w", libver=("earliest", "v110"), track_order=False)
         self.num_people = num_people
         kw = dict(compression="gzip", compression_opts=1, shuffle=True, track_times=False)
         self.points = {}
         g = self.f.create_group("points", track_order=False)
-        for name, dt in POINT_FIELDS.items():
+        for name, dt in {**POINT_FIELDS, **(extra_point_fields or {})}.items():  # extras: e.g. the deskewed x, y, z
             self.points[name] = g.create_dataset(name, shape=(0,), maxshape=(None,), dtype=dt, chunks=(POINT_CHUNK,), **kw)
         fr = self.f.create_group("frames")
         self.frames_time = fr.create_dataset("time_s", shape=(0,), maxshape=(None,), dtype="float64", chunks=(1024,), track_times=False)

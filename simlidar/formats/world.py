@@ -6,6 +6,10 @@ it: per-point ``points/time`` (s since the sweep start), ``frames/time_s`` (the 
 platform definition (attribute ``platform``, JSON, ``simlidar.platform.Platform.record()``). A file
 without that attribute comes from a static sensor: every point of frame f uses
 ``frames/world_from_sensor[f]``.
+
+Deskewing (motion compensation) expresses every point of a sweep in ONE sensor frame, the one at
+the sweep's start: ``deskew`` does it in memory, the generation option ``deskew: true`` (per
+sensor entry) also stores the result as ``points/x_deskewed, y_deskewed, z_deskewed``.
 """
 
 from __future__ import annotations
@@ -45,3 +49,26 @@ def points_in_world(sequence_path: str | os.PathLike, frame: int) -> np.ndarray:
     from simlidar.platform import transform_points
 
     return transform_points(platform.world_from_sensor(t), xyz)
+
+
+DESKEWED_FIELDS: dict[str, str] = {"x_deskewed": "float32", "y_deskewed": "float32", "z_deskewed": "float32"}
+
+
+def deskew(xyz_sensor: np.ndarray, times_s: np.ndarray, platform, reference_s: float) -> np.ndarray:
+    """(N,3) float64: points given in the sensor frame of their own absolute firing times
+    ``times_s`` moved into the sensor frame at ``reference_s`` (the sweep's start):
+    p_ref = T(ref)^-1 T(t) p."""
+    from simlidar.platform import transform_points
+
+    world = transform_points(platform.world_from_sensor(np.asarray(times_s, dtype=np.float64)), xyz_sensor)
+    ref = platform.pose(reference_s)
+    return (world - ref[:3, 3]) @ ref[:3, :3]
+
+
+def deskewed_points(sequence_path: str | os.PathLike, frame: int) -> np.ndarray:
+    """(N,3) float64: frame ``frame``'s points motion-compensated into the sensor frame at its
+    sweep's start (a static sensor's points come back unchanged, as float64)."""
+    with h5py.File(sequence_path, "r") as f:
+        T0 = f["frames/world_from_sensor"][frame]
+    pw = points_in_world(sequence_path, frame)
+    return (pw - T0[:3, 3]) @ T0[:3, :3]

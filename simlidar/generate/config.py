@@ -43,6 +43,7 @@ class ShardSpec:
     motion_key: str = ""    # the primary person's motion clip (for the train/test split)
     body_key: int = 0       # the primary person's body index (for the train/test split)
     platform: dict | None = None  # the sensor entry's platform ({type: linear, ...}; None = static on the mount)
+    deskew: bool = False          # also store motion-compensated points (moving platforms)
 
 
 @dataclass
@@ -105,7 +106,7 @@ def _resolve_world(cfg: GenerationConfig, src: str):
     raw = cfg.raw
     sensors = []
     for i, s in enumerate(raw["sensors"]):
-        over = {k: v for k, v in s.items() if k not in ("preset", "platform")}
+        over = {k: v for k, v in s.items() if k not in ("preset", "platform", "deskew")}
         try:
             sensors.append(load_sensor(s["preset"], yaml_overrides=over))
         except SimlidarError as e:
@@ -186,7 +187,8 @@ def _expand(cfg: GenerationConfig, src: str) -> list[ShardSpec]:
         sname = f"{index:05d}_{sensors[si].name}_{scenes[ci].name}_{_slug(raw['motions'][mi])}_b{bi}_p{pi}_r{ri}"
         shards.append(ShardSpec(index=index, name=sname, sensor=sensors[si], scene=scenes[ci], people=tuple(people),
                                 duration_s=duration, seed=seed, simulation=sim, body_model=raw["bodies"]["model"],
-                                motion_key=motion_key, body_key=bi, platform=raw["sensors"][si].get("platform")))  # fmt: skip
+                                motion_key=motion_key, body_key=bi, platform=raw["sensors"][si].get("platform"),
+                                deskew=bool(raw["sensors"][si].get("deskew", False))))  # fmt: skip
     _check_placements(shards, src)
     return shards
 

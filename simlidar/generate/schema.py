@@ -144,6 +144,7 @@ _SENSOR_OVERRIDES = {n: ((Annotated[f.annotation, *f.metadata] if f.metadata els
                      for n, f in SensorFile.model_fields.items() if n not in ("name", "source")}  # the file's types and bounds
 SensorEntry = create_model("SensorEntry", __base__=Schema, preset=(str, Field(min_length=1)),
                            platform=(PlatformEntry | None, Field(None, description="what carries the sensor (default: static on the scene's mount)")),
+                           deskew=(bool | None, Field(None, description="moving platform: also store points motion-compensated into the sweep-start sensor frame")),
                            **_SENSOR_OVERRIDES)
 
 

@@ -152,8 +152,14 @@ def _run_shard(spec: ShardSpec, out_dir: str | Path, config_json: str, progress)
     period = sensor.sweep_period_s
     with atomic_path(final) as tmp:
         betas = np.stack([p.betas for p in people])
+        deskew = spec.deskew and platform is not None
+        extra = None
+        if deskew:
+            from simlidar.formats.world import DESKEWED_FIELDS, deskew as deskew_points
+
+            extra = DESKEWED_FIELDS
         with SequenceWriter(tmp, len(people), betas, attrs, store_vertices=n_vert, moving=platform is not None,
-                            platform_samples=samples) as w:
+                            platform_samples=samples, extra_point_fields=extra) as w:
             for f, t0, pts, gt in iter_frames(spec, built):
                 fields = pts.fields
                 if store == "people":
@@ -162,6 +168,10 @@ def _run_shard(spec: ShardSpec, out_dir: str | Path, config_json: str, progress)
                 if platform is None:
                     w.append(fields, t0, static.world_from_sensor, gt)
                 else:  # the sensor's pose at the sweep's start and end
+                    if deskew:  # every point in the sensor frame at the sweep's start
+                        xyz = np.stack([fields["x"], fields["y"], fields["z"]], axis=1).astype(np.float64)
+                        d = deskew_points(xyz, t0 + fields["time"].astype(np.float64), platform, t0).astype(np.float32)
+                        fields = {**fields, "x_deskewed": d[:, 0], "y_deskewed": d[:, 1], "z_deskewed": d[:, 2]}
                     ends = platform.world_from_sensor(np.array([t0, t0 + period]))
                     w.append(fields, t0, ends[0], gt, world_from_sensor_end=ends[1])
                 frames += 1
