@@ -95,6 +95,21 @@ def _stress(args: argparse.Namespace) -> int:
     return 0
 
 
+def _study(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from lidarcap.study import load_study, run_study
+
+    study = load_study(args.config)
+    if args.device:
+        study = study.model_copy(update={"device": args.device})
+    rows = run_study(study, args.out)
+    out = Path(args.out)
+    print((out / "study.md").read_text())
+    print(f"wrote {out / 'study.csv'} ({len(rows)} rows), {out / 'study.md'} and {out}/study_*.png")
+    return 0
+
+
 def _bench(args: argparse.Namespace) -> int:
     import torch
 
@@ -194,6 +209,12 @@ def build_parser() -> argparse.ArgumentParser:
     from lidarcap.sweep_eval import register as register_sweep
 
     register_sweep(sub)  # lidarcap sweep distance|density --ckpt: simlidar sweep + metrics per setting
+
+    st = sub.add_parser("study", help="the cross-sensor study: train per sensor and on a mix, test every sensor x distance")
+    st.add_argument("config", help="study YAML (configs/study-cpu.yaml, configs/study-gpu.yaml)")
+    st.add_argument("--out", required=True, help="study folder (resumable: a re-run finishes it)")
+    st.add_argument("--device", help="torch device (default: the config's)")
+    st.set_defaults(func=_study)
 
     b = sub.add_parser("bench", help="training samples/s and inference frames/s at the official sizes")
     _device_options(b)

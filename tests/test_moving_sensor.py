@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from simlidar.formats import deskewed_points, points_in_world
+from simlidar.sensor import world_from_sensor
 
 SPEED = 10.0
 
@@ -63,13 +64,7 @@ def test_file_stores_the_platform_and_both_sweep_poses(drive_by):
         start, end = f["frames/world_from_sensor"][0], f["frames/world_from_sensor_end"][0]
         period = 1.0 / spec.sensor.rate_hz
         assert np.allclose(end[:3, 3] - start[:3, 3], [SPEED * period, 0.0, 0.0])
-        assert np.allclose(start, _mount(spec))  # the first sweep starts on the mount
-
-
-def _mount(spec):
-    from simlidar.sensor import world_from_sensor
-
-    return world_from_sensor(spec.scene.sensor_mount)
+        assert np.allclose(start, world_from_sensor(spec.scene.sensor_mount))  # the first sweep starts on the mount
 
 
 def test_static_points_lie_on_the_scene_exactly_in_the_world(drive_by):

@@ -1,0 +1,294 @@
+"""``lidarcap study CONFIG --out DIR``: does multi-sensor synthetic pretraining make LiDARCap
+robust across sensors and distances? One declared grid, run end to end, resumable.
+
+For every training set (one sensor each, or a mix) and seed: simulate its data (``simlidar
+generate``), train a model (``lidarcap.train``), then score it on matched test sets of every test
+sensor at every distance (``lidarcap.stress``: the same people in every setting, built once per
+seed and shared by every model). Every step is cached under ``DIR`` and skipped when done, so a
+re-run after Ctrl-C or a kill finishes the study:
+
+    DIR/data/<train>_s<seed>/      generation folder (manifest, sequences, lidarcap_train.hdf5)
+    DIR/runs/<train>_s<seed>/      training run (last.pt, log.csv, data_manifest.json)
+    DIR/sets/                      the matched test sets (lidarcap stress's cache)
+    DIR/results/<train>_s<seed>.json  one model's rows (kept once complete)
+    DIR/study.csv                  train, seed, test sensor, distance, points, the six metrics, mean pose
+    DIR/study_<metric>.png         train setting x test sensor matrix (mean over seeds and distances)
+                                   and the metric against distance per test sensor
+    DIR/study.md                   the result in numbers: in-sensor vs out-of-sensor gap per
+                                   distance, how much of it the mix recovers, spread over seeds
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Annotated, Any
+
+import numpy as np
+from pydantic import Field, model_validator
+
+from simlidar.atomic import leftover_temporaries, write_text_atomic
+from simlidar.schema import Schema, field_error, read_yaml, validate
+
+METRICS = ("mpjpe_mm", "pck_0.5")
+
+
+class TrainSet(Schema):
+    sensors: list[Annotated[str, Field(min_length=1)]] = Field(min_length=1, description="presets or sensor YAML paths")
+    repeats: int = Field(1, ge=1, le=1000, description="seeds per combination (equalise a mix's data with single sets)")
+
+
+class StudyData(Schema):
+    """The training data of every set (a ``simlidar generate`` config but for the sensors)."""
+
+    scene: str = "open-field"
+    motions: list[Annotated[str, Field(min_length=1)]] = Field(["walking", "waving", "squatting", "jumping_jacks"], min_length=1)
+    bodies: int = Field(2, ge=1, le=1000)
+    duration_s: float = Field(2.0, gt=0.0, le=600.0)
+    placements: list[dict[str, Any]] = Field([{"type": "standing", "distance": [12.0, 28.0]}], min_length=1)
+    store: str = "people"
+    scope: str = "people"
+
+
+class StudyTest(Schema):
+    motions: list[Annotated[str, Field(min_length=1)]] = Field(["walking", "waving", "squatting", "jumping_jacks"], min_length=1)
+    frames: int = Field(32, ge=16, le=100_000)
+    bodies: int = Field(2, ge=1, le=1000)
+    scene: str = "open-field"
+
+
+class StudyModel(Schema):
+    variant: str = "pgru"
+    width: float = Field(0.125, gt=0.0, le=4.0)
+    dropout: float = Field(0.0, ge=0.0, lt=1.0)
+    epochs: int = Field(30, ge=1, le=10_000)
+    lr: float = Field(1e-3, gt=0.0, le=1.0)
+    batch_size: int = Field(4, ge=1, le=4096)
+    augment: bool = False
+
+
+class StudyFile(Schema):
+    """A study grid: training sets x seeds, scored on test sensors x distances."""
+
+    name: str = Field("study", min_length=1)
+    seeds: list[Annotated[int, Field(ge=0, le=2**31 - 1)]] = Field([0, 1], min_length=1)
+    train: dict[str, TrainSet] = Field(min_length=1, description="training set name -> its sensors")
+    test_sensors: list[Annotated[str, Field(min_length=1)]] = Field(min_length=1)
+    distances: list[Annotated[float, Field(gt=1.0, le=1000.0)]] = Field([12.0, 20.0, 28.0], min_length=1)
+    data: StudyData = StudyData()
+    test: StudyTest = StudyTest()
+    model: StudyModel = StudyModel()
+    device: str = "cpu"
+    workers: int = Field(1, ge=1, le=256)
+
+    @model_validator(mode="after")
+    def _names(self) -> StudyFile:
+        for name in self.train:
+            if not name.replace("-", "").replace("_", "").isalnum():
+                raise field_error("train", f"set names of letters, digits, '-' and '_', found {name!r}")
+        return self
+
+
+def load_study(path: str | Path) -> StudyFile:
+    return validate(StudyFile, read_yaml(path, "study"), str(path))
+
+
+def data_config(study: StudyFile, name: str, seed: int) -> dict:
+    """The generation config of one training set and seed (people depend on the seed, not the set)."""
+    d, ts = study.data, study.train[name]
+    return {
+        "name": f"{study.name}-{name}-s{seed}", "seed": seed, "duration_s": d.duration_s, "sensors": list(ts.sensors),
+        "scenes": [d.scene], "motions": list(d.motions), "bodies": {"count": d.bodies}, "placements": list(d.placements),
+        "repeats": ts.repeats, "simulation": {"store": d.store, "scope": d.scope},
+        "export": {"test_fraction": 0.0},
+    }  # fmt: skip
+
+
+def _generate(config: dict, folder: Path, workers: int) -> Path:
+    from simlidar.formats.lidarcap import export_lidarcap
+    from simlidar.generate.config import load_generation_config
+    from simlidar.generate.engine import read_manifest, run_generation
+
+    if (folder / "lidarcap_train.hdf5").is_file() and (read_manifest(folder) or {}).get("complete"):
+        return folder
+    cfg = load_generation_config(config, source=f"study data {folder.name}")
+    manifest = run_generation(cfg, folder, workers=workers, resume=read_manifest(folder) is not None, quiet=True)
+    export_lidarcap(folder, manifest, test_fraction=0.0, seed=int(config["seed"]))
+    return folder
+
+
+def _train(study: StudyFile, data: Path, run: Path, seed: int) -> Path:
+    from lidarcap.checkpoint import load_checkpoint
+    from lidarcap.model import ModelConfig
+    from lidarcap.train import TrainOptions, train
+
+    m = study.model
+    last = run / "last.pt"
+    if last.is_file() and load_checkpoint(last)["epoch"] + 1 >= m.epochs:
+        return last
+    config = ModelConfig(variant=m.variant, width=m.width, dropout=m.dropout)
+    opts = TrainOptions(epochs=m.epochs, batch_size=m.batch_size, lr=m.lr, device=study.device, augment=m.augment,
+                        resume=last.is_file(), seed=seed)  # fmt: skip
+    return train(data, run, config, opts)
+
+
+def run_study(study: StudyFile, out_dir: str | Path) -> list[dict]:
+    """Run (or finish) every cell of the grid; returns the rows of ``study.csv``."""
+    from tqdm import tqdm
+
+    from simlidar.body import load_body
+    from lidarcap.checkpoint import load_checkpoint, model_from_checkpoint
+    from lidarcap.evaluate import evaluate_file
+    from lidarcap.stress import StressSpec, build_setting, travelling_motions, write_csv
+
+    out = Path(out_dir)
+    for sub in ("data", "runs", "sets", "results"):
+        (out / sub).mkdir(parents=True, exist_ok=True)
+    leftover_temporaries(out, remove=True)
+    rows: list[dict] = []
+    jobs = [(name, seed) for seed in study.seeds for name in study.train]
+    bar = tqdm(jobs, desc="study", unit="model", dynamic_ncols=True)
+    for name, seed in bar:
+        key = f"{name}_s{seed}"
+        done = out / "results" / f"{key}.json"
+        if done.is_file():
+            rows += json.loads(done.read_text())
+            continue
+        bar.set_postfix(model=key, step="generate")
+        data = _generate(data_config(study, name, seed), out / "data" / key, study.workers)
+        bar.set_postfix(model=key, step="train")
+        ckpt = _train(study, data, out / "runs" / key, seed)
+        state = load_checkpoint(ckpt)
+        model = model_from_checkpoint(state, study.device)
+        body = load_body(state["config"]["body"], device=study.device)
+        t = study.test
+        spec = StressSpec(sensors=list(study.test_sensors), distances=list(study.distances), motions=list(t.motions),
+                          scene=t.scene, frames=t.frames, bodies=t.bodies, seed=10_000 + seed, body_model=state["config"]["body"])  # fmt: skip
+        moving = travelling_motions(spec.motions, spec.frames / 10.0)
+        mine = []
+        for sensor in study.test_sensors:
+            for distance in study.distances:
+                bar.set_postfix(model=key, step=f"test {sensor} {distance:g} m")
+                path, npts = build_setting(spec, sensor, distance, moving, out / "sets", study.workers)
+                res = evaluate_file(model, body, path, state.get("mean_rotmats"), study.model.batch_size, study.device)
+                mine.append({"train": name, "train_sensors": "+".join(study.train[name].sensors), "seed": seed,
+                             "test_sensor": sensor, "in_sensor": sensor in study.train[name].sensors, "distance_m": distance,
+                             "points_mean": float(npts.mean()) if npts.size else 0.0,
+                             **{k: float(v) for k, v in res["model"].items()},
+                             **{f"mean_pose_{k}": float(v) for k, v in res.get("mean_pose", {}).items()}})  # fmt: skip
+        write_text_atomic(done, json.dumps(mine, indent=1) + "\n")
+        rows += mine
+    write_csv(out / "study.csv", rows)
+    plot_study(rows, study, out)
+    write_text_atomic(out / "study.md", summary(rows, study))
+    return rows
+
+
+def _mean_std(values: list[float]) -> tuple[float, float]:
+    a = np.asarray(values, dtype=float)
+    return float(a.mean()), float(a.std()) if len(a) > 1 else 0.0
+
+
+def matrix(rows: list[dict], study: StudyFile, metric: str, distance: float | None = None) -> np.ndarray:
+    """(train sets, test sensors) mean of ``metric`` over seeds (and distances unless given)."""
+    out = np.full((len(study.train), len(study.test_sensors)), np.nan)
+    for i, name in enumerate(study.train):
+        for j, sensor in enumerate(study.test_sensors):
+            vals = [r[metric] for r in rows if r["train"] == name and r["test_sensor"] == sensor
+                    and (distance is None or r["distance_m"] == distance)]  # fmt: skip
+            if vals:
+                out[i, j] = np.mean(vals)
+    return out
+
+
+def plot_study(rows: list[dict], study: StudyFile, out: Path) -> list[Path]:
+    """Per metric: the train x test matrix (mean over seeds and distances) and the metric against
+    distance, one panel per test sensor, one line per training set."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from simlidar.atomic import atomic_path
+    from lidarcap.metrics import METRIC_LABELS
+
+    written = []
+    names, sensors = list(study.train), list(study.test_sensors)
+    for metric in METRICS:
+        m = matrix(rows, study, metric)
+        fig = plt.figure(figsize=(4.0 + 3.2 * len(sensors), 4.4))
+        grid = fig.add_gridspec(1, 1 + len(sensors), width_ratios=[1.6] + [1.0] * len(sensors))
+        ax = fig.add_subplot(grid[0, 0])
+        im = ax.imshow(m, cmap="viridis_r" if metric == "mpjpe_mm" else "viridis")
+        ax.set_xticks(range(len(sensors)), sensors, rotation=30, ha="right", fontsize=8)
+        ax.set_yticks(range(len(names)), names, fontsize=8)
+        ax.set_xlabel("test sensor")
+        ax.set_ylabel("training set")
+        for i in range(len(names)):
+            for j in range(len(sensors)):
+                ax.text(j, i, f"{m[i, j]:.{0 if metric == 'mpjpe_mm' else 2}f}", ha="center", va="center", fontsize=8,
+                        bbox={"facecolor": "white", "alpha": 0.7, "linewidth": 0})
+        fig.colorbar(im, ax=ax, shrink=0.8)
+        ax.set_title(METRIC_LABELS[metric], fontsize=9)
+        for j, sensor in enumerate(sensors):
+            axd = fig.add_subplot(grid[0, 1 + j])
+            for i, name in enumerate(names):
+                pts = sorted({r["distance_m"] for r in rows})
+                ys = [np.mean([r[metric] for r in rows if r["train"] == name and r["test_sensor"] == sensor and r["distance_m"] == d])
+                      for d in pts]  # fmt: skip
+                axd.plot(pts, ys, "o-", color=f"C{i % 10}", label=name)
+            base = [np.mean([r[f"mean_pose_{metric}"] for r in rows if r["test_sensor"] == sensor and r["distance_m"] == d
+                             and f"mean_pose_{metric}" in r]) for d in pts]  # fmt: skip
+            axd.plot(pts, base, "kx:", label="mean pose")
+            axd.set_title(f"test: {sensor}", fontsize=9)
+            axd.set_xlabel("distance (m)")
+            axd.grid(alpha=0.3)
+            if j == 0:
+                axd.legend(fontsize=7)
+        fig.tight_layout()
+        path = out / f"study_{metric.replace('.', '')}.png"
+        with atomic_path(path, suffix=".png") as tmp:
+            fig.savefig(tmp, dpi=110, format="png")
+        plt.close(fig)
+        written.append(path)
+    return written
+
+
+def summary(rows: list[dict], study: StudyFile) -> str:
+    """``study.md``: the matrices and the cross-sensor gap, in numbers."""
+    names, sensors = list(study.train), list(study.test_sensors)
+    singles = [n for n in names if len(study.train[n].sensors) == 1]
+    mixes = [n for n in names if len(study.train[n].sensors) > 1]
+    lines = [f"# Study `{study.name}`", "", f"{len(rows)} cells: {len(names)} training sets x {len(study.seeds)} seeds x "
+             f"{len(sensors)} test sensors x {len(study.distances)} distances. Mean over seeds (± std over seeds).", ""]  # fmt: skip
+    for metric in METRICS:
+        lines += [f"## {metric} (train x test, mean over distances)", "",
+                  "| train \\ test | " + " | ".join(sensors) + " |", "|---" * (len(sensors) + 1) + "|"]  # fmt: skip
+        for name in names:
+            cells = []
+            for sensor in sensors:
+                per_seed = [np.mean([r[metric] for r in rows if r["train"] == name and r["test_sensor"] == sensor and r["seed"] == s])
+                            for s in study.seeds]  # fmt: skip
+                mu, sd = _mean_std(per_seed)
+                cells.append(f"{mu:.3g} ± {sd:.2g}")
+            lines.append(f"| {name} | " + " | ".join(cells) + " |")
+        base = [np.mean([r[f"mean_pose_{metric}"] for r in rows if r["test_sensor"] == s]) for s in sensors]
+        lines += ["| mean pose | " + " | ".join(f"{b:.3g}" for b in base) + " |", ""]
+    lines += ["## The cross-sensor gap (MPJPE, mm)", "",
+              "In-sensor: a single-sensor model tested on its own sensor; out-of-sensor: on the other test sensors.", "",
+              "| distance (m) | in-sensor | out-of-sensor | gap | mix on the same cells | recovered |", "|---|---|---|---|---|---|"]
+    for d in study.distances:
+        ins = [r["mpjpe_mm"] for r in rows if r["train"] in singles and r["in_sensor"] and r["distance_m"] == d]
+        outs = [r["mpjpe_mm"] for r in rows if r["train"] in singles and not r["in_sensor"] and r["distance_m"] == d]
+        out_sensors = {r["test_sensor"] for r in rows if r["train"] in singles and not r["in_sensor"] and r["distance_m"] == d}
+        mix = [r["mpjpe_mm"] for r in rows if r["train"] in mixes and r["distance_m"] == d and r["test_sensor"] in out_sensors]
+        if not ins or not outs:
+            continue
+        gap = np.mean(outs) - np.mean(ins)
+        rec = f"{(np.mean(outs) - np.mean(mix)) / gap:.0%}" if mix and gap > 1.0 else "-"  # no gap (< 1 mm): nothing to recover
+        lines.append(f"| {d:g} | {np.mean(ins):.1f} | {np.mean(outs):.1f} | {gap:+.1f} | "
+                     f"{np.mean(mix):.1f} | {rec} |" if mix else f"| {d:g} | {np.mean(ins):.1f} | {np.mean(outs):.1f} | {gap:+.1f} | - | - |")  # fmt: skip
+    lines += ["", "Recovered = (out-of-sensor MPJPE of the single-sensor models - the mix's MPJPE on the same test "
+              "sensors) / the gap. Seeds: " + ", ".join(map(str, study.seeds)) + "; data manifests under `data/*/manifest.json`, "
+              "runs under `runs/*/data_manifest.json`.", ""]  # fmt: skip
+    return "\n".join(lines)
