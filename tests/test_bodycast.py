@@ -10,7 +10,7 @@ from simlidar.body import load_body
 from simlidar.raycast import available_backends, make_raycaster
 from simlidar.scene import load_scene
 from simlidar.sensor import load_sensor, sweep_rays
-from simlidar.simulate.bodycast import block_map, cast_body, ray_grid
+from simlidar.raycast.angular import block_map, cast_body, ray_grid
 from simlidar.simulate.sweep import _angular_window, cast_static, simulate_sweep
 
 pytestmark = pytest.mark.skipif("embree" not in available_backends(), reason="needs embreex")

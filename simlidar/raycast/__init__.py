@@ -5,9 +5,18 @@
 >>> body = caster.add_mesh("body", Vb, Fb, dynamic=True)
 >>> caster.set_vertices("body", Vb_next)          # rebuilds the body only
 >>> hits = caster.cast(origins, directions)       # Hits(t, geom_id, prim_id, uv, normal)
+
+Posed meshes (many poses of one mesh, each over its own rays, one call):
+
+>>> caster = posed_caster_for(scan)               # angular (rotating grid, fixed pose) or BVH
+>>> ph = caster.cast_posed(PosedMesh.of_poses(F, [(V0, rays0), (V1, rays1)]), origins, directions)
+>>> ph.ray, ph.pose, ph.t, ph.prim_id, ph.uv, ph.normal
 """
 
 from simlidar.raycast.factory import DEFAULT_BACKEND, available_backends, make_raycaster
 from simlidar.raycast.hits import Hits, RayCaster
+from simlidar.raycast.posed import (AngularPosedCaster, BVHPosedCaster, PosedHits, PosedMesh, PosedMeshCaster,
+                                    posed_caster_for)
 
-__all__ = ["DEFAULT_BACKEND", "Hits", "RayCaster", "available_backends", "make_raycaster"]
+__all__ = ["DEFAULT_BACKEND", "AngularPosedCaster", "BVHPosedCaster", "Hits", "PosedHits", "PosedMesh",
+           "PosedMeshCaster", "RayCaster", "available_backends", "make_raycaster", "posed_caster_for"]

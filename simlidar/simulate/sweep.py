@@ -18,11 +18,10 @@ from typing import Callable
 import numpy as np
 
 from simlidar.formats.point_fields import POINT_FIELDS
-from simlidar.raycast import Hits, make_raycaster
+from simlidar.raycast import Hits, PosedMesh, PosedMeshCaster, make_raycaster, posed_caster_for
 from simlidar.scene import PERSON_CLASS, Scene
 from simlidar.sensor import Sensor, apply_returns, world_from_sensor
 from simlidar.sensor.pattern import make_pattern
-from simlidar.simulate.bodycast import block_map, cast_body
 
 
 @dataclass
@@ -225,7 +224,7 @@ def simulate_sweep(
     rng: np.random.Generator,
     block_columns: int = 1,
     margin_m: float = 0.3,
-    body_caster: str = "angular",
+    body_caster: str | PosedMeshCaster = "angular",
     scope: str = "all",
 ) -> SweepPoints:
     """Simulate one sweep starting at absolute time ``t0`` (s) with people ``bodies``.
@@ -233,16 +232,17 @@ def simulate_sweep(
     Rolling shutter: the rays of each block of ``block_columns`` columns inside a body's angular
     window see the body at the block's mid firing time (1 = every column its own time). The body
     is skinned at a few key times across the window (<= 4 ms apart) and interpolated linearly to
-    each block's time; nearer hits replace static ones. ``body_caster``: "angular" (default; one
-    vectorised call of ``simlidar.simulate.bodycast.cast_body``, poses interpolated at the
-    candidate triangles only) or a ray-casting backend name ("embree", "mitsuba", "default": the
-    reference path, one BVH build per block). ``margin_m`` pads the angular window.
+    each block's time; nearer hits replace static ones. People are cast through the posed-mesh
+    caster ``simlidar.raycast.posed_caster_for(static, body_caster)``, one ``cast_posed`` call per
+    person with every block's pose: ``body_caster`` "angular" (default: the angular caster for a
+    rotating pattern from a fixed pose, the BVH caster of the default backend otherwise), a
+    ray-casting backend name ("embree", "mitsuba", "default": the BVH reference path, one build per
+    block) or a ``PosedMeshCaster``. ``margin_m`` pads the angular window.
     ``scope``: "all" returns the whole sweep; "people" only the columns of the people's angular
     windows (every return there, people and background; the rest of the sweep is skipped, which
     is what LiDARCap-style data needs, several times faster).
-    A moving scan (``static.moving``, from ``cast_moving``) casts bodies per block through a
-    ray-casting backend in the world ("angular" falls back to "default"), its windows widened by
-    the sensor's travel and turn within the sweep.
+    A moving scan (``static.moving``, from ``cast_moving``) widens the people's windows by the
+    sensor's travel and turn within the sweep.
     Returns the valid returns only (misses, out-of-range and dropped rays are removed).
     """
     sensor, rays, sh = static.sensor, static.rays, static.hits
@@ -263,10 +263,8 @@ def simulate_sweep(
         raise ValueError(f"scope must be 'all' or 'people', got {scope!r}")
     in_window = np.zeros(sensor.columns, dtype=bool) if scope == "people" else None
     turn = 0.0
-    if (static.moving or not static.angular_grid) and body_caster == "angular":
-        # the angular caster inverts the rotating grid of a fixed sensor; the exact rays of a
-        # moving sensor or of another pattern are cast per block through a ray-casting backend
-        body_caster = "default"
+    caster = posed_caster_for(static, body_caster)  # the one place that chooses
+    t_max = sensor.max_range_m * 1.5
     if static.moving:  # the windows (centred on the mid-sweep pose) widen by the sensor's travel and turn
         travel, turn = static.platform.max_travel(t0, t0 + period)
         margin_m = margin_m + travel
@@ -287,29 +285,34 @@ def simulate_sweep(
         if in_window is not None:
             in_window[cols] = True
         blocks, block_of, counts = np.unique(cols // block_columns, return_inverse=True, return_counts=True)
-        block_cols = np.split(cols[np.argsort(block_of, kind="stable")], np.cumsum(counts)[:-1])
+        cols_sorted = cols[np.argsort(block_of, kind="stable")]
         lo, hi = np.full(len(blocks), np.inf), np.full(len(blocks), -np.inf)
         np.minimum.at(lo, block_of, col_time[cols])
         np.maximum.at(hi, block_of, col_time[cols])
         t_blocks = t0 + 0.5 * (lo + hi)  # each block's mid firing time
-        poses = _key_poses(body, t_blocks)
-        for idx, h, key, alpha in _body_hits(static, poses, body.faces, block_cols, t_blocks, body_caster):
-            closer = (h.geom_id >= 0) & (h.t < t[idx])
-            if not closer.any():
-                continue
-            j = idx[closer]
-            f = h.prim_id[closer]
-            nearest = _nearest_vertex(body, poses[1], key[closer], alpha[closer], f,
-                                      static.origins_w[j] + h.t[closer, None].astype(np.float64) * static.dirs_w[j])
-            t[j] = h.t[closer]
-            prim[j] = f
-            geom[j] = static.num_static + k - 1
-            cos_inc[j] = np.abs(np.einsum("ij,ij->i", h.normal[closer], static.dirs_w[j]))
-            refl[j] = body.reflectivity
-            label[j] = PERSON_CLASS
-            instance[j] = k
-            bvert[j] = nearest
-            part[j] = body.vertex_parts[nearest]
+        keys, key_verts = _key_poses(body, t_blocks)
+        key_b, alpha_b = _key_weights(keys, t_blocks)
+        # block b's rays: every laser of its columns; its pose: interpolated between two key poses
+        block_rays = np.split((cols_sorted[:, None] * L + np.arange(L)).ravel(), np.cumsum(counts)[:-1] * L)
+        h = caster.cast_posed(PosedMesh(body.faces, key_verts, block_rays, key_b, alpha_b),
+                              static.origins_w, static.dirs_w, t_max=t_max)
+        closer = h.t < t[h.ray]
+        if not closer.any():
+            continue
+        j = h.ray[closer]
+        f = h.prim_id[closer]
+        pose = h.pose[closer]
+        nearest = _nearest_vertex(body, key_verts, key_b[pose], alpha_b[pose], f,
+                                  static.origins_w[j] + h.t[closer, None].astype(np.float64) * static.dirs_w[j])
+        t[j] = h.t[closer]
+        prim[j] = f
+        geom[j] = static.num_static + k - 1
+        cos_inc[j] = np.abs(np.einsum("ij,ij->i", h.normal[closer], static.dirs_w[j]))
+        refl[j] = body.reflectivity
+        label[j] = PERSON_CLASS
+        instance[j] = k
+        bvert[j] = nearest
+        part[j] = body.vertex_parts[nearest]
     if in_window is None:
         hit = np.flatnonzero(geom >= 0)
     else:
@@ -365,40 +368,6 @@ def _key_weights(keys: np.ndarray, times: np.ndarray) -> tuple[np.ndarray, np.nd
     pos = np.interp(times, keys, np.arange(len(keys)))
     key = np.minimum(np.floor(pos).astype(np.int64), len(keys) - 2)
     return key, pos - key
-
-
-def _body_hits(static: StaticScan, poses: tuple[np.ndarray, np.ndarray], faces: np.ndarray,
-               block_cols: list[np.ndarray], t_blocks: np.ndarray, body_caster: str):
-    """Yield (ray indices, their hits, key interval, key weight) of a body seen by each block's
-    columns (``block_cols[b]``) at the block's time ``t_blocks[b]``, the poses interpolated from
-    the key poses ``poses`` = (key times, key vertices): one batch for the "angular" caster
-    (interpolated at the candidate triangles only), one per block for a ray-casting backend
-    (the reference: one BVH build per block)."""
-    keys, kv = poses
-    L = static.sensor.num_beams
-    t_max = static.sensor.max_range_m * 1.5
-    key_b, alpha_b = _key_weights(keys, t_blocks)
-    if body_caster == "angular":
-        column_block = block_map(static.sensor.columns, block_cols)
-        column_key = np.where(column_block >= 0, key_b[column_block], -1)
-        column_alpha = np.where(column_block >= 0, alpha_b[column_block], 0.0)
-        bh = cast_body(static, kv, faces, column_key, t_max=t_max, column_alpha=column_alpha)
-        hits = Hits(t=bh.t.astype(np.float32), geom_id=np.zeros(len(bh), np.int32), prim_id=bh.prim_id,
-                    uv=bh.uv.astype(np.float32), normal=bh.normal.astype(np.float32))
-        col = bh.ray // L
-        yield bh.ray, hits, column_key[col], column_alpha[col]
-        return
-    caster = make_raycaster(body_caster)
-    k1 = np.minimum(key_b + 1, len(keys) - 1)
-    for bi, c in enumerate(block_cols):
-        verts = (1.0 - alpha_b[bi]) * kv[key_b[bi]] + alpha_b[bi] * kv[k1[bi]]
-        if bi == 0:
-            caster.add_mesh("body", verts, faces, dynamic=True)
-        else:
-            caster.set_vertices("body", verts)
-        idx = (c[:, None] * L + np.arange(L)[None, :]).ravel()
-        n = len(idx)
-        yield idx, caster.cast(static.origins_w[idx], static.dirs_w[idx], t_max=t_max), np.full(n, key_b[bi]), np.full(n, alpha_b[bi])
 
 
 def _window_mid_time(col_time: np.ndarray, cols: np.ndarray, n_columns: int) -> float:

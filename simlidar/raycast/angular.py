@@ -1,4 +1,4 @@
-"""Fast ray casting of moving bodies by angular bucketing of the rotating LiDAR's ray grid.
+"""The angular caster: posed meshes against a rotating LiDAR's ray grid, without a BVH.
 
 A sweep's rays form a regular (column, laser) grid in angle: laser l has a fixed elevation, and
 its azimuth is linear in the column, a(c, l) = k_l + step * c (mod 2 pi), with
@@ -7,13 +7,16 @@ k_l = start_azimuth +/- 2 pi rate firing_offset_l + azimuth_offset_l and step = 
 its angular bounding box, found by a searchsorted over the sorted elevations and by inverting
 a(c, l) for the columns; no acceleration structure is built.
 
-One call casts every block of a frame (rolling shutter): the body is posed once per block
-(``verts_w[b]``) and column c's rays see the pose of block ``column_block[c]``, or, with
-``column_alpha``, ``verts_w`` are key poses and every column sees its own interpolated pose. Candidates come
-from the middle block's pose, each triangle's box padded by how far its vertices move over the
-frame's blocks, by the Ouster beam-origin parallax and by the curvature of elevation along an
-edge; each (triangle, ray) candidate is then intersected exactly (Moller-Trumbore, float64) with
-the triangle as posed in that ray's block, in the world frame of the static scan's rays.
+One call casts many poses of a mesh, each over its own rays (rolling shutter: a person posed per
+block of columns): ray r sees the key pose ``ray_key[r]``, or, with ``ray_alpha``, the
+interpolated pose (1 - alpha) verts[key] + alpha verts[key + 1], computed only at the candidate
+triangles. Candidates come from the middle key's pose, each triangle's box padded by how far its
+vertices move over the keys, by the Ouster beam-origin parallax and by the curvature of elevation
+along an edge; each (triangle, ray) candidate is then intersected exactly (Moller-Trumbore,
+float64) with the triangle as posed for that ray, in the frame of the rays (the world).
+
+``AngularPosedCaster`` (``simlidar.raycast.posed``) puts this kernel behind the
+``PosedMeshCaster`` interface; ``cast_body`` is the same kernel addressed by columns.
 """
 
 from __future__ import annotations
@@ -27,19 +30,20 @@ from simlidar.sensor.rays import ray_grid  # the closed form of the one rotating
 
 if TYPE_CHECKING:
     from simlidar.sensor import Sensor
-    from simlidar.simulate.sweep import StaticScan
+
+__all__ = ["BodyHits", "block_map", "cast_angular", "cast_body", "ray_grid"]
 
 _EPS_RAD = 1e-7  # angular slack on every box edge (float64 rounding of the angles)
 
 
 @dataclass
 class BodyHits:
-    """Nearest body hit of each ray that hits the body; world frame, metres, sorted by ray.
+    """Nearest mesh hit of each ray that hits the mesh; frame of the rays, metres, sorted by ray.
 
     ``ray`` indexes the sweep's rays (column * L + laser); ``t`` is the distance along the unit
     ray; ``uv`` barycentric with p = (1-u-v) v0 + u v1 + v v2; ``normal`` the unit
     cross(v1-v0, v2-v0) of the posed triangle (``simlidar.raycast.Hits`` convention); ``block``
-    the pose (index into ``verts_w``) the ray saw.
+    the key pose (index into ``verts``) the ray saw.
     """
 
     ray: np.ndarray     # (H,) int64
@@ -63,35 +67,55 @@ def block_map(n_columns: int, blocks: list[np.ndarray]) -> np.ndarray:
 
 
 def cast_body(
-    static: StaticScan,
+    static,
     verts_w: np.ndarray,
     faces: np.ndarray,
     column_block: np.ndarray,
     t_max: float = np.inf,
     column_alpha: np.ndarray | None = None,
 ) -> BodyHits:
-    """Nearest hits of a rolling-shutter-posed body with the sweep's rays.
+    """``cast_angular`` addressed by columns: every ray of column c sees pose ``column_block[c]``
+    (-1: that column is not cast), or with ``column_alpha`` (C,) the pose interpolated between
+    ``verts_w[b]`` and ``verts_w[b + 1]``. ``static`` has ``sensor``, ``world_from_sensor`` and the
+    sweep's world rays ``origins_w`` / ``dirs_w`` (a ``simlidar.simulate.sweep.StaticScan``)."""
+    L = static.sensor.num_beams
+    ray_key = np.repeat(np.asarray(column_block), L)
+    ray_alpha = None if column_alpha is None else np.repeat(np.asarray(column_alpha, dtype=np.float64), L)
+    return cast_angular(static.sensor, static.world_from_sensor, static.origins_w, static.dirs_w, verts_w, faces,
+                        ray_key, t_max=t_max, ray_alpha=ray_alpha)
 
-    ``verts_w`` (B,V,3) world metres: the body posed for each block; ``faces`` (F,3);
-    ``column_block`` (C,) the block whose pose column c's rays see (-1: that column is not cast).
-    With ``column_alpha`` (C,) in [0, 1], ``verts_w`` are key poses instead and column c sees
-    (1 - alpha) verts_w[b] + alpha verts_w[b + 1], b = column_block[c]: every column its own pose,
-    interpolated only at the candidate triangles. Rays are ``static.origins_w`` /
-    ``static.dirs_w`` (unit); hits count for 0 <= t <= t_max.
+
+def cast_angular(
+    sensor: Sensor,
+    world_from_sensor: np.ndarray,
+    origins: np.ndarray,
+    directions: np.ndarray,
+    verts: np.ndarray,
+    faces: np.ndarray,
+    ray_key: np.ndarray,
+    t_max: float = np.inf,
+    ray_alpha: np.ndarray | None = None,
+) -> BodyHits:
+    """Nearest hits of a mesh posed per ray with the rotating sensor's sweep rays.
+
+    ``origins`` / ``directions`` (C*L,3): the sweep's rays (unit; index column * L + laser) in
+    the frame of ``verts``, the sensor standing on ``world_from_sensor``. ``verts`` (K,V,3) key
+    poses, metres; ``faces`` (F,3); ``ray_key`` (C*L,) the key pose ray r sees (-1: not cast).
+    With ``ray_alpha`` (C*L,) in [0, 1], ray r sees (1 - alpha) verts[k] + alpha verts[k + 1],
+    k = ray_key[r] (interpolated only at the candidate triangles). Hits count for 0 <= t <= t_max.
     """
-    sensor = static.sensor
-    verts = np.asarray(verts_w, dtype=np.float64)
+    verts = np.asarray(verts, dtype=np.float64)
     faces = np.asarray(faces, dtype=np.int64)
-    column_block = np.asarray(column_block)
-    interp = column_alpha is not None and verts.shape[0] > 1
-    tri, laser, col = _candidates(sensor, static.world_from_sensor, verts, faces, column_block, span=int(interp))
-    block = column_block[col].astype(np.int64)
+    ray_key = np.asarray(ray_key)
+    interp = ray_alpha is not None and verts.shape[0] > 1
+    tri, laser, col = _candidates(sensor, world_from_sensor, verts, faces, ray_key, span=int(interp))
     ray = col * sensor.num_beams + laser
+    block = ray_key[ray].astype(np.int64)
     comp = verts.reshape(-1, 3).T  # (3, B*V) so that every gather below is one-dimensional
     nv = verts.shape[1]
     base = block * nv
     if interp:
-        alpha = np.asarray(column_alpha, dtype=np.float64)[col]
+        alpha = np.asarray(ray_alpha, dtype=np.float64)[ray]
         corners = []
         for k in range(3):
             a, b = base + faces[tri, k], base + nv + faces[tri, k]
@@ -101,7 +125,7 @@ def cast_body(
     v0 = corners[0]
     e1 = [c1 - a for c1, a in zip(corners[1], v0)]
     e2 = [c2 - a for c2, a in zip(corners[2], v0)]
-    o, d = static.origins_w[ray], static.dirs_w[ray]
+    o, d = origins[ray], directions[ray]
     t, u, v, ok = _moller_trumbore([o[:, k] for k in range(3)], [d[:, k] for k in range(3)], v0, e1, e2, t_max)
     ray, t, u, v, tri, block = ray[ok], t[ok], u[ok], v[ok], tri[ok], block[ok]
     order = np.lexsort((t, ray))
@@ -116,10 +140,10 @@ def cast_body(
 
 
 def _candidates(
-    sensor: Sensor, world_from_sensor: np.ndarray, verts: np.ndarray, faces: np.ndarray, column_block: np.ndarray,
+    sensor: Sensor, world_from_sensor: np.ndarray, verts: np.ndarray, faces: np.ndarray, ray_key: np.ndarray,
     span: int = 0,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(triangle, laser, column) triples whose ray may hit the triangle in the column's block.
+    """(triangle, laser, column) triples whose ray may hit the triangle in the ray's key pose.
 
     Blocks are split into a few consecutive segments, so that within a segment the vertices move
     less than about half a column (seen from the sensor) from the segment's middle pose. With
@@ -133,11 +157,11 @@ def _candidates(
     closest = max(float(np.hypot(q[:, 0], q[:, 1]).min()) - reach, 1e-3)
     n_seg = int(np.clip(np.ceil(reach / closest / (0.5 * 2.0 * np.pi / sensor.columns)), 1, n_blocks))
     if n_seg == 1:
-        out = [_segment_candidates(sensor, world_from_sensor, ref, motion, faces, column_block, 0, n_blocks - 1)]
+        out = [_segment_candidates(sensor, world_from_sensor, ref, motion, faces, ray_key, 0, n_blocks - 1)]
     else:
         segs = np.array_split(np.arange(n_blocks), n_seg)
         out = [_segment_candidates(sensor, world_from_sensor, verts[s[len(s) // 2]],
-                                   _motion(verts[s[0]: s[-1] + 1 + span], verts[s[len(s) // 2]]), faces, column_block,
+                                   _motion(verts[s[0]: s[-1] + 1 + span], verts[s[len(s) // 2]]), faces, ray_key,
                                    s[0], s[-1])
                for s in segs]
     return tuple(np.concatenate(parts) for parts in zip(*out))
@@ -151,9 +175,9 @@ def _motion(verts: np.ndarray, ref: np.ndarray) -> np.ndarray:
 
 def _segment_candidates(
     sensor: Sensor, world_from_sensor: np.ndarray, ref: np.ndarray, motion: np.ndarray, faces: np.ndarray,
-    column_block: np.ndarray, first: int, last: int,
+    ray_key: np.ndarray, first: int, last: int,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Candidates for the columns of blocks ``first..last``, whose poses lie within ``motion``
+    """Candidates for the rays of keys ``first..last``, whose poses lie within ``motion``
     (V,) metres of the pose ``ref`` (V,3)."""
     n_cols = sensor.columns
     R, p = world_from_sensor[:3, :3], world_from_sensor[:3, 3]
@@ -190,9 +214,10 @@ def _segment_candidates(
     count = np.floor(np.maximum(x0, x1)).astype(np.int64) - c_lo + 1
     idx, c = _expand(c_lo, np.clip(count, 0, n_cols))
     col = np.mod(c, n_cols)
-    b = column_block[col]
+    lz = laser[idx]
+    b = ray_key[col * sensor.num_beams + lz]
     keep = (b >= first) & (b <= last)
-    return tri[idx][keep], laser[idx][keep].astype(np.int64), col[keep]
+    return tri[idx][keep], lz[keep].astype(np.int64), col[keep]
 
 
 def _min3(a: np.ndarray) -> np.ndarray:

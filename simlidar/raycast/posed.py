@@ -1,0 +1,187 @@
+"""The posed-mesh caster interface: many poses of one mesh, each cast over its own rays, in one call.
+
+A person seen by a rolling-shutter sensor is posed once per block of columns, and each pose is
+seen only by its block's rays. ``PosedMeshCaster.cast_posed(mesh, origins, directions)`` casts
+all of them at once and returns the nearest hit of every ray that hits (``PosedHits``).
+Implementations (pick one with ``posed_caster_for(scan)``):
+
+- ``AngularPosedCaster``: a rotating pattern from a fixed pose; inverts the (column, laser) ray
+  grid, builds no acceleration structure (``simlidar.raycast.angular``).
+- ``BVHPosedCaster``: any rays (moving sensors, other scan patterns); one Embree or Mitsuba
+  structure, rebuilt per pose (``make_raycaster``).
+
+A compiled or GPU kernel for the same operation is a third implementation of this interface and
+a branch in ``posed_caster_for``; nothing else changes.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+
+from simlidar.raycast.factory import make_raycaster
+
+
+@dataclass
+class PosedMesh:
+    """One triangle mesh in P poses, pose p seen by the rays ``pose_rays[p]``.
+
+    ``key_vertices`` (K,V,3) metres, in the frame of the rays; ``faces`` (F,3). Pose p is the key
+    ``key_vertices[pose_key[p]]``, or with ``pose_alpha`` the interpolation
+    (1 - a) key_vertices[k] + a key_vertices[k + 1], k = pose_key[p], a = pose_alpha[p] (then
+    k + 1 < K when K > 1). ``pose_rays[p]`` indexes the rays of the cast; the subsets do not
+    overlap.
+    """
+
+    faces: np.ndarray
+    key_vertices: np.ndarray
+    pose_rays: list[np.ndarray]
+    pose_key: np.ndarray
+    pose_alpha: np.ndarray | None = None
+
+    @classmethod
+    def of_poses(cls, faces: np.ndarray, poses: list[tuple[np.ndarray, np.ndarray]]) -> "PosedMesh":
+        """From explicit poses: a list of (vertices (V,3), ray indices) pairs."""
+        kv = np.stack([np.asarray(v, dtype=np.float64) for v, _ in poses])
+        rays = [np.asarray(r, dtype=np.int64) for _, r in poses]
+        return cls(np.asarray(faces), kv, rays, np.arange(len(poses), dtype=np.int64))
+
+    @property
+    def num_poses(self) -> int:
+        return len(self.pose_rays)
+
+    def vertices(self, p: int) -> np.ndarray:
+        """(V,3) the vertices of pose p."""
+        kv, k = self.key_vertices, int(self.pose_key[p])
+        if self.pose_alpha is None:
+            return kv[k]
+        a = self.pose_alpha[p]
+        return (1.0 - a) * kv[k] + a * kv[min(k + 1, len(kv) - 1)]
+
+    def ray_pose(self, n_rays: int) -> np.ndarray:
+        """(n_rays,) int64: the pose each ray sees, -1 for rays in no pose."""
+        out = np.full(n_rays, -1, dtype=np.int64)
+        if self.pose_rays:
+            rays = np.concatenate([np.asarray(r, dtype=np.int64) for r in self.pose_rays])
+            out[rays] = np.repeat(np.arange(self.num_poses), [len(r) for r in self.pose_rays])
+        return out
+
+
+@dataclass
+class PosedHits:
+    """Nearest hit of each ray that hits the posed mesh, sorted by ray; frame of the rays, metres.
+
+    ``ray`` indexes the cast's rays, ``pose`` the pose that ray saw; ``t``, ``prim_id``, ``uv``,
+    ``normal`` as in ``simlidar.raycast.Hits`` (float32, unit cross(v1-v0, v2-v0) of the posed
+    triangle).
+    """
+
+    ray: np.ndarray      # (H,) int64
+    pose: np.ndarray     # (H,) int64
+    t: np.ndarray        # (H,) float32
+    prim_id: np.ndarray  # (H,) int32
+    uv: np.ndarray       # (H,2) float32
+    normal: np.ndarray   # (H,3) float32
+
+    def __len__(self) -> int:
+        return int(self.ray.shape[0])
+
+    @classmethod
+    def none(cls) -> "PosedHits":
+        return cls(np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0, np.float32), np.zeros(0, np.int32),
+                   np.zeros((0, 2), np.float32), np.zeros((0, 3), np.float32))
+
+
+class PosedMeshCaster(Protocol):
+    """Casts a mesh in many poses, each over its own subset of the rays, in one call."""
+
+    name: str
+
+    def cast_posed(self, mesh: PosedMesh, origins: np.ndarray, directions: np.ndarray,
+                   t_max: float = np.inf) -> PosedHits:
+        """Nearest hit (0 <= t <= t_max) of each ray of ``mesh.pose_rays`` with its pose;
+        ``origins`` / ``directions`` (N,3) unit rays in the frame of ``mesh.key_vertices``."""
+        ...
+
+
+@dataclass
+class AngularPosedCaster:
+    """The angular caster for a rotating pattern seen from a fixed pose: the rays must be the
+    sensor's full (column, laser) grid (index column * L + laser) from ``world_from_sensor``."""
+
+    sensor: object  # simlidar.sensor.Sensor
+    world_from_sensor: np.ndarray
+    name: str = "angular"
+
+    def cast_posed(self, mesh: PosedMesh, origins: np.ndarray, directions: np.ndarray,
+                   t_max: float = np.inf) -> PosedHits:
+        from simlidar.raycast.angular import cast_angular
+
+        if mesh.num_poses == 0:
+            return PosedHits.none()
+        n = len(directions)
+        pose = mesh.ray_pose(n)
+        has = pose >= 0
+        key = np.where(has, np.asarray(mesh.pose_key)[np.maximum(pose, 0)], -1)
+        alpha = None
+        if mesh.pose_alpha is not None:
+            alpha = np.where(has, np.asarray(mesh.pose_alpha, dtype=np.float64)[np.maximum(pose, 0)], 0.0)
+        bh = cast_angular(self.sensor, self.world_from_sensor, origins, directions, mesh.key_vertices, mesh.faces,
+                          key, t_max=t_max, ray_alpha=alpha)
+        return PosedHits(ray=bh.ray, pose=pose[bh.ray], t=bh.t.astype(np.float32), prim_id=bh.prim_id,
+                         uv=bh.uv.astype(np.float32), normal=bh.normal.astype(np.float32))
+
+
+@dataclass
+class BVHPosedCaster:
+    """Any rays: each pose's mesh in one dynamic mesh of a ``make_raycaster(backend)`` caster
+    (Embree or Mitsuba), rebuilt per pose and cast over that pose's rays (exact, one build per pose)."""
+
+    backend: str = "default"
+
+    @property
+    def name(self) -> str:
+        return self.backend
+
+    def cast_posed(self, mesh: PosedMesh, origins: np.ndarray, directions: np.ndarray,
+                   t_max: float = np.inf) -> PosedHits:
+        if mesh.num_poses == 0:
+            return PosedHits.none()
+        caster = make_raycaster(self.backend)
+        parts = []
+        for p, idx in enumerate(mesh.pose_rays):  # one structure build per pose, not per ray
+            verts = mesh.vertices(p)
+            if p == 0:
+                caster.add_mesh("mesh", verts, mesh.faces, dynamic=True)
+            else:
+                caster.set_vertices("mesh", verts)
+            idx = np.asarray(idx, dtype=np.int64)
+            h = caster.cast(origins[idx], directions[idx], t_max=t_max)
+            hit = h.geom_id >= 0
+            parts.append((idx[hit], np.full(int(hit.sum()), p, np.int64), h.t[hit], h.prim_id[hit], h.uv[hit],
+                          h.normal[hit]))
+        ray, pose, t, prim, uv, normal = (np.concatenate(a) for a in zip(*parts))
+        order = np.lexsort((t, ray))  # nearest per ray (subsets may in general overlap)
+        ray_s = ray[order]
+        first = order[np.concatenate([[True], ray_s[1:] != ray_s[:-1]])] if len(order) else order
+        return PosedHits(ray=ray[first], pose=pose[first], t=t[first], prim_id=prim[first], uv=uv[first],
+                         normal=normal[first])
+
+
+def posed_caster_for(scan, prefer: str | PosedMeshCaster = "angular") -> PosedMeshCaster:
+    """The posed-mesh caster for a sweep ``scan`` (``sensor``, ``world_from_sensor``, ``moving``,
+    ``angular_grid``: a ``simlidar.simulate.sweep.StaticScan``).
+
+    ``prefer="angular"`` (default): the angular caster when the rays are a rotating grid from a
+    fixed pose (the static fast path), else the default BVH backend. A backend name ("embree",
+    "mitsuba", "default") forces the BVH caster (the reference path); a caster object is used as is.
+    """
+    if not isinstance(prefer, str):
+        return prefer
+    if prefer == "angular":
+        if getattr(scan, "moving", False) or not getattr(scan, "angular_grid", True):
+            return BVHPosedCaster("default")
+        return AngularPosedCaster(scan.sensor, scan.world_from_sensor)
+    return BVHPosedCaster(prefer)

@@ -1,0 +1,116 @@
+"""The posed-mesh caster interface: the angular and the BVH implementations give the same hits
+(same rays, triangle ids away from shared edges, distances within 1e-4 m, same pose) for one
+body in many poses, each over its own rays, cast in one call; ``posed_caster_for`` picks."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+
+from simlidar.body import load_body
+from simlidar.raycast import (AngularPosedCaster, BVHPosedCaster, PosedMesh, available_backends,
+                              posed_caster_for)
+from simlidar.scene import load_scene
+from simlidar.sensor import load_sensor
+from simlidar.simulate.sweep import _angular_window, cast_static
+
+pytestmark = pytest.mark.skipif("embree" not in available_backends(), reason="needs embreex")
+
+EDGE = 1e-3  # barycentric distance to an edge below which either neighbour (or a miss) is right
+
+
+@pytest.fixture(scope="module")
+def scan_and_body():
+    """A pitched os1-64 scan of the open field and the open body (z-up) 6 m in front of it."""
+    body = load_body("open", dtype=torch.float64)
+    pose = torch.zeros(1, 72, dtype=torch.float64)
+    pose[0, 16 * 3 + 2], pose[0, 17 * 3 + 2] = -1.1, 1.1
+    with torch.no_grad():
+        v = body(pose).vertices[0].numpy()
+    v = v @ np.array([[1.0, 0, 0], [0, 0, -1], [0, 1, 0]]).T  # y-up -> z-up
+    v -= [v[:, 0].mean(), v[:, 1].mean(), v[:, 2].min()]
+    static = cast_static(load_sensor("os1-64").noiseless(), load_scene("open-field"),
+                         mount=(0.0, 0.0, 1.8, 0.01, np.radians(4.0), 0.3))
+    T = static.world_from_sensor
+    d = T[:3, :3] @ [1.0, 0.0, 0.0]
+    d[2] = 0.0
+    v = v + [T[0, 3], T[1, 3], 0.0] + 6.0 * d / np.linalg.norm(d)
+    return static, v, body.faces_np
+
+
+def _window_rays(static, verts, block_cols: int):
+    """The body's angular window split into blocks of ``block_cols`` columns: each block's rays."""
+    L = static.sensor.num_beams
+    cols = _angular_window(static, verts[None], 0.3)
+    assert len(cols) > 10
+    return [(c[:, None] * L + np.arange(L)).ravel() for c in np.array_split(cols, max(1, len(cols) // block_cols))]
+
+
+def _compare(a, b, n_rays: int):
+    """Both PosedHits agree: rays, pose, triangle ids away from shared edges, t within 1e-4 m."""
+    def table(h):
+        t, prim, uv, pose = np.full(n_rays, np.inf), np.full(n_rays, -1), np.zeros((n_rays, 2)), np.full(n_rays, -1)
+        t[h.ray], prim[h.ray], uv[h.ray], pose[h.ray] = h.t, h.prim_id, h.uv, h.pose
+        return t, prim, uv, pose
+
+    def near_edge(uv):
+        return np.minimum(np.minimum(uv[:, 0], uv[:, 1]), 1.0 - uv[:, 0] - uv[:, 1]) < EDGE
+
+    assert np.all(np.diff(a.ray) > 0) and np.all(np.diff(b.ray) > 0)  # one hit per ray, sorted
+    at, ap, auv, apose = table(a)
+    bt, bp, buv, bpose = table(b)
+    a_hit, b_hit = ap >= 0, bp >= 0
+    allowed = max(2, int(0.005 * b_hit.sum()))
+    only_a, only_b = a_hit & ~b_hit, b_hit & ~a_hit
+    assert only_a.sum() + only_b.sum() <= allowed
+    assert near_edge(auv[only_a]).all() and near_edge(buv[only_b]).all()  # silhouette grazes only
+    both = a_hit & b_hit
+    assert np.array_equal(apose[both], bpose[both])
+    other = both & (ap != bp)
+    assert other.sum() <= allowed and near_edge(buv[other]).all()  # shared edges only
+    same = both & (ap == bp)
+    assert np.abs(at[same] - bt[same]).max() <= 1e-4
+    return int(b_hit.sum())
+
+
+@pytest.mark.parametrize("backend", [b for b in ("embree", "mitsuba") if b in available_backends()])
+def test_angular_and_bvh_casters_agree_on_explicit_poses(scan_and_body, backend):
+    """Many explicit poses (the body stepping 3 mm per block), each over its own block of rays."""
+    static, v, faces = scan_and_body
+    blocks = _window_rays(static, v, 4)
+    poses = [(v + [0.003 * i, -0.002 * i, 0.0], rays) for i, rays in enumerate(blocks)]
+    mesh = PosedMesh.of_poses(faces, poses)
+    t_max = static.sensor.max_range_m * 1.5
+    angular = AngularPosedCaster(static.sensor, static.world_from_sensor)
+    a = angular.cast_posed(mesh, static.origins_w, static.dirs_w, t_max=t_max)
+    b = BVHPosedCaster(backend).cast_posed(mesh, static.origins_w, static.dirs_w, t_max=t_max)
+    assert len(mesh.pose_rays) > 3 and _compare(a, b, len(static.dirs_w)) > 100
+    assert len(np.unique(b.pose)) > 3  # the hits really come from several poses
+    n = a.normal.astype(np.float64)
+    assert np.allclose(np.linalg.norm(n, axis=1), 1.0, atol=1e-5)
+
+
+def test_angular_and_bvh_casters_agree_on_interpolated_poses(scan_and_body):
+    """Poses interpolated between key poses (the rolling-shutter form simulate_sweep uses)."""
+    static, v, faces = scan_and_body
+    blocks = _window_rays(static, v, 2)
+    keys = np.stack([v, v + [0.01, 0.0, 0.0], v + [0.02, 0.01, 0.0]])
+    pos = np.linspace(0.0, 2.0, len(blocks))
+    key = np.minimum(np.floor(pos).astype(np.int64), 1)
+    mesh = PosedMesh(faces, keys, blocks, key, pos - key)
+    a = AngularPosedCaster(static.sensor, static.world_from_sensor).cast_posed(mesh, static.origins_w, static.dirs_w)
+    b = BVHPosedCaster("embree").cast_posed(mesh, static.origins_w, static.dirs_w)
+    assert _compare(a, b, len(static.dirs_w)) > 100
+
+
+def test_factory_picks_the_angular_caster_only_for_a_fixed_rotating_grid(scan_and_body):
+    from dataclasses import replace
+
+    static = scan_and_body[0]
+    assert isinstance(posed_caster_for(static), AngularPosedCaster)
+    assert isinstance(posed_caster_for(replace(static, angular_grid=False)), BVHPosedCaster)
+    assert isinstance(posed_caster_for(replace(static, platform=object())), BVHPosedCaster)  # moving
+    assert posed_caster_for(static, "embree").name == "embree"
+    mine = BVHPosedCaster("embree")
+    assert posed_caster_for(static, mine) is mine
