@@ -210,14 +210,14 @@ def test_replacement_workers_never_see_ctrl_c_either(tmp_path):
 
 @pytest.fixture(scope="module")
 def tiny_data(tmp_path_factory) -> tuple[Path, Path]:
-    """A stick-figure body and a tiny LiDARCap train/test set (one batch per epoch)."""
+    """A stick-figure body and a tiny LiDARCap train/test set (one window of 16 frames each)."""
     from simlidar.body import load_body
     from lidarcap.synthetic import write_stick_body, write_synthetic_lidarcap
 
     root = tmp_path_factory.mktemp("tiny")
     body_path = write_stick_body(root / "stick.npz")
     body = load_body(body_path)
-    write_synthetic_lidarcap(root / "data" / "lidarcap_train.hdf5", body, frames_per_seq=(40, 24), seed=1)
+    write_synthetic_lidarcap(root / "data" / "lidarcap_train.hdf5", body, frames_per_seq=(16,), seed=1)
     write_synthetic_lidarcap(root / "data" / "lidarcap_test.hdf5", body, frames_per_seq=(16,), seed=2)
     return root / "data", body_path
 
