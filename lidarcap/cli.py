@@ -237,7 +237,10 @@ def main(argv: list[str] | None = None) -> int:
     from simlidar.cli import run_command
 
     args = build_parser().parse_args(argv)
-    return run_command("lidarcap", args, "checkpoints on disk are complete; re-run train with --resume")
+    resume = {"train": "checkpoints on disk are complete; re-run with --resume",
+              "stress": "finished sets are kept; re-run the same command to finish",
+              "study": "finished steps are kept; re-run the same command to finish"}
+    return run_command("lidarcap", args, resume.get(args.command, "nothing half-written is left"))
 
 
 if __name__ == "__main__":
