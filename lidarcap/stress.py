@@ -33,7 +33,7 @@ import h5py
 import numpy as np
 from pydantic import Field
 
-from simlidar.atomic import atomic_path, leftover_temporaries, write_text_atomic
+from simlidar.atomic import atomic_path, leftover_temporaries, write_figure_atomic, write_text_atomic
 from simlidar.errors import fail
 from simlidar.schema import Schema
 
@@ -272,8 +272,5 @@ def plot_stress(rows: list[dict], out: Path) -> list[Path]:
         ax.set_title(f"{METRIC_LABELS[metric]} against distance")
         fig.tight_layout()
         path = out / f"stress_{metric.replace('.', '')}.png"
-        with atomic_path(path, suffix=".png") as tmp:
-            fig.savefig(tmp, dpi=110, format="png")
-        plt.close(fig)
-        written.append(path)
+        written.append(write_figure_atomic(fig, path, dpi=110))
     return written

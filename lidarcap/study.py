@@ -27,7 +27,7 @@ from typing import Annotated, Any
 import numpy as np
 from pydantic import Field, model_validator
 
-from simlidar.atomic import leftover_temporaries, write_text_atomic
+from simlidar.atomic import leftover_temporaries, write_figure_atomic, write_text_atomic
 from simlidar.schema import Schema, field_error, read_yaml, validate
 
 METRICS = ("mpjpe_mm", "pck_0.5")
@@ -209,7 +209,6 @@ def plot_study(rows: list[dict], study: StudyFile, out: Path) -> list[Path]:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from simlidar.atomic import atomic_path
     from lidarcap.metrics import METRIC_LABELS
 
     written = []
@@ -247,10 +246,7 @@ def plot_study(rows: list[dict], study: StudyFile, out: Path) -> list[Path]:
                 axd.legend(fontsize=7)
         fig.tight_layout()
         path = out / f"study_{metric.replace('.', '')}.png"
-        with atomic_path(path, suffix=".png") as tmp:
-            fig.savefig(tmp, dpi=110, format="png")
-        plt.close(fig)
-        written.append(path)
+        written.append(write_figure_atomic(fig, path, dpi=110))
     return written
 
 

@@ -95,3 +95,15 @@ def write_bytes_atomic(final: str | os.PathLike, data: bytes) -> None:
 
 def write_text_atomic(final: str | os.PathLike, text: str) -> None:
     write_bytes_atomic(final, text.encode("utf-8"))
+
+
+def write_figure_atomic(fig, final: str | os.PathLike, dpi: float | None = None) -> Path:
+    """Save a matplotlib figure atomically (format from the suffix, PNG by default) and close it."""
+    import matplotlib.pyplot as plt
+
+    final = Path(final)
+    fmt = final.suffix.lstrip(".") or "png"
+    with atomic_path(final, suffix=f".{fmt}") as tmp:
+        fig.savefig(tmp, dpi=dpi, format=fmt)
+    plt.close(fig)
+    return final

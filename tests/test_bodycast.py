@@ -4,9 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-import torch
 
-from simlidar.body import load_body
 from simlidar.raycast import available_backends, make_raycaster
 from simlidar.scene import load_scene
 from simlidar.sensor import load_sensor, sweep_rays
@@ -18,19 +16,6 @@ pytestmark = pytest.mark.skipif("embree" not in available_backends(), reason="ne
 SENSORS = ["vlp-16", "hdl-64e", "os1-128", "lidarhuman26m"]
 MOUNT = (0.3, -0.2, 2.5, 0.02, np.radians(7.0), 0.4)  # pitched down 7 deg, rolled, yawed
 EDGE = 1e-3  # barycentric distance to an edge below which either neighbour (or a miss) is right
-
-
-@pytest.fixture(scope="module")
-def body_zup():
-    """The open body, arms lowered, z-up, feet on z = 0, centred on the origin: (V,3), (F,3)."""
-    body = load_body("open", dtype=torch.float64)
-    pose = torch.zeros(1, 72, dtype=torch.float64)
-    pose[0, 16 * 3 + 2], pose[0, 17 * 3 + 2] = -1.1, 1.1
-    with torch.no_grad():
-        v = body(pose).vertices[0].numpy()
-    v = v @ np.array([[1.0, 0, 0], [0, 0, -1], [0, 1, 0]]).T  # y-up -> z-up
-    v -= [v[:, 0].mean(), v[:, 1].mean(), v[:, 2].min()]
-    return v, body.faces_np
 
 
 @pytest.fixture(scope="module")

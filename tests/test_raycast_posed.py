@@ -6,9 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-import torch
 
-from simlidar.body import load_body
 from simlidar.raycast import (AngularPosedCaster, BVHPosedCaster, PosedMesh, available_backends,
                               posed_caster_for)
 from simlidar.scene import load_scene
@@ -21,22 +19,16 @@ EDGE = 1e-3  # barycentric distance to an edge below which either neighbour (or 
 
 
 @pytest.fixture(scope="module")
-def scan_and_body():
+def scan_and_body(body_zup):
     """A pitched os1-64 scan of the open field and the open body (z-up) 6 m in front of it."""
-    body = load_body("open", dtype=torch.float64)
-    pose = torch.zeros(1, 72, dtype=torch.float64)
-    pose[0, 16 * 3 + 2], pose[0, 17 * 3 + 2] = -1.1, 1.1
-    with torch.no_grad():
-        v = body(pose).vertices[0].numpy()
-    v = v @ np.array([[1.0, 0, 0], [0, 0, -1], [0, 1, 0]]).T  # y-up -> z-up
-    v -= [v[:, 0].mean(), v[:, 1].mean(), v[:, 2].min()]
+    v, faces = body_zup
     static = cast_static(load_sensor("os1-64").noiseless(), load_scene("open-field"),
                          mount=(0.0, 0.0, 1.8, 0.01, np.radians(4.0), 0.3))
     T = static.world_from_sensor
     d = T[:3, :3] @ [1.0, 0.0, 0.0]
     d[2] = 0.0
     v = v + [T[0, 3], T[1, 3], 0.0] + 6.0 * d / np.linalg.norm(d)
-    return static, v, body.faces_np
+    return static, v, faces
 
 
 def _window_rays(static, verts, block_cols: int):

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from simlidar.atomic import atomic_path
+from simlidar.atomic import write_figure_atomic
 from simlidar.body import SMPL_PARENTS
 from simlidar.motion import kinematics
 from simlidar.motion.motion import Motion
@@ -41,8 +41,4 @@ def save_preview(motion: Motion, path: str | os.PathLike, frames: int = 8) -> Pa
                 ax.set_title(f"{i / motion.fps:.2f} s", fontsize=8)
     fig.suptitle(f"{motion.name}  (top: side x-z, bottom: front y-z; blue = left)", fontsize=9)
     fig.tight_layout()
-    path = Path(path)
-    with atomic_path(path, suffix=path.suffix) as tmp:
-        fig.savefig(tmp, dpi=80, format=path.suffix.lstrip(".") or "png")
-    plt.close(fig)
-    return path
+    return write_figure_atomic(fig, path, dpi=80)

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from simlidar.atomic import atomic_path, write_text_atomic
+from simlidar.atomic import write_figure_atomic, write_text_atomic
 from simlidar.sweep.analytic import fit_power_law
 
 FIRST_COLUMNS = ["sensor", "columns", "noise_m", "distance_m", "samples", "points_mean", "points_min", "points_max",
@@ -96,7 +96,4 @@ def plot_sweep(rows: list[dict], path: str | Path, title: str = "") -> Path:
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=7)
     fig.tight_layout()
-    with atomic_path(path, suffix=".png") as tmp:
-        fig.savefig(tmp, format="png")
-    plt.close(fig)
-    return Path(path)
+    return write_figure_atomic(fig, path)

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from simlidar.atomic import atomic_path
+from simlidar.atomic import write_figure_atomic
 from simlidar.formats.sequence import SequenceFile
 
 
@@ -52,9 +52,5 @@ def write_preview(seq_path: str | Path, out_png: str | Path, frame: int | None =
     ax[2].grid(alpha=0.3)
     fig.suptitle(name)
     fig.tight_layout()
-    out_png = Path(out_png)
-    with atomic_path(out_png, suffix=".png") as tmp:
-        fig.savefig(tmp, dpi=110, format="png")
-    plt.close(fig)
-    return out_png
+    return write_figure_atomic(fig, out_png, dpi=110)
 

@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from simlidar.atomic import atomic_path, write_text_atomic
+from simlidar.atomic import write_figure_atomic, write_text_atomic
 from simlidar.body import SMPL_JOINT_NAMES
 from simlidar.formats.locate import dataset_sequences
 from simlidar.formats.sequence import SequenceFile
@@ -141,10 +141,7 @@ def write_report_png(st: DatasetStats, out: Path, title: str) -> Path:
     ax.tick_params(axis="y", labelsize=7)
     fig.suptitle(f"{title}: {st.sequences} sequences, {st.frames} frames, {len(d)} person-frames, {st.points} points")
     fig.tight_layout()
-    with atomic_path(out, suffix=".png") as tmp:
-        fig.savefig(tmp, dpi=100, format="png")
-    plt.close(fig)
-    return out
+    return write_figure_atomic(fig, out, dpi=100)
 
 
 def _table(head: list[str], rows: list[list]) -> str:
