@@ -10,6 +10,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 from simlidar.sensor.model import Sensor
 
@@ -72,23 +73,50 @@ def noisy_returns(sensor: Sensor, range_m: np.ndarray, intensity: np.ndarray, rn
     given generator state.
     """
     r = np.asarray(range_m, dtype=np.float64).reshape(-1)
+    keep, noisy, strength = valid_returns(sensor, r, intensity, rng)
+    valid = np.zeros(r.shape[0], dtype=bool)
+    valid[keep] = True
+    range_out = np.full(r.shape[0], np.nan, dtype=np.float32)
+    range_out[keep] = noisy
+    intensity_out = np.zeros(r.shape[0], dtype=np.float32)
+    intensity_out[keep] = strength
+    return Returns(range_m=range_out, intensity=intensity_out, valid=valid)
+
+
+def valid_returns(sensor: Sensor, range_m: np.ndarray, intensity: np.ndarray,
+                  rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``noisy_returns`` for the returns that survive only: (index (M,) int64 ascending, noisy
+    range (M,) float32 m, intensity (M,) float32), the same draws and values. The model's one
+    implementation: the draws and the weak-drop probability in numpy, the rest in one compiled
+    pass (``_noisy_valid``) in numpy's float order (float32 uniforms against float32 thresholds,
+    as numpy compares a float32 array with a Python float)."""
+    r = np.asarray(range_m, dtype=np.float64).reshape(-1)
     n = r.shape[0]
-    intensity = np.broadcast_to(np.asarray(intensity, dtype=np.float64), r.shape)
+    intensity = np.ascontiguousarray(np.broadcast_to(np.asarray(intensity, dtype=np.float64), r.shape))
     z = rng.standard_normal(n, dtype=np.float32)
     u_drop = rng.random(n, dtype=np.float32)
     u_weak = rng.random(n, dtype=np.float32)
-    hit = np.isfinite(r) & (r > 0)
-    r_hit = np.where(hit, r, 0.0)
-    noisy = r_hit + z * (sensor.noise_sigma_a_m + sensor.noise_sigma_b * r_hit)
-    valid = (
-        hit
-        & (u_drop >= sensor.drop_prob)
-        & (u_weak >= weak_drop_probability(sensor, intensity))
-        & (noisy >= sensor.min_range_m)
-        & (noisy <= sensor.max_range_m)
-    )
-    return Returns(
-        range_m=np.where(valid, noisy, np.nan).astype(np.float32),
-        intensity=np.where(valid, intensity, 0.0).astype(np.float32),
-        valid=valid,
-    )
+    p_weak = np.ascontiguousarray(np.broadcast_to(weak_drop_probability(sensor, intensity), r.shape))
+    return _noisy_valid(np.ascontiguousarray(r), intensity, z, u_drop, u_weak, p_weak,
+                        float(sensor.noise_sigma_a_m), float(sensor.noise_sigma_b), np.float32(sensor.drop_prob),
+                        float(sensor.min_range_m), float(sensor.max_range_m))
+
+
+@njit(cache=True, nogil=True)
+def _noisy_valid(r, intensity, z, u_drop, u_weak, p_weak, a, b, drop, r_min, r_max):  # pragma: no cover (compiled)
+    n = r.shape[0]
+    keep = np.empty(n, dtype=np.int64)
+    noisy_out = np.empty(n, dtype=np.float32)
+    strength = np.empty(n, dtype=np.float32)
+    m = 0
+    for i in range(n):
+        x = r[i]
+        if not (np.isfinite(x) and x > 0.0):
+            continue
+        noisy = x + np.float64(z[i]) * (a + b * x)
+        if u_drop[i] >= drop and np.float64(u_weak[i]) >= p_weak[i] and noisy >= r_min and noisy <= r_max:
+            keep[m] = i
+            noisy_out[m] = np.float32(noisy)
+            strength[m] = np.float32(intensity[i])
+            m += 1
+    return keep[:m], noisy_out[:m], strength[:m]

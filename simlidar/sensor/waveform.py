@@ -33,7 +33,7 @@ import numpy as np
 
 from simlidar.sensor.footprint import footprint
 from simlidar.sensor.model import Sensor
-from simlidar.sensor.returns import noisy_returns, return_intensity
+from simlidar.sensor.returns import noisy_returns, return_intensity, valid_returns
 
 RETURN_MODES = ("strongest", "last", "dual", "dual_strongest")
 DUAL_MODES = ("dual", "dual_strongest")
@@ -92,6 +92,8 @@ def pulse_returns(
     n = rays.shape[0]
     if n == 0:  # nothing hit: no return and no draw
         return PulseReturns.none()
+    if n_sub == 1 and slots_per_pulse(sensor) == 1:  # thin rays, one slot: each hit is the pulse's return
+        return _thin_returns(sensor, range_m, cos_incidence, reflectivity, rays, rng)
     entry = (len(range_m) // n_sub) * np.arange(n_sub)[:, None] + rays[None, :]  # (S,n) sub-ray hits of each pulse
     r = np.asarray(range_m)[entry].astype(np.float64)
     energy = footprint(sensor).weights[:, None] * return_intensity(sensor, r, np.asarray(cos_incidence)[entry],
@@ -110,6 +112,20 @@ def pulse_returns(
     k = slot.shape[1]
     return PulseReturns(ray=rays[q // k], source=c_source[c[q]], range_m=ret.range_m[q], intensity=ret.intensity[q],
                         return_index=(q % k).astype(np.uint8), mixed=c_mixed[c[q]].astype(np.uint8))
+
+
+def _thin_returns(sensor: Sensor, range_m, cos_incidence, reflectivity, rays: np.ndarray,
+                  rng: np.random.Generator) -> PulseReturns:
+    """``pulse_returns`` for one thin ray per pulse and one reported slot (the default sensor):
+    the same values and draws as the general path (one cluster per pulse, itself selected),
+    without building clusters."""
+    r = np.take(range_m, rays).astype(np.float64)
+    energy = footprint(sensor).weights[0] * return_intensity(sensor, r, np.take(cos_incidence, rays),
+                                                             np.take(reflectivity, rays))
+    q, range32, intensity32 = valid_returns(sensor, r, energy, rng)
+    none = np.zeros(len(q), dtype=np.uint8)
+    ray = rays[q]
+    return PulseReturns(ray=ray, source=ray, range_m=range32, intensity=intensity32, return_index=none, mixed=none)
 
 
 def _clusters(r: np.ndarray, energy: np.ndarray, surface: np.ndarray, entry: np.ndarray, resolution_m: float):
