@@ -22,6 +22,7 @@ from dataclasses import dataclass, field
 from typing import Callable
 
 import numpy as np
+from numba import njit
 
 from simlidar.formats.point_fields import POINT_FIELDS, RETURN_FIELDS
 from simlidar.raycast import Hits, PosedMesh, PosedMeshCaster, make_raycaster
@@ -436,20 +437,39 @@ def simulate_sweep(
     pulse_hit = geom >= 0 if len(scans) == 1 else (geom.reshape(len(scans), -1) >= 0).any(axis=0)
     ret = pulse_returns(sensor, t, cos_inc, refl, geom, np.flatnonzero(pulse_hit), rng)
     v, src = sub[ret.ray], ret.source  # each return's ray of the sweep, and the sub-ray hit that labels it
-    r = ret.range_m.astype(np.float64)
-    # sensor-frame point: beam origin + range * beam direction
-    xyz = np.take(static.origins_s32, v, axis=0) + r[:, None].astype(np.float32) * np.take(static.dirs_s32, v, axis=0)
-    f = {
-        "x": xyz[:, 0], "y": xyz[:, 1], "z": xyz[:, 2],
-        "range": r.astype(np.float32), "intensity": ret.intensity,
-        "ring": rays.ring[v], "laser": rays.laser[v], "column": rays.column[v],
-        "time": static.time_s32[v], "label": label[src], "instance": instance[src], "geom_id": geom[src],
-        "prim_id": prim[src], "body_part": part[src], "body_vertex": bvert[src],
-    }
+    f = dict(zip(POINT_FIELDS, _gather_points(
+        v, src, ret.range_m, static.origins_s32, static.dirs_s32, rays.ring, rays.laser, rays.column, static.time_s32,
+        label, instance, geom, prim, part, bvert)))
+    f["intensity"] = ret.intensity
     if reports_return_fields(sensor):
         f.update(return_index=ret.return_index, mixed=ret.mixed)
     f = {k: np.ascontiguousarray(a, dtype={**POINT_FIELDS, **RETURN_FIELDS}[k]) for k, a in f.items()}
     return SweepPoints(f, person_time)
+
+
+@njit(cache=True, nogil=True)
+def _gather_points(v, src, range32, origins32, dirs32, ring, laser, column, time32, label, instance, geom, prim, part,
+                   bvert):  # pragma: no cover (compiled)
+    """The point fields of the returns (in ``POINT_FIELDS`` order, intensity left as zeros): the
+    sensor-frame point beam origin + range * beam direction (float32, as numpy computes it) and
+    each field gathered from its per-ray table, ``v`` (the sweep's ray) or ``src`` (the sub-ray
+    hit that labels the return)."""
+    m = v.shape[0]
+    x, y, z = np.empty(m, np.float32), np.empty(m, np.float32), np.empty(m, np.float32)
+    o_ring, o_laser, o_col = np.empty(m, np.int16), np.empty(m, np.int16), np.empty(m, np.int32)
+    o_time, o_label, o_inst = np.empty(m, np.float32), np.empty(m, np.uint8), np.empty(m, np.uint16)
+    o_geom, o_prim = np.empty(m, np.int32), np.empty(m, np.int32)
+    o_part, o_vert = np.empty(m, np.int8), np.empty(m, np.int32)
+    for i in range(m):
+        r, s, d = v[i], src[i], range32[i]
+        x[i] = origins32[r, 0] + d * dirs32[r, 0]
+        y[i] = origins32[r, 1] + d * dirs32[r, 1]
+        z[i] = origins32[r, 2] + d * dirs32[r, 2]
+        o_ring[i], o_laser[i], o_col[i], o_time[i] = ring[r], laser[r], column[r], time32[r]
+        o_label[i], o_inst[i], o_geom[i], o_prim[i] = label[s], instance[s], geom[s], prim[s]
+        o_part[i], o_vert[i] = part[s], bvert[s]
+    return (x, y, z, range32, np.zeros(m, np.float32), o_ring, o_laser, o_col, o_time, o_label, o_inst, o_geom,
+            o_prim, o_part, o_vert)
 
 
 def _nearest_vertex(body: BodyInstance, key_verts: np.ndarray, key: np.ndarray, alpha: np.ndarray,
