@@ -14,6 +14,7 @@ from simlidar.scene import SEMANTIC_CLASSES, Scene, SceneMesh
 from simlidar.sensor import load_sensor, sensor_to_yaml
 from simlidar.sensor.footprint import footprint, subray_sensors, unit_pattern
 from simlidar.sensor.rays import sweep_rays
+from simlidar.sensor.returns import return_intensity
 from simlidar.sensor.waveform import pulse_returns
 from simlidar.simulate.sweep import cast_static, simulate_sweep
 
@@ -212,7 +213,7 @@ def test_draws_are_a_fixed_number_per_pulse(mode, k):
     rays = np.sort(rng.choice(np.flatnonzero(np.isfinite(r[:n_rays])), n, replace=False))
     surface = rng.integers(0, 3, r.size)
     a, b = np.random.default_rng(9), np.random.default_rng(9)
-    pulse_returns(sensor, r, np.ones(r.size, np.float32), np.full(r.size, 0.5, np.float32), surface, rays, a)
+    pulse_returns(sensor, r, return_intensity(sensor, r, np.ones(r.size), np.full(r.size, 0.5)), surface, rays, a)
     b.standard_normal(n * k, dtype=np.float32), b.random(n * k, dtype=np.float32), b.random(n * k, dtype=np.float32)
     assert a.bit_generator.state == b.bit_generator.state
 
@@ -222,7 +223,7 @@ def test_a_sweep_that_hits_nothing_draws_nothing():
         rng = np.random.default_rng(2)
         state = rng.bit_generator.state
         r = np.full(7 * 10, np.inf, np.float32)
-        out = pulse_returns(sensor, r, r, r, np.full(r.size, -1), np.zeros(0, np.int64), rng)
+        out = pulse_returns(sensor, r, np.zeros(r.size), np.full(r.size, -1), np.zeros(0, np.int64), rng)
         assert len(out) == 0 and rng.bit_generator.state == state
 
 

@@ -83,20 +83,22 @@ def noisy_returns(sensor: Sensor, range_m: np.ndarray, intensity: np.ndarray, rn
     return Returns(range_m=range_out, intensity=intensity_out, valid=valid)
 
 
-def valid_returns(sensor: Sensor, range_m: np.ndarray, intensity: np.ndarray,
-                  rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def valid_returns(sensor: Sensor, range_m: np.ndarray, intensity: np.ndarray, rng: np.random.Generator,
+                  p_weak: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """``noisy_returns`` for the returns that survive only: (index (M,) int64 ascending, noisy
     range (M,) float32 m, intensity (M,) float32), the same draws and values. The model's one
     implementation: the draws and the weak-drop probability in numpy, the rest in one compiled
     pass (``_noisy_valid``) in numpy's float order (float32 uniforms against float32 thresholds,
-    as numpy compares a float32 array with a Python float)."""
+    as numpy compares a float32 array with a Python float). ``p_weak``: the weak-drop
+    probabilities of ``intensity`` when already known (``weak_drop_probability``)."""
     r = np.asarray(range_m, dtype=np.float64).reshape(-1)
     n = r.shape[0]
     intensity = np.ascontiguousarray(np.broadcast_to(np.asarray(intensity, dtype=np.float64), r.shape))
     z = rng.standard_normal(n, dtype=np.float32)
     u_drop = rng.random(n, dtype=np.float32)
     u_weak = rng.random(n, dtype=np.float32)
-    p_weak = np.ascontiguousarray(np.broadcast_to(weak_drop_probability(sensor, intensity), r.shape))
+    p_weak = weak_drop_probability(sensor, intensity) if p_weak is None else np.asarray(p_weak, dtype=np.float64)
+    p_weak = np.ascontiguousarray(np.broadcast_to(p_weak, r.shape))
     return _noisy_valid(np.ascontiguousarray(r), intensity, z, u_drop, u_weak, p_weak,
                         float(sensor.noise_sigma_a_m), float(sensor.noise_sigma_b), np.float32(sensor.drop_prob),
                         float(sensor.min_range_m), float(sensor.max_range_m))

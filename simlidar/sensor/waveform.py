@@ -33,7 +33,7 @@ import numpy as np
 
 from simlidar.sensor.footprint import footprint
 from simlidar.sensor.model import Sensor
-from simlidar.sensor.returns import noisy_returns, return_intensity, valid_returns
+from simlidar.sensor.returns import noisy_returns, valid_returns
 
 RETURN_MODES = ("strongest", "last", "dual", "dual_strongest")
 DUAL_MODES = ("dual", "dual_strongest")
@@ -74,18 +74,21 @@ class PulseReturns:
 def pulse_returns(
     sensor: Sensor,
     range_m: np.ndarray,
-    cos_incidence: np.ndarray,
-    reflectivity: np.ndarray,
+    intensity: np.ndarray,
     surface: np.ndarray,
     rays: np.ndarray,
     rng: np.random.Generator,
+    p_weak: np.ndarray | None = None,
 ) -> PulseReturns:
     """The returns of the pulses ``rays`` from their sub-ray hits, vectorised.
 
-    ``range_m``, ``cos_incidence``, ``reflectivity``, ``surface`` (S*R,): the hit of sub-ray s of
-    grid ray r at index s * R + r (S = ``sensor.subrays``; range inf = miss; ``surface`` an id per
-    mesh or person). ``rays`` (n,) the grid rays to resolve, ascending, each with at least one
-    sub-ray hit. Takes exactly 3 * n * ``slots_per_pulse(sensor)`` draws from ``rng``.
+    ``range_m``, ``intensity``, ``surface`` (S*R,): the hit of sub-ray s of grid ray r at index
+    s * R + r (S = ``sensor.subrays``; range inf = miss; ``intensity`` its return intensity,
+    ``simlidar.sensor.returns.return_intensity``; ``surface`` an id per mesh or person). ``rays``
+    (n,) the grid rays to resolve, ascending, each with at least one sub-ray hit. ``p_weak``
+    (S*R,), optional: the weak-drop probability of each hit's intensity, used where a hit is its
+    pulse's return (one thin ray, one slot). Takes exactly 3 * n * ``slots_per_pulse(sensor)``
+    draws from ``rng``.
     """
     n_sub = sensor.subrays
     rays = np.asarray(rays, dtype=np.int64)
@@ -93,11 +96,10 @@ def pulse_returns(
     if n == 0:  # nothing hit: no return and no draw
         return PulseReturns.none()
     if n_sub == 1 and slots_per_pulse(sensor) == 1:  # thin rays, one slot: each hit is the pulse's return
-        return _thin_returns(sensor, range_m, cos_incidence, reflectivity, rays, rng)
+        return _thin_returns(sensor, range_m, intensity, p_weak, rays, rng)
     entry = (len(range_m) // n_sub) * np.arange(n_sub)[:, None] + rays[None, :]  # (S,n) sub-ray hits of each pulse
     r = np.asarray(range_m)[entry].astype(np.float64)
-    energy = footprint(sensor).weights[:, None] * return_intensity(sensor, r, np.asarray(cos_incidence)[entry],
-                                                                   np.asarray(reflectivity)[entry])
+    energy = footprint(sensor).weights[:, None] * np.asarray(intensity, dtype=np.float64)[entry]
     if n_sub == 1:  # one thin ray: every hit is its own return
         c_pulse, c_range, c_energy = np.arange(n), r[0], energy[0]
         c_source, c_mixed = entry[0], np.zeros(n, dtype=bool)
@@ -114,15 +116,14 @@ def pulse_returns(
                         return_index=(q % k).astype(np.uint8), mixed=c_mixed[c[q]].astype(np.uint8))
 
 
-def _thin_returns(sensor: Sensor, range_m, cos_incidence, reflectivity, rays: np.ndarray,
-                  rng: np.random.Generator) -> PulseReturns:
+def _thin_returns(sensor: Sensor, range_m, intensity, p_weak, rays: np.ndarray, rng: np.random.Generator) -> PulseReturns:
     """``pulse_returns`` for one thin ray per pulse and one reported slot (the default sensor):
     the same values and draws as the general path (one cluster per pulse, itself selected),
     without building clusters."""
     r = np.take(range_m, rays).astype(np.float64)
-    energy = footprint(sensor).weights[0] * return_intensity(sensor, r, np.take(cos_incidence, rays),
-                                                             np.take(reflectivity, rays))
-    q, range32, intensity32 = valid_returns(sensor, r, energy, rng)
+    energy = footprint(sensor).weights[0] * np.take(np.asarray(intensity, dtype=np.float64), rays)
+    p = None if p_weak is None else np.take(p_weak, rays)
+    q, range32, intensity32 = valid_returns(sensor, r, energy, rng, p_weak=p)
     none = np.zeros(len(q), dtype=np.uint8)
     ray = rays[q]
     return PulseReturns(ray=ray, source=ray, range_m=range32, intensity=intensity32, return_index=none, mixed=none)

@@ -30,7 +30,8 @@ from simlidar.scene import PERSON_CLASS, Scene
 from simlidar.sensor import Sensor, world_from_sensor
 from simlidar.sensor.footprint import reach_rad, subray_sensors
 from simlidar.sensor.pattern import RotatingPattern, make_pattern
-from simlidar.sensor.waveform import pulse_returns, reports_return_fields
+from simlidar.sensor.returns import return_intensity, weak_drop_probability
+from simlidar.sensor.waveform import pulse_returns, reports_return_fields, slots_per_pulse
 from simlidar.simulate.subrays import SubrayCaster
 
 
@@ -115,6 +116,8 @@ class StaticScan:
     ray_cos: np.ndarray | None = None   # (N,) float32 |cos incidence| of each ray's static hit
     ray_refl: np.ndarray | None = None  # (N,) float32 reflectivity of each ray's static hit (0 on a miss)
     ray_label: np.ndarray | None = None  # (N,) uint8 semantic class of each ray's static hit
+    ray_intensity: np.ndarray | None = None  # (N,) float64 return intensity of each ray's static hit (0 on a miss)
+    ray_pweak: np.ndarray | None = None      # (N,) float64 its weak-drop probability (sensor.returns)
     column_time: np.ndarray | None = None  # (C,) firing time of laser 0 of each column, s
     time_s32: np.ndarray | None = None     # (N,) float32 firing time of each ray within the sweep, s
     origins_s32: np.ndarray | None = None  # (N,3) float32 beam origins, sensor frame
@@ -176,9 +179,11 @@ def _static_scan(sensor: Sensor, scene: Scene, T: np.ndarray, origins_w: np.ndar
     hit = hits.geom_id >= 0
     g = np.clip(hits.geom_id, 0, len(scene.meshes) - 1)
     ray_cos = np.abs(np.einsum("ij,ij->i", hits.normal, dirs_w.astype(np.float32))).astype(np.float32)
+    ray_refl = np.where(hit, refl[g], 0).astype(np.float32)
+    intensity = return_intensity(sensor, hits.t, ray_cos, ray_refl)  # a static hit's, the same every sweep
     return StaticScan(sensor, T, origins_w, dirs_w, rays, hits, refl, sem, len(scene.meshes),
-                      ray_cos=ray_cos, ray_refl=np.where(hit, refl[g], 0).astype(np.float32),
-                      ray_label=np.where(hit, sem[g], 0).astype(np.uint8),
+                      ray_cos=ray_cos, ray_refl=ray_refl, ray_label=np.where(hit, sem[g], 0).astype(np.uint8),
+                      ray_intensity=intensity, ray_pweak=weak_drop_probability(sensor, intensity),
                       column_time=rays.time_s.reshape(-1, sensor.num_beams)[:, 0].copy(),
                       time_s32=rays.time_s.astype(np.float32),
                       origins_s32=rays.origins.astype(np.float32), dirs_s32=rays.directions.astype(np.float32), **extra)
@@ -404,7 +409,9 @@ def simulate_sweep(
 
     t = gather(lambda sc: sc.hits.t).astype(np.float32, copy=False)
     geom, prim = gather(lambda sc: sc.hits.geom_id), gather(lambda sc: sc.hits.prim_id)
-    cos_inc, refl, label = gather(lambda sc: sc.ray_cos), gather(lambda sc: sc.ray_refl), gather(lambda sc: sc.ray_label)
+    label, strength = gather(lambda sc: sc.ray_label), gather(lambda sc: sc.ray_intensity)  # return intensity per hit
+    thin = len(scans) == 1 and slots_per_pulse(sensor) == 1  # then a hit's weak-drop probability is its return's
+    p_weak = gather(lambda sc: sc.ray_pweak) if thin else None
     instance = np.zeros(len(t), dtype=np.uint16)
     part = np.full(len(t), -1, dtype=np.int8)
     bvert = np.full(len(t), -1, dtype=np.int32)
@@ -428,14 +435,17 @@ def simulate_sweep(
         t[j] = h.t[closer]
         prim[j] = f
         geom[j] = static.num_static + k - 1
-        cos_inc[j] = np.abs(np.einsum("ij,ij->i", h.normal[closer], dirs_j))
-        refl[j] = body.reflectivity if body.face_reflectivity is None else body.face_reflectivity[f]
+        cos_j = np.abs(np.einsum("ij,ij->i", h.normal[closer], dirs_j)).astype(np.float32)
+        refl_j = np.float32(body.reflectivity) if body.face_reflectivity is None else body.face_reflectivity[f]
+        strength[j] = return_intensity(sensor, t[j], cos_j, np.broadcast_to(np.asarray(refl_j, np.float32), cos_j.shape))
+        if thin:
+            p_weak[j] = weak_drop_probability(sensor, strength[j])
         label[j] = PERSON_CLASS
         instance[j] = k
         bvert[j] = nearest if body.vertex_body is None else body.vertex_body[nearest]
         part[j] = body.vertex_parts[nearest]
     pulse_hit = geom >= 0 if len(scans) == 1 else (geom.reshape(len(scans), -1) >= 0).any(axis=0)
-    ret = pulse_returns(sensor, t, cos_inc, refl, geom, np.flatnonzero(pulse_hit), rng)
+    ret = pulse_returns(sensor, t, strength, geom, np.flatnonzero(pulse_hit), rng, p_weak=p_weak)
     v, src = sub[ret.ray], ret.source  # each return's ray of the sweep, and the sub-ray hit that labels it
     f = dict(zip(POINT_FIELDS, _gather_points(
         v, src, ret.range_m, static.origins_s32, static.dirs_s32, rays.ring, rays.laser, rays.column, static.time_s32,
