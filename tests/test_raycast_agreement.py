@@ -61,3 +61,33 @@ def test_dynamic_mesh_after_set_vertices_agrees(other):
     report = compare_hits(hits["embree"], hits[other])
     assert (hits["embree"].geom_id == len(meshes) - 1).sum() > 1000  # the moved body is hit
     assert report.ok(1e-4), report
+
+
+@pytest.mark.parametrize("other", OTHERS)
+def test_same_triangle_same_bytes(other):
+    """Every backend's hit is finished exactly in float64 (simlidar.raycast.exact): where two
+    backends choose the same triangle, distance, barycentrics and normal are the same bytes."""
+    origin, d = sweep()
+    meshes = ground_boxes_body()
+    a, b = cast_with("embree", meshes, origin, d), cast_with(other, meshes, origin, d)
+    same = (a.geom_id == b.geom_id) & (a.prim_id == b.prim_id) & (a.geom_id >= 0)
+    assert same.sum() > 0.99 * (a.geom_id >= 0).sum()
+    assert np.array_equal(a.t[same], b.t[same])
+    assert np.array_equal(a.uv[same], b.uv[same]) and np.array_equal(a.normal[same], b.normal[same])
+
+
+def test_distances_are_exact_to_float32():
+    """Rays from float64 origins onto a flat ground z = 0: the stored float32 distance is the
+    float64 one (-o_z / d_z) rounded, not a float32 traversal's (within half a float32 unit in the
+    last place, where float32 arithmetic errs by several)."""
+    ground = trimesh.creation.box((200.0, 200.0, 0.2), trimesh.transformations.translation_matrix([0, 0, -0.1]))
+    rng = np.random.default_rng(0)
+    origins = np.column_stack([rng.uniform(-5, 5, 4000), rng.uniform(-5, 5, 4000), rng.uniform(1.0, 2.5, 4000)])
+    az, el = rng.uniform(0, 2 * np.pi, 4000), np.radians(rng.uniform(-40, -2, 4000))
+    d = np.column_stack([np.cos(el) * np.cos(az), np.cos(el) * np.sin(az), np.sin(el)])
+    exact = -origins[:, 2] / d[:, 2]
+    for backend in available_backends():
+        hits = cast_with(backend, [("ground", ground.vertices, ground.faces)], origins, d)
+        assert (hits.geom_id == 0).all()
+        err = np.abs(hits.t.astype(np.float64) - exact) / np.spacing(hits.t)
+        assert err.max() <= 0.5 + 1e-6, (backend, err.max())

@@ -47,8 +47,8 @@ def cast_angular_compiled(sensor, world_from_sensor: np.ndarray, origins: np.nda
     order = np.argsort(sensor.elevation_rad).astype(np.int64)
     el_sorted = np.ascontiguousarray(sensor.elevation_rad[order], dtype=np.float64)
     k, step = ray_grid(sensor)
-    grid = (np.ascontiguousarray(k, dtype=np.float64), float(step), el_sorted, order, int(sensor.columns),
-            int(sensor.num_beams))
+    grid = (np.ascontiguousarray(k, dtype=np.float64), float(step), el_sorted, *_elevation_lookup(el_sorted), order,
+            int(sensor.columns), int(sensor.num_beams))
     R = np.ascontiguousarray(world_from_sensor[:3, :3], dtype=np.float64)
     p = np.ascontiguousarray(world_from_sensor[:3, 3], dtype=np.float64)
     pads = (float(sensor.beam_origin_offset_m), float(np.abs(np.sin(sensor.azimuth_offset_rad)).max()), _EPS_RAD)
@@ -81,6 +81,21 @@ def cast_angular_compiled(sensor, world_from_sensor: np.ndarray, origins: np.nda
     for a, fill in ((best_t, np.inf), (best_tri, -1), (best_u, 0.0), (best_v, 0.0)):
         restore(a, ray, fill)
     return hits
+
+
+_LOOKUPS: dict[bytes, tuple[np.ndarray, float, float]] = {}
+
+
+def _elevation_lookup(el_sorted: np.ndarray, bins: int = 8192) -> tuple[np.ndarray, float, float]:
+    """A uniform lookup over the sorted laser elevations (rad): ``lut[b]`` the first laser at or
+    above the bin's lower edge ``base + b / scale``, so that a search is a step or two from there."""
+    key = el_sorted.tobytes()
+    if key not in _LOOKUPS:
+        base, top = float(el_sorted[0]) - 1e-3, float(el_sorted[-1]) + 1e-3
+        scale = bins / (top - base)
+        lut = np.searchsorted(el_sorted, base + np.arange(bins) / scale, side="left").astype(np.int64)
+        _LOOKUPS[key] = (lut, base, scale)
+    return _LOOKUPS[key]
 
 
 @njit(cache=True, nogil=True)
@@ -143,7 +158,8 @@ def _normals(ray, tri, block, interp, alpha, pts, faces, nv):  # pragma: no cove
 
 
 @njit(cache=True, nogil=True)
-def _cast_faces(table, faces, first, last, pts, nv, off, sin_off, eps, k, step, el_sorted, order, n_cols, n_lasers,
+def _cast_faces(table, faces, first, last, pts, nv, off, sin_off, eps, k, step, el_sorted, el_lut, lut_base, lut_scale,
+                order, n_cols, n_lasers,
                 origins, dirs, ray_key, interp, alpha, t_max, best_t, best_tri, best_u, best_v):  # pragma: no cover
     """For every triangle: its padded angular box (``angular._segment_boxes``), the rays of keys
     ``first..last`` inside it, and the exact intersection with each; nearest hit per ray kept."""
@@ -164,8 +180,13 @@ def _cast_faces(table, faces, first, last, pts, nv, off, sin_off, eps, k, step, 
             pad_el = 0.75 * eps_par + 1.1 * m / rmin + e2max / (8.0 * rmin * rmin) + eps
         e_lo = min(table[f0, 1], table[f1, 1], table[f2, 1]) - pad_el
         e_hi = max(table[f0, 1], table[f1, 1], table[f2, 1]) + pad_el
-        i0 = np.searchsorted(el_sorted, e_lo, side="left")
-        i1 = np.searchsorted(el_sorted, e_hi, side="right")
+        # searchsorted(el_sorted, e_lo, "left") and (e_hi, "right"): walked from a lookup bin below
+        i0 = el_lut[min(max(np.int64((e_lo - lut_base) * lut_scale) - 1, 0), el_lut.shape[0] - 1)]
+        while i0 < n_lasers and el_sorted[i0] < e_lo:
+            i0 += 1
+        i1 = el_lut[min(max(np.int64((e_hi - lut_base) * lut_scale) - 1, 0), el_lut.shape[0] - 1)]
+        while i1 < n_lasers and el_sorted[i1] <= e_hi:
+            i1 += 1
         if i0 >= i1:  # no laser crosses the triangle's elevations (most triangles at range)
             continue
         a_lo = min(table[f0, 0], table[f1, 0], table[f2, 0]) - pad_az

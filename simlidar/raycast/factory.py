@@ -7,12 +7,15 @@ import importlib.util
 from simlidar.errors import fail
 from simlidar.raycast.hits import RayCaster
 
-# Measured with `simlidar bench raycast` on the 2-core CPU machine (docs/RAYCAST.md): per core,
-# Open3D and Mitsuba cast a static sweep faster than embreex, but their hits differ from it in the
-# last float32 bits (Open3D, another Embree build) or by up to 1e-4 m (Mitsuba), and a static
-# sensor casts its scene once per sequence: the default stays embree, so that files keep their
-# bytes. A moving sensor casts its scene every sweep: `simulation.backend: open3d` is then faster.
-DEFAULT_BACKEND = "embree"
+# The default static caster is the fastest core backend, measured with `simlidar bench raycast` on
+# the 2-core CPU machine (docs/RAYCAST.md): Mitsuba's packet traversal (coherent preliminary
+# intersections) casts a sweep ~2x faster than embreex, and Open3D (an extra) in between. Which
+# backend is used changes no result but at triangle edges: every backend's hit is finished
+# exactly in float64 (simlidar/raycast/exact.py), so the same triangle gives the same bytes.
+DEFAULT_BACKEND = "mitsuba"
+# Posed bodies cast through a BVH (moving sensors) rebuild it per pose: embreex rebuilds a
+# body-sized mesh fastest among the core backends (Open3D, an extra, faster still).
+POSED_BVH_BACKEND = "embree"
 
 _MODULES = {"embree": "embreex", "mitsuba": "mitsuba", "open3d": "open3d"}
 

@@ -4,7 +4,9 @@ Meshes live in *layers*, each one backend acceleration structure: one layer hold
 mesh, and each dynamic mesh has a layer of its own, so replacing a body's vertices rebuilds only
 that body's structure. A cast runs through the layers, each limited to the nearest hit found so
 far, and keeps the closest hit. Backends implement ``_build_layer``, ``_update_layer`` and
-``_cast_layer`` on float32 arrays.
+``_cast_layer`` on float32 arrays; they decide which triangle each ray hits, and the hit's
+distance and barycentrics are then recomputed exactly in float64 (``simlidar.raycast.exact``),
+so that backends finding the same triangle return the same bytes.
 """
 
 from __future__ import annotations
@@ -15,6 +17,7 @@ from typing import Any
 import numpy as np
 
 from simlidar.errors import fail
+from simlidar.raycast.exact import finish_hits, merge_layer
 from simlidar.raycast.hits import Hits
 
 
@@ -98,6 +101,7 @@ class LayeredCaster:
         self._static_dirty = False
         self._normal_table: np.ndarray | None = None
         self._face_offset = np.zeros(1, np.int64)
+        self._exact_table: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None  # vertices, faces, vertex offsets
 
     # --- public interface -------------------------------------------------------------------
     def add_mesh(self, name: str, vertices: np.ndarray, faces: np.ndarray, dynamic: bool = False) -> int:
@@ -108,6 +112,7 @@ class LayeredCaster:
         v = as_vertices(source, vertices)
         mesh = Mesh(name, len(self._meshes), v, as_faces(source, faces, len(v)), bool(dynamic))
         self._meshes[name] = mesh
+        self._exact_table = None
         if mesh.dynamic:
             self._dynamic[name] = Layer([mesh], self._build_layer([mesh]))
         else:
@@ -131,6 +136,9 @@ class LayeredCaster:
         mesh.vertices = v
         mesh.face_normals = unit_face_normals(v, mesh.faces)
         self._normal_table = None
+        if self._exact_table is not None:  # that mesh's rows of the exact-hit table, in place
+            start = self._exact_table[2][mesh.geom_id]
+            self._exact_table[0][start : start + len(v)] = v
         if mesh.dynamic:
             layer = self._dynamic[name]
             layer.handle = self._update_layer(layer.handle, mesh)
@@ -145,6 +153,7 @@ class LayeredCaster:
         origins (N,3) or (3,), directions (N,3); any float dtype (cast to float32).
         """
         o, d = as_rays(origins, directions)
+        exact_o, exact_d = np.asarray(origins), np.asarray(directions)  # as given (float64 stays float64)
         if not (t_min >= 0.0 and t_max > t_min):
             raise fail("cast", "t_min/t_max", f"0 <= t_min < t_max, got t_min={t_min}, t_max={t_max}")
         n = len(d)
@@ -156,20 +165,15 @@ class LayeredCaster:
         best = np.full(n, np.float32(t_max - t_min), np.float32)
         geom = np.full(n, -1, np.int32)
         prim = np.full(n, -1, np.int32)
-        uv = np.zeros((2, n), np.float32)
         for layer in layers:
-            t, local, p, u, v = self._cast_layer(layer.handle, o, d, best)
-            closer = (local >= 0) & (t < best)
-            np.copyto(best, t, where=closer)
-            np.copyto(geom, layer.geom_ids[local], where=closer)
-            np.copyto(prim, p, where=closer)
-            np.copyto(uv[0], u, where=closer)
-            np.copyto(uv[1], v, where=closer)
-        hit = geom >= 0
-        normal = np.zeros((n, 3), np.float32)
-        normal[hit] = self._normals(geom[hit], prim[hit])
-        t_hit = np.where(hit, best + np.float32(t_min), np.float32(np.inf)).astype(np.float32)
-        return Hits(t=t_hit, geom_id=geom, prim_id=prim, uv=np.ascontiguousarray(uv.T), normal=normal)
+            t, local, p, _, _ = self._cast_layer(layer.handle, o, d, best)
+            merge_layer(best, geom, prim, np.asarray(t, np.float32), np.asarray(local, np.int32), np.asarray(p, np.int32),
+                        layer.geom_ids)
+        # the backend chose the triangle; the distance and (u, v) are recomputed exactly
+        verts, faces, _ = self._exact()
+        t_hit, uv, normal = finish_hits(exact_o, exact_d, verts, faces, self._normal_table, self._face_offset, geom, prim,
+                                        best + np.float32(t_min))
+        return Hits(t=t_hit, geom_id=geom, prim_id=prim, uv=uv, normal=normal)
 
     # --- internals ----------------------------------------------------------------------------
     def _layers(self) -> list[Layer]:
@@ -178,6 +182,18 @@ class LayeredCaster:
             self._static_dirty = False
         static = [self._static] if self._static.meshes else []
         return static + list(self._dynamic.values())
+
+    def _exact(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Every mesh's float32 vertices and faces in one table (faces indexed by face offset
+        + triangle, as ``_normals``), and each mesh's first vertex row."""
+        if self._exact_table is None:
+            meshes = list(self._meshes.values())
+            starts = np.cumsum([0] + [len(m.vertices) for m in meshes])
+            verts = np.concatenate([m.vertices for m in meshes])
+            faces = np.concatenate([m.faces.astype(np.int64) + s for m, s in zip(meshes, starts)])
+            self._exact_table = (verts, faces, starts)
+        self._normals(np.zeros(0, np.int32), np.zeros(0, np.int32))  # the face offsets
+        return self._exact_table
 
     def _normals(self, geom_id: np.ndarray, prim_id: np.ndarray) -> np.ndarray:
         if self._normal_table is None:

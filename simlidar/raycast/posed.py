@@ -21,7 +21,7 @@ from typing import Protocol
 
 import numpy as np
 
-from simlidar.raycast.factory import make_raycaster
+from simlidar.raycast.factory import POSED_BVH_BACKEND, make_raycaster
 from simlidar.raycast.scratch import filled, restore
 
 
@@ -150,9 +150,10 @@ class AngularPosedCaster:
 @dataclass
 class BVHPosedCaster:
     """Any rays: each pose's mesh in one dynamic mesh of a ``make_raycaster(backend)`` caster
-    (Embree or Mitsuba), rebuilt per pose and cast over that pose's rays (exact, one build per pose)."""
+    (Embree, Mitsuba or Open3D), rebuilt per pose and cast over that pose's rays (exact, one build
+    per pose). Default: ``POSED_BVH_BACKEND``, the core backend that rebuilds a body fastest."""
 
-    backend: str = "default"
+    backend: str = POSED_BVH_BACKEND
 
     @property
     def name(self) -> str:
@@ -188,7 +189,7 @@ def posed_caster_for(scan, prefer: str | PosedMeshCaster = "angular") -> PosedMe
     ``angular_grid``: a ``simlidar.simulate.sweep.StaticScan``).
 
     ``prefer="angular"`` (default): the compiled angular caster when the rays are a rotating grid
-    from a fixed pose (the static fast path), else the default BVH backend; "angular-numpy" the
+    from a fixed pose (the static fast path), else the BVH caster on ``POSED_BVH_BACKEND``; "angular-numpy" the
     same caster's numpy reference. A backend name ("embree",
     "mitsuba", "default") forces the BVH caster (the reference path); a caster object is used as is.
     """
@@ -196,6 +197,6 @@ def posed_caster_for(scan, prefer: str | PosedMeshCaster = "angular") -> PosedMe
         return prefer
     if prefer in ("angular", "angular-numpy"):
         if getattr(scan, "moving", False) or not getattr(scan, "angular_grid", True):
-            return BVHPosedCaster("default")
+            return BVHPosedCaster()
         return AngularPosedCaster(scan.sensor, scan.world_from_sensor, compiled=prefer == "angular")
     return BVHPosedCaster(prefer)
