@@ -2,9 +2,10 @@
 
 Measures, for one sensor in ``patio`` with 1 and with 3 walking people:
 - raw: one ray cast of every ray of a sweep against the scene plus the posed bodies (the work a
-  naive simulator does per frame), expressed in frames/s;
-- pipeline: ``simulate_sweep`` (static scene cached, bodies re-posed per block of columns,
-  noise, drop, intensity and every label) in frames/s, and its efficiency = pipeline / raw;
+  naive simulator does per frame), in frames/s, with every installed backend: the fastest counts;
+- pipeline: full labelled sweeps with their ground truth as generation makes them (``iter_frames``
+  with ``scope: all``: static scene cached, bodies re-posed per block of columns, noise, drop,
+  intensity and every label) in frames/s, and its ratio to the fastest raw cast;
 - LiDARCap-ready: frames/s of the person's 512-point cloud plus its ground truth
   (``iter_frames`` with ``scope: people``, the scene cast once, then ``fix_points_num``);
 - with ``--peer``: the peer script (``simlidar.bench.peer``: smplx + Open3D, one pose per frame)
@@ -60,7 +61,7 @@ def run(args: argparse.Namespace) -> int:
 def _run(args: argparse.Namespace) -> int:
     from simlidar.formats.lidarcap import fix_points_num
     from simlidar.generate.shard import build_shard, iter_frames
-    from simlidar.raycast import make_raycaster
+    from simlidar.raycast import available_backends
 
     rows, peer = [], None
     for k in [int(x) for x in args.people.split(",")]:
@@ -68,30 +69,17 @@ def _run(args: argparse.Namespace) -> int:
         built = build_shard(spec)
         sensor, scene, people, static = built
         n_rays = len(static.hits.t)
-        # raw ray casting: scene + posed bodies in one caster, every ray of the sweep
-        caster = make_raycaster("default")
-        for m in scene.meshes:
-            caster.add_mesh(m.name, m.vertices, m.faces)
-        for i, p in enumerate(people):
-            caster.add_mesh(f"person{i}", p.posed(np.array([0.0]))[0][0], p.body.faces_np, dynamic=True)
-        caster.cast(static.origins_w[:1000], static.dirs_w[:1000])
-        reps = max(3, args.frames // 4)
-        t = time.perf_counter()
-        for _ in range(reps):
-            for i, p in enumerate(people):
-                caster.set_vertices(f"person{i}", p.posed(np.array([0.1]))[0][0])
-            caster.cast(static.origins_w, static.dirs_w)
-        raw_fps = reps / (time.perf_counter() - t)
-        # pipeline: full labelled sweeps
-        from simlidar.simulate.sweep import simulate_sweep
-
-        inst = [p.instance() for p in people]
-        rng = np.random.default_rng(0)
-        simulate_sweep(static, inst, 0.0, rng, block_columns=args.block_columns)
+        # raw ray casting with every backend: scene + posed bodies in one caster, every ray of the sweep
+        raw = {name: _raw_fps(name, scene, people, static, max(3, args.frames // 4)) for name in available_backends()}
+        raw_name = max(raw, key=raw.get)
+        # pipeline: full labelled sweeps with their ground truth, as generation makes them
+        full = replace(spec, simulation=spec.simulation.model_copy(update={"scope": "all"}))
+        for _ in zip(range(1), iter_frames(full, built)):  # warm-up (compiled kernels load)
+            pass
         t = time.perf_counter()
         n_pts = 0
-        for f in range(args.frames):
-            n_pts += len(simulate_sweep(static, inst, f * 0.1, rng, block_columns=args.block_columns))
+        for _, _, pts, _ in iter_frames(full, built):
+            n_pts += len(pts)
         pipe_fps = args.frames / (time.perf_counter() - t)
         # LiDARCap-ready frames (person 1's 512 points + ground truth; only the people's columns)
         ready = replace(spec, simulation=spec.simulation.model_copy(update={"scope": "people",
@@ -99,28 +87,33 @@ def _run(args: argparse.Namespace) -> int:
         if args.people_caster != "auto":  # compile / warm up outside the timing
             for _ in zip(range(1), iter_frames(ready, built)):
                 pass
+        rng = np.random.default_rng(0)
         t = time.perf_counter()
         for _, _, pts, gt in iter_frames(ready, built):
             sel = pts["instance"] == 1
             if sel.any():
                 fix_points_num(pts.xyz[sel].astype(np.float64), rng)
         ready_fps = args.frames / (time.perf_counter() - t)
-        rows.append((k, n_rays, raw_fps, pipe_fps, ready_fps, n_pts / args.frames))
+        rows.append((k, n_rays, raw[raw_name], raw_name, raw, pipe_fps, ready_fps, n_pts / args.frames))
         if args.peer and k == 1:
             peer = _peer(built, args.frames, spec.body_model)
     real_time = 10.0
     print(f"sensor {args.sensor} at {args.columns} columns, patio, block {args.block_columns} columns, {args.frames} frames each;"
           f" LiDARCap-ready through the {args.people_caster} people caster")
-    print(f"{'people':>6} {'rays/sweep':>10} {'raw cast fps':>12} {'pipeline fps':>12} {'efficiency':>10} {'x real time':>11} {'lidarcap fps':>12} {'points/sweep':>12}")
-    for k, n, raw, pipe, ready, npts in rows:
-        print(f"{k:>6} {n:>10} {raw:>12.1f} {pipe:>12.1f} {pipe / raw:>10.2f} {pipe / real_time:>11.2f} {ready:>12.1f} {npts:>12.0f}")
-    print("efficiency = pipeline fps / raw full-sweep ray-cast fps of the same rays, measured in this run;"
-          " targets on 2 cores: pipeline >= 50 fps (5x real time) and efficiency >= 0.5")
+    print(f"{'people':>6} {'rays/sweep':>10} {'raw cast fps':>12} {'(backend)':>9} {'pipeline fps':>12} {'x raw':>6} "
+          f"{'x real time':>11} {'lidarcap fps':>12} {'points/sweep':>12}")
+    for k, n, raw, name, _, pipe, ready, npts in rows:
+        print(f"{k:>6} {n:>10} {raw:>12.1f} {name:>9} {pipe:>12.1f} {pipe / raw:>6.2f} {pipe / real_time:>11.2f} "
+              f"{ready:>12.1f} {npts:>12.0f}")
+    print("raw cast fps: the fastest backend's cast of every ray of a sweep into the scene and the posed bodies (set_vertices "
+          "+ cast, per frame); pipeline fps: full labelled sweeps with ground truth (iter_frames, scope all); "
+          "x raw = pipeline / raw, measured in this run (target >= 2)")
     report = {"sensor": args.sensor, "columns": args.columns, "frames": args.frames, "block_columns": args.block_columns,
               "people_caster": args.people_caster,
-              "rows": [{"people": k, "rays_per_sweep": n, "raw_fps": raw, "pipeline_fps": pipe, "efficiency": pipe / raw,
-                        "x_real_time": pipe / real_time, "lidarcap_ready_fps": ready, "points_per_sweep": npts}
-                       for k, n, raw, pipe, ready, npts in rows]}  # fmt: skip
+              "rows": [{"people": k, "rays_per_sweep": n, "raw_fps": raw, "raw_backend": name, "raw_fps_by_backend": by,
+                        "pipeline_fps": pipe, "efficiency": pipe / raw, "x_real_time": pipe / real_time,
+                        "lidarcap_ready_fps": ready, "points_per_sweep": npts}
+                       for k, n, raw, name, by, pipe, ready, npts in rows]}  # fmt: skip
     if args.peer and peer is not None:
         ours = next(r for r in report["rows"] if r["people"] == 1)["lidarcap_ready_fps"]
         report["peer"] = {**peer, "ours_lidarcap_ready_fps": ours, "ratio": ours / peer["lidarcap_ready_fps"]}
@@ -135,6 +128,26 @@ def _run(args: argparse.Namespace) -> int:
         write_text_atomic(args.json, json.dumps(report, indent=1) + "\n")
         print(f"wrote {args.json}")
     return 0
+
+
+def _raw_fps(backend: str, scene, people, static, reps: int) -> float:
+    """Frames/s of the naive simulator's cast with ``backend``: the scene and every person (a
+    dynamic mesh re-posed per frame) in one caster, every ray of the sweep."""
+    from simlidar.raycast import make_raycaster
+
+    caster = make_raycaster(backend)
+    for m in scene.meshes:
+        caster.add_mesh(m.name, m.vertices, m.faces)
+    for i, p in enumerate(people):
+        caster.add_mesh(f"person{i}", p.posed(np.array([0.0]))[0][0], p.body.faces_np, dynamic=True)
+    caster.cast(static.origins_w[:1000], static.dirs_w[:1000])  # warm-up (Dr.Jit compiles its kernel)
+    poses = [[p.posed(np.array([0.1 * (f + 1)]))[0][0] for p in people] for f in range(reps)]
+    t = time.perf_counter()
+    for f in range(reps):
+        for i, v in enumerate(poses[f]):
+            caster.set_vertices(f"person{i}", v)
+        caster.cast(static.origins_w, static.dirs_w)
+    return reps / (time.perf_counter() - t)
 
 
 def _peer(built, frames: int, body_model: str) -> dict | None:

@@ -93,6 +93,11 @@ def iter_frames(spec: ShardSpec, built=None):
         from simlidar.raycast.batched import BatchedPosedCaster
 
         caster = BatchedPosedCaster()
+    elif moving is None and not static.subrays:  # the angular caster casts a batch's person-frames on threads
+        from simlidar.raycast import AngularPosedCaster, posed_caster_for
+
+        if isinstance(chosen := posed_caster_for(static, caster), AngularPosedCaster):
+            caster = chosen
     # a static sensor's frames are planned FRAME_BATCH at a time (every body function called once
     # per batch); a moving one's scan changes every sweep, so it is planned per sweep
     batch = 1 if moving is not None else FRAME_BATCH
@@ -102,7 +107,7 @@ def iter_frames(spec: ShardSpec, built=None):
         if moving is not None:  # the scene cast per sweep, every ray posed at its firing time
             static = cast_moving(moving, float(t0s[0]))
         plans = plan_people(static, instances, t0s, block_columns=block)
-        if not isinstance(caster, str):  # every person of the batch's sweeps in one launch
+        if not isinstance(caster, str):  # every person of the batch's sweeps in one call
             cast_plans(static, instances, plans, caster)
         # the labels' time of each person in each sweep: when its window's middle column fired
         times = np.array([[t0 + 0.5 * period if p is None else p.time_s for p in plan] for t0, plan in zip(t0s, plans)])
@@ -152,15 +157,21 @@ def _ordered(gt: dict, store_vertices: bool) -> dict[str, np.ndarray]:
 
 
 def run_shard(spec: ShardSpec, out_dir: str | Path, config_json: str = "{}",
-              progress: Callable[[int], None] | None = None) -> dict:
-    """Simulate ``spec`` into ``out_dir/sequences/<name>.h5`` (atomic); return its manifest entry."""
+              progress: Callable[[int], None] | None = None, cast_threads: int | None = None) -> dict:
+    """Simulate ``spec`` into ``out_dir/sequences/<name>.h5`` (atomic); return its manifest entry.
+    ``cast_threads``: threads the people are cast on (``simlidar.raycast.set_cast_threads``; None:
+    every core; the engine's parallel workers use 1). The bytes never depend on it."""
+    from simlidar.raycast import set_cast_threads
+
     # one intra-op thread: float reductions then never depend on the machine or the worker count
     threads = torch.get_num_threads()
     torch.set_num_threads(1)
+    set_cast_threads(cast_threads)
     try:
         return _run_shard(spec, out_dir, config_json, progress)
     finally:
         torch.set_num_threads(threads)
+        set_cast_threads(None)
 
 
 def _run_shard(spec: ShardSpec, out_dir: str | Path, config_json: str, progress) -> dict:

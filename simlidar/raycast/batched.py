@@ -84,8 +84,7 @@ class BatchedPosedCaster:
             mesh, origins, directions, tm = items[i]
             kv = np.asarray(mesh.key_vertices, dtype=np.float64)
             f = np.asarray(mesh.faces, dtype=np.int64)
-            r = np.concatenate([np.asarray(x, dtype=np.int64) for x in mesh.pose_rays])
-            pose = np.repeat(np.arange(mesh.num_poses), [len(x) for x in mesh.pose_rays])
+            r, pose = mesh.flat_rays()
             key = np.asarray(mesh.pose_key, dtype=np.int64)[pose]
             a = np.zeros(len(r)) if mesh.pose_alpha is None else np.asarray(mesh.pose_alpha, dtype=np.float64)[pose]
             rays.append((r, pose, key, a))

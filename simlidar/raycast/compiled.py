@@ -44,17 +44,13 @@ def cast_angular_compiled(sensor, world_from_sensor: np.ndarray, origins: np.nda
     # per-ray nearest hit so far, reused across casts; every entry written is restored below
     best_t, best_tri = filled("best_t", n, np.inf, np.float64), filled("best_tri", n, -1, np.int64)
     best_u, best_v = filled("best_u", n, 0.0, np.float64), filled("best_v", n, 0.0, np.float64)
-    order = np.argsort(sensor.elevation_rad).astype(np.int64)
-    el_sorted = np.ascontiguousarray(sensor.elevation_rad[order], dtype=np.float64)
-    k, step = ray_grid(sensor)
-    grid = (np.ascontiguousarray(k, dtype=np.float64), float(step), el_sorted, *_elevation_lookup(el_sorted), order,
-            int(sensor.columns), int(sensor.num_beams))
+    grid, pads = _sensor_tables(sensor)
     R = np.ascontiguousarray(world_from_sensor[:3, :3], dtype=np.float64)
     p = np.ascontiguousarray(world_from_sensor[:3, 3], dtype=np.float64)
-    pads = (float(sensor.beam_origin_offset_m), float(np.abs(np.sin(sensor.azimuth_offset_rad)).max()), _EPS_RAD)
     rays = (np.ascontiguousarray(origins, dtype=np.float64), np.ascontiguousarray(directions, dtype=np.float64),
             ray_key, interp, alpha, float(t_max))
-    best = (best_t, best_tri, best_u, best_v)
+    touched, n_touched = np.empty(n, dtype=np.int64), np.zeros(1, dtype=np.int64)  # rays hit (first time)
+    best = (best_t, best_tri, best_u, best_v, touched, n_touched)
     pts = verts.reshape(-1, 3)
     n_keys = verts.shape[0]
     span = int(interp)
@@ -71,7 +67,7 @@ def cast_angular_compiled(sensor, world_from_sensor: np.ndarray, origins: np.nda
             first, last = int(seg[0]), int(seg[-1])
             table = _vertex_table(verts, int(seg[len(seg) // 2]), first, last + span, R, p)
             _cast_faces(table, faces, first, last, pts, verts.shape[1], *pads, *grid, *rays, *best)
-    ray = np.flatnonzero(best_tri >= 0)
+    ray = np.sort(touched[: n_touched[0]])
     tri = best_tri[ray]
     block = ray_key[ray]
     hits = BodyHits(ray=ray, t=best_t[ray], prim_id=tri.astype(np.int32),
@@ -83,19 +79,33 @@ def cast_angular_compiled(sensor, world_from_sensor: np.ndarray, origins: np.nda
     return hits
 
 
-_LOOKUPS: dict[bytes, tuple[np.ndarray, float, float]] = {}
+_TABLES: dict[int, tuple] = {}  # id(sensor) -> (sensor, its kernel tables)
+
+
+def _sensor_tables(sensor) -> tuple[tuple, tuple]:
+    """The kernel's per-sensor arguments, computed once per sensor: the ray grid (``ray_grid``),
+    the lasers sorted by elevation with a lookup over them, and the box pads."""
+    hit = _TABLES.get(id(sensor))
+    if hit is not None and hit[0] is sensor:
+        return hit[1]
+    order = np.argsort(sensor.elevation_rad).astype(np.int64)
+    el_sorted = np.ascontiguousarray(sensor.elevation_rad[order], dtype=np.float64)
+    k, step = ray_grid(sensor)
+    grid = (np.ascontiguousarray(k, dtype=np.float64), float(step), el_sorted, *_elevation_lookup(el_sorted), order,
+            int(sensor.columns), int(sensor.num_beams))
+    pads = (float(sensor.beam_origin_offset_m), float(np.abs(np.sin(sensor.azimuth_offset_rad)).max()), _EPS_RAD)
+    if len(_TABLES) > 64:
+        _TABLES.clear()
+    _TABLES[id(sensor)] = (sensor, (grid, pads))
+    return grid, pads
 
 
 def _elevation_lookup(el_sorted: np.ndarray, bins: int = 8192) -> tuple[np.ndarray, float, float]:
     """A uniform lookup over the sorted laser elevations (rad): ``lut[b]`` the first laser at or
     above the bin's lower edge ``base + b / scale``, so that a search is a step or two from there."""
-    key = el_sorted.tobytes()
-    if key not in _LOOKUPS:
-        base, top = float(el_sorted[0]) - 1e-3, float(el_sorted[-1]) + 1e-3
-        scale = bins / (top - base)
-        lut = np.searchsorted(el_sorted, base + np.arange(bins) / scale, side="left").astype(np.int64)
-        _LOOKUPS[key] = (lut, base, scale)
-    return _LOOKUPS[key]
+    base, top = float(el_sorted[0]) - 1e-3, float(el_sorted[-1]) + 1e-3
+    scale = bins / (top - base)
+    return np.searchsorted(el_sorted, base + np.arange(bins) / scale, side="left").astype(np.int64), base, scale
 
 
 @njit(cache=True, nogil=True)
@@ -160,7 +170,8 @@ def _normals(ray, tri, block, interp, alpha, pts, faces, nv):  # pragma: no cove
 @njit(cache=True, nogil=True)
 def _cast_faces(table, faces, first, last, pts, nv, off, sin_off, eps, k, step, el_sorted, el_lut, lut_base, lut_scale,
                 order, n_cols, n_lasers,
-                origins, dirs, ray_key, interp, alpha, t_max, best_t, best_tri, best_u, best_v):  # pragma: no cover
+                origins, dirs, ray_key, interp, alpha, t_max, best_t, best_tri, best_u, best_v, touched,
+                n_touched):  # pragma: no cover
     """For every triangle: its padded angular box (``angular._segment_boxes``), the rays of keys
     ``first..last`` inside it, and the exact intersection with each; nearest hit per ray kept."""
     for tri in range(faces.shape[0]):
@@ -245,6 +256,9 @@ def _cast_faces(table, faces, first, last, pts, nv, off, sin_off, eps, k, step, 
                 if not (t >= 0.0 and t <= t_max):
                     continue
                 if t < best_t[r] or (t == best_t[r] and tri < best_tri[r]):
+                    if best_tri[r] < 0:
+                        touched[n_touched[0]] = r
+                        n_touched[0] += 1
                     best_t[r] = t
                     best_tri[r] = tri
                     best_u[r] = u

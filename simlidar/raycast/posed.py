@@ -16,6 +16,9 @@ Implementations (pick one with ``posed_caster_for(scan)``):
 
 from __future__ import annotations
 
+import os
+from concurrent.futures import ThreadPoolExecutor
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Protocol
 
@@ -23,6 +26,28 @@ import numpy as np
 
 from simlidar.raycast.factory import POSED_BVH_BACKEND, make_raycaster
 from simlidar.raycast.scratch import filled, restore
+
+
+class RaySets(Sequence):
+    """Consecutive sets of ray indices held as one array: set p is ``rays[start[p]:start[p + 1]]``
+    (a view, made when asked for). What a sweep's rolling-shutter blocks are, without one array
+    per block."""
+
+    def __init__(self, rays: np.ndarray, start: np.ndarray):
+        self.rays = np.asarray(rays, dtype=np.int64)
+        self.start = np.asarray(start, dtype=np.int64)  # (P+1,) ascending, start[0] = 0, start[-1] = len(rays)
+
+    def __len__(self) -> int:
+        return len(self.start) - 1
+
+    def __getitem__(self, p):
+        if isinstance(p, slice):
+            return [self[i] for i in range(*p.indices(len(self)))]
+        return self.rays[self.start[p] : self.start[p + 1]]
+
+    def set_of_each(self) -> np.ndarray:
+        """(len(rays),) the set each ray belongs to."""
+        return np.repeat(np.arange(len(self)), np.diff(self.start))
 
 
 @dataclass
@@ -33,12 +58,12 @@ class PosedMesh:
     ``key_vertices[pose_key[p]]``, or with ``pose_alpha`` the interpolation
     (1 - a) key_vertices[k] + a key_vertices[k + 1], k = pose_key[p], a = pose_alpha[p] (then
     k + 1 < K when K > 1). ``pose_rays[p]`` indexes the rays of the cast; the subsets do not
-    overlap.
+    overlap (a list of arrays, or ``RaySets``).
     """
 
     faces: np.ndarray
     key_vertices: np.ndarray
-    pose_rays: list[np.ndarray]
+    pose_rays: Sequence[np.ndarray]
     pose_key: np.ndarray
     pose_alpha: np.ndarray | None = None
 
@@ -52,6 +77,14 @@ class PosedMesh:
     @property
     def num_poses(self) -> int:
         return len(self.pose_rays)
+
+    def flat_rays(self) -> tuple[np.ndarray, np.ndarray]:
+        """(every pose's rays, pose by pose; the pose of each) as two (R,) int64 arrays."""
+        if isinstance(self.pose_rays, RaySets):
+            return self.pose_rays.rays, self.pose_rays.set_of_each()
+        rays = [np.asarray(r, dtype=np.int64) for r in self.pose_rays]
+        return (np.concatenate(rays) if rays else np.zeros(0, np.int64),
+                np.repeat(np.arange(len(rays)), [len(r) for r in rays]))
 
     def vertices(self, p: int) -> np.ndarray:
         """(V,3) the vertices of pose p."""
@@ -99,6 +132,22 @@ class PosedMeshCaster(Protocol):
         ...
 
 
+_THREADS: list[int | None] = [None]  # set_cast_threads; None: every core
+_POOLS: dict[int, ThreadPoolExecutor] = {}
+
+
+def set_cast_threads(n: int | None) -> None:
+    """Threads ``AngularPosedCaster.cast_batch`` casts a batch of person-frames on (None: every
+    core). The generation engine's workers use 1 (the workers are the parallelism); the results
+    never depend on it (each person-frame is cast on its own)."""
+    _THREADS[0] = n
+
+
+def cast_threads() -> int:
+    """The threads of ``set_cast_threads`` (default: every core)."""
+    return max(1, _THREADS[0] or os.cpu_count() or 1)
+
+
 @dataclass
 class AngularPosedCaster:
     """The angular caster for a rotating pattern seen from a fixed pose: the rays must be the
@@ -124,8 +173,7 @@ class AngularPosedCaster:
         if mesh.num_poses == 0:
             return PosedHits.none()
         n = len(directions)
-        rays = np.concatenate([np.asarray(r, dtype=np.int64) for r in mesh.pose_rays])
-        pose_of = np.repeat(np.arange(mesh.num_poses), [len(r) for r in mesh.pose_rays])
+        rays, pose_of = mesh.flat_rays()
         # per-ray tables of the whole sweep, reused (only these rays are written, then restored)
         key, pose = filled("key", n, -1, np.int64), filled("pose", n, -1, np.int64)
         key[rays] = np.asarray(mesh.pose_key)[pose_of]
@@ -145,6 +193,16 @@ class AngularPosedCaster:
                 restore(alpha, rays, 0.0)
         return PosedHits(ray=bh.ray, pose=hit_pose, t=bh.t.astype(np.float32), prim_id=bh.prim_id,
                          uv=bh.uv.astype(np.float32), normal=bh.normal.astype(np.float32))
+
+    def cast_batch(self, items: list[tuple[PosedMesh, np.ndarray, np.ndarray, float]]) -> list[PosedHits]:
+        """``[(mesh, origins, directions, t_max), ...]`` -> one ``PosedHits`` per item (as
+        ``cast_posed``), the items on ``cast_threads()`` threads (the compiled kernels release the
+        GIL; each thread has its own scratch tables)."""
+        n = min(cast_threads(), len(items))
+        if n <= 1:
+            return [self.cast_posed(*item) for item in items]
+        pool = _POOLS.get(n) or _POOLS.setdefault(n, ThreadPoolExecutor(n, thread_name_prefix="simlidar-cast"))
+        return list(pool.map(lambda item: self.cast_posed(*item), items))
 
 
 @dataclass

@@ -25,7 +25,7 @@ import numpy as np
 from numba import njit
 
 from simlidar.formats.point_fields import POINT_FIELDS, RETURN_FIELDS
-from simlidar.raycast import Hits, PosedMesh, PosedMeshCaster, make_raycaster
+from simlidar.raycast import Hits, PosedMesh, PosedMeshCaster, RaySets, make_raycaster
 from simlidar.scene import PERSON_CLASS, Scene
 from simlidar.sensor import Sensor, world_from_sensor
 from simlidar.sensor.footprint import reach_rad, subray_sensors
@@ -263,7 +263,7 @@ class PersonPlan:
     ``hits``: the person's hits when cast beforehand (``cast_plans``: a batched caster)."""
 
     cols: np.ndarray
-    block_rays: list[np.ndarray]
+    block_rays: RaySets
     key_times: np.ndarray
     key_verts: np.ndarray
     key_b: np.ndarray
@@ -336,7 +336,7 @@ def plan_people(static: StaticScan, bodies: list[BodyInstance], t0s, block_colum
             keys = _key_times(t_blocks)
             key_b, alpha_b = _key_weights(keys, t_blocks)
             # block b's rays: every laser of its columns; its pose: interpolated between two key poses
-            block_rays = np.split((cols_sorted[:, None] * L + np.arange(L)).ravel(), np.cumsum(counts)[:-1] * L)
+            block_rays = RaySets((cols_sorted[:, None] * L + np.arange(L)).ravel(), np.concatenate([[0], np.cumsum(counts) * L]))
             pending.append((f, PersonPlan(cols, block_rays, keys, None, key_b, alpha_b,
                                           t0s[f] + _window_mid_time(col_time, cols, sensor.columns))))
         if pending:  # every key pose of every sweep in one call
