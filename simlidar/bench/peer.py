@@ -92,9 +92,13 @@ def _window_columns(sensor, column_azimuth: np.ndarray, local: np.ndarray, margi
     return np.flatnonzero(np.abs(np.angle(np.exp(1j * (column_azimuth - centre)))) <= half)
 
 
-def peer_rate(peer: PeerScript, times_s: np.ndarray) -> tuple[float, float]:
-    """(LiDARCap-ready frames/s, mean points on the person) of the peer over ``times_s`` (one warm-up)."""
+def peer_rate(peer: PeerScript, times_s: np.ndarray, passes: int = 3) -> tuple[float, float]:
+    """(LiDARCap-ready frames/s, mean points on the person) of the peer over ``times_s``: the best
+    of ``passes`` passes after one warm-up frame (as ``simlidar bench pipeline`` times ours)."""
     peer.frame(float(times_s[0]))
-    t = time.perf_counter()
-    counts = [peer.frame(float(ts))[2] for ts in times_s]
-    return len(times_s) / (time.perf_counter() - t), float(np.mean(counts))
+    best = 0.0
+    for _ in range(passes):
+        t = time.perf_counter()
+        counts = [peer.frame(float(ts))[2] for ts in times_s]
+        best = max(best, len(times_s) / (time.perf_counter() - t))
+    return best, float(np.mean(counts))

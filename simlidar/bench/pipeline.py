@@ -74,26 +74,21 @@ def _run(args: argparse.Namespace) -> int:
         raw_name = max(raw, key=raw.get)
         # pipeline: full labelled sweeps with their ground truth, as generation makes them
         full = replace(spec, simulation=spec.simulation.model_copy(update={"scope": "all"}))
-        for _ in zip(range(1), iter_frames(full, built)):  # warm-up (compiled kernels load)
-            pass
-        t = time.perf_counter()
-        n_pts = 0
-        for _, _, pts, _ in iter_frames(full, built):
-            n_pts += len(pts)
-        pipe_fps = args.frames / (time.perf_counter() - t)
+        n_pts = []
+        pipe_fps = _best_fps(args.frames, lambda: n_pts.append(sum(len(pts) for _, _, pts, _ in iter_frames(full, built))))
         # LiDARCap-ready frames (person 1's 512 points + ground truth; only the people's columns)
         ready = replace(spec, simulation=spec.simulation.model_copy(update={"scope": "people",
                                                                             "people_caster": args.people_caster}))
-        if args.people_caster != "auto":  # compile / warm up outside the timing
-            for _ in zip(range(1), iter_frames(ready, built)):
-                pass
         rng = np.random.default_rng(0)
-        t = time.perf_counter()
-        for _, _, pts, gt in iter_frames(ready, built):
-            sel = pts["instance"] == 1
-            if sel.any():
-                fix_points_num(pts.xyz[sel].astype(np.float64), rng)
-        ready_fps = args.frames / (time.perf_counter() - t)
+
+        def lidarcap_ready() -> None:
+            for _, _, pts, gt in iter_frames(ready, built):
+                sel = pts["instance"] == 1
+                if sel.any():
+                    fix_points_num(pts.xyz[sel].astype(np.float64), rng)
+
+        ready_fps = _best_fps(args.frames, lidarcap_ready)
+        n_pts = n_pts[0]
         rows.append((k, n_rays, raw[raw_name], raw_name, raw, pipe_fps, ready_fps, n_pts / args.frames))
         if args.peer and k == 1:
             peer = _peer(built, args.frames, spec.body_model)
@@ -107,7 +102,7 @@ def _run(args: argparse.Namespace) -> int:
               f"{ready:>12.1f} {npts:>12.0f}")
     print("raw cast fps: the fastest backend's cast of every ray of a sweep into the scene and the posed bodies (set_vertices "
           "+ cast, per frame); pipeline fps: full labelled sweeps with ground truth (iter_frames, scope all); "
-          "x raw = pipeline / raw, measured in this run (target >= 2)")
+          "x raw = pipeline / raw, measured in this run (target >= 2); every rate the best of 3 passes")
     report = {"sensor": args.sensor, "columns": args.columns, "frames": args.frames, "block_columns": args.block_columns,
               "people_caster": args.people_caster,
               "rows": [{"people": k, "rays_per_sweep": n, "raw_fps": raw, "raw_backend": name, "raw_fps_by_backend": by,
@@ -130,6 +125,21 @@ def _run(args: argparse.Namespace) -> int:
     return 0
 
 
+PASSES = 3  # every rate is the best of this many passes (ours, the raw casts and the peer alike)
+
+
+def _best_fps(frames: int, run_pass) -> float:
+    """Frames/s of the best of ``PASSES`` calls of ``run_pass`` (``frames`` frames each), after one
+    warm-up pass (compiled kernels load, Dr.Jit and Warp compile)."""
+    run_pass()
+    best = np.inf
+    for _ in range(PASSES):
+        t = time.perf_counter()
+        run_pass()
+        best = min(best, time.perf_counter() - t)
+    return frames / best
+
+
 def _raw_fps(backend: str, scene, people, static, reps: int) -> float:
     """Frames/s of the naive simulator's cast with ``backend``: the scene and every person (a
     dynamic mesh re-posed per frame) in one caster, every ray of the sweep."""
@@ -140,14 +150,15 @@ def _raw_fps(backend: str, scene, people, static, reps: int) -> float:
         caster.add_mesh(m.name, m.vertices, m.faces)
     for i, p in enumerate(people):
         caster.add_mesh(f"person{i}", p.posed(np.array([0.0]))[0][0], p.body.faces_np, dynamic=True)
-    caster.cast(static.origins_w[:1000], static.dirs_w[:1000])  # warm-up (Dr.Jit compiles its kernel)
     poses = [[p.posed(np.array([0.1 * (f + 1)]))[0][0] for p in people] for f in range(reps)]
-    t = time.perf_counter()
-    for f in range(reps):
-        for i, v in enumerate(poses[f]):
-            caster.set_vertices(f"person{i}", v)
-        caster.cast(static.origins_w, static.dirs_w)
-    return reps / (time.perf_counter() - t)
+
+    def run_pass() -> None:
+        for f in range(reps):
+            for i, v in enumerate(poses[f]):
+                caster.set_vertices(f"person{i}", v)
+            caster.cast(static.origins_w, static.dirs_w)
+
+    return _best_fps(reps, run_pass)
 
 
 def _peer(built, frames: int, body_model: str) -> dict | None:
