@@ -15,6 +15,8 @@ import numpy as np
 import torch
 from numba import njit
 
+from simlidar.parallel import thread_map, threads
+
 
 def shape_joints(betas: torch.Tensor, j_template: torch.Tensor, j_shapedirs: torch.Tensor) -> torch.Tensor:
     """Rest joints (B, J, 3) from betas (B, K): ``J = J_reg @ (v_template + S beta)``.
@@ -86,7 +88,8 @@ def skin(vertices: torch.Tensor, transforms: torch.Tensor, weights: torch.Tensor
     """Linear blend skinning: vertices (B, V, 3), transforms (B, J, 3, 4), weights (V, J) dense;
     ``trans`` (B, 3) is added to every vertex of its pose.
 
-    Without autograd, on the CPU: one compiled loop over each vertex's non-zero weights
+    Without autograd, on the CPU: one compiled loop over each vertex's non-zero weights (the poses
+    spread over ``simlidar.parallel`` threads)
     (``_skin_sparse``: a vertex has at most a handful), accumulated in float64 whatever the input
     dtype, the same operations in the same order for every vertex of every pose — so a pose's
     vertices do not depend on what else is in the batch (generation batches frames freely).
@@ -103,7 +106,11 @@ def skin(vertices: torch.Tensor, transforms: torch.Tensor, weights: torch.Tensor
         row = np.zeros(b, np.int64) if shared else np.arange(b, dtype=np.int64)
         out = np.empty((b,) + rest.shape[1:], dtype=rest.dtype)
         offset = np.zeros((b, 3)) if trans is None else trans.double().numpy().reshape(b, 3)
-        _skin_sparse(rest, row, transforms.double().contiguous().numpy(), start, joint, w, offset, out)
+        tf = transforms.double().contiguous().numpy()
+        # the poses in contiguous runs on the kernel threads (each pose computed on its own)
+        runs = np.array_split(np.arange(b), min(b, threads()))
+        thread_map(lambda r: _skin_sparse(rest, row[r[0] : r[-1] + 1], tf[r[0] : r[-1] + 1], start, joint, w,
+                                          offset[r[0] : r[-1] + 1], out[r[0] : r[-1] + 1]), [r for r in runs if len(r)])
         return torch.from_numpy(out)
     transforms = transforms.to(vertices.dtype)
     if trans is not None:  # a translation is one more rigid part of every transform

@@ -49,7 +49,7 @@ def _frame_counts(specs: list[ShardSpec]) -> dict[str, int]:
 
 def _pool_shard(args: tuple) -> dict:
     spec, out_dir, config_json = args
-    return run_shard(spec, out_dir, config_json, cast_threads=1)  # the workers are the parallelism
+    return run_shard(spec, out_dir, config_json, threads=1)  # the workers are the parallelism
 
 
 def run_generation(cfg: GenerationConfig, out_dir: str | Path, workers: int = 1, engine: str = "local",
@@ -133,7 +133,7 @@ def _run_ray(todo: list[ShardSpec], out: Path, config_json: str, workers: int, a
                      runtime_env={"env_vars": {"OMP_NUM_THREADS": "1"}})
     try:
         remote = ray.remote(num_cpus=1, max_retries=2)(run_shard)
-        pending = [remote.remote(s, str(out.resolve()), config_json, None, 1) for s in todo]  # one cast thread per task
+        pending = [remote.remote(s, str(out.resolve()), config_json, None, 1) for s in todo]  # one kernel thread per task
         while pending:
             ready, pending = ray.wait(pending, num_returns=1)
             finished(ray.get(ready[0]), counted=False)

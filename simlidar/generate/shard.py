@@ -157,21 +157,21 @@ def _ordered(gt: dict, store_vertices: bool) -> dict[str, np.ndarray]:
 
 
 def run_shard(spec: ShardSpec, out_dir: str | Path, config_json: str = "{}",
-              progress: Callable[[int], None] | None = None, cast_threads: int | None = None) -> dict:
+              progress: Callable[[int], None] | None = None, threads: int | None = None) -> dict:
     """Simulate ``spec`` into ``out_dir/sequences/<name>.h5`` (atomic); return its manifest entry.
-    ``cast_threads``: threads the people are cast on (``simlidar.raycast.set_cast_threads``; None:
-    every core; the engine's parallel workers use 1). The bytes never depend on it."""
-    from simlidar.raycast import set_cast_threads
+    ``threads``: the compiled kernels' threads (``simlidar.parallel.set_threads``; None: every
+    core; the engine's parallel workers use 1). The bytes never depend on it."""
+    from simlidar.parallel import set_threads
 
     # one intra-op thread: float reductions then never depend on the machine or the worker count
     threads = torch.get_num_threads()
     torch.set_num_threads(1)
-    set_cast_threads(cast_threads)
+    set_threads(threads)
     try:
         return _run_shard(spec, out_dir, config_json, progress)
     finally:
         torch.set_num_threads(threads)
-        set_cast_threads(None)
+        set_threads(None)
 
 
 def _run_shard(spec: ShardSpec, out_dir: str | Path, config_json: str, progress) -> dict:

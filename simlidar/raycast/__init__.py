@@ -11,14 +11,13 @@ Posed meshes (many poses of one mesh, each over its own rays, one call):
 >>> caster = posed_caster_for(scan)               # angular (rotating grid, fixed pose) or BVH
 >>> ph = caster.cast_posed(PosedMesh.of_poses(F, [(V0, rays0), (V1, rays1)]), origins, directions)
 >>> ph.ray, ph.pose, ph.t, ph.prim_id, ph.uv, ph.normal
->>> caster.cast_batch([(mesh, origins, directions, t_max), ...])  # many person-frames, on cast_threads() threads
+>>> caster.cast_batch([(mesh, origins, directions, t_max), ...])  # many person-frames, on simlidar.parallel threads
 """
 
 from simlidar.raycast.factory import DEFAULT_BACKEND, available_backends, make_raycaster
 from simlidar.raycast.hits import Hits, RayCaster
 from simlidar.raycast.posed import (AngularPosedCaster, BVHPosedCaster, PosedHits, PosedMesh, PosedMeshCaster,
-                                    RaySets, cast_threads, posed_caster_for, set_cast_threads)
+                                    RaySets, posed_caster_for)
 
 __all__ = ["DEFAULT_BACKEND", "AngularPosedCaster", "BVHPosedCaster", "Hits", "PosedHits", "PosedMesh",
-           "PosedMeshCaster", "RayCaster", "RaySets", "available_backends", "cast_threads", "make_raycaster", "posed_caster_for",
-           "set_cast_threads"]
+           "PosedMeshCaster", "RayCaster", "RaySets", "available_backends", "make_raycaster", "posed_caster_for"]

@@ -36,7 +36,9 @@ def cast_angular_compiled(sensor, world_from_sensor: np.ndarray, origins: np.nda
                           ray_alpha: np.ndarray | None = None) -> BodyHits:
     """``simlidar.raycast.angular.cast_angular`` (same arguments, same ``BodyHits``), compiled."""
     verts = np.ascontiguousarray(verts, dtype=np.float64)
-    faces = np.ascontiguousarray(faces, dtype=np.int64)
+    faces = np.ascontiguousarray(faces)  # int32 or int64: the kernels take either as it is
+    if faces.dtype.kind not in "iu":
+        faces = faces.astype(np.int64)
     ray_key = np.ascontiguousarray(ray_key, dtype=np.int64)
     interp = ray_alpha is not None and verts.shape[0] > 1
     alpha = np.ascontiguousarray(ray_alpha, dtype=np.float64) if interp else np.zeros(1)
@@ -123,12 +125,11 @@ def _vertex_table(verts, ref, first, last, R, p):  # pragma: no cover (compiled)
         sx += out[i, 4]
         sy += out[i, 5]
     mid = np.arctan2(sy / nv, sx / nv)
-    two_pi = 2.0 * np.pi
+    cm, sm = np.cos(mid), np.sin(mid)
     for i in range(nv):
         qx, qy, qz = out[i, 4], out[i, 5], out[i, 6]
-        a = np.arctan2(qy, qx) - mid + np.pi
-        out[i, 0] = mid + (a - two_pi * np.floor(a / two_pi)) - np.pi
-        rh = np.hypot(qx, qy)
+        out[i, 0] = mid + np.arctan2(qy * cm - qx * sm, qx * cm + qy * sm)  # unwrapped about mid (rotated first)
+        rh = np.sqrt(qx * qx + qy * qy)
         out[i, 1] = np.arctan2(qz, rh)
         out[i, 2] = rh
         m2 = 0.0
@@ -174,6 +175,7 @@ def _cast_faces(table, faces, first, last, pts, nv, off, sin_off, eps, k, step, 
                 n_touched):  # pragma: no cover
     """For every triangle: its padded angular box (``angular._segment_boxes``), the rays of keys
     ``first..last`` inside it, and the exact intersection with each; nearest hit per ray kept."""
+    inv_step = 1.0 / step
     for tri in range(faces.shape[0]):
         f0, f1, f2 = faces[tri, 0], faces[tri, 1], faces[tri, 2]
         e2max = 0.0
@@ -186,9 +188,11 @@ def _cast_faces(table, faces, first, last, pts, nv, off, sin_off, eps, k, step, 
         if rmin <= 4.0 * off + 1e-6:
             pad_az = pad_el = np.pi
         else:
-            eps_par = off / rmin
-            pad_az = 1.5 * eps_par * (sin_off + 2.0 * eps_par) + 1.1 * m / rmin + eps
-            pad_el = 0.75 * eps_par + 1.1 * m / rmin + e2max / (8.0 * rmin * rmin) + eps
+            inv_r = 1.0 / rmin
+            eps_par = off * inv_r
+            motion = 1.1 * m * inv_r
+            pad_az = 1.5 * eps_par * (sin_off + 2.0 * eps_par) + motion + eps
+            pad_el = 0.75 * eps_par + motion + 0.125 * e2max * inv_r * inv_r + eps
         e_lo = min(table[f0, 1], table[f1, 1], table[f2, 1]) - pad_el
         e_hi = max(table[f0, 1], table[f1, 1], table[f2, 1]) + pad_el
         # searchsorted(el_sorted, e_lo, "left") and (e_hi, "right"): walked from a lookup bin below
@@ -204,8 +208,8 @@ def _cast_faces(table, faces, first, last, pts, nv, off, sin_off, eps, k, step, 
         a_hi = max(table[f0, 0], table[f1, 0], table[f2, 0]) + pad_az
         for j in range(i0, i1):
             laser = order[j]
-            x0 = (a_lo - k[laser]) / step
-            x1 = (a_hi - k[laser]) / step
+            x0 = (a_lo - k[laser]) * inv_step
+            x1 = (a_hi - k[laser]) * inv_step
             c_lo = np.int64(np.ceil(min(x0, x1)))
             count = np.int64(np.floor(max(x0, x1))) - c_lo + 1
             if count > n_cols:

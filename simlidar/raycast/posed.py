@@ -16,14 +16,13 @@ Implementations (pick one with ``posed_caster_for(scan)``):
 
 from __future__ import annotations
 
-import os
-from concurrent.futures import ThreadPoolExecutor
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Protocol
 
 import numpy as np
 
+from simlidar.parallel import thread_map
 from simlidar.raycast.factory import POSED_BVH_BACKEND, make_raycaster
 from simlidar.raycast.scratch import filled, restore
 
@@ -132,22 +131,6 @@ class PosedMeshCaster(Protocol):
         ...
 
 
-_THREADS: list[int | None] = [None]  # set_cast_threads; None: every core
-_POOLS: dict[int, ThreadPoolExecutor] = {}
-
-
-def set_cast_threads(n: int | None) -> None:
-    """Threads ``AngularPosedCaster.cast_batch`` casts a batch of person-frames on (None: every
-    core). The generation engine's workers use 1 (the workers are the parallelism); the results
-    never depend on it (each person-frame is cast on its own)."""
-    _THREADS[0] = n
-
-
-def cast_threads() -> int:
-    """The threads of ``set_cast_threads`` (default: every core)."""
-    return max(1, _THREADS[0] or os.cpu_count() or 1)
-
-
 @dataclass
 class AngularPosedCaster:
     """The angular caster for a rotating pattern seen from a fixed pose: the rays must be the
@@ -196,13 +179,9 @@ class AngularPosedCaster:
 
     def cast_batch(self, items: list[tuple[PosedMesh, np.ndarray, np.ndarray, float]]) -> list[PosedHits]:
         """``[(mesh, origins, directions, t_max), ...]`` -> one ``PosedHits`` per item (as
-        ``cast_posed``), the items on ``cast_threads()`` threads (the compiled kernels release the
-        GIL; each thread has its own scratch tables)."""
-        n = min(cast_threads(), len(items))
-        if n <= 1:
-            return [self.cast_posed(*item) for item in items]
-        pool = _POOLS.get(n) or _POOLS.setdefault(n, ThreadPoolExecutor(n, thread_name_prefix="simlidar-cast"))
-        return list(pool.map(lambda item: self.cast_posed(*item), items))
+        ``cast_posed``), the items on ``simlidar.parallel.threads()`` threads (the compiled kernels
+        release the GIL; each thread has its own scratch tables)."""
+        return thread_map(lambda item: self.cast_posed(*item), items)
 
 
 @dataclass
