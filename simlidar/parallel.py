@@ -9,15 +9,18 @@ the parallelism), ``simlidar generate --workers 1`` and the benchmarks every cor
 
 from __future__ import annotations
 
+import contextlib
 import os
+import threading
 from concurrent.futures import ThreadPoolExecutor
-from typing import Callable, Iterable, TypeVar
+from typing import Callable, Iterable, Iterator, TypeVar
 
 T = TypeVar("T")
 R = TypeVar("R")
 
 _THREADS: list[int | None] = [None]
 _POOLS: dict[int, ThreadPoolExecutor] = {}
+_LOCAL = threading.local()  # a calling thread's own limit (``limited``)
 
 
 def set_threads(n: int | None) -> None:
@@ -26,8 +29,20 @@ def set_threads(n: int | None) -> None:
 
 
 def threads() -> int:
-    """The number of ``set_threads`` (default: every core)."""
-    return max(1, _THREADS[0] or os.cpu_count() or 1)
+    """The number of ``set_threads`` (default: every core), or the calling thread's ``limited``."""
+    own = getattr(_LOCAL, "n", None)
+    return max(1, own or _THREADS[0] or os.cpu_count() or 1)
+
+
+@contextlib.contextmanager
+def limited(n: int) -> Iterator[None]:
+    """Within the block, ``thread_map`` called from this thread uses at most ``n`` threads."""
+    old = getattr(_LOCAL, "n", None)
+    _LOCAL.n = min(n, threads())
+    try:
+        yield
+    finally:
+        _LOCAL.n = old
 
 
 def thread_map(fn: Callable[[T], R], items: Iterable[T]) -> list[R]:

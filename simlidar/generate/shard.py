@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import hashlib
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 from typing import Callable
 
@@ -13,6 +14,7 @@ from simlidar import __version__
 from simlidar.atomic import atomic_path
 from simlidar.formats.point_fields import RETURN_FIELDS
 from simlidar.formats.sequence import SequenceWriter
+from simlidar.parallel import limited, threads
 from simlidar.generate.config import ShardSpec
 from simlidar.sensor import sensor_to_yaml
 from simlidar.sensor.waveform import reports_return_fields
@@ -101,26 +103,49 @@ def iter_frames(spec: ShardSpec, built=None):
     # a static sensor's frames are planned FRAME_BATCH at a time (every body function called once
     # per batch); a moving one's scan changes every sweep, so it is planned per sweep
     batch = 1 if moving is not None else FRAME_BATCH
-    for first in range(0, n_frames, batch):
+
+    def prepare(first: int):
+        """Batch ``first``: its frames, start times, scan, plans (people cast when the caster
+        batches) and the people's labels."""
         frames = range(first, min(first + batch, n_frames))
         t0s = np.array([f / sensor.rate_hz for f in frames])
-        if moving is not None:  # the scene cast per sweep, every ray posed at its firing time
-            static = cast_moving(moving, float(t0s[0]))
-        plans = plan_people(static, instances, t0s, block_columns=block)
+        scan = cast_moving(moving, float(t0s[0])) if moving is not None else static  # moving: cast per sweep
+        plans = plan_people(scan, instances, t0s, block_columns=block)
         if not isinstance(caster, str):  # every person of the batch's sweeps in one call
-            cast_plans(static, instances, plans, caster)
+            cast_plans(scan, instances, plans, caster)
         # the labels' time of each person in each sweep: when its window's middle column fired
         times = np.array([[t0 + 0.5 * period if p is None else p.time_s for p in plan] for t0, plan in zip(t0s, plans)])
         labels = [_labels(person, times[:, k], store_vertices, S if moving is None else None, moving)
                   for k, person in enumerate(people)]
+        return frames, t0s, scan, plans, labels
+
+    def prepare_aside(first: int):
+        with limited(1):  # this thread and the sweeps' own: two busy threads
+            return prepare(first)
+
+    firsts = range(0, n_frames, batch)
+    # Whole sweeps (much work per sweep in this thread): with several kernel threads the next batch
+    # is prepared (planned, skinned, cast) on one thread while this one simulates the sweeps; the
+    # draws stay in this thread, in frame order. People only (little work per sweep here): the
+    # kernels get every thread instead. Measured on 2 cores (docs/GENERATE.md).
+    ahead = moving is None and scope == "all" and threads() > 1
+    pending = _PREPARE.submit(prepare_aside, firsts[0]) if ahead else None
+    for b, first in enumerate(firsts):
+        if ahead:
+            frames, t0s, scan, plans, labels = pending.result()
+            if b + 1 < len(firsts):
+                pending = _PREPARE.submit(prepare_aside, firsts[b + 1])
+        else:
+            frames, t0s, scan, plans, labels = prepare(first)
         for i, f in enumerate(frames):
-            pts = simulate_sweep(static, instances, float(t0s[i]), rng, block_columns=block, scope=scope,
+            pts = simulate_sweep(scan, instances, float(t0s[i]), rng, block_columns=block, scope=scope,
                                  plans=plans[i], body_caster=caster)
             gt = {key: np.asarray([lab[key][i] for lab in labels]) for key in labels[0]} if labels else {}
             gt["num_points"] = np.asarray([int(np.count_nonzero(pts["instance"] == k + 1)) for k in range(len(people))])
             yield f, float(t0s[i]), pts, _ordered(gt, store_vertices)
 
 
+_PREPARE = ThreadPoolExecutor(1, thread_name_prefix="simlidar-prepare")  # iter_frames' batches prepared ahead
 FRAME_BATCH = 16  # sweeps planned together (a batch's results do not depend on its size)
 _GT_KEYS = ("pose", "trans", "pose_sensor", "trans_sensor", "joints_world", "joints_sensor", "num_points", "time_s")
 
