@@ -12,6 +12,7 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 import yaml
 
@@ -40,6 +41,30 @@ def test_same_bytes_with_one_and_two_workers(tmp_path):
     ma = json.loads((tmp_path / "w1" / "manifest.json").read_text())
     mb = json.loads((tmp_path / "w2" / "manifest.json").read_text())
     assert ma == mb and ma["complete"]
+
+
+@pytest.mark.parametrize("scope", ["all", "people"])
+def test_frames_do_not_depend_on_the_kernel_threads(scope):
+    """Three batches of sweeps (FRAME_BATCH each, the next prepared on a thread while one is
+    simulated, its people cast on several threads) equal the single-threaded run, field by field."""
+    from simlidar.generate.shard import FRAME_BATCH, build_shard, iter_frames
+    from simlidar.parallel import set_threads
+
+    spec = load_generation_config({**SMALL, "duration_s": 2.5 * FRAME_BATCH / 10.0, "motions": ["walking"],
+                                   "bodies": {"count": 1}, "simulation": {"scope": scope}}).shards[0]
+    built = build_shard(spec)
+    runs = []
+    for n in (1, 2):
+        set_threads(n)
+        try:
+            runs.append(list(iter_frames(spec, built)))
+        finally:
+            set_threads(None)
+    one, two = runs
+    assert len(one) == len(two) == 40 and sum(len(p) for _, _, p, _ in one) > 0
+    for (f, t, p, gt), (f2, t2, p2, gt2) in zip(one, two):
+        assert (f, t) == (f2, t2)
+        assert all(np.array_equal(p[k], p2[k]) for k in p.fields) and all(np.array_equal(gt[k], gt2[k]) for k in gt)
 
 
 @pytest.mark.slow
