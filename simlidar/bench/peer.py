@@ -13,7 +13,6 @@ system's ``libusb-1.0-0``).
 
 from __future__ import annotations
 
-import time
 
 import numpy as np
 
@@ -90,15 +89,3 @@ def _window_columns(sensor, column_azimuth: np.ndarray, local: np.ndarray, margi
     centre = np.angle(np.mean(np.exp(1j * az)))
     half = np.max(np.abs(np.angle(np.exp(1j * (az - centre))))) + np.radians(margin_deg) + 2 * np.abs(sensor.azimuth_offset_rad).max()
     return np.flatnonzero(np.abs(np.angle(np.exp(1j * (column_azimuth - centre)))) <= half)
-
-
-def peer_rate(peer: PeerScript, times_s: np.ndarray, passes: int = 3) -> tuple[float, float]:
-    """(LiDARCap-ready frames/s, mean points on the person) of the peer over ``times_s``: the best
-    of ``passes`` passes after one warm-up frame (as ``simlidar bench pipeline`` times ours)."""
-    peer.frame(float(times_s[0]))
-    best = 0.0
-    for _ in range(passes):
-        t = time.perf_counter()
-        counts = [peer.frame(float(ts))[2] for ts in times_s]
-        best = max(best, len(times_s) / (time.perf_counter() - t))
-    return best, float(np.mean(counts))

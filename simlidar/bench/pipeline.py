@@ -70,13 +70,21 @@ def _run(args: argparse.Namespace) -> int:
         sensor, scene, people, static = built
         n_rays = len(static.hits.t)
         # raw ray casting with every backend: scene + posed bodies in one caster, every ray of the sweep
-        raw = {name: _raw_fps(name, scene, people, static, max(3, args.frames // 4)) for name in available_backends()}
+        reps = max(3, args.frames // 4)
+        raw_passes = {name: _raw_pass(name, scene, people, static, reps) for name in available_backends()}
+        raw = {name: _timed(reps, [run])[0] for name, run in raw_passes.items()}
         raw_name = max(raw, key=raw.get)
-        # pipeline: full labelled sweeps with their ground truth, as generation makes them
+        # pipeline: full labelled sweeps with their ground truth, as generation makes them; timed in
+        # passes alternating with the fastest raw cast's (the machine's speed drifts: pairs share it)
         full = replace(spec, simulation=spec.simulation.model_copy(update={"scope": "all"}))
         n_pts = []
-        pipe_fps = _best_fps(args.frames, lambda: n_pts.append(sum(len(pts) for _, _, pts, _ in iter_frames(full, built))))
-        # LiDARCap-ready frames (person 1's 512 points + ground truth; only the people's columns)
+
+        def full_sweeps() -> None:
+            n_pts.append(sum(len(pts) for _, _, pts, _ in iter_frames(full, built)))
+
+        raw[raw_name], pipe_fps = _timed([reps, args.frames], [raw_passes[raw_name], full_sweeps])
+        # LiDARCap-ready frames (person 1's 512 points + ground truth; only the people's columns),
+        # alternating with the peer's passes when it runs
         ready = replace(spec, simulation=spec.simulation.model_copy(update={"scope": "people",
                                                                             "people_caster": args.people_caster}))
         rng = np.random.default_rng(0)
@@ -87,11 +95,15 @@ def _run(args: argparse.Namespace) -> int:
                 if sel.any():
                     fix_points_num(pts.xyz[sel].astype(np.float64), rng)
 
-        ready_fps = _best_fps(args.frames, lidarcap_ready)
-        n_pts = n_pts[0]
-        rows.append((k, n_rays, raw[raw_name], raw_name, raw, pipe_fps, ready_fps, n_pts / args.frames))
-        if args.peer and k == 1:
-            peer = _peer(built, args.frames, spec.body_model)
+        peer_pass = _peer(built, spec.body_model) if args.peer and k == 1 else None
+        if peer_pass is None:
+            ready_fps = _timed(args.frames, [lidarcap_ready])[0]
+        else:
+            run_peer, counts = peer_pass
+            times = np.arange(args.frames) * sensor.sweep_period_s
+            ready_fps, peer_fps = _timed(args.frames, [lidarcap_ready, lambda: run_peer(times)])
+            peer = {"lidarcap_ready_fps": peer_fps, "points_mean": float(np.mean(counts))}
+        rows.append((k, n_rays, raw[raw_name], raw_name, raw, pipe_fps, ready_fps, n_pts[0] / args.frames))
     real_time = 10.0
     print(f"sensor {args.sensor} at {args.columns} columns, patio, block {args.block_columns} columns, {args.frames} frames each;"
           f" LiDARCap-ready through the {args.people_caster} people caster")
@@ -102,7 +114,7 @@ def _run(args: argparse.Namespace) -> int:
               f"{ready:>12.1f} {npts:>12.0f}")
     print("raw cast fps: the fastest backend's cast of every ray of a sweep into the scene and the posed bodies (set_vertices "
           "+ cast, per frame); pipeline fps: full labelled sweeps with ground truth (iter_frames, scope all); "
-          "x raw = pipeline / raw, measured in this run (target >= 2); every rate the best of 3 passes")
+          "x raw = pipeline / raw (target >= 2); every rate the best of 5 passes, compared rates' passes alternating")
     report = {"sensor": args.sensor, "columns": args.columns, "frames": args.frames, "block_columns": args.block_columns,
               "people_caster": args.people_caster,
               "rows": [{"people": k, "rays_per_sweep": n, "raw_fps": raw, "raw_backend": name, "raw_fps_by_backend": by,
@@ -125,24 +137,29 @@ def _run(args: argparse.Namespace) -> int:
     return 0
 
 
-PASSES = 3  # every rate is the best of this many passes (ours, the raw casts and the peer alike)
+PASSES = 5  # every rate is the best of this many passes, the passes of compared rates alternating
 
 
-def _best_fps(frames: int, run_pass) -> float:
-    """Frames/s of the best of ``PASSES`` calls of ``run_pass`` (``frames`` frames each), after one
-    warm-up pass (compiled kernels load, Dr.Jit and Warp compile)."""
-    run_pass()
-    best = np.inf
+def _timed(frames, run_passes: list) -> list[float]:
+    """Frames/s of each of ``run_passes`` (``frames``: frames per pass, one count or one per pass
+    function): the best of ``PASSES`` passes after one warm-up (compiled kernels load, Dr.Jit
+    and Warp compile), the functions' passes alternating so that compared rates see the same
+    machine (a shared machine's speed drifts by tens of per cent over seconds)."""
+    frames = frames if isinstance(frames, list) else [frames] * len(run_passes)
+    best = [np.inf] * len(run_passes)
+    for run in run_passes:
+        run()
     for _ in range(PASSES):
-        t = time.perf_counter()
-        run_pass()
-        best = min(best, time.perf_counter() - t)
-    return frames / best
+        for i, run in enumerate(run_passes):
+            t = time.perf_counter()
+            run()
+            best[i] = min(best[i], time.perf_counter() - t)
+    return [n / b for n, b in zip(frames, best)]
 
 
-def _raw_fps(backend: str, scene, people, static, reps: int) -> float:
-    """Frames/s of the naive simulator's cast with ``backend``: the scene and every person (a
-    dynamic mesh re-posed per frame) in one caster, every ray of the sweep."""
+def _raw_pass(backend: str, scene, people, static, reps: int):
+    """One pass of the naive simulator's cast with ``backend`` (``reps`` frames): the scene and
+    every person (a dynamic mesh re-posed per frame) in one caster, every ray of the sweep."""
     from simlidar.raycast import make_raycaster
 
     caster = make_raycaster(backend)
@@ -158,13 +175,14 @@ def _raw_fps(backend: str, scene, people, static, reps: int) -> float:
                 caster.set_vertices(f"person{i}", v)
             caster.cast(static.origins_w, static.dirs_w)
 
-    return _best_fps(reps, run_pass)
+    return run_pass
 
 
-def _peer(built, frames: int, body_model: str) -> dict | None:
-    """The peer script on the shard's first person, same sensor, mount and times as ours."""
+def _peer(built, body_model: str):
+    """(one pass of the peer script over given times, its per-frame point counts) on the shard's
+    first person, same sensor, mount and times as ours; None without the bench extra."""
     from simlidar.body import read_body_arrays
-    from simlidar.bench.peer import PeerScript, peer_rate
+    from simlidar.bench.peer import PeerScript
 
     sensor, scene, people, static = built
     try:
@@ -173,5 +191,9 @@ def _peer(built, frames: int, body_model: str) -> dict | None:
     except ImportError as e:
         print(f"peer script skipped: {e} (pip install -e \".[bench]\"; Open3D needs the system's libusb-1.0-0)")
         return None
-    fps, mean_pts = peer_rate(peer, np.arange(frames) * sensor.sweep_period_s)
-    return {"lidarcap_ready_fps": fps, "points_mean": mean_pts}
+    counts: list[int] = []
+
+    def run_pass(times_s: np.ndarray) -> None:
+        counts[:] = [peer.frame(float(ts))[2] for ts in times_s]
+
+    return run_pass, counts
