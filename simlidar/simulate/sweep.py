@@ -486,16 +486,33 @@ def _nearest_vertex(body: BodyInstance, key_verts: np.ndarray, key: np.ndarray, 
                     faces_hit: np.ndarray, points: np.ndarray) -> np.ndarray:
     """Body vertex nearest each hit point: searched over the hit triangle's vertex ring
     (``body.face_ring``), or over its three corners when no ring is given, in the pose the hit
-    was cast against: (1 - alpha) key_verts[key] + alpha key_verts[key + 1]."""
+    was cast against: (1 - alpha) key_verts[key] + alpha key_verts[key + 1] (the first of equally
+    near ones)."""
     cand = body.faces[faces_hit] if body.face_ring is None else body.face_ring[faces_hit]
-    valid = cand >= 0
-    c = np.where(valid, cand, cand[:, :1])
     k1 = np.minimum(key + 1, len(key_verts) - 1)
-    a = alpha[:, None, None]
-    pos = (1.0 - a) * key_verts[key[:, None], c] + a * key_verts[k1[:, None], c]
-    d = np.linalg.norm(pos - points[:, None], axis=2)
-    d[~valid] = np.inf
-    return c[np.arange(len(c)), np.argmin(d, axis=1)]
+    return _nearest_in_ring(np.ascontiguousarray(cand), np.asarray(key, np.int64), np.asarray(k1, np.int64),
+                            np.asarray(alpha, np.float64), np.ascontiguousarray(key_verts, dtype=np.float64),
+                            np.ascontiguousarray(points, dtype=np.float64))
+
+
+@njit(cache=True, nogil=True)
+def _nearest_in_ring(cand, key, k1, alpha, key_verts, points):  # pragma: no cover (compiled)
+    out = np.empty(cand.shape[0], dtype=np.int64)
+    for h in range(cand.shape[0]):
+        a, best, arg = alpha[h], np.inf, cand[h, 0]
+        for j in range(cand.shape[1]):
+            v = cand[h, j]
+            if v < 0:
+                continue
+            d2 = 0.0
+            for c in range(3):
+                x = (1.0 - a) * key_verts[key[h], v, c] + a * key_verts[k1[h], v, c] - points[h, c]
+                d2 += x * x
+            d = np.sqrt(d2)  # compared as distances (two squared distances may round to one distance)
+            if d < best:
+                best, arg = d, v
+        out[h] = arg
+    return out
 
 
 def _key_times(t_blocks: np.ndarray, max_gap_s: float = 0.004) -> np.ndarray:
