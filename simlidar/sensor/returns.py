@@ -84,13 +84,27 @@ def noisy_returns(sensor: Sensor, range_m: np.ndarray, intensity: np.ndarray, rn
 
 
 def valid_returns(sensor: Sensor, range_m: np.ndarray, intensity: np.ndarray, rng: np.random.Generator,
-                  p_weak: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+                  p_weak: np.ndarray | None = None, rays: np.ndarray | None = None,
+                  scale: float = 1.0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """``noisy_returns`` for the returns that survive only: (index (M,) int64 ascending, noisy
     range (M,) float32 m, intensity (M,) float32), the same draws and values. The model's one
     implementation: the draws and the weak-drop probability in numpy, the rest in one compiled
     pass (``_noisy_valid``) in numpy's float order (float32 uniforms against float32 thresholds,
     as numpy compares a float32 array with a Python float). ``p_weak``: the weak-drop
-    probabilities of ``intensity`` when already known (``weak_drop_probability``)."""
+    probabilities of ``intensity`` when already known (``weak_drop_probability``). ``rays``: the
+    model applies to ``range_m[rays]`` with intensities ``scale * intensity[rays]`` (and
+    ``p_weak[rays]``, then required), read in place; the index counts within ``rays``."""
+    if rays is not None:
+        if p_weak is None:
+            raise ValueError("valid_returns over rays needs their p_weak")
+        rays = np.ascontiguousarray(rays, dtype=np.int64)
+        n = rays.shape[0]
+        z = rng.standard_normal(n, dtype=np.float32)
+        u_drop = rng.random(n, dtype=np.float32)
+        u_weak = rng.random(n, dtype=np.float32)
+        return _noisy_valid(np.asarray(range_m), np.asarray(intensity), z, u_drop, u_weak, np.asarray(p_weak),
+                            float(sensor.noise_sigma_a_m), float(sensor.noise_sigma_b), np.float32(sensor.drop_prob),
+                            float(sensor.min_range_m), float(sensor.max_range_m), rays, float(scale))
     r = np.asarray(range_m, dtype=np.float64).reshape(-1)
     n = r.shape[0]
     intensity = np.ascontiguousarray(np.broadcast_to(np.asarray(intensity, dtype=np.float64), r.shape))
@@ -101,24 +115,26 @@ def valid_returns(sensor: Sensor, range_m: np.ndarray, intensity: np.ndarray, rn
     p_weak = np.ascontiguousarray(np.broadcast_to(p_weak, r.shape))
     return _noisy_valid(np.ascontiguousarray(r), intensity, z, u_drop, u_weak, p_weak,
                         float(sensor.noise_sigma_a_m), float(sensor.noise_sigma_b), np.float32(sensor.drop_prob),
-                        float(sensor.min_range_m), float(sensor.max_range_m))
+                        float(sensor.min_range_m), float(sensor.max_range_m), np.arange(n, dtype=np.int64), 1.0)
 
 
 @njit(cache=True, nogil=True)
-def _noisy_valid(r, intensity, z, u_drop, u_weak, p_weak, a, b, drop, r_min, r_max):  # pragma: no cover (compiled)
-    n = r.shape[0]
+def _noisy_valid(r, intensity, z, u_drop, u_weak, p_weak, a, b, drop, r_min, r_max, rays,
+                 scale):  # pragma: no cover (compiled)
+    n = rays.shape[0]
     keep = np.empty(n, dtype=np.int64)
     noisy_out = np.empty(n, dtype=np.float32)
     strength = np.empty(n, dtype=np.float32)
     m = 0
     for i in range(n):
-        x = r[i]
+        ray = rays[i]
+        x = np.float64(r[ray])
         if not (np.isfinite(x) and x > 0.0):
             continue
         noisy = x + np.float64(z[i]) * (a + b * x)
-        if u_drop[i] >= drop and np.float64(u_weak[i]) >= p_weak[i] and noisy >= r_min and noisy <= r_max:
+        if u_drop[i] >= drop and np.float64(u_weak[i]) >= p_weak[ray] and noisy >= r_min and noisy <= r_max:
             keep[m] = i
             noisy_out[m] = np.float32(noisy)
-            strength[m] = np.float32(intensity[i])
+            strength[m] = np.float32(scale * np.float64(intensity[ray]))
             m += 1
     return keep[:m], noisy_out[:m], strength[:m]

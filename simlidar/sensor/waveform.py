@@ -120,10 +120,13 @@ def _thin_returns(sensor: Sensor, range_m, intensity, p_weak, rays: np.ndarray, 
     """``pulse_returns`` for one thin ray per pulse and one reported slot (the default sensor):
     the same values and draws as the general path (one cluster per pulse, itself selected),
     without building clusters."""
-    r = np.take(range_m, rays).astype(np.float64)
-    energy = footprint(sensor).weights[0] * np.take(np.asarray(intensity, dtype=np.float64), rays)
-    p = None if p_weak is None else np.take(p_weak, rays)
-    q, range32, intensity32 = valid_returns(sensor, r, energy, rng, p_weak=p)
+    w0 = float(footprint(sensor).weights[0])
+    if p_weak is None:  # the weak-drop probabilities of these hits' energies
+        r = np.take(range_m, rays).astype(np.float64)
+        energy = w0 * np.take(np.asarray(intensity, dtype=np.float64), rays)
+        q, range32, intensity32 = valid_returns(sensor, r, energy, rng)
+    else:  # known per hit: read in place
+        q, range32, intensity32 = valid_returns(sensor, range_m, intensity, rng, p_weak=p_weak, rays=rays, scale=w0)
     none = np.zeros(len(q), dtype=np.uint8)
     ray = rays[q]
     return PulseReturns(ray=ray, source=ray, range_m=range32, intensity=intensity32, return_index=none, mixed=none)

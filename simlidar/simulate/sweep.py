@@ -26,6 +26,7 @@ from numba import njit
 
 from simlidar.formats.point_fields import POINT_FIELDS, RETURN_FIELDS
 from simlidar.raycast import Hits, PosedMesh, PosedMeshCaster, RaySets, make_raycaster
+from simlidar.raycast.scratch import copied
 from simlidar.scene import PERSON_CLASS, Scene
 from simlidar.sensor import Sensor, world_from_sensor
 from simlidar.sensor.footprint import reach_rad, subray_sensors
@@ -399,19 +400,21 @@ def simulate_sweep(
                 in_window[p.cols] = True
         sub = (np.flatnonzero(in_window)[:, None] * L + np.arange(L)).ravel()
     else:
-        sub = np.arange(R)
-    n = len(sub)
+        sub = None  # every ray
+    n = R if sub is None else len(sub)
     # per-ray state of the rays in ``sub``, sub-ray s of ray sub[i] at s * n + i (static hits first;
-    # people replace them where nearer); copies: the cached scans are never written
-    def gather(value) -> np.ndarray:  # value(scan) -> that scan's per-ray table; all grids, one array
-        parts = [value(sc) if scope == "all" else value(sc)[sub] for sc in scans]
-        return np.concatenate(parts) if len(parts) > 1 else parts[0].copy() if scope == "all" else parts[0]
+    # people replace them where nearer); copies (this thread's reused ones for whole sweeps): the
+    # cached scans are never written
+    def gather(name: str, value) -> np.ndarray:  # value(scan) -> that scan's per-ray table; all grids, one array
+        parts = [value(sc) if sub is None else value(sc)[sub] for sc in scans]
+        return np.concatenate(parts) if len(parts) > 1 else copied(name, parts[0]) if sub is None else parts[0]
 
-    t = gather(lambda sc: sc.hits.t).astype(np.float32, copy=False)
-    geom, prim = gather(lambda sc: sc.hits.geom_id), gather(lambda sc: sc.hits.prim_id)
-    label, strength = gather(lambda sc: sc.ray_label), gather(lambda sc: sc.ray_intensity)  # return intensity per hit
+    t = gather("t", lambda sc: sc.hits.t).astype(np.float32, copy=False)
+    geom, prim = gather("geom", lambda sc: sc.hits.geom_id), gather("prim", lambda sc: sc.hits.prim_id)
+    label = gather("label", lambda sc: sc.ray_label)
+    strength = gather("strength", lambda sc: sc.ray_intensity)  # the return intensity of each hit
     thin = len(scans) == 1 and slots_per_pulse(sensor) == 1  # then a hit's weak-drop probability is its return's
-    p_weak = gather(lambda sc: sc.ray_pweak) if thin else None
+    p_weak = gather("p_weak", lambda sc: sc.ray_pweak) if thin else None
     instance = np.zeros(len(t), dtype=np.uint16)
     part = np.full(len(t), -1, dtype=np.int8)
     bvert = np.full(len(t), -1, dtype=np.int32)
@@ -422,7 +425,7 @@ def simulate_sweep(
             continue
         h = plan.hits if plan.hits is not None and len(scans) == 1 else caster.cast_posed(plan.mesh(body), t_max=t_max)
         grid, ray = np.divmod(h.ray, R)  # sub-ray s of grid ray r is s * R + r
-        j = grid * n + (ray if scope == "all" else np.searchsorted(sub, ray))  # sub is sorted
+        j = grid * n + (ray if sub is None else np.searchsorted(sub, ray))  # sub is sorted
         closer = h.t < t[j]
         if not closer.any():
             continue
@@ -446,7 +449,7 @@ def simulate_sweep(
         part[j] = body.vertex_parts[nearest]
     pulse_hit = geom >= 0 if len(scans) == 1 else (geom.reshape(len(scans), -1) >= 0).any(axis=0)
     ret = pulse_returns(sensor, t, strength, geom, np.flatnonzero(pulse_hit), rng, p_weak=p_weak)
-    v, src = sub[ret.ray], ret.source  # each return's ray of the sweep, and the sub-ray hit that labels it
+    v, src = ret.ray if sub is None else sub[ret.ray], ret.source  # each return's ray of the sweep, and its labels' hit
     f = dict(zip(POINT_FIELDS, _gather_points(
         v, src, ret.range_m, static.origins_s32, static.dirs_s32, rays.ring, rays.laser, rays.column, static.time_s32,
         label, instance, geom, prim, part, bvert)))
