@@ -67,16 +67,6 @@ def body_like_mesh() -> tuple[np.ndarray, np.ndarray]:
     return np.concatenate(vs), np.concatenate(fs)
 
 
-def _best_time(fn, repeat: int) -> float:
-    fn()  # warm-up (Dr.Jit compiles its kernel on the first call)
-    times = []
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return min(times)
-
-
 def open3d_status() -> str | None:
     """None when Open3D imports, else why not: not installed, or its wheel cannot load a system
     library (on a fresh Debian/Ubuntu machine: libusb-1.0-0)."""
@@ -94,7 +84,7 @@ def open3d_status() -> str | None:
 
 def run(args: argparse.Namespace) -> int:
     from simlidar.errors import fail
-    from simlidar.raycast import available_backends, make_raycaster
+    from simlidar.raycast import DEFAULT_BACKEND, available_backends, make_raycaster
 
     for field in ("rays_cols", "beams", "triangles", "repeat", "body_rays"):
         if getattr(args, field) < 1:
@@ -106,18 +96,25 @@ def run(args: argparse.Namespace) -> int:
     print(f"sweep {args.beams} x {args.rays_cols} = {len(directions)} rays, scene {n_tri} triangles "
           f"in {len(meshes)} meshes, best of {args.repeat}")
 
-    rates: dict[str, float] = {}
     casters = {}
     for name in available_backends():
         caster = make_raycaster(name)
         for mesh_name, v, f in meshes:
             caster.add_mesh(mesh_name, v, f)
+        caster.cast(origin, directions)  # warm-up (Dr.Jit compiles its kernel)
         casters[name] = caster
-        rates[name] = len(directions) / _best_time(lambda: caster.cast(origin, directions), args.repeat)
+    best = {name: np.inf for name in casters}
+    for _ in range(args.repeat):  # the backends' casts alternate: each round sees the same machine
+        for name, caster in casters.items():
+            t0 = time.perf_counter()
+            caster.cast(origin, directions)
+            best[name] = min(best[name], time.perf_counter() - t0)
+    rates = {name: len(directions) / t for name, t in best.items()}
     fastest = max(rates.values())
     print(f"{'backend':<10}{'M rays/s':>10}{'x OS1-128 real time':>22}{'x fastest':>11}")
     for name, rate in rates.items():
-        print(f"{name:<10}{rate / 1e6:>10.2f}{rate / OS1_128_RAYS_PER_S:>22.2f}{rate / fastest:>11.2f}")
+        mark = "  (default)" if name == DEFAULT_BACKEND else ""
+        print(f"{name:<10}{rate / 1e6:>10.2f}{rate / OS1_128_RAYS_PER_S:>22.2f}{rate / fastest:>11.2f}{mark}")
     if "open3d" not in rates:
         print(f"open3d: {open3d_status()}")
 
