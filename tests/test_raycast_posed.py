@@ -129,3 +129,16 @@ def test_compiled_angular_caster_equals_the_numpy_reference_bit_for_bit(scan_and
     # the reused per-ray tables were restored: a second cast gives the same again
     again = AngularPosedCaster(static.sensor, static.world_from_sensor).cast_posed(mesh, static.origins_w, static.dirs_w)
     assert np.array_equal(again.t, out[0].t) and np.array_equal(again.ray, out[0].ray)
+
+
+def test_the_compiled_caster_angles_err_less_than_its_pad():
+    """The compiled caster's vertex angles (a series where it converges fast, arctan2 elsewhere)
+    stay within the error its boxes add to their pads, against numpy's arctan2."""
+    from simlidar.raycast.compiled import _ATAN_ERR_RAD, _atan_ratio
+
+    rng = np.random.default_rng(0)
+    x = rng.uniform(-30.0, 30.0, 20000)
+    y = np.concatenate([rng.uniform(-0.6, 0.6, 10000) * np.abs(x[:10000]), rng.uniform(-30.0, 30.0, 10000)])
+    got = np.array([_atan_ratio(a, b) for a, b in zip(y, x)])
+    assert np.abs(got - np.arctan2(y, x)).max() <= _ATAN_ERR_RAD
+    assert (np.abs(y) <= 0.5 * x).sum() > 5000  # the series' domain is exercised

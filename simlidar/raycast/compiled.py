@@ -95,7 +95,8 @@ def _sensor_tables(sensor) -> tuple[tuple, tuple]:
     k, step = ray_grid(sensor)
     grid = (np.ascontiguousarray(k, dtype=np.float64), float(step), el_sorted, *_elevation_lookup(el_sorted), order,
             int(sensor.columns), int(sensor.num_beams))
-    pads = (float(sensor.beam_origin_offset_m), float(np.abs(np.sin(sensor.azimuth_offset_rad)).max()), _EPS_RAD)
+    pads = (float(sensor.beam_origin_offset_m), float(np.abs(np.sin(sensor.azimuth_offset_rad)).max()),
+            _EPS_RAD + _ATAN_ERR_RAD)  # the vertices' angles come from _atan_ratio
     if len(_TABLES) > 64:
         _TABLES.clear()
     _TABLES[id(sensor)] = (sensor, (grid, pads))
@@ -108,6 +109,25 @@ def _elevation_lookup(el_sorted: np.ndarray, bins: int = 8192) -> tuple[np.ndarr
     base, top = float(el_sorted[0]) - 1e-3, float(el_sorted[-1]) + 1e-3
     scale = bins / (top - base)
     return np.searchsorted(el_sorted, base + np.arange(bins) / scale, side="left").astype(np.int64), base, scale
+
+
+_ATAN_ERR_RAD = 1e-8  # bound on _atan_ratio's error (its series' first omitted term: 0.5^23 / 23 = 5.2e-9 rad)
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _atan_ratio(y, x):  # pragma: no cover (compiled)
+    """arctan2(y, x), for x > 0 and |y| <= x / 2 by the odd series of atan(y / x) to t^21 (its
+    error below ``_ATAN_ERR_RAD``, which the boxes add to their pads), else by ``np.arctan2``:
+    a vertex's azimuth about the body's mean direction and its elevation nearly always take
+    the series, a third of the time of the library call."""
+    if x > 0.0 and abs(y) <= 0.5 * x:
+        t = y / x
+        t2 = t * t
+        s = 0.0
+        for k in range(10, -1, -1):
+            s = (-1.0 if k % 2 else 1.0) / (2 * k + 1) + t2 * s
+        return t * s
+    return np.arctan2(y, x)
 
 
 @njit(cache=True, nogil=True)
@@ -128,9 +148,9 @@ def _vertex_table(verts, ref, first, last, R, p):  # pragma: no cover (compiled)
     cm, sm = np.cos(mid), np.sin(mid)
     for i in range(nv):
         qx, qy, qz = out[i, 4], out[i, 5], out[i, 6]
-        out[i, 0] = mid + np.arctan2(qy * cm - qx * sm, qx * cm + qy * sm)  # unwrapped about mid (rotated first)
+        out[i, 0] = mid + _atan_ratio(qy * cm - qx * sm, qx * cm + qy * sm)  # unwrapped about mid (rotated first)
         rh = np.sqrt(qx * qx + qy * qy)
-        out[i, 1] = np.arctan2(qz, rh)
+        out[i, 1] = _atan_ratio(qz, rh)
         out[i, 2] = rh
         m2 = 0.0
         for c in range(3):
