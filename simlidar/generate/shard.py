@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
@@ -14,8 +15,8 @@ from simlidar import __version__
 from simlidar.atomic import atomic_path
 from simlidar.formats.point_fields import RETURN_FIELDS
 from simlidar.formats.sequence import SequenceWriter
-from simlidar.parallel import limited, threads
 from simlidar.generate.config import ShardSpec
+from simlidar.parallel import limited, threads
 from simlidar.sensor import sensor_to_yaml
 from simlidar.sensor.waveform import reports_return_fields
 
@@ -91,6 +92,7 @@ def iter_frames(spec: ShardSpec, built=None):
     store_vertices = spec.simulation.store_vertices
     period = 1.0 / sensor.rate_hz
     caster = "angular"  # posed_caster_for's choice per scan
+    aside_ok = False  # the next batch may be made ready on another thread (CPU kernels only)
     if spec.simulation.people_caster == "warp":
         from simlidar.raycast.batched import BatchedPosedCaster
 
@@ -99,44 +101,31 @@ def iter_frames(spec: ShardSpec, built=None):
         from simlidar.raycast import AngularPosedCaster, posed_caster_for
 
         if isinstance(chosen := posed_caster_for(static, caster), AngularPosedCaster):
-            caster = chosen
+            caster, aside_ok = chosen, True
     # a static sensor's frames are planned FRAME_BATCH at a time (every body function called once
     # per batch); a moving one's scan changes every sweep, so it is planned per sweep
     batch = 1 if moving is not None else FRAME_BATCH
 
-    def prepare(first: int):
-        """Batch ``first``: its frames, start times, scan, plans (people cast when the caster
-        batches) and the people's labels."""
+    def plan(first: int):
+        """Batch ``first``: its frames, start times, scan, plans and the people's labels."""
         frames = range(first, min(first + batch, n_frames))
         t0s = np.array([f / sensor.rate_hz for f in frames])
         scan = cast_moving(moving, float(t0s[0])) if moving is not None else static  # moving: cast per sweep
         plans = plan_people(scan, instances, t0s, block_columns=block)
-        if not isinstance(caster, str):  # every person of the batch's sweeps in one call
-            cast_plans(scan, instances, plans, caster)
         # the labels' time of each person in each sweep: when its window's middle column fired
         times = np.array([[t0 + 0.5 * period if p is None else p.time_s for p in plan] for t0, plan in zip(t0s, plans)])
         labels = [_labels(person, times[:, k], store_vertices, S if moving is None else None, moving)
                   for k, person in enumerate(people)]
         return frames, t0s, scan, plans, labels
 
-    def prepare_aside(first: int):
-        with limited(1):  # this thread and the sweeps' own: two busy threads
-            return prepare(first)
+    def cast(planned, one_thread: bool = False) -> None:
+        """The people of a planned batch cast in one call, when the caster batches."""
+        if not isinstance(caster, str):
+            with limited(1) if one_thread else contextlib.nullcontext():
+                cast_plans(planned[2], instances, planned[3], caster)
 
-    firsts = range(0, n_frames, batch)
-    # Whole sweeps (much work per sweep in this thread): with several kernel threads the next batch
-    # is prepared (planned, skinned, cast) on one thread while this one simulates the sweeps; the
-    # draws stay in this thread, in frame order. People only (little work per sweep here): the
-    # kernels get every thread instead. Measured on 2 cores (docs/GENERATE.md).
-    ahead = moving is None and scope == "all" and threads() > 1
-    pending = _PREPARE.submit(prepare_aside, firsts[0]) if ahead else None
-    for b, first in enumerate(firsts):
-        if ahead:
-            frames, t0s, scan, plans, labels = pending.result()
-            if b + 1 < len(firsts):
-                pending = _PREPARE.submit(prepare_aside, firsts[b + 1])
-        else:
-            frames, t0s, scan, plans, labels = prepare(first)
+    def simulate(planned):
+        frames, t0s, scan, plans, labels = planned
         for i, f in enumerate(frames):
             pts = simulate_sweep(scan, instances, float(t0s[i]), rng, block_columns=block, scope=scope,
                                  plans=plans[i], body_caster=caster)
@@ -144,8 +133,44 @@ def iter_frames(spec: ShardSpec, built=None):
             gt["num_points"] = np.asarray([int(np.count_nonzero(pts["instance"] == k + 1)) for k in range(len(people))])
             yield f, float(t0s[i]), pts, _ordered(gt, store_vertices)
 
+    def planned_and_cast(first: int):
+        with limited(1):  # this thread and the sweeps' own: two busy threads
+            planned = plan(first)
+            cast(planned)
+        return planned
 
-_PREPARE = ThreadPoolExecutor(1, thread_name_prefix="simlidar-prepare")  # iter_frames' batches prepared ahead
+    firsts = range(0, n_frames, batch)
+    if not (aside_ok and threads() > 1):
+        for first in firsts:
+            planned = plan(first)
+            cast(planned)
+            yield from simulate(planned)
+        return
+    # The compiled angular caster and several threads: the next batch is made ready on a thread of its own
+    # while this one simulates a batch (the draws stay in this thread, in frame order). Whole
+    # sweeps (heavy here): the next batch is planned and cast aside; people only (light here):
+    # it is planned here and cast aside, the compiled kernels needing no GIL. Measured on 2 cores
+    # (docs/GENERATE.md).
+    if scope == "all":
+        pending = _ASIDE.submit(planned_and_cast, firsts[0])
+        for b in range(len(firsts)):
+            planned = pending.result()
+            if b + 1 < len(firsts):
+                pending = _ASIDE.submit(planned_and_cast, firsts[b + 1])
+            yield from simulate(planned)
+        return
+    planned = plan(firsts[0])
+    pending = _ASIDE.submit(cast, planned, True)
+    for b in range(len(firsts)):
+        following = plan(firsts[b + 1]) if b + 1 < len(firsts) else None
+        pending.result()
+        if following is not None:
+            pending = _ASIDE.submit(cast, following, True)
+        yield from simulate(planned)
+        planned = following
+
+
+_ASIDE = ThreadPoolExecutor(1, thread_name_prefix="simlidar-aside")  # iter_frames' next batch, made ready aside
 FRAME_BATCH = 16  # sweeps planned together (a batch's results do not depend on its size)
 _GT_KEYS = ("pose", "trans", "pose_sensor", "trans_sensor", "joints_world", "joints_sensor", "num_points", "time_s")
 
