@@ -82,7 +82,8 @@ def _run(args: argparse.Namespace) -> int:
         def full_sweeps() -> None:
             n_pts.append(sum(len(pts) for _, _, pts, _ in iter_frames(full, built)))
 
-        raw[raw_name], pipe_fps = _timed([reps, args.frames], [raw_passes[raw_name], full_sweeps])
+        raw_again, pipe_fps = _timed([reps, args.frames], [raw_passes[raw_name], full_sweeps])
+        raw_fps = max(raw_again, *raw.values())  # the fastest raw rate seen, for a ratio that does not flatter
         # LiDARCap-ready frames (person 1's 512 points + ground truth; only the people's columns),
         # alternating with the peer's passes when it runs
         ready = replace(spec, simulation=spec.simulation.model_copy(update={"scope": "people",
@@ -103,7 +104,7 @@ def _run(args: argparse.Namespace) -> int:
             times = np.arange(args.frames) * sensor.sweep_period_s
             ready_fps, peer_fps = _timed(args.frames, [lidarcap_ready, lambda: run_peer(times)])
             peer = {"lidarcap_ready_fps": peer_fps, "points_mean": float(np.mean(counts))}
-        rows.append((k, n_rays, raw[raw_name], raw_name, raw, pipe_fps, ready_fps, n_pts[0] / args.frames))
+        rows.append((k, n_rays, raw_fps, raw_name, raw, pipe_fps, ready_fps, n_pts[0] / args.frames))
     real_time = 10.0
     print(f"sensor {args.sensor} at {args.columns} columns, patio, block {args.block_columns} columns, {args.frames} frames each;"
           f" LiDARCap-ready through the {args.people_caster} people caster")
@@ -113,7 +114,8 @@ def _run(args: argparse.Namespace) -> int:
         print(f"{k:>6} {n:>10} {raw:>12.1f} {name:>9} {pipe:>12.1f} {pipe / raw:>6.2f} {pipe / real_time:>11.2f} "
               f"{ready:>12.1f} {npts:>12.0f}")
     print("raw cast fps: the fastest backend's cast of every ray of a sweep into the scene and the posed bodies (set_vertices "
-          "+ cast, per frame); pipeline fps: full labelled sweeps with ground truth (iter_frames, scope all); "
+          "+ cast, per frame; the fastest rate seen: each backend alone, then the fastest alternating with the pipeline's "
+          "passes); pipeline fps: full labelled sweeps with ground truth (iter_frames, scope all); "
           "x raw = pipeline / raw (target >= 2); every rate the best of 5 passes, compared rates' passes alternating")
     report = {"sensor": args.sensor, "columns": args.columns, "frames": args.frames, "block_columns": args.block_columns,
               "people_caster": args.people_caster,
