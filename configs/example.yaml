@@ -34,7 +34,7 @@ repeats: 1                    # seeds per combination
 
 simulation:
   block_columns: 1            # rolling shutter: columns sharing one body pose (1 = every column its own pose; 8 = 0.39 ms at 2048x10)
-  backend: default            # static-scene ray caster: embree, mitsuba or default
+  backend: default            # static-scene ray caster: default (mitsuba, the fastest), mitsuba, embree or open3d
   noise: true                 # range noise, ray drop and weak-return drop from the sensor YAML
   store: people               # only people's points (small files), or "all" (the default: every return)
   scope: all                  # all: simulate whole sweeps; people: only the columns around people (faster)
