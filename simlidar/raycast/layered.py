@@ -101,7 +101,7 @@ class LayeredCaster:
         self._static_dirty = False
         self._normal_table: np.ndarray | None = None
         self._face_offset = np.zeros(1, np.int64)
-        self._exact_table: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None  # vertices, faces, vertex offsets
+        self._exact_table: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None  # vertices, faces, vertex starts
 
     # --- public interface -------------------------------------------------------------------
     def add_mesh(self, name: str, vertices: np.ndarray, faces: np.ndarray, dynamic: bool = False) -> int:
@@ -170,9 +170,7 @@ class LayeredCaster:
             merge_layer(best, geom, prim, np.asarray(t, np.float32), np.asarray(local, np.int32), np.asarray(p, np.int32),
                         layer.geom_ids)
         # the backend chose the triangle; the distance and (u, v) are recomputed exactly
-        verts, faces, _ = self._exact()
-        t_hit, uv, normal = finish_hits(exact_o, exact_d, verts, faces, self._normal_table, self._face_offset, geom, prim,
-                                        best + np.float32(t_min))
+        t_hit, uv, normal = finish_hits(exact_o, exact_d, *self._tables(), geom, prim, best + np.float32(t_min))
         return Hits(t=t_hit, geom_id=geom, prim_id=prim, uv=uv, normal=normal)
 
     # --- internals ----------------------------------------------------------------------------
@@ -183,24 +181,21 @@ class LayeredCaster:
         static = [self._static] if self._static.meshes else []
         return static + list(self._dynamic.values())
 
-    def _exact(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Every mesh's float32 vertices and faces in one table (faces indexed by face offset
-        + triangle, as ``_normals``), and each mesh's first vertex row."""
+    def _tables(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Every mesh in one table, as ``finish_hits`` reads them: float32 vertices (V,3), faces
+        (F,3) indexed by ``face_offset[geom] + triangle``, unit face normals (F,3) and
+        ``face_offset`` (meshes + 1,). Rebuilt when a mesh is added; ``set_vertices`` updates
+        its mesh's vertex rows in place and the normals."""
+        meshes = list(self._meshes.values())
         if self._exact_table is None:
-            meshes = list(self._meshes.values())
             starts = np.cumsum([0] + [len(m.vertices) for m in meshes])
             verts = np.concatenate([m.vertices for m in meshes])
             faces = np.concatenate([m.faces.astype(np.int64) + s for m, s in zip(meshes, starts)])
             self._exact_table = (verts, faces, starts)
-        self._normals(np.zeros(0, np.int32), np.zeros(0, np.int32))  # the face offsets
-        return self._exact_table
-
-    def _normals(self, geom_id: np.ndarray, prim_id: np.ndarray) -> np.ndarray:
         if self._normal_table is None:
-            meshes = list(self._meshes.values())
             self._normal_table = np.concatenate([m.face_normals for m in meshes])
             self._face_offset = np.cumsum([0] + [len(m.faces) for m in meshes])
-        return self._normal_table[self._face_offset[geom_id] + prim_id]
+        return self._exact_table[0], self._exact_table[1], self._normal_table, self._face_offset
 
     def _build_layer(self, meshes: list[Mesh]) -> Any:
         """Backend structure holding ``meshes`` (local index = position in the list)."""
