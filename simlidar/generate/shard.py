@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import contextlib
 import hashlib
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
@@ -118,11 +117,10 @@ def iter_frames(spec: ShardSpec, built=None):
                   for k, person in enumerate(people)]
         return frames, t0s, scan, plans, labels
 
-    def cast(planned, one_thread: bool = False) -> None:
+    def cast(planned) -> None:
         """The people of a planned batch cast in one call, when the caster batches."""
         if not isinstance(caster, str):
-            with limited(1) if one_thread else contextlib.nullcontext():
-                cast_plans(planned[2], instances, planned[3], caster)
+            cast_plans(planned[2], instances, planned[3], caster)
 
     def simulate(planned):
         frames, t0s, scan, plans, labels = planned
@@ -134,10 +132,18 @@ def iter_frames(spec: ShardSpec, built=None):
             yield f, float(t0s[i]), pts, _ordered(gt, store_vertices)
 
     def planned_and_cast(first: int):
-        with limited(1):  # this thread and the sweeps' own: two busy threads
-            planned = plan(first)
-            cast(planned)
+        planned = plan(first)
+        cast(planned)
         return planned
+
+    def aside(job, arg):
+        """``job(arg)`` on the aside thread, its kernels on that thread alone: with this thread,
+        two busy threads."""
+        def one_thread():
+            with limited(1):
+                return job(arg)
+
+        return _ASIDE.submit(one_thread)
 
     firsts = range(0, n_frames, batch)
     if not (aside_ok and threads() > 1):
@@ -152,20 +158,20 @@ def iter_frames(spec: ShardSpec, built=None):
     # it is planned here and cast aside, the compiled kernels needing no GIL. Measured on 2 cores
     # (docs/GENERATE.md).
     if scope == "all":
-        pending = _ASIDE.submit(planned_and_cast, firsts[0])
+        pending = aside(planned_and_cast, firsts[0])
         for b in range(len(firsts)):
             planned = pending.result()
             if b + 1 < len(firsts):
-                pending = _ASIDE.submit(planned_and_cast, firsts[b + 1])
+                pending = aside(planned_and_cast, firsts[b + 1])
             yield from simulate(planned)
         return
     planned = plan(firsts[0])
-    pending = _ASIDE.submit(cast, planned, True)
+    pending = aside(cast, planned)
     for b in range(len(firsts)):
         following = plan(firsts[b + 1]) if b + 1 < len(firsts) else None
         pending.result()
         if following is not None:
-            pending = _ASIDE.submit(cast, following, True)
+            pending = aside(cast, following)
         yield from simulate(planned)
         planned = following
 
@@ -214,13 +220,13 @@ def run_shard(spec: ShardSpec, out_dir: str | Path, config_json: str = "{}",
     from simlidar.parallel import set_threads
 
     # one intra-op thread: float reductions then never depend on the machine or the worker count
-    threads = torch.get_num_threads()
+    torch_threads = torch.get_num_threads()
     torch.set_num_threads(1)
     set_threads(threads)
     try:
         return _run_shard(spec, out_dir, config_json, progress)
     finally:
-        torch.set_num_threads(threads)
+        torch.set_num_threads(torch_threads)
         set_threads(None)
 
 

@@ -21,4 +21,4 @@ class EmbreeCaster(LayeredCaster):
 
     def _cast_layer(self, handle, origins, directions, t_far):
         out = handle.run(origins, directions, dists=t_far.copy(), output=1)
-        return out["tfar"], out["geomID"], out["primID"], out["u"], out["v"]
+        return out["tfar"], out["geomID"], out["primID"]

@@ -166,7 +166,7 @@ class LayeredCaster:
         geom = np.full(n, -1, np.int32)
         prim = np.full(n, -1, np.int32)
         for layer in layers:
-            t, local, p, _, _ = self._cast_layer(layer.handle, o, d, best)
+            t, local, p = self._cast_layer(layer.handle, o, d, best)
             merge_layer(best, geom, prim, np.asarray(t, np.float32), np.asarray(local, np.int32), np.asarray(p, np.int32),
                         layer.geom_ids)
         # the backend chose the triangle; the distance and (u, v) are recomputed exactly
@@ -207,6 +207,7 @@ class LayeredCaster:
 
     def _cast_layer(
         self, handle: Any, origins: np.ndarray, directions: np.ndarray, t_far: np.ndarray
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """(t, local mesh index or -1, prim, u, v) for float32 rays limited to t < t_far."""
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(t, local mesh index or -1, prim) for float32 rays limited to t < t_far (the exact
+        finish recomputes t and the barycentrics; t only orders the layers' hits)."""
         raise NotImplementedError

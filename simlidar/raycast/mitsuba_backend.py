@@ -77,7 +77,6 @@ class MitsubaCaster(LayeredCaster):
         ray.maxt = mi.Float(t_far)
         pi = handle.scene.ray_intersect_preliminary(ray, coherent=True)  # packets: 3x faster on a sweep, same hits
         reg = dr.reinterpret_array(mi.UInt32, pi.shape)
-        dr.eval(pi.t, pi.prim_index, pi.prim_uv, reg)
-        uv = pi.prim_uv.numpy()
+        dr.eval(pi.t, pi.prim_index, reg)
         local = handle.shape_lookup[reg.numpy()]  # a miss has the null shape, index 0 -> -1
-        return pi.t.numpy(), local, pi.prim_index.numpy().view(np.int32), uv[0], uv[1]
+        return pi.t.numpy(), local, pi.prim_index.numpy().view(np.int32)

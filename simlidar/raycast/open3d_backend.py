@@ -35,5 +35,4 @@ class Open3DCaster(LayeredCaster):
         gid = ans["geometry_ids"].numpy().astype(np.int64)
         hit = (gid < len(lookup) - 1) & (t <= t_far)  # a miss has INVALID_ID (2**32 - 1)
         local = np.where(hit, lookup[np.minimum(gid, len(lookup) - 1)], -1).astype(np.int32)
-        uv = ans["primitive_uvs"].numpy()
-        return t, local, ans["primitive_ids"].numpy().view(np.int32), uv[:, 0], uv[:, 1]
+        return t, local, ans["primitive_ids"].numpy().view(np.int32)

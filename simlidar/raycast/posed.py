@@ -42,6 +42,7 @@ class RaySets(Sequence):
     def __getitem__(self, p):
         if isinstance(p, slice):
             return [self[i] for i in range(*p.indices(len(self)))]
+        p = range(len(self))[p]  # negatives count from the end; past it: IndexError (ends iteration)
         return self.rays[self.start[p] : self.start[p + 1]]
 
     def set_of_each(self) -> np.ndarray:

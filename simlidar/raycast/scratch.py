@@ -16,11 +16,17 @@ import numpy as np
 _LOCAL = threading.local()
 
 
-def filled(name: str, n: int, fill, dtype) -> np.ndarray:
-    """(n,) array of ``dtype`` holding ``fill`` everywhere (this thread's, reused)."""
+def _pool() -> dict:
+    """This thread's scratch arrays."""
     pool = getattr(_LOCAL, "pool", None)
     if pool is None:
         pool = _LOCAL.pool = {}
+    return pool
+
+
+def filled(name: str, n: int, fill, dtype) -> np.ndarray:
+    """(n,) array of ``dtype`` holding ``fill`` everywhere (this thread's, reused)."""
+    pool = _pool()
     key = (name, n, np.dtype(dtype).str)
     a = pool.get(key)
     if a is None:
@@ -36,9 +42,7 @@ def restore(a: np.ndarray, index: np.ndarray, fill) -> None:
 def copied(name: str, src: np.ndarray) -> np.ndarray:
     """This thread's reused array ``name`` holding a copy of ``src`` (same shape and dtype); the
     caller may write into it freely, and the next ``copied`` of that name overwrites it."""
-    pool = getattr(_LOCAL, "pool", None)
-    if pool is None:
-        pool = _LOCAL.pool = {}
+    pool = _pool()
     key = ("copy:" + name, src.shape, src.dtype.str)
     a = pool.get(key)
     if a is None:

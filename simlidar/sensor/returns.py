@@ -94,28 +94,23 @@ def valid_returns(sensor: Sensor, range_m: np.ndarray, intensity: np.ndarray, rn
     probabilities of ``intensity`` when already known (``weak_drop_probability``). ``rays``: the
     model applies to ``range_m[rays]`` with intensities ``scale * intensity[rays]`` (and
     ``p_weak[rays]``, then required), read in place; the index counts within ``rays``."""
-    if rays is not None:
+    if rays is None:  # every entry, its weak-drop probability computed here unless given
+        range_m = np.asarray(range_m, dtype=np.float64).reshape(-1)
+        intensity = np.ascontiguousarray(np.broadcast_to(np.asarray(intensity, dtype=np.float64), range_m.shape))
         if p_weak is None:
-            raise ValueError("valid_returns over rays needs their p_weak")
-        rays = np.ascontiguousarray(rays, dtype=np.int64)
-        n = rays.shape[0]
-        z = rng.standard_normal(n, dtype=np.float32)
-        u_drop = rng.random(n, dtype=np.float32)
-        u_weak = rng.random(n, dtype=np.float32)
-        return _noisy_valid(np.asarray(range_m), np.asarray(intensity), z, u_drop, u_weak, np.asarray(p_weak),
-                            float(sensor.noise_sigma_a_m), float(sensor.noise_sigma_b), np.float32(sensor.drop_prob),
-                            float(sensor.min_range_m), float(sensor.max_range_m), rays, float(scale))
-    r = np.asarray(range_m, dtype=np.float64).reshape(-1)
-    n = r.shape[0]
-    intensity = np.ascontiguousarray(np.broadcast_to(np.asarray(intensity, dtype=np.float64), r.shape))
+            p_weak = weak_drop_probability(sensor, intensity)
+        p_weak = np.ascontiguousarray(np.broadcast_to(np.asarray(p_weak, dtype=np.float64), range_m.shape))
+        rays = np.arange(range_m.shape[0], dtype=np.int64)
+    elif p_weak is None:
+        raise ValueError("valid_returns over rays needs their p_weak")
+    rays = np.ascontiguousarray(rays, dtype=np.int64)
+    n = rays.shape[0]
     z = rng.standard_normal(n, dtype=np.float32)
     u_drop = rng.random(n, dtype=np.float32)
     u_weak = rng.random(n, dtype=np.float32)
-    p_weak = weak_drop_probability(sensor, intensity) if p_weak is None else np.asarray(p_weak, dtype=np.float64)
-    p_weak = np.ascontiguousarray(np.broadcast_to(p_weak, r.shape))
-    return _noisy_valid(np.ascontiguousarray(r), intensity, z, u_drop, u_weak, p_weak,
+    return _noisy_valid(np.asarray(range_m), np.asarray(intensity), z, u_drop, u_weak, np.asarray(p_weak),
                         float(sensor.noise_sigma_a_m), float(sensor.noise_sigma_b), np.float32(sensor.drop_prob),
-                        float(sensor.min_range_m), float(sensor.max_range_m), np.arange(n, dtype=np.int64), 1.0)
+                        float(sensor.min_range_m), float(sensor.max_range_m), rays, float(scale))
 
 
 @njit(cache=True, nogil=True)

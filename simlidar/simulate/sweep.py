@@ -114,8 +114,6 @@ class StaticScan:
     reflectivity: np.ndarray          # (num_geoms,)
     semantic: np.ndarray              # (num_geoms,) uint8
     num_static: int = 0
-    ray_cos: np.ndarray | None = None   # (N,) float32 |cos incidence| of each ray's static hit
-    ray_refl: np.ndarray | None = None  # (N,) float32 reflectivity of each ray's static hit (0 on a miss)
     ray_label: np.ndarray | None = None  # (N,) uint8 semantic class of each ray's static hit
     ray_intensity: np.ndarray | None = None  # (N,) float64 return intensity of each ray's static hit (0 on a miss)
     ray_pweak: np.ndarray | None = None      # (N,) float64 its weak-drop probability (sensor.returns)
@@ -179,11 +177,11 @@ def _static_scan(sensor: Sensor, scene: Scene, T: np.ndarray, origins_w: np.ndar
     sem = np.array([m.semantic_id for m in scene.meshes], dtype=np.uint8)
     hit = hits.geom_id >= 0
     g = np.clip(hits.geom_id, 0, len(scene.meshes) - 1)
+    # a static hit's return intensity (|cos incidence|, reflectivity as float32), the same every sweep
     ray_cos = np.abs(np.einsum("ij,ij->i", hits.normal, dirs_w.astype(np.float32))).astype(np.float32)
-    ray_refl = np.where(hit, refl[g], 0).astype(np.float32)
-    intensity = return_intensity(sensor, hits.t, ray_cos, ray_refl)  # a static hit's, the same every sweep
+    intensity = return_intensity(sensor, hits.t, ray_cos, np.where(hit, refl[g], 0).astype(np.float32))
     return StaticScan(sensor, T, origins_w, dirs_w, rays, hits, refl, sem, len(scene.meshes),
-                      ray_cos=ray_cos, ray_refl=ray_refl, ray_label=np.where(hit, sem[g], 0).astype(np.uint8),
+                      ray_label=np.where(hit, sem[g], 0).astype(np.uint8),
                       ray_intensity=intensity, ray_pweak=weak_drop_probability(sensor, intensity),
                       column_time=rays.time_s.reshape(-1, sensor.num_beams)[:, 0].copy(),
                       time_s32=rays.time_s.astype(np.float32),
@@ -368,8 +366,8 @@ def simulate_sweep(
     each block's time; nearer hits replace static ones. People are cast through the posed-mesh
     caster ``simlidar.raycast.posed_caster_for(static, body_caster)``, one ``cast_posed`` call per
     person with every block's pose: ``body_caster`` "angular" (default: the compiled angular
-    caster for a rotating pattern from a fixed pose, the BVH caster of the default backend
-    otherwise), "angular-numpy" (its numpy reference), a ray-casting backend name ("embree",
+    caster for a rotating pattern from a fixed pose, the BVH caster on
+    ``simlidar.raycast.factory.POSED_BVH_BACKEND`` otherwise), "angular-numpy" (its numpy reference), a ray-casting backend name ("embree",
     "mitsuba", "default": the BVH reference path, one build per block) or a ``PosedMeshCaster``.
     ``margin_m`` pads the angular window. ``plans``: the people planned beforehand
     (``plan_people``, e.g. for a batch of sweeps); by default planned here.
