@@ -120,8 +120,11 @@ def _bench(args: argparse.Namespace) -> int:
     r = run_bench(args.body, args.device, args.batch_size, args.steps, args.variant, args.width)
     print(f"device {args.device}, threads {torch.get_num_threads()}, batch {args.batch_size} x 16 frames x 512 points, "
           f"variant {args.variant}, width {args.width}")  # fmt: skip
-    print(f"training:  {r['train_samples_per_s']:8.2f} samples/s ({r['train_frames_per_s']:.1f} frames/s)")
-    print(f"inference: {r['infer_frames_per_s']:8.1f} frames/s")
+    ref = r["reference"]["train_samples_per_s"]
+    print(f"{'grouping':<10} {'train windows/s':>16} {'x reference':>12} {'page faults/step':>17} {'infer frames/s':>15}")
+    for mode, m in r.items():
+        print(f"{mode:<10} {m['train_samples_per_s']:16.2f} {m['train_samples_per_s'] / ref:12.2f} "
+              f"{m['page_faults_per_step']:17.0f} {m['infer_frames_per_s']:15.1f}")  # fmt: skip
     return 0
 
 
@@ -234,6 +237,10 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    from lidarcap import runtime
+
+    runtime.prefer_passive_wait()  # before anything loads torch (lidarcap.runtime says why)
+    runtime.keep_freed_memory()
     from simlidar.cli import run_command
 
     args = build_parser().parse_args(argv)

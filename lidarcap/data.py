@@ -17,6 +17,10 @@ root alignment of the metrics makes independent of the offset.
 
 Windows never cross a sequence boundary; training windows are non-overlapping (stride T, the
 remainder of each sequence dropped, as the official loader does).
+
+PointNet++'s sampling and grouping depend on the points only, so training windows can carry them
+(``groups=True``: ``lidarcap.grouping`` indices per frame, computed once per window and kept,
+int16, when the points are not augmented; computed on the augmented points every time when they are).
 """
 
 from __future__ import annotations
@@ -200,8 +204,10 @@ class LiDARCapWindows(Dataset):
     """
 
     def __init__(self, path: str | Path, body: torch.nn.Module, augment: bool = False, seqlen: int = SEQLEN,
-                 joints_from_file: bool = False, convention: str = "regressed"):
+                 joints_from_file: bool = False, convention: str = "regressed", groups: bool = False):
         self.path = Path(path)
+        self.groups = groups
+        self._group_cache: dict[int, dict[str, np.ndarray]] = {}
         self.labels = read_labels(self.path)
         self.seqlen = seqlen
         self.augment = augment
@@ -230,7 +236,9 @@ class LiDARCapWindows(Dataset):
         num = torch.from_numpy(self.labels.points_num[lo:hi])
         if self.augment:
             pts = augment(pts, num)
+        item = self._grouping(i, pts) if self.groups else {}
         return {
+            **item,
             "points": pts,
             "pose": torch.from_numpy(self.labels.pose[lo:hi].astype(np.float32)),
             "joints": torch.from_numpy(self.joints[lo:hi]),
@@ -238,6 +246,17 @@ class LiDARCapWindows(Dataset):
             "points_num": num,
             "start": torch.tensor(lo),
         }
+
+    def _grouping(self, i: int, points: torch.Tensor) -> dict[str, torch.Tensor]:
+        """PointNet++ indices of window ``i``'s (centred, possibly augmented) frames (int64 tensors)."""
+        from lidarcap.grouping import group_frames
+
+        cached = self._group_cache.get(i)
+        if cached is None:
+            cached = group_frames(points.numpy(), dtype=np.int16)
+            if not self.augment:
+                self._group_cache[i] = cached
+        return {k: torch.from_numpy(v.astype(np.int64)) for k, v in cached.items()}
 
     def __getstate__(self) -> dict:  # h5py handles do not cross process boundaries
         state = dict(self.__dict__)

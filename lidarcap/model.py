@@ -84,10 +84,15 @@ class LiDARCap(nn.Module):
         self.ik = STGCN(3 + feat, channels=gcn, dropout=self.config.dropout) if self.config.variant == "full" else None
         self.trans_head = nn.Linear(2 * hidden, 3) if self.config.predict_trans else None
 
-    def forward(self, points: torch.Tensor) -> dict[str, torch.Tensor]:
-        """points (B, T, N, 3) centred metres -> {"joints", ["rotmats"], ["pelvis_offset"]}."""
+    def forward(self, points: torch.Tensor, groups: dict[str, torch.Tensor] | None = None) -> dict[str, torch.Tensor]:
+        """points (B, T, N, 3) centred metres -> {"joints", ["rotmats"], ["pelvis_offset"]}.
+
+        ``groups``: PointNet++'s sampling and grouping indices precomputed per frame by the data
+        pipeline (``lidarcap.grouping`` keys, (B, T, ...)); None computes them here.
+        """
         b, t, n, _ = points.shape
-        feat = self.encoder(points.reshape(b * t, n, 3)).reshape(b, t, -1)  # (B, T, 1024 at width 1)
+        flat = {k: v.reshape(b * t, *v.shape[2:]) for k, v in groups.items()} if groups is not None else None
+        feat = self.encoder(points.reshape(b * t, n, 3), flat).reshape(b, t, -1)  # (B, T, 1024 at width 1)
         hidden = self.temporal(feat)  # (B, T, 2048 at width 1)
         joints = self.joints_head(hidden).reshape(b, t, 24, 3)
         out = {"joints": joints}

@@ -4,14 +4,24 @@ Matches the ``pointnet2_ops`` modules the official LiDARCap code uses: farthest-
 starting at point 0, ball query returning the first ``nsample`` neighbours in index order (padded
 with the first one found), neighbour coordinates relative to their centre (metres, not divided by
 the radius), xyz concatenated to the features, shared 1x1 Conv2d + BatchNorm + ReLU MLPs, max
-pooling. Runs on whatever device the input is on (CUDA included); the only Python loop is the one
-over FPS iterations, vectorised over all clouds of the batch.
+pooling.
+
+Sampling and grouping are indices only (no gradient flows through them), so they are computed
+where it is cheapest: given by the data pipeline (``lidarcap.grouping.group_frames``, once per
+frame), else by the compiled kernels on CPU tensors, else by the torch functions below (any
+device, CUDA included; the reference the compiled kernels match index for index).
+
+The first layer of each sampling level's MLP is linear in [xyz - centre, features], so it is
+applied to every point before the gather and the centre's share subtracted after (exact up to
+float rounding; each of the N points once instead of each of the S x K grouped copies).
 """
 
 from __future__ import annotations
 
+import numpy as np
 import torch
 import torch.nn as nn
+import torch.nn.functional as F
 
 
 def farthest_point_sample(xyz: torch.Tensor, npoint: int) -> torch.Tensor:
@@ -49,6 +59,19 @@ def ball_query(radius: float, nsample: int, xyz: torch.Tensor, centres: torch.Te
     return first
 
 
+def reference_groups(points: torch.Tensor, levels=((256, 0.2, 32), (128, 0.4, 32))) -> dict[str, torch.Tensor]:
+    """``lidarcap.grouping.group_frames`` with the torch functions above: both sampling levels of
+    frames (F, N, 3) on any device (keys fps1, ball1, fps2, ball2; int64)."""
+    out, xyz = {}, points
+    with torch.no_grad():
+        for i, (npoint, radius, nsample) in enumerate(levels, 1):
+            out[f"fps{i}"] = farthest_point_sample(xyz, npoint)
+            centres = gather_points(xyz, out[f"fps{i}"])
+            out[f"ball{i}"] = ball_query(radius, nsample, xyz, centres)
+            xyz = centres
+    return out
+
+
 def gather_points(x: torch.Tensor, idx: torch.Tensor) -> torch.Tensor:
     """Gather rows of ``x`` (B, N, C) with ``idx`` (B, ...) -> (B, ..., C)."""
     b = x.shape[0]
@@ -75,21 +98,40 @@ class SetAbstraction(nn.Module):
         self.npoint, self.radius, self.nsample = npoint, radius, nsample
         self.mlp = _shared_mlp([in_features + 3, *mlp])
 
-    def forward(self, xyz: torch.Tensor, features: torch.Tensor | None) -> tuple[torch.Tensor | None, torch.Tensor]:
-        """xyz (B, N, 3) m, features (B, N, C) or None -> (centres (B, S, 3) or None, features (B, S, C'))."""
+    def forward(self, xyz: torch.Tensor, features: torch.Tensor | None, groups: tuple[torch.Tensor, torch.Tensor] | None = None
+                ) -> tuple[torch.Tensor | None, torch.Tensor]:
+        """xyz (B, N, 3) m, features (B, N, C) or None, groups (centre indices (B, S), neighbour
+        indices (B, S, K)) or None -> (centres (B, S, 3) or None, features (B, S, C'))."""
         if self.npoint is None:
             grouped = xyz.unsqueeze(1)  # (B, 1, N, 3)
             if features is not None:
                 grouped = torch.cat([grouped, features.unsqueeze(1)], dim=-1)
-            centres = None
-        else:
-            centres = gather_points(xyz, farthest_point_sample(xyz, self.npoint))
-            idx = ball_query(self.radius, self.nsample, xyz, centres)  # (B, S, K)
-            grouped = gather_points(xyz, idx) - centres.unsqueeze(2)
-            if features is not None:
-                grouped = torch.cat([grouped, gather_points(features, idx)], dim=-1)
-        h = self.mlp(grouped.permute(0, 3, 1, 2))  # (B, C', S, K)
+            h = self.mlp(grouped.permute(0, 3, 1, 2))  # (B, C', 1, N)
+            return None, h.max(dim=-1).values.transpose(1, 2)
+        fps_idx, ball_idx = groups if groups is not None else sample_and_group(xyz, self.npoint, self.radius, self.nsample)
+        centres = gather_points(xyz, fps_idx)
+        first = self.mlp[0].weight.flatten(1)  # (C1, 3 + C): the first 1x1 conv, no bias
+        per_point = xyz @ first[:, :3].T
+        if features is not None:
+            per_point = per_point + features @ first[:, 3:].T
+        grouped = gather_points(per_point, ball_idx) - (centres @ first[:, :3].T).unsqueeze(2)  # (B, S, K, C1)
+        h = self.mlp[1:](grouped.permute(0, 3, 1, 2))  # (B, C', S, K)
         return centres, h.max(dim=-1).values.transpose(1, 2)
+
+
+def sample_and_group(xyz: torch.Tensor, npoint: int, radius: float, nsample: int) -> tuple[torch.Tensor, torch.Tensor]:
+    """Centre indices (B, npoint) by FPS and their neighbour indices (B, npoint, nsample) by ball
+    query: the compiled kernels for CPU tensors, the torch reference elsewhere."""
+    if xyz.device.type == "cpu":
+        from lidarcap import grouping
+
+        pts = xyz.detach().numpy()
+        fps_idx = grouping.farthest_point_sample(pts, npoint)
+        ball_idx = grouping.ball_query(radius, nsample, pts, np.take_along_axis(pts, fps_idx[..., None], axis=1))
+        return torch.from_numpy(fps_idx), torch.from_numpy(ball_idx)
+    with torch.no_grad():
+        fps_idx = farthest_point_sample(xyz, npoint)
+        return fps_idx, ball_query(radius, nsample, xyz, gather_points(xyz, fps_idx))
 
 
 def scaled(channels: int, width: float) -> int:
@@ -97,15 +139,105 @@ def scaled(channels: int, width: float) -> int:
     return max(4, int(round(channels * width)))
 
 
+class _WeightedBatchNormReLU(torch.autograd.Function):
+    """relu(BatchNorm(x)) in training mode over rows x (R, C) standing for w (R,) dense positions
+    each (weighted batch statistics: mean and biased variance over the n = sum(w) positions), with
+    the closed-form backward; compiled (``lidarcap.rowops``)."""
+
+    @staticmethod
+    def forward(ctx, x, w, gamma, beta, eps):
+        from lidarcap import rowops
+
+        xn, wn = x.detach().contiguous().numpy(), w.numpy()
+        n = float(wn.sum(dtype=np.float64))
+        sums = rowops.bn_stats(xn, wn) / n
+        mean, var = sums[0], np.maximum(sums[1] - sums[0] ** 2, 0.0)
+        inv = 1.0 / np.sqrt(var + eps)
+        g = gamma.detach().numpy().astype(np.float64)
+        y = np.empty_like(xn)
+        rowops.bn_relu_apply(xn, mean.astype(xn.dtype), (inv * g).astype(xn.dtype), beta.detach().numpy(), y)
+        ctx.save_for_backward(x, torch.from_numpy(y), w)
+        ctx.stats = (mean.astype(xn.dtype), inv.astype(xn.dtype), n)
+        ctx.gamma = gamma.detach().numpy()
+        return torch.from_numpy(y), torch.from_numpy(mean), torch.from_numpy(var)
+
+    @staticmethod
+    def backward(ctx, dy, _dmean, _dvar):
+        from lidarcap import rowops
+
+        x, y, w = (t.detach().numpy() for t in ctx.saved_tensors)
+        mean, inv, n = ctx.stats
+        dyn = dy.contiguous().numpy()
+        sums = rowops.bn_relu_grad_sums(dyn, y, x, mean, inv)
+        dx = np.empty_like(x)
+        rowops.bn_relu_grad_input(dyn, y, x, w, mean, inv, ctx.gamma, sums[0].astype(x.dtype), sums[1].astype(x.dtype),
+                                  x.dtype.type(n), dx)  # fmt: skip
+        return torch.from_numpy(dx), None, torch.from_numpy(sums[1].astype(x.dtype)), torch.from_numpy(sums[0].astype(x.dtype)), None
+
+
+def weighted_batch_norm_relu(x: torch.Tensor, w: torch.Tensor, bn: nn.BatchNorm2d) -> torch.Tensor:
+    """relu(``bn``(rows)) for rows x (R, C) that stand for ``w`` (R,) dense positions each: in
+    training the batch statistics weigh each row by its count (biased variance for the
+    normalisation, unbiased for the running estimate, as BatchNorm does over the dense positions)."""
+    if not bn.training:
+        return F.relu(F.batch_norm(x, bn.running_mean, bn.running_var, bn.weight, bn.bias, False, 0.0, bn.eps))
+    y, mean, var = _WeightedBatchNormReLU.apply(x, w, bn.weight, bn.bias, bn.eps)
+    with torch.no_grad():
+        n = float(w.sum())
+        m = bn.momentum if bn.momentum is not None else 1.0 / float(bn.num_batches_tracked + 1)
+        bn.running_mean.mul_(1 - m).add_(m * mean.to(bn.running_mean.dtype))
+        bn.running_var.mul_(1 - m).add_(m * var.to(bn.running_var.dtype) * n / (n - 1))
+        bn.num_batches_tracked.add_(1)
+    return y
+
+
+def _mlp_rows(layers: nn.Sequential, x: torch.Tensor, w: torch.Tensor) -> torch.Tensor:
+    """A shared MLP (1x1 Conv2d without bias, then BatchNorm2d + ReLU) applied to rows (R, C)."""
+    for layer in layers:
+        if isinstance(layer, nn.Conv2d):
+            x = x @ layer.weight.flatten(1).T
+        elif isinstance(layer, nn.BatchNorm2d):
+            x = weighted_batch_norm_relu(x, w, layer)  # the ReLU that follows is fused here
+    return x
+
+
+class _SegmentMax(torch.autograd.Function):
+    @staticmethod
+    def forward(ctx, x, offsets):
+        from lidarcap.rowops import segment_argmax
+
+        arg = torch.from_numpy(segment_argmax(x.detach().numpy(), offsets.numpy()))
+        ctx.save_for_backward(arg)
+        ctx.rows = x.shape[0]
+        return x.gather(0, arg)
+
+    @staticmethod
+    def backward(ctx, grad):
+        (arg,) = ctx.saved_tensors
+        return grad.new_zeros(ctx.rows, grad.shape[1]).scatter_(0, arg, grad), None
+
+
+def segment_max(x: torch.Tensor, segment: torch.Tensor, n: int) -> torch.Tensor:
+    """Per-segment maximum of rows x (R, C) -> (n, C); ``segment`` (R,) ascending, every id in
+    [0, n) present (runs of rows). The gradient goes to the (first) maximum, as ``torch.max``."""
+    offsets = torch.searchsorted(segment, torch.arange(n + 1, dtype=segment.dtype))
+    return _SegmentMax.apply(x, offsets)
+
+
 class PointNet2Encoder(nn.Module):
     """LiDARCap's PointNet++ SSG: (B, N, 3) points (m, centred) -> (B, scaled(1024, width)) global
     descriptor. ``width`` scales every MLP's channels (1.0 = the official [64,64,128], [128,128,256],
-    [256,512,1024]); sampling and grouping are unchanged."""
+    [256,512,1024]); sampling and grouping are unchanged.
 
-    def __init__(self, width: float = 1.0) -> None:
+    On CPU tensors the encoder runs on the distinct grouped rows only (``dedupe``, default on:
+    ``lidarcap.grouping.dedupe_plan``): the same function as the dense path up to float rounding,
+    with BatchNorm's batch statistics weighted by each row's repeats."""
+
+    def __init__(self, width: float = 1.0, dedupe: bool = True) -> None:
         super().__init__()
         mlps = [[scaled(c, width) for c in mlp] for mlp in ([64, 64, 128], [128, 128, 256], [256, 512, 1024])]
         self.out_features = mlps[-1][-1]
+        self.dedupe = dedupe
         self.levels = nn.ModuleList(
             [
                 SetAbstraction(256, 0.2, 32, 0, mlps[0]),
@@ -114,9 +246,38 @@ class PointNet2Encoder(nn.Module):
             ]
         )
 
-    def forward(self, points: torch.Tensor) -> torch.Tensor:
+    def forward(self, points: torch.Tensor, groups: dict[str, torch.Tensor] | None = None) -> torch.Tensor:
+        """points (B, N, 3) -> (B, out_features); ``groups``: the data pipeline's precomputed
+        indices (``lidarcap.grouping.group_frames`` keys, leading dimension B) or None."""
+        if self.dedupe and points.device.type == "cpu":
+            return self._forward_rows(points, groups)
         xyz, features = points, None
-        for level in self.levels:
-            centres, features = level(xyz, features)
+        for i, level in enumerate(self.levels):
+            g = (groups[f"fps{i + 1}"], groups[f"ball{i + 1}"]) if groups is not None and level.npoint is not None else None
+            centres, features = level(xyz, features, g)
             xyz = centres if centres is not None else xyz
         return features.squeeze(1)
+
+    def _forward_rows(self, points: torch.Tensor, groups: dict[str, torch.Tensor] | None) -> torch.Tensor:
+        """The dense forward on distinct rows: level 1 on distinct (centre, neighbour) pairs, level 2
+        on the distinct level-1 centres, the global level on the distinct level-2 centres."""
+        from lidarcap import grouping
+
+        pts = points.detach().numpy()
+        g = {k: v.numpy() for k, v in groups.items()} if groups is not None else grouping.group_frames(pts, parallel=True)
+        plan = {k: torch.from_numpy(v) for k, v in grouping.dedupe_plan(pts, g).items()}
+        for k in ("p1_weight", "p2_weight", "u2_weight"):
+            plan[k] = plan[k].to(points.dtype)
+        sa1, sa2, top = self.levels
+        xyz = points.reshape(-1, 3)
+        w1 = sa1.mlp[0].weight.flatten(1)  # (C1, 3): the first layer, applied before the gather
+        c1 = xyz.index_select(0, plan["u1_point"])  # (U1, 3) distinct level-1 centres
+        rows = (xyz @ w1.T).index_select(0, plan["p1_point"]) - (c1 @ w1.T).index_select(0, plan["p1_centre"])
+        f1 = segment_max(_mlp_rows(sa1.mlp[1:], rows, plan["p1_weight"]), plan["p1_centre"], len(c1))
+        w2 = sa2.mlp[0].weight.flatten(1)  # (C1', 3 + C)
+        per_centre = c1 @ w2[:, :3].T + f1 @ w2[:, 3:].T
+        c2 = c1.index_select(0, plan["u2_row"])  # (U2, 3) distinct level-2 centres
+        rows = per_centre.index_select(0, plan["p2_point"]) - (c2 @ w2[:, :3].T).index_select(0, plan["p2_centre"])
+        f2 = segment_max(_mlp_rows(sa2.mlp[1:], rows, plan["p2_weight"]), plan["p2_centre"], len(c2))
+        h = _mlp_rows(top.mlp, torch.cat([c2, f2], dim=1), plan["u2_weight"])
+        return segment_max(h, plan["u2_frame"], points.shape[0])

@@ -31,6 +31,7 @@ from simlidar.interrupts import sigint_deferred, worker_context
 from lidarcap.checkpoint import load_checkpoint, save_checkpoint
 from lidarcap.data import LiDARCapWindows, find_split, read_labels
 from lidarcap.evaluate import evaluate_file
+from lidarcap.grouping import GROUP_KEYS
 from lidarcap.inference import mean_rotations
 from lidarcap.model import LiDARCap, LiDARCapLoss, ModelConfig
 
@@ -126,7 +127,7 @@ def train_epoch(model, loss_fn, loader, opt, device, bar_desc: str) -> tuple[dic
     bar = tqdm(batches, total=len(loader), desc=bar_desc, leave=False, dynamic_ncols=True)
     for batch in bar:
         batch = {k: v.to(device) for k, v in batch.items()}
-        pred = model(batch["points"])
+        pred = model(batch["points"], {k: batch[k] for k in GROUP_KEYS} if GROUP_KEYS[0] in batch else None)
         loss, parts = loss_fn(pred, batch)
         opt.zero_grad(set_to_none=True)
         loss.backward()
@@ -155,7 +156,8 @@ def train(data_dir: str | Path, out_dir: str | Path, config: ModelConfig, opts: 
         state = load_checkpoint(last)
         config = ModelConfig(**state["config"])
     body = load_body(config.body, device="cpu")
-    train_set = LiDARCapWindows(find_split(data_dir, "train"), body, augment=opts.augment, convention=config.joints)
+    train_set = LiDARCapWindows(find_split(data_dir, "train"), body, augment=opts.augment, convention=config.joints,
+                                groups=True)
     test_path = Path(data_dir) / "lidarcap_test.hdf5"
     validate = test_path.is_file() and len(read_labels(test_path)) > 0
     model = LiDARCap(config).to(device)

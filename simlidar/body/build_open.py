@@ -19,9 +19,18 @@ Recipe (all geometry in metres, SMPL model frame: y-up, facing +z, left at +x):
 7. A sparse convex joint regressor (rows >= 0, summing to 1) fitted by NNLS over the 1000
    vertices nearest each joint, across all samples.
 No pose blend shapes (anny has none).
+
+The bytes depend on the packages that compute them: the file's ``meta.built_with`` records the
+versions of anny, torch, numpy and scipy that built it (``BUILD_PACKAGES``), and anny's model cache
+is kept per anny version (anny's own cache key does not include its version, so a cache left by
+another release would be loaded silently).
 """
 
 from __future__ import annotations
+
+import os
+from importlib.metadata import PackageNotFoundError, version
+from pathlib import Path
 
 import numpy as np
 import torch
@@ -38,6 +47,7 @@ AGE_RANGES = {"open": (18.0, 65.0), "open-child": (4.0, 12.0)}  # morphological 
 PELVIS_AT = np.array([0.0, -0.22, 0.03])
 NUM_BETAS = 10
 REGRESSOR_NEIGHBOURS = 1000
+BUILD_PACKAGES = ("anny", "torch", "numpy", "scipy")  # what the built arrays depend on
 ATTRIBUTION = (
     "Derived from anny (NAVER LABS, Apache-2.0 code) over MakeHuman assets (CC0); "
     "re-rigged onto the SMPL skeleton by simlidar"
@@ -128,8 +138,23 @@ def _anny_model():
         from anny.shape_distribution import SimpleShapeDistribution
     except ImportError as e:
         raise fail("simlidar body build", "anny", "the optional extra: pip install 'simlidar[build-body]'") from e
+    from anny.paths import DEFAULT_CACHE_PATH, set_anny_cache_path
+
+    base = Path(os.environ.get("ANNY_CACHE_DIR", str(DEFAULT_CACHE_PATH)))
+    set_anny_cache_path(base / f"anny-{version('anny')}")
     model = anny.Anny()
     return model, SimpleShapeDistribution(model)
+
+
+def build_versions() -> dict[str, str]:
+    """Installed versions of ``BUILD_PACKAGES`` ("not installed" for a missing one)."""
+    out = {}
+    for pkg in BUILD_PACKAGES:
+        try:
+            out[pkg] = version(pkg)
+        except PackageNotFoundError:
+            out[pkg] = "not installed"
+    return out
 
 
 def sample_tposed(samples: int, seed: int, ages: tuple[float, float], batch: int = 200):
@@ -228,5 +253,6 @@ def build_open_body(samples: int = 1000, seed: int = 0, variant: str = "open") -
         regressor_error_mean_m=float(err.mean()),
         regressor_error_max_m=float(err.max()),
         pose_blend_shapes=False,
+        built_with=build_versions(),
     )
     return BodyArrays(mean, dirs, None, reg, weights, faces, source=meta["source"], meta=meta)
