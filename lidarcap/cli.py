@@ -8,17 +8,21 @@ import sys
 
 
 def _train(args: argparse.Namespace) -> int:
+    from lidarcap import recipes
     from lidarcap.model import ModelConfig
     from lidarcap.train import TrainOptions, train
 
-    config = ModelConfig(variant=args.variant, smpl_joint_loss=not args.no_smpl_joint_loss, predict_trans=args.predict_trans,
-                         body=args.body, width=args.width, dropout=args.dropout, joints=args.joints)  # fmt: skip
+    r = recipes.resolve(args.recipe, {k: getattr(args, k) for k in recipes.FIELDS})
+    config = ModelConfig(variant=r.variant, smpl_joint_loss=not args.no_smpl_joint_loss, predict_trans=args.predict_trans,
+                         body=args.body, width=r.width, dropout=r.dropout, joints=args.joints)  # fmt: skip
     opts = TrainOptions(
-        epochs=args.epochs, batch_size=args.batch_size, lr=args.lr, device=args.device, workers=args.workers,
-        augment=args.augment, resume=args.resume, init=args.init, seed=args.seed,
+        epochs=r.epochs, batch_size=r.batch_size, lr=r.lr, weight_decay=r.weight_decay, device=args.device,
+        workers=args.workers, augment=r.augment, resume=args.resume, init=args.init, seed=args.seed,
+        schedule=r.schedule, warmup_steps=r.warmup_steps, recipe=args.recipe, max_windows=args.windows,
     )  # fmt: skip
     if _no_tensorboard():
         print("lidarcap: tensorboard is not installed: logging to log.csv only", file=sys.stderr)
+    print(f"recipe {args.recipe}: " + ", ".join(f"{k} {v}" for k, v in r.to_dict().items()))
     last = train(args.data, args.out, config, opts)
     print(f"checkpoint: {last}")
     return 0
@@ -128,6 +132,21 @@ def _bench(args: argparse.Namespace) -> int:
     return 0
 
 
+def _curves(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from lidarcap.curves import plot_runs, read_log
+
+    labels = args.labels.split(",") if args.labels else [Path(r).name for r in args.runs]
+    if len(labels) != len(args.runs):
+        from simlidar.errors import fail
+
+        raise fail("--labels", None, f"{len(args.runs)} comma-separated labels, one per run")
+    out = plot_runs({lab: read_log(r) for lab, r in zip(labels, args.runs)}, args.out)
+    print(f"wrote {out}")
+    return 0
+
+
 def _convert(args: argparse.Namespace) -> int:
     from pathlib import Path
 
@@ -157,20 +176,28 @@ def build_parser() -> argparse.ArgumentParser:
     t = sub.add_parser("train", help="train (or resume) a model on DIR/lidarcap_{train,test}.hdf5")
     t.add_argument("--data", required=True, help="folder with lidarcap_train.hdf5 (and lidarcap_test.hdf5 for validation)")
     t.add_argument("--out", required=True, help="run folder (checkpoints, log.csv)")
-    t.add_argument("--epochs", type=int, default=200)
-    t.add_argument("--batch-size", type=int, default=8)
-    t.add_argument("--lr", type=float, default=1e-4)
+    t.add_argument("--recipe", choices=["official", "cpu"], default="official",
+                   help="a named set of model and training settings (docs/LIDARCAP.md): official (the released code's, for "
+                        "a GPU; default) or cpu (what learns most per minute on 2 CPU cores); the flags below override it")
+    t.add_argument("--epochs", type=int, help="(recipe: official 200, cpu 8)")
+    t.add_argument("--batch-size", type=int, help="(recipe: 8)")
+    t.add_argument("--lr", type=float, help="Adam's learning rate (recipe: official 1e-4, cpu 1e-3)")
+    t.add_argument("--weight-decay", type=float, help="(recipe: 1e-4)")
+    t.add_argument("--schedule", choices=["plateau", "cosine"],
+                   help="plateau: ReduceLROnPlateau on the training loss (official); cosine: warm-up then cosine per batch (cpu)")
+    t.add_argument("--warmup-steps", type=int, help="cosine warm-up batches (recipe: cpu 100)")
+    t.add_argument("--windows", type=int, help="train on a random subset of this many windows (seeded by --seed)")
     t.add_argument("--device", default="cpu")
     t.add_argument("--workers", type=int, default=0, help="DataLoader worker processes")
-    t.add_argument("--resume", action="store_true", help="continue RUN/last.pt")
+    t.add_argument("--resume", action="store_true", help="continue RUN/last.pt (with its own settings; --epochs may extend it)")
     t.add_argument("--init", help="start from this checkpoint's weights (fine-tuning)")
-    t.add_argument("--variant", choices=["full", "pgru"], default="full", help="full = P++/ST-GCN; pgru = P++/GRU (joints only)")
+    t.add_argument("--variant", choices=["full", "pgru"], help="full = P++/ST-GCN; pgru = P++/GRU, joints only (recipe: full)")
     t.add_argument("--no-smpl-joint-loss", action="store_true", help="ablation: drop the SMPL-joint loss")
     t.add_argument("--predict-trans", action="store_true", help="add a head for the pelvis position (not in the paper)")
-    t.add_argument("--augment", action="store_true", help="official augmentation: scale, point dropout, jitter")
+    t.add_argument("--augment", action="store_true", default=None, help="official augmentation: scale, point dropout, jitter")
     t.add_argument("--body", default="open", help="SMPL layer: 'open' or an SMPL .pkl/.npz path")
-    t.add_argument("--width", type=float, default=1.0, help="channel multiplier (1.0 = the official sizes; 0.25 for quick CPU runs)")
-    t.add_argument("--dropout", type=float, default=0.5, help="dropout of the frame features and ST-GCN (official 0.5)")
+    t.add_argument("--width", type=float, help="channel multiplier (1.0 = the official sizes; recipe: official 1, cpu 0.25)")
+    t.add_argument("--dropout", type=float, help="dropout of the frame features and ST-GCN (recipe: official 0.5, cpu 0)")
     t.add_argument("--joints", choices=["regressed", "fk"], default="regressed",
                    help="joints of the targets, losses and metrics: regressed (J_regressor x posed vertices, official) or fk")
     t.add_argument("--seed", type=int, default=0)
@@ -227,6 +254,12 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--width", type=float, default=1.0, help="channel multiplier (1.0 = the official sizes)")
     b.add_argument("--body", default="open")
     b.set_defaults(func=_bench)
+
+    cu = sub.add_parser("curves", help="learning curves of training runs side by side (PNG)")
+    cu.add_argument("runs", nargs="+", help="run folders (each with the log.csv lidarcap train writes)")
+    cu.add_argument("--out", required=True, help="output PNG")
+    cu.add_argument("--labels", help="comma list of legend labels, one per run (default: the folder names)")
+    cu.set_defaults(func=_curves)
 
     c = sub.add_parser("convert-lidarhuman26m", help="LiDARHuman26M release folder -> lidarcap_{train,test}.hdf5")
     c.add_argument("--root", required=True, help="the release root (holds labels/3d/...)")

@@ -233,43 +233,39 @@ def _distinct_pairs(u, ball_row, key, count_u, stamp, cnt, pair_c, pair_n, pair_
 
 @njit(cache=True, nogil=True)
 def _plan_frame(xyz, fps1, ball1, fps2, ball2, u1_point, p1, p1_w, u2_row, u2_w, p2, p2_w, sizes):
-    n, s1, s2 = xyz.shape[0], fps1.shape[0], fps2.shape[0]
+    n = xyz.shape[0]
     canon = np.empty(n, np.int64)
     _canonical(xyz, canon)
-    # level 1: unique centres keyed by their canonical point
-    uid = np.full(n, -1, np.int64)
-    first = np.empty(s1, np.int64)
-    count = np.zeros(s1, np.float32)
-    lc = np.empty(s1, np.int64)  # level-1 centre s -> its unique id
+    # level 1: the centres keyed by their canonical point; level 2: by their level-1 unique id
+    lc, nu = _level(canon[fps1], n, ball1, canon, u1_point, p1, p1_w, sizes[0:2])
+    _level(lc[fps2], nu, ball2, lc, u2_row, p2, p2_w, sizes[2:4], u2_w)
+
+
+@njit(cache=True, nogil=True)
+def _level(keys, n_keys, ball, nb_key, unique_key, pairs, pair_w, sizes, unique_w=None):
+    """One level's distinct centres (``unique_key``: their key, ``unique_w``: their repeats) and
+    distinct (centre, neighbour key) pairs; returns each centre's unique id and the unique count."""
+    s_count = keys.shape[0]
+    uid = np.full(n_keys, -1, np.int64)
+    first = np.empty(s_count, np.int64)
+    count = np.zeros(s_count, np.float32)
+    ids = np.empty(s_count, np.int64)
     nu = 0
-    for s in range(s1):
-        c = canon[fps1[s]]
-        if uid[c] < 0:
-            uid[c], u1_point[nu], first[nu] = nu, c, s
+    for s in range(s_count):
+        k = keys[s]
+        if uid[k] < 0:
+            uid[k], unique_key[nu], first[nu] = nu, k, s
             nu += 1
-        lc[s] = uid[c]
-        count[lc[s]] += 1.0
-    stamp, cnt = np.zeros(n, np.int64), np.zeros(n, np.int64)
+        ids[s] = uid[k]
+        count[ids[s]] += 1.0
+    stamp, cnt = np.zeros(n_keys, np.int64), np.zeros(n_keys, np.int64)
     p = 0
     for u in range(nu):
-        p = _distinct_pairs(u, ball1[first[u]], canon, count[u], stamp, cnt, p1[0], p1[1], p1_w, p)
+        p = _distinct_pairs(u, ball[first[u]], nb_key, count[u], stamp, cnt, pairs[0], pairs[1], pair_w, p)
+    if unique_w is not None:
+        unique_w[:nu] = count[:nu]
     sizes[0], sizes[1] = nu, p
-    # level 2: the points are the level-1 centres, keyed by their unique id
-    uid2 = np.full(nu, -1, np.int64)
-    first2 = np.empty(s2, np.int64)
-    nu2 = 0
-    for s in range(s2):
-        r = lc[fps2[s]]
-        if uid2[r] < 0:
-            uid2[r], u2_row[nu2], first2[nu2] = nu2, r, s
-            u2_w[nu2] = 0.0
-            nu2 += 1
-        u2_w[uid2[r]] += 1.0
-    stamp2, cnt2 = np.zeros(nu, np.int64), np.zeros(nu, np.int64)
-    p = 0
-    for u in range(nu2):
-        p = _distinct_pairs(u, ball2[first2[u]], lc, u2_w[u], stamp2, cnt2, p2[0], p2[1], p2_w, p)
-    sizes[2], sizes[3] = nu2, p
+    return ids, nu
 
 
 @njit(cache=True, nogil=True)

@@ -3,7 +3,9 @@
 official train.py), batch 8, checkpoints every epoch (atomic), resume, CSV (+ TensorBoard when installed).
 
 Run folder: ``last.pt`` (every epoch), ``best.pt`` (lowest validation MPJPE, or training loss
-without a (non-empty) test file), ``log.csv`` (one row per epoch), ``tb/`` (TensorBoard events, if available),
+without a (non-empty) test file), ``log.csv`` (one row per epoch: losses, lr, windows/s, the
+epoch's training seconds, validation metrics and the mean pose's validation MPJPE),
+``curves.png`` (``lidarcap.curves``), ``tb/`` (TensorBoard events, if available),
 ``data_manifest.json`` (what data the run saw: the dataset's ``manifest.json`` path, name and
 config hash, a copy of that manifest, and the size and sha256 of each LiDARCap file; the same
 record without the copy is stored in every checkpoint under ``"data"``).
@@ -16,7 +18,8 @@ import hashlib
 import io
 import json
 import time
-from dataclasses import dataclass
+import math
+from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
@@ -29,6 +32,7 @@ from simlidar.body import load_body
 from simlidar.errors import fail
 from simlidar.interrupts import sigint_deferred, worker_context
 from lidarcap.checkpoint import load_checkpoint, save_checkpoint
+from lidarcap.curves import plot_runs
 from lidarcap.data import LiDARCapWindows, find_split, read_labels
 from lidarcap.evaluate import evaluate_file
 from lidarcap.grouping import GROUP_KEYS
@@ -48,6 +52,16 @@ class TrainOptions:
     resume: bool = False
     init: str | None = None  # checkpoint whose weights start the run (fine-tuning)
     seed: int = 0
+    schedule: str = "plateau"  # "plateau" (the official train.py) or "cosine" (per batch, lidarcap.recipes)
+    warmup_steps: int = 0  # cosine: linear warm-up over this many batches
+    recipe: str | None = None  # the lidarcap.recipes name these options came from (recorded)
+    max_windows: int | None = None  # train on a random subset of this many windows (seeded; data-size studies)
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+SCHEDULES = ("plateau", "cosine")
 
 
 def tensorboard_writer(folder: Path):
@@ -59,10 +73,21 @@ def tensorboard_writer(folder: Path):
     return SummaryWriter(str(folder))
 
 
-def make_optimiser(model: torch.nn.Module, opts: TrainOptions):
+def make_optimiser(model: torch.nn.Module, opts: TrainOptions, steps: int = 1):
+    """Adam and the learning-rate schedule: ``plateau`` is stepped once per epoch on the training
+    loss, ``cosine`` once per batch over ``steps`` batches in all."""
+    if opts.schedule not in SCHEDULES:
+        raise fail("--schedule", None, f"one of {SCHEDULES}, got {opts.schedule!r}")
     opt = torch.optim.Adam(model.parameters(), lr=opts.lr, weight_decay=opts.weight_decay)
-    sched = torch.optim.lr_scheduler.ReduceLROnPlateau(opt, factor=0.9, patience=1, threshold=0.01, min_lr=3e-8)
-    return opt, sched
+    if opts.schedule == "plateau":
+        return opt, torch.optim.lr_scheduler.ReduceLROnPlateau(opt, factor=0.9, patience=1, threshold=0.01, min_lr=3e-8)
+    warm, total = max(1, opts.warmup_steps), max(1, steps)
+
+    def factor(step: int) -> float:  # linear warm-up, then cosine from 1 to 0.01
+        t = min(1.0, step / total)
+        return min(1.0, (step + 1) / warm) * (0.01 + 0.99 * 0.5 * (1.0 + math.cos(math.pi * t)))
+
+    return opt, torch.optim.lr_scheduler.LambdaLR(opt, factor)
 
 
 def write_log(path: Path, rows: list[dict]) -> None:
@@ -117,8 +142,9 @@ def record_data(out: Path, data_dir: str | Path, previous: dict | None) -> dict:
     return small
 
 
-def train_epoch(model, loss_fn, loader, opt, device, bar_desc: str) -> tuple[dict[str, float], float]:
-    """One pass over ``loader``; returns (mean loss parts, samples/s) where a sample is one window."""
+def train_epoch(model, loss_fn, loader, opt, device, bar_desc: str, batch_sched=None) -> tuple[dict[str, float], float]:
+    """One pass over ``loader`` (``batch_sched`` stepped after every batch); returns (mean loss
+    parts, samples/s) where a sample is one window."""
     model.train()
     sums: dict[str, float] = {}
     seen, t0 = 0, time.perf_counter()
@@ -132,6 +158,8 @@ def train_epoch(model, loss_fn, loader, opt, device, bar_desc: str) -> tuple[dic
         opt.zero_grad(set_to_none=True)
         loss.backward()
         opt.step()
+        if batch_sched is not None:
+            batch_sched.step()
         b = batch["points"].shape[0]
         seen += b
         for k, v in {"loss": float(loss.detach()), **parts}.items():
@@ -155,13 +183,20 @@ def train(data_dir: str | Path, out_dir: str | Path, config: ModelConfig, opts: 
             raise fail(str(last), None, "a checkpoint to resume (none yet: drop --resume)")
         state = load_checkpoint(last)
         config = ModelConfig(**state["config"])
+        if "train_options" in state:  # the run's own settings; only where it runs and how long may change
+            saved = {k: v for k, v in state["train_options"].items() if k not in ("device", "workers", "resume", "epochs")}
+            opts = TrainOptions(**{**opts.to_dict(), **saved})
     body = load_body(config.body, device="cpu")
     train_set = LiDARCapWindows(find_split(data_dir, "train"), body, augment=opts.augment, convention=config.joints,
                                 groups=True)
+    if opts.max_windows is not None and opts.max_windows < len(train_set):
+        pick = np.random.default_rng(opts.seed).choice(len(train_set), opts.max_windows, replace=False)
+        train_set.starts = np.sort(train_set.starts[pick])
     test_path = Path(data_dir) / "lidarcap_test.hdf5"
     validate = test_path.is_file() and len(read_labels(test_path)) > 0
     model = LiDARCap(config).to(device)
-    opt, sched = make_optimiser(model, opts)
+    per_epoch = -(-len(train_set) // opts.batch_size)
+    opt, sched = make_optimiser(model, opts, steps=opts.epochs * per_epoch)
     mean_rot = mean_rotations(train_set.labels.pose)
     rows: list[dict] = []
     start_epoch, best_score = 0, float("inf")
@@ -186,14 +221,21 @@ def train(data_dir: str | Path, out_dir: str | Path, config: ModelConfig, opts: 
     out.mkdir(parents=True, exist_ok=True)
     leftover_temporaries(out, remove=True)  # temporary files of a killed run (simlidar.atomic)
     data_info = record_data(out, data_dir, state.get("data") if state is not None else None)
+    baseline = None  # the mean pose's validation metrics (they do not change with the model)
     for epoch in range(start_epoch, opts.epochs):
-        parts, rate = train_epoch(model, loss_fn, loader, opt, device, f"epoch {epoch + 1}/{opts.epochs}")
-        sched.step(parts["loss"])  # the official train.py steps on the total training loss
-        row = {"epoch": epoch + 1, "lr": opt.param_groups[0]["lr"], **parts, "train_samples_per_s": rate}
+        per_batch = sched if opts.schedule == "cosine" else None
+        t_epoch = time.perf_counter()
+        parts, rate = train_epoch(model, loss_fn, loader, opt, device, f"epoch {epoch + 1}/{opts.epochs}", per_batch)
+        t_epoch = time.perf_counter() - t_epoch
+        if per_batch is None:
+            sched.step(parts["loss"])  # the official train.py steps on the total training loss
+        row = {"epoch": epoch + 1, "lr": opt.param_groups[0]["lr"], **parts, "train_samples_per_s": rate, "epoch_s": t_epoch}
         if validate:
-            val = evaluate_file(model, body_dev, test_path, batch_size=opts.batch_size, device=str(device))["model"]
-            row.update({f"val_{k}": v for k, v in val.items()})
-            score = val["mpjpe_mm"]
+            res = evaluate_file(model, body_dev, test_path, mean_rot if baseline is None else None, opts.batch_size, str(device))
+            baseline = baseline or res["mean_pose"]
+            row.update({f"val_{k}": v for k, v in res["model"].items()})
+            row["val_mean_pose_mpjpe_mm"] = baseline["mpjpe_mm"]
+            score = res["model"]["mpjpe_mm"]
         else:
             score = parts["loss"]
         rows.append(row)
@@ -206,12 +248,14 @@ def train(data_dir: str | Path, out_dir: str | Path, config: ModelConfig, opts: 
             "config": config.to_dict(), "model": model.state_dict(), "optimizer": opt.state_dict(),
             "scheduler": sched.state_dict(), "epoch": epoch, "best_score": min(best_score, score), "log": rows,
             "mean_rotmats": mean_rot, "train_data": str(Path(data_dir).resolve()), "data": data_info,
+            "train_options": opts.to_dict(), "recipe": opts.recipe,
         }  # fmt: skip
         if score < best_score:
             best_score = score
             save_checkpoint(best, ckpt)
         save_checkpoint(last, ckpt)
         write_log(out / "log.csv", rows)
+        plot_runs({out.name: rows}, out / "curves.png")
         tqdm.write(" ".join(f"{k}={v:.4g}" if isinstance(v, float) else f"{k}={v}" for k, v in row.items()))
     if writer is not None:
         writer.close()
