@@ -118,3 +118,14 @@ def test_training_windows_carry_the_grouping_of_their_own_points(tmp_path, augme
     assert same_points is not augmented  # augmentation draws new points every time ...
     for key in grouping.GROUP_KEYS:  # ... and the grouping follows them
         assert np.array_equal(again[key].numpy(), grouping.group_frames(again["points"].numpy())[key])
+
+
+def test_bench_times_the_three_ways_in_one_run(capsys):
+    from lidarcap.cli import main
+
+    assert main(["bench", "--width", "0.05", "--batch-size", "1", "--steps", "1", "--variant", "pgru"]) == 0
+    out = capsys.readouterr().out
+    rows = {line.split()[0]: line.split() for line in out.splitlines() if line.split() and line.split()[0] in
+            ("reference", "compiled", "pipeline")}  # fmt: skip
+    assert set(rows) == {"reference", "compiled", "pipeline"}
+    assert rows["reference"][2] == "1.00" and all(float(r[1]) > 0 for r in rows.values())
