@@ -13,12 +13,18 @@ from lidarcap.synthetic import write_stick_body, write_synthetic_lidarcap
 from lidarcap.train import TrainOptions, train
 
 
-def test_a_run_records_the_data_it_saw_and_refuses_to_resume_on_other_data(tmp_path):
+def _tiny_data(tmp_path, train_frames: int):
+    """A stick body and a LiDARCap folder: one training sequence, one 16-frame test sequence."""
     body_path = write_stick_body(tmp_path / "stick.npz")
     body = load_body(body_path)
     data = tmp_path / "data"
-    write_synthetic_lidarcap(data / "lidarcap_train.hdf5", body, frames_per_seq=(16,), seed=1)
+    write_synthetic_lidarcap(data / "lidarcap_train.hdf5", body, frames_per_seq=(train_frames,), seed=1)
     write_synthetic_lidarcap(data / "lidarcap_test.hdf5", body, frames_per_seq=(16,), seed=2)
+    return body_path, body, data
+
+
+def test_a_run_records_the_data_it_saw_and_refuses_to_resume_on_other_data(tmp_path):
+    body_path, body, data = _tiny_data(tmp_path, 16)
     manifest = {"config": {"name": "tiny"}, "config_hash": "0123456789abcdef", "shards": [{"file": "sequences/a.h5"}]}
     (data / "manifest.json").write_text(json.dumps(manifest))
     config = ModelConfig(body=str(body_path), width=0.05)
@@ -51,11 +57,7 @@ def test_a_run_plots_its_curves_beside_the_mean_pose(tmp_path):
     from lidarcap.evaluate import evaluate_file
     from lidarcap.checkpoint import model_from_checkpoint
 
-    body_path = write_stick_body(tmp_path / "stick.npz")
-    body = load_body(body_path)
-    data = tmp_path / "data"
-    write_synthetic_lidarcap(data / "lidarcap_train.hdf5", body, frames_per_seq=(32,), seed=1)
-    write_synthetic_lidarcap(data / "lidarcap_test.hdf5", body, frames_per_seq=(16,), seed=2)
+    body_path, body, data = _tiny_data(tmp_path, 32)
     run = tmp_path / "run"
     train(data, run, ModelConfig(body=str(body_path), width=0.05, variant="pgru"), TrainOptions(epochs=2, batch_size=1))
     rows = read_log(run)
