@@ -2,7 +2,7 @@
 with PointNet++'s sampling and grouping done three ways in the same run:
 
 - ``reference``: the torch functions of ``lidarcap.pointnet2`` inside every step and the dense
-  grouped rows (what the CUDA path runs, and what the CPU path ran before the compiled kernels);
+  grouped rows (what the CUDA path runs);
 - ``compiled``: the numba kernels (``lidarcap.grouping``) inside every step and the distinct rows
   only (training with augmentation computes the indices per window in the data pipeline: the
   same cost, moved there);

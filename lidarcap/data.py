@@ -1,4 +1,4 @@
-"""LiDARCap-format HDF5 files (DESIGN.md §4) as T = 16 frame windows for training and evaluation.
+"""LiDARCap-format HDF5 files (docs/LIDARCAP.md, the file contract) as T = 16 frame windows for training and evaluation.
 
 A file holds N frames: ``pose`` (N, 72) axis-angle, ``shape`` (N, 10), ``trans`` (N, 3),
 ``point_clouds`` (N, 512, 3) metres in the sensor frame, ``points_num`` (N,), ``full_joints``

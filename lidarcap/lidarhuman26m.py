@@ -1,6 +1,6 @@
 """Reader for the LiDARHuman26M release layout, converted to LiDARCap-format HDF5 files.
 
-Layout (DESIGN.md §4): ``labels/3d/segment/<seq>/000001.ply`` (the person's points, LiDAR
+Layout (docs/LIDARCAP.md): ``labels/3d/segment/<seq>/000001.ply`` (the person's points, LiDAR
 frame, metres) and ``labels/3d/pose/<seq>/000001.json`` (keys ``beta`` (10), ``pose`` (72),
 ``trans`` (3)); ``images/<seq>/`` is not needed. Train sequences 5, 6, 8, 25-28, 30-40, 42;
 test 7, 24, 29, 41; 10 Hz. Frames are paired by file stem; a frame missing either file, or

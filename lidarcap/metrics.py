@@ -1,4 +1,4 @@
-"""The six LiDARCap metrics, as the official evaluation computes them (DESIGN.md §4).
+"""The six LiDARCap metrics, as the official evaluation computes them (docs/LIDARCAP.md, Metrics).
 
 Inputs are per-frame arrays in metres: joints (N, 24, 3) from SMPL with beta = 0 and no
 translation, vertices (N, V, 3) likewise. Per-frame errors are returned in metres; ``summarise``

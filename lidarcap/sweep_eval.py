@@ -8,7 +8,7 @@ provides the LiDARCap one and the command that passes it (``sweep_command``).
 
 Each track (body, orientation) is one sequence of consecutive sweeps. Points are the person's
 points in the sensor frame, fixed to 512 as the official preprocessing does; the ground-truth
-pose is moved into the sensor frame (DESIGN.md §3) at the time the person was scanned. Metrics
+pose is moved into the sensor frame (docs/CONVENTIONS.md) at the time the person was scanned. Metrics
 follow the official protocol (beta = 0, no translation, 24 joints).
 """
 

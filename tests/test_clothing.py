@@ -41,7 +41,7 @@ def _files(root):
     return {p.relative_to(root): p.read_bytes() for p in sorted(root.rglob("*.h5")) + sorted(root.glob("*.hdf5"))}
 
 
-def test_clothing_none_is_todays_bytes(tmp_path):
+def test_clothing_none_is_the_unclothed_bytes(tmp_path):
     """`bodies.clothing: none` is the default: same canonical config (hash), same people, and the
     sequence and LiDARCap files equal bit for bit those of a config without the key."""
     plain = load_generation_config(CONFIG)

@@ -1,4 +1,4 @@
-"""Imports go one way: lidarcap depends on simlidar, never the reverse (DESIGN.md §2, issue 12).
+"""Imports go one way: lidarcap depends on simlidar, never the reverse (docs/ARCHITECTURE.md, Who calls what).
 
 A clean interpreter imports every module of the simlidar package and then checks that no
 ``lidarcap`` module was loaded along the way.

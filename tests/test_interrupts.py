@@ -1,4 +1,4 @@
-"""Interruptions at the edges (issue 17), with real processes, each started in its own process
+"""Interruptions at the edges, with real processes, each started in its own process
 group the way a terminal runs a command (its Ctrl-C reaches every process of the group):
 
 - a SIGKILL inside the LiDARCap export or a checkpoint write leaves temporary files, which
@@ -176,8 +176,8 @@ def test_a_kill_inside_the_lidarcap_export_is_named_by_validate_and_cleaned_by_r
 
 
 def test_ctrl_c_while_the_generation_workers_start(small, tmp_path):
-    """Without the fix a worker printed a KeyboardInterrupt traceback in 3 of 4 tries (issue 17),
-    5 of 5 here: every delay below falls in the second or two the spawned workers spend importing
+    """A worker that is still importing torch when Ctrl-C arrives must not print a KeyboardInterrupt
+    traceback: every delay below falls in the second or two the spawned workers spend importing
     torch."""
     cfg, ref = small
     for i, delay in enumerate([0.0, 0.1, 0.6]):

@@ -1,4 +1,4 @@
-"""Moving sensors end to end (issue 12, item 3): a drive-by sweep of the street scene from a
+"""Moving sensors end to end: a drive-by sweep of the street scene from a
 10 m/s linear platform, noise off. Every point is reported in the sensor frame of its own firing
 instant; ``points_in_world`` undoes the ego-motion exactly, the sweep-start pose does not."""
 

@@ -1,5 +1,5 @@
-"""The three concepts of the simulation core (issue 12): the scan pattern gives today's rays bit for
-bit, and every platform gives vectorised world-from-sensor poses that match their definition."""
+"""The three concepts of the simulation core: the rotating scan pattern gives the ray grid's rays bit
+for bit, and every platform gives vectorised world-from-sensor poses that match their definition."""
 
 import numpy as np
 import pytest

@@ -1,4 +1,4 @@
-"""The second scan pattern (issue 12, item 4): a Risley-prism rosette, plugged into the simulator
+"""A second scan pattern, a Risley-prism rosette, plugged into the simulator
 through the pattern interface only; its points per frame and angular coverage against their
 analytic values."""
 

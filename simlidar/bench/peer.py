@@ -1,4 +1,4 @@
-"""The peer a user would write in an afternoon (DESIGN.md §7): LiDARCap-ready frames from
+"""The peer a user would write in an afternoon (docs/GENERATE.md, the benchmarks): LiDARCap-ready frames from
 well-known libraries, to measure ours against in the same run.
 
 Per frame: smplx's ``lbs()`` poses the same body (our open body's arrays, the simulated person's

@@ -4,7 +4,7 @@
     body = load_body("open")                 # torch.nn.Module
     out = body(pose_72, betas_10, trans_3)   # out.vertices (B, V, 3), out.joints (B, 24, 3)
 
-Model frame: y-up, facing +z, body's left at +x, metres, T-pose rest (DESIGN.md §3).
+Model frame: y-up, facing +z, body's left at +x, metres, T-pose rest (docs/CONVENTIONS.md).
 """
 
 from simlidar.body.loader import load_body, read_body_arrays

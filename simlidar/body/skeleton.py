@@ -1,4 +1,4 @@
-"""The SMPL skeleton: 24 joints in SMPL order, their parents, and left/right pairs (DESIGN.md §3)."""
+"""The SMPL skeleton: 24 joints in SMPL order, their parents, and left/right pairs (docs/CONVENTIONS.md)."""
 
 from __future__ import annotations
 

@@ -6,7 +6,7 @@ LiDARCap code (jingyi-zhang/LiDARCap) reads as released. ``docs/LIDARCAP.md`` st
 
 plus our own ``is_padding`` (N,) uint8 and attributes (``sequence_starts``, ``fps``, ...), which
 the official loader ignores. Frame: the LiDAR's (sensor) frame; root orientation and translation
-converted into it as DESIGN.md §3 says; points are the person's returns in that frame.
+converted into it as docs/CONVENTIONS.md says; points are the person's returns in that frame.
 
 - Windows: the official loader cuts window i = frames 16i .. 16i+15 of the file blindly, so every
   person-sequence is padded to a multiple of 16 by repeating its last frame (as the official

@@ -15,7 +15,7 @@ import h5py
 
 from simlidar.errors import fail
 
-# the keys that make an HDF5 file a LiDARCap-format file (DESIGN.md §4)
+# the keys that make an HDF5 file a LiDARCap-format file (docs/LIDARCAP.md, the file contract)
 LIDARCAP_KEYS = ("pose", "shape", "trans", "point_clouds", "points_num")
 
 

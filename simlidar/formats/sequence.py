@@ -34,7 +34,7 @@ FLUSH_FRAMES = 16  # frames buffered per write (memory stays flat; far fewer HDF
 PEOPLE_FIELDS: dict[str, tuple[tuple[int, ...], str]] = {
     "pose": ((72,), "float64"),            # SMPL axis-angle, root in the world frame
     "trans": ((3,), "float64"),            # SMPL translation, world frame, m
-    "pose_sensor": ((72,), "float64"),     # root converted into the sensor frame (DESIGN.md §3)
+    "pose_sensor": ((72,), "float64"),     # root converted into the sensor frame (docs/CONVENTIONS.md)
     "trans_sensor": ((3,), "float64"),     # translation converted into the sensor frame
     "joints_world": ((24, 3), "float32"),  # SMPL joints with the person's betas, world frame, m
     "joints_sensor": ((24, 3), "float32"), # the same joints in the sensor frame

@@ -143,7 +143,7 @@ class Motion:
         """Left/right mirror image: joints swapped, body frame flipped in x, world flipped in y.
 
         ``rest_pelvis`` (3,) is the pelvis rest joint J0 (model frame; default: the open body's
-        for these betas); the translation is mirrored about it (DESIGN.md §3: rotation about J0).
+        for these betas); the translation is mirrored about it (docs/CONVENTIONS.md: rotation about J0).
         """
         n = self.num_frames
         r = rot.aa_to_mat(self.poses.reshape(n, 24, 3))[:, _MIRROR_PERM]

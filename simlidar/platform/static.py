@@ -1,4 +1,4 @@
-"""``{type: static}``: the sensor stands on the scene's mount for the whole sequence (today's setup)."""
+"""``{type: static}``: the sensor stands on the scene's mount for the whole sequence (the default)."""
 
 from __future__ import annotations
 

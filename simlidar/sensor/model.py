@@ -25,7 +25,7 @@ class Sensor:
 
     The return model (``simlidar.sensor.returns``, ``simlidar.sensor.waveform``): the beam's
     footprint is ``beam_divergence_rad`` (horizontal, vertical full width at half maximum of a
-    Gaussian beam, rad) sampled by ``subrays`` sub-rays (1 = one thin ray, today's model;
+    Gaussian beam, rad) sampled by ``subrays`` sub-rays (1 = one thin ray, the default;
     ``simlidar.sensor.footprint``); sub-ray hits closer than ``range_resolution_m`` merge into one
     return, and ``return_mode`` ("strongest", "last", "dual", "dual_strongest") picks what is
     reported (``simlidar.sensor.waveform.RETURN_MODES``).

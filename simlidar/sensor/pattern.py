@@ -9,7 +9,7 @@ platform's job (``simlidar.platform``), turning hits into returns the return mod
 
 ``RotatingPattern`` is the spinning multi-beam LiDAR of the real per-laser tables. It has no grid
 maths of its own: every ray comes from ``simlidar.sensor.rays.sweep_rays`` (the one
-implementation of the rotating ray grid), so its rays are today's, bit for bit. A new pattern
+implementation of the rotating ray grid), so its rays are that grid's, bit for bit. A new pattern
 (``simlidar.sensor.risley``: a Risley-prism rosette; a solid-state raster) is a class with the
 same members, registered in ``PATTERNS``; ``angular_grid = False`` tells the simulator its rays
 are not the rotating grid, so bodies go through a ray-casting backend.

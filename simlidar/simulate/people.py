@@ -1,6 +1,6 @@
 """People in the simulation: a body model driven by a motion placed in the world.
 
-The world is z-up, metres. SMPL parameters are converted between frames as DESIGN.md §3 says:
+The world is z-up, metres. SMPL parameters are converted between frames as docs/CONVENTIONS.md says:
 for a rigid map x' = R x + p, the new root is R R_root and the new translation is
 R (J0 + t) + p - J0, where J0 is the rest pelvis joint of the person's betas.
 """
@@ -117,7 +117,7 @@ class Person:
 
 def smpl_to_frame(pose: np.ndarray, trans: np.ndarray, j0: np.ndarray, T: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Move SMPL (pose (N,72), trans (N,3)) by the rigid transform ``T`` (4,4): returns the pose
-    with root R R_root and the translation R (J0 + t) + p - J0 (DESIGN.md §3)."""
+    with root R R_root and the translation R (J0 + t) + p - J0 (docs/CONVENTIONS.md)."""
     R, p = T[:3, :3], T[:3, 3]
     root = axis_angle_to_matrix(torch.as_tensor(pose[:, :3], dtype=torch.float64))
     new_root = torch.as_tensor(R, dtype=torch.float64) @ root

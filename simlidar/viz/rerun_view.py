@@ -199,7 +199,7 @@ def write_sequence_recording(seq_path: str | Path, out: str | Path, opts: ViewOp
 
 
 def write_lidarcap_recording(path: str | Path, out: str | Path, opts: ViewOptions = ViewOptions(), prediction: dict | None = None) -> Path:
-    """Write a LiDARCap-format file (DESIGN.md §4) as a Rerun recording ``out``: the 512 stored
+    """Write a LiDARCap-format file (docs/LIDARCAP.md) as a Rerun recording ``out``: the 512 stored
     points (grey where ``boundary_label`` says off the person, darker on padding rows) and the
     ground-truth skeleton ``full_joints + trans`` per row, sensor frame;
     ``prediction`` (frame -> (24, 3) joints, sensor frame) adds ``/world/prediction``."""
