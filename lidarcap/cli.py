@@ -176,28 +176,31 @@ def build_parser() -> argparse.ArgumentParser:
     t = sub.add_parser("train", help="train (or resume) a model on DIR/lidarcap_{train,test}.hdf5")
     t.add_argument("--data", required=True, help="folder with lidarcap_train.hdf5 (and lidarcap_test.hdf5 for validation)")
     t.add_argument("--out", required=True, help="run folder (checkpoints, log.csv)")
-    t.add_argument("--recipe", choices=["official", "cpu"], default="official",
+    from lidarcap.recipes import RECIPES, values
+
+    t.add_argument("--recipe", choices=sorted(RECIPES), default="official",
                    help="a named set of model and training settings (docs/LIDARCAP.md): official (the released code's, for "
                         "a GPU; default) or cpu (what learns most per minute on 2 CPU cores); the flags below override it")
-    t.add_argument("--epochs", type=int, help="(recipe: official 200, cpu 8)")
-    t.add_argument("--batch-size", type=int, help="(recipe: 8)")
-    t.add_argument("--lr", type=float, help="Adam's learning rate (recipe: official 1e-4, cpu 1e-3)")
-    t.add_argument("--weight-decay", type=float, help="(recipe: 1e-4)")
+    t.add_argument("--epochs", type=int, help=f"(recipe: {values('epochs')})")
+    t.add_argument("--batch-size", type=int, help=f"(recipe: {values('batch_size')})")
+    t.add_argument("--lr", type=float, help=f"Adam's learning rate (recipe: {values('lr')})")
+    t.add_argument("--weight-decay", type=float, help=f"(recipe: {values('weight_decay')})")
     t.add_argument("--schedule", choices=["plateau", "cosine"],
-                   help="plateau: ReduceLROnPlateau on the training loss (official); cosine: warm-up then cosine per batch (cpu)")
-    t.add_argument("--warmup-steps", type=int, help="cosine warm-up batches (recipe: cpu 100)")
+                   help=f"plateau: ReduceLROnPlateau on the training loss; cosine: warm-up then cosine per batch (recipe: {values('schedule')})")
+    t.add_argument("--warmup-steps", type=int, help=f"cosine warm-up batches (recipe: {values('warmup_steps')})")
     t.add_argument("--windows", type=int, help="train on a random subset of this many windows (seeded by --seed)")
     t.add_argument("--device", default="cpu")
     t.add_argument("--workers", type=int, default=0, help="DataLoader worker processes")
     t.add_argument("--resume", action="store_true", help="continue RUN/last.pt (with its own settings; --epochs may extend it)")
     t.add_argument("--init", help="start from this checkpoint's weights (fine-tuning)")
-    t.add_argument("--variant", choices=["full", "pgru"], help="full = P++/ST-GCN; pgru = P++/GRU, joints only (recipe: full)")
+    t.add_argument("--variant", choices=["full", "pgru"], help=f"full = P++/ST-GCN; pgru = P++/GRU, joints only (recipe: {values('variant')})")
     t.add_argument("--no-smpl-joint-loss", action="store_true", help="ablation: drop the SMPL-joint loss")
     t.add_argument("--predict-trans", action="store_true", help="add a head for the pelvis position (not in the paper)")
-    t.add_argument("--augment", action="store_true", default=None, help="official augmentation: scale, point dropout, jitter")
+    t.add_argument("--augment", action="store_true", default=None,
+                   help=f"official augmentation: scale, point dropout, jitter (recipe: {values('augment')})")
     t.add_argument("--body", default="open", help="SMPL layer: 'open' or an SMPL .pkl/.npz path")
-    t.add_argument("--width", type=float, help="channel multiplier (1.0 = the official sizes; recipe: official 1, cpu 0.25)")
-    t.add_argument("--dropout", type=float, help="dropout of the frame features and ST-GCN (recipe: official 0.5, cpu 0)")
+    t.add_argument("--width", type=float, help=f"channel multiplier (1.0 = the official sizes; recipe: {values('width')})")
+    t.add_argument("--dropout", type=float, help=f"dropout of the frame features and ST-GCN (recipe: {values('dropout')})")
     t.add_argument("--joints", choices=["regressed", "fk"], default="regressed",
                    help="joints of the targets, losses and metrics: regressed (J_regressor x posed vertices, official) or fk")
     t.add_argument("--seed", type=int, default=0)

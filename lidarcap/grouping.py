@@ -21,7 +21,7 @@ from llvmlite import ir
 from numba import njit, types
 from numba.extending import intrinsic
 
-from simlidar.parallel import thread_map, threads
+from simlidar.parallel import runs, thread_map
 
 # The two sampling levels of LiDARCap's PointNet++ SSG: (centres, radius m, neighbours).
 LEVELS = ((256, 0.2, 32), (128, 0.4, 32))
@@ -111,18 +111,10 @@ def _group_frames(points, n1, r1, n2, r2, fps1, ball1, fps2, ball2):
         _group_one(points[f], n1, r1, n2, r2, fps1[f], ball1[f], fps2[f], ball2[f])
 
 
-def frame_chunks(n: int, parallel: bool = True) -> list[slice]:
-    """``n`` frames split into one contiguous slice per thread (one slice when not ``parallel``)."""
-    parts = max(1, min(n, threads() if parallel else 1))
-    edges = np.linspace(0, n, parts + 1).astype(np.int64)
-    return [slice(int(a), int(b)) for a, b in zip(edges[:-1], edges[1:])]
-
-
 def over_frames(kernel, arrays: list[np.ndarray], args: tuple, parallel: bool = True) -> None:
     """``kernel(arrays[0][chunk], *args, *(a[chunk] for a in arrays[1:]))`` for each thread's chunk
     of frames (axis 0 of every array)."""
-    thread_map(lambda c: kernel(*(a[c] for a in arrays[:1]), *args, *(a[c] for a in arrays[1:])),
-               frame_chunks(len(arrays[0]), parallel))
+    thread_map(lambda c: kernel(arrays[0][c], *args, *(a[c] for a in arrays[1:])), runs(len(arrays[0]), None if parallel else 1))
 
 
 def squared_radius(radius: float) -> np.float32:

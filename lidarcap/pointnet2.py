@@ -23,6 +23,9 @@ import torch
 import torch.nn as nn
 import torch.nn.functional as F
 
+from lidarcap import grouping, rowops
+from lidarcap.grouping import LEVELS
+
 
 def farthest_point_sample(xyz: torch.Tensor, npoint: int) -> torch.Tensor:
     """Indices (B, npoint) of ``npoint`` farthest points of each cloud ``xyz`` (B, N, 3), starting at 0.
@@ -59,7 +62,7 @@ def ball_query(radius: float, nsample: int, xyz: torch.Tensor, centres: torch.Te
     return first
 
 
-def reference_groups(points: torch.Tensor, levels=((256, 0.2, 32), (128, 0.4, 32))) -> dict[str, torch.Tensor]:
+def reference_groups(points: torch.Tensor, levels=LEVELS) -> dict[str, torch.Tensor]:
     """``lidarcap.grouping.group_frames`` with the torch functions above: both sampling levels of
     frames (F, N, 3) on any device (keys fps1, ball1, fps2, ball2; int64)."""
     out, xyz = {}, points
@@ -123,8 +126,6 @@ def sample_and_group(xyz: torch.Tensor, npoint: int, radius: float, nsample: int
     """Centre indices (B, npoint) by FPS and their neighbour indices (B, npoint, nsample) by ball
     query: the compiled kernels for CPU tensors, the torch reference elsewhere."""
     if xyz.device.type == "cpu":
-        from lidarcap import grouping
-
         pts = xyz.detach().numpy()
         fps_idx = grouping.farthest_point_sample(pts, npoint)
         ball_idx = grouping.ball_query(radius, nsample, pts, np.take_along_axis(pts, fps_idx[..., None], axis=1))
@@ -145,11 +146,8 @@ class _WeightedBatchNormReLU(torch.autograd.Function):
     the closed-form backward; compiled (``lidarcap.rowops``)."""
 
     @staticmethod
-    def forward(ctx, x, w, gamma, beta, eps):
-        from lidarcap import rowops
-
+    def forward(ctx, x, w, n, gamma, beta, eps):
         xn, wn = x.detach().contiguous().numpy(), w.numpy()
-        n = float(wn.sum(dtype=np.float64))
         sums = rowops.bn_stats(xn, wn) / n
         mean, var = sums[0], np.maximum(sums[1] - sums[0] ** 2, 0.0)
         inv = 1.0 / np.sqrt(var + eps)
@@ -163,8 +161,6 @@ class _WeightedBatchNormReLU(torch.autograd.Function):
 
     @staticmethod
     def backward(ctx, dy, _dmean, _dvar):
-        from lidarcap import rowops
-
         x, y, w = (t.detach().numpy() for t in ctx.saved_tensors)
         mean, inv, n = ctx.stats
         dyn = dy.contiguous().numpy()
@@ -172,7 +168,8 @@ class _WeightedBatchNormReLU(torch.autograd.Function):
         dx = np.empty_like(x)
         rowops.bn_relu_grad_input(dyn, y, x, w, mean, inv, ctx.gamma, sums[0].astype(x.dtype), sums[1].astype(x.dtype),
                                   x.dtype.type(n), dx)  # fmt: skip
-        return torch.from_numpy(dx), None, torch.from_numpy(sums[1].astype(x.dtype)), torch.from_numpy(sums[0].astype(x.dtype)), None
+        dgamma, dbeta = (torch.from_numpy(sums[i].astype(x.dtype)) for i in (1, 0))
+        return torch.from_numpy(dx), None, None, dgamma, dbeta, None
 
 
 def weighted_batch_norm_relu(x: torch.Tensor, w: torch.Tensor, bn: nn.BatchNorm2d) -> torch.Tensor:
@@ -181,9 +178,9 @@ def weighted_batch_norm_relu(x: torch.Tensor, w: torch.Tensor, bn: nn.BatchNorm2
     normalisation, unbiased for the running estimate, as BatchNorm does over the dense positions)."""
     if not bn.training:
         return F.relu(F.batch_norm(x, bn.running_mean, bn.running_var, bn.weight, bn.bias, False, 0.0, bn.eps))
-    y, mean, var = _WeightedBatchNormReLU.apply(x, w, bn.weight, bn.bias, bn.eps)
+    n = float(w.sum(dtype=torch.float64))
+    y, mean, var = _WeightedBatchNormReLU.apply(x, w, n, bn.weight, bn.bias, bn.eps)
     with torch.no_grad():
-        n = float(w.sum())
         m = bn.momentum if bn.momentum is not None else 1.0 / float(bn.num_batches_tracked + 1)
         bn.running_mean.mul_(1 - m).add_(m * mean.to(bn.running_mean.dtype))
         bn.running_var.mul_(1 - m).add_(m * var.to(bn.running_var.dtype) * n / (n - 1))
@@ -204,9 +201,7 @@ def _mlp_rows(layers: nn.Sequential, x: torch.Tensor, w: torch.Tensor) -> torch.
 class _SegmentMax(torch.autograd.Function):
     @staticmethod
     def forward(ctx, x, offsets):
-        from lidarcap.rowops import segment_argmax
-
-        arg = torch.from_numpy(segment_argmax(x.detach().numpy(), offsets.numpy()))
+        arg = torch.from_numpy(rowops.segment_argmax(x.detach().numpy(), offsets.numpy()))
         ctx.save_for_backward(arg)
         ctx.rows = x.shape[0]
         return x.gather(0, arg)
@@ -238,10 +233,11 @@ class PointNet2Encoder(nn.Module):
         mlps = [[scaled(c, width) for c in mlp] for mlp in ([64, 64, 128], [128, 128, 256], [256, 512, 1024])]
         self.out_features = mlps[-1][-1]
         self.dedupe = dedupe
+        (n1, r1, k1), (n2, r2, k2) = LEVELS
         self.levels = nn.ModuleList(
             [
-                SetAbstraction(256, 0.2, 32, 0, mlps[0]),
-                SetAbstraction(128, 0.4, 32, mlps[0][-1], mlps[1]),
+                SetAbstraction(n1, r1, k1, 0, mlps[0]),
+                SetAbstraction(n2, r2, k2, mlps[0][-1], mlps[1]),
                 SetAbstraction(None, None, None, mlps[1][-1], mlps[2]),
             ]
         )
@@ -261,8 +257,6 @@ class PointNet2Encoder(nn.Module):
     def _forward_rows(self, points: torch.Tensor, groups: dict[str, torch.Tensor] | None) -> torch.Tensor:
         """The dense forward on distinct rows: level 1 on distinct (centre, neighbour) pairs, level 2
         on the distinct level-1 centres, the global level on the distinct level-2 centres."""
-        from lidarcap import grouping
-
         pts = points.detach().numpy()
         g = {k: v.numpy() for k, v in groups.items()} if groups is not None else grouping.group_frames(pts, parallel=True)
         plan = {k: torch.from_numpy(v) for k, v in grouping.dedupe_plan(pts, g).items()}

@@ -48,6 +48,11 @@ RECIPES: dict[str, Recipe] = {
 FIELDS = tuple(f.name for f in fields(Recipe))
 
 
+def values(field: str) -> str:
+    """Each recipe's value of ``field``, for help texts: "official 200, cpu 8"."""
+    return ", ".join(f"{name} {getattr(r, field)}" for name, r in RECIPES.items())
+
+
 def resolve(name: str, overrides: dict) -> Recipe:
     """The recipe ``name`` with every non-None entry of ``overrides`` (Recipe field names) applied."""
     if name not in RECIPES:

@@ -4,7 +4,8 @@ Rows (R, C) stand for ``w`` (R,) dense grouped positions each (``lidarcap.groupi
 BatchNorm + ReLU in training mode with weighted batch statistics, forward and backward, each in
 two passes over the rows (float64 accumulators); the per-segment argmax of max pooling. Each
 kernel releases the GIL and runs on ``simlidar.parallel``'s threads over row chunks; float32 or
-float64 rows.
+float64 rows. Sums are taken over fixed chunks of ``_CHUNK`` rows and added in chunk order, so
+they do not depend on the thread count.
 """
 
 from __future__ import annotations
@@ -12,8 +13,24 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from simlidar.parallel import thread_map
-from lidarcap.grouping import frame_chunks
+from simlidar.parallel import runs, thread_map
+
+_CHUNK = 16384  # rows per partial sum
+
+
+def _chunked_sums(kernel, rows: tuple, fixed: tuple = ()) -> np.ndarray:
+    """(2, C) float64: ``kernel(*(r[c] for r in rows), *fixed, out)`` summed over fixed chunks c of
+    rows, in chunk order."""
+    n, c = rows[0].shape
+    if n == 0:
+        return np.zeros((2, c))
+
+    def part(chunk):
+        out = np.zeros((2, c))
+        kernel(*(r[chunk] for r in rows), *fixed, out)
+        return out
+
+    return np.sum(thread_map(part, runs(n, -(-n // _CHUNK))), axis=0)
 
 
 @njit(cache=True, nogil=True)
@@ -28,12 +45,7 @@ def _stats(x, w, out):
 
 def bn_stats(x: np.ndarray, w: np.ndarray) -> np.ndarray:
     """(2, C) float64: sum_r w_r x_rc and sum_r w_r x_rc^2."""
-    def part(c):
-        out = np.zeros((2, x.shape[1]))
-        _stats(x[c], w[c], out)
-        return out
-
-    return np.sum(thread_map(part, frame_chunks(len(x))), axis=0)
+    return _chunked_sums(_stats, (x, w))
 
 
 @njit(cache=True, nogil=True)
@@ -46,7 +58,7 @@ def _apply(x, mean, scale, beta, y):
 
 def bn_relu_apply(x: np.ndarray, mean: np.ndarray, scale: np.ndarray, beta: np.ndarray, y: np.ndarray) -> None:
     """y = max(0, (x - mean) scale + beta), per channel."""
-    thread_map(lambda c: _apply(x[c], mean, scale, beta, y[c]), frame_chunks(len(x)))
+    thread_map(lambda c: _apply(x[c], mean, scale, beta, y[c]), runs(len(x)))
 
 
 @njit(cache=True, nogil=True)
@@ -62,12 +74,7 @@ def _grad_sums(dy, y, x, mean, inv, out):
 def bn_relu_grad_sums(dy: np.ndarray, y: np.ndarray, x: np.ndarray, mean: np.ndarray, inv: np.ndarray) -> np.ndarray:
     """(2, C) float64: sum of dz and of dz xhat, with dz = dy where y > 0 (the ReLU) and
     xhat = (x - mean) inv."""
-    def part(c):
-        out = np.zeros((2, x.shape[1]))
-        _grad_sums(dy[c], y[c], x[c], mean, inv, out)
-        return out
-
-    return np.sum(thread_map(part, frame_chunks(len(x))), axis=0)
+    return _chunked_sums(_grad_sums, (dy, y, x), (mean, inv))
 
 
 @njit(cache=True, nogil=True)
@@ -84,7 +91,7 @@ def bn_relu_grad_input(dy, y, x, w, mean, inv, gamma, sum_dz, sum_dzx, n, dx) ->
     """dx_r = gamma inv (dz_r - w_r / n (sum dz + xhat_r sum dz xhat)) (weighted BatchNorm's
     backward through the ReLU)."""
     thread_map(lambda c: _grad_input(dy[c], y[c], x[c], w[c], mean, inv, gamma, sum_dz, sum_dzx, n, dx[c]),
-               frame_chunks(len(x)))
+               runs(len(x)))
 
 
 @njit(cache=True, nogil=True)
@@ -103,5 +110,5 @@ def segment_argmax(x: np.ndarray, offsets: np.ndarray) -> np.ndarray:
     """Row index (S, C) of each channel's maximum within each run of rows
     [offsets[s], offsets[s + 1]) of x (R, C) (the first on ties; runs are non-empty)."""
     out = np.empty((len(offsets) - 1, x.shape[1]), np.int64)
-    thread_map(lambda c: _segment_argmax(x, offsets, c.start, c.stop, out), frame_chunks(len(out)))
+    thread_map(lambda c: _segment_argmax(x, offsets, c.start, c.stop, out), runs(len(out)))
     return out

@@ -15,6 +15,8 @@ import threading
 from concurrent.futures import ThreadPoolExecutor
 from typing import Callable, Iterable, Iterator, TypeVar
 
+import numpy as np
+
 T = TypeVar("T")
 R = TypeVar("R")
 
@@ -43,6 +45,14 @@ def limited(n: int) -> Iterator[None]:
         yield
     finally:
         _LOCAL.n = old
+
+
+def runs(n: int, parts: int | None = None) -> list[slice]:
+    """[0, n) as contiguous non-empty slices, ``parts`` of them (default: one per ``threads()``),
+    sized as ``numpy.array_split`` sizes them."""
+    k = max(1, min(n, parts or threads()))
+    edges = np.cumsum([0] + [n // k + (i < n % k) for i in range(k)])
+    return [slice(int(a), int(b)) for a, b in zip(edges[:-1], edges[1:]) if b > a]
 
 
 def thread_map(fn: Callable[[T], R], items: Iterable[T]) -> list[R]:

@@ -15,7 +15,7 @@ import numpy as np
 import torch
 from numba import njit
 
-from simlidar.parallel import thread_map, threads
+from simlidar.parallel import runs, thread_map
 
 
 def shape_joints(betas: torch.Tensor, j_template: torch.Tensor, j_shapedirs: torch.Tensor) -> torch.Tensor:
@@ -108,9 +108,7 @@ def skin(vertices: torch.Tensor, transforms: torch.Tensor, weights: torch.Tensor
         offset = np.zeros((b, 3)) if trans is None else trans.double().numpy().reshape(b, 3)
         tf = transforms.double().contiguous().numpy()
         # the poses in contiguous runs on the kernel threads (each pose computed on its own)
-        runs = np.array_split(np.arange(b), min(b, threads()))
-        thread_map(lambda r: _skin_sparse(rest, row[r[0] : r[-1] + 1], tf[r[0] : r[-1] + 1], start, joint, w,
-                                          offset[r[0] : r[-1] + 1], out[r[0] : r[-1] + 1]), [r for r in runs if len(r)])
+        thread_map(lambda r: _skin_sparse(rest, row[r], tf[r], start, joint, w, offset[r], out[r]), runs(b))
         return torch.from_numpy(out)
     transforms = transforms.to(vertices.dtype)
     if trans is not None:  # a translation is one more rigid part of every transform
