@@ -10,7 +10,7 @@ train:
 test_sensors: [vlp-32c, os1-64, lidarhuman26m, hdl-64e, os0-128]
 distances: [12.0, 16.0, 20.0, 24.0, 28.0]
 data:
-  scene: open-field
+  scenes: [open-field]
   motions: [walking, running, waving, boxing, squatting, jumping_jacks, picking_up, lunging, kicking, clapping]
   bodies: 6
   duration_s: 6.4
@@ -22,13 +22,8 @@ test:
   frames: 64
   bodies: 3
   scene: open-field
-model:
-  variant: full
-  width: 1.0
-  dropout: 0.5
-  epochs: 200
-  lr: 0.0001
-  batch_size: 8
+model:                        # lidarcap train --recipe official, with the official augmentation
+  recipe: official
   augment: true
 device: cuda
 workers: 8

@@ -15,11 +15,8 @@ def _train(args: argparse.Namespace) -> int:
     r = recipes.resolve(args.recipe, {k: getattr(args, k) for k in recipes.FIELDS})
     config = ModelConfig(variant=r.variant, smpl_joint_loss=not args.no_smpl_joint_loss, predict_trans=args.predict_trans,
                          body=args.body, width=r.width, dropout=r.dropout, joints=args.joints)  # fmt: skip
-    opts = TrainOptions(
-        epochs=r.epochs, batch_size=r.batch_size, lr=r.lr, weight_decay=r.weight_decay, device=args.device,
-        workers=args.workers, augment=r.augment, resume=args.resume, init=args.init, seed=args.seed,
-        schedule=r.schedule, warmup_steps=r.warmup_steps, recipe=args.recipe, max_windows=args.windows,
-    )  # fmt: skip
+    opts = TrainOptions.from_recipe(args.recipe, r, device=args.device, workers=args.workers, resume=args.resume,
+                                    init=args.init, seed=args.seed, max_windows=args.windows)  # fmt: skip
     if _no_tensorboard():
         print("lidarcap: tensorboard is not installed: logging to log.csv only", file=sys.stderr)
     print(f"recipe {args.recipe}: " + ", ".join(f"{k} {v}" for k, v in r.to_dict().items()))

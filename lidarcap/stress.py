@@ -35,6 +35,7 @@ from pydantic import Field
 
 from simlidar.atomic import atomic_path, leftover_temporaries, write_figure_atomic, write_text_atomic
 from simlidar.errors import fail
+from simlidar.generate.schema import Clothing
 from simlidar.schema import Schema
 
 DEFAULT_MOTIONS = ("walking", "waving", "boxing", "squatting", "jumping_jacks", "picking_up")
@@ -48,7 +49,8 @@ class StressSpec(Schema):
 
     sensors: preset names or sensor YAML paths; distances: metres from the sensor; motions: library
     actions; frames: frames per sequence (duration = frames / sensor rate); bodies: body count
-    (body 0 = the mean shape, as ``simlidar generate``); body_model: the checkpoint's SMPL layer.
+    (body 0 = the mean shape, as ``simlidar generate``); clothing: ``none`` or the outfits drawn per
+    person (``bodies.clothing`` of ``simlidar generate``); body_model: the checkpoint's SMPL layer.
     """
 
     sensors: list[Annotated[str, Field(min_length=1)]] = Field(min_length=1)
@@ -57,6 +59,7 @@ class StressSpec(Schema):
     scene: str = "open-field"
     frames: int = Field(32, ge=1, le=100_000)
     bodies: int = Field(2, ge=1, le=1000)
+    clothing: Clothing = "none"
     seed: int = Field(0, ge=0)
     body_model: str = "open"
 
@@ -96,11 +99,16 @@ def travelling_motions(motions: list[str], duration_s: float) -> set[str]:
     return out
 
 
-def setting_configs(spec: StressSpec, sensor: str, distance: float, moving: set[str]) -> dict[str, dict]:
-    """The generation configs (one per group, ``still`` / ``moving``) of one sensor and distance."""
+def setting_configs(spec: StressSpec, sensor: str, distance: float) -> dict[str, dict]:
+    """The generation configs (one per group, ``still`` / ``moving``) of one sensor and distance;
+    a sequence is ``spec.frames`` sweeps at the sensor's own rate."""
     from simlidar.sensor import load_sensor
 
     rate = load_sensor(sensor).rate_hz
+    moving = travelling_motions(spec.motions, spec.frames / rate)
+    bodies = {"model": spec.body_model, "count": spec.bodies}
+    if spec.clothing != "none":  # absent at its default: the sets of unclothed runs keep their config hash
+        bodies["clothing"] = list(spec.clothing)
     placements = {
         "still": {"type": "standing", "distance": distance},
         "moving": {"type": "line", "from": distance - LINE_HALF_LENGTH_M, "to": distance + LINE_HALF_LENGTH_M},
@@ -111,7 +119,7 @@ def setting_configs(spec: StressSpec, sensor: str, distance: float, moving: set[
         if motions:
             out[group] = {
                 "name": f"stress-{group}", "seed": spec.seed, "duration_s": spec.frames / rate, "sensors": [sensor],
-                "scenes": [spec.scene], "motions": motions, "bodies": {"model": spec.body_model, "count": spec.bodies},
+                "scenes": [spec.scene], "motions": motions, "bodies": bodies,
                 "placements": [placement], "simulation": {"store": "people"},
                 "export": {"test_fraction": 0.0, "min_points": 1},
             }  # fmt: skip
@@ -175,9 +183,10 @@ def person_points(folder: Path, manifest: dict) -> np.ndarray:
     return np.concatenate(counts) if counts else np.zeros(0)
 
 
-def build_setting(spec: StressSpec, sensor: str, distance: float, moving: set[str], sets_dir: Path, workers: int = 1):
-    """The merged LiDARCap file of one sensor and distance, and the person's point counts."""
-    folders = [build_group(c, sets_dir, workers) for c in setting_configs(spec, sensor, distance, moving).values()]
+def matched_set(spec: StressSpec, sensor: str, distance: float, sets_dir: Path, workers: int = 1) -> tuple[Path, np.ndarray]:
+    """The matched test set of one sensor and distance, generated under ``sets_dir`` (or reused):
+    the merged LiDARCap file and the points on the person per frame."""
+    folders = [build_group(c, sets_dir, workers) for c in setting_configs(spec, sensor, distance).values()]
     key = hashlib.sha256(json.dumps([f.name for f, _ in folders]).encode()).hexdigest()[:10]
     merged = sets_dir / f"{_slug(sensor)}_{spec.scene}_{distance:g}m_{key}.hdf5"
     if not merged.is_file():
@@ -204,13 +213,12 @@ def run_stress(ckpt: str | Path, spec: StressSpec, out_dir: str | Path, workers:
     # file under sets/ (which is all this command's; a group's own folder is also swept by resume)
     leftover_temporaries(out, remove=True, recursive=False)
     leftover_temporaries(sets_dir, remove=True)
-    moving = travelling_motions(spec.motions, spec.frames / 10.0)
     rows = []
     settings = [(s, d) for s in spec.sensors for d in spec.distances]
     bar = tqdm(settings, desc="stress", unit="setting", dynamic_ncols=True)
     for sensor, distance in bar:
         bar.set_postfix(sensor=sensor, d=f"{distance:g} m", step="generate")
-        path, npts = build_setting(spec, sensor, distance, moving, sets_dir, workers)
+        path, npts = matched_set(spec, sensor, distance, sets_dir, workers)
         bar.set_postfix(sensor=sensor, d=f"{distance:g} m", step="evaluate")
         res = evaluate_file(model, body, path, state.get("mean_rotmats"), batch_size, device)
         with h5py.File(path, "r") as f:

@@ -22,13 +22,15 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
-from typing import Annotated, Any
+from typing import Annotated, Any, Literal
 
 import numpy as np
 from pydantic import Field, model_validator
 
 from simlidar.atomic import leftover_temporaries, write_figure_atomic, write_text_atomic
+from simlidar.generate.schema import Clothing
 from simlidar.schema import Schema, field_error, read_yaml, validate
+from lidarcap.recipes import RECIPES, Recipe, resolve
 
 METRICS = ("mpjpe_mm", "pck_0.5")
 
@@ -39,11 +41,13 @@ class TrainSet(Schema):
 
 
 class StudyData(Schema):
-    """The training data of every set (a ``simlidar generate`` config but for the sensors)."""
+    """The training data of every set (a ``simlidar generate`` config but for the sensors); the
+    test people wear outfits of the same ``clothing`` catalogue."""
 
-    scene: str = "open-field"
+    scenes: list[Annotated[str, Field(min_length=1)]] = Field(["open-field"], min_length=1)
     motions: list[Annotated[str, Field(min_length=1)]] = Field(["walking", "waving", "squatting", "jumping_jacks"], min_length=1)
     bodies: int = Field(2, ge=1, le=1000)
+    clothing: Clothing = Field("none", description="none, or the outfits drawn per person (bodies.clothing of simlidar generate)")
     duration_s: float = Field(2.0, gt=0.0, le=600.0)
     placements: list[dict[str, Any]] = Field([{"type": "standing", "distance": [12.0, 28.0]}], min_length=1)
     store: str = "people"
@@ -58,13 +62,22 @@ class StudyTest(Schema):
 
 
 class StudyModel(Schema):
-    variant: str = "pgru"
-    width: float = Field(0.125, gt=0.0, le=4.0)
-    dropout: float = Field(0.0, ge=0.0, lt=1.0)
-    epochs: int = Field(30, ge=1, le=10_000)
-    lr: float = Field(1e-3, gt=0.0, le=1.0)
-    batch_size: int = Field(4, ge=1, le=4096)
-    augment: bool = False
+    """A training recipe of ``lidarcap.recipes`` and overrides of its fields (unset: the recipe's)."""
+
+    recipe: Literal[tuple(RECIPES)] = "cpu"  # type: ignore[valid-type]
+    variant: Literal["full", "pgru"] | None = None
+    width: float | None = Field(None, gt=0.0, le=4.0)
+    dropout: float | None = Field(None, ge=0.0, lt=1.0)
+    epochs: int | None = Field(None, ge=1, le=10_000)
+    lr: float | None = Field(None, gt=0.0, le=1.0)
+    weight_decay: float | None = Field(None, ge=0.0, le=1.0)
+    batch_size: int | None = Field(None, ge=1, le=4096)
+    schedule: Literal["plateau", "cosine"] | None = None
+    warmup_steps: int | None = Field(None, ge=0, le=10_000_000)
+    augment: bool | None = None
+
+    def resolved(self) -> Recipe:
+        return resolve(self.recipe, self.model_dump(exclude={"recipe"}))
 
 
 class StudyFile(Schema):
@@ -98,7 +111,8 @@ def data_config(study: StudyFile, name: str, seed: int) -> dict:
     d, ts = study.data, study.train[name]
     return {
         "name": f"{study.name}-{name}-s{seed}", "seed": seed, "duration_s": d.duration_s, "sensors": list(ts.sensors),
-        "scenes": [d.scene], "motions": list(d.motions), "bodies": {"count": d.bodies}, "placements": list(d.placements),
+        "scenes": list(d.scenes), "motions": list(d.motions), "placements": list(d.placements),
+        "bodies": {"count": d.bodies, **({"clothing": list(d.clothing)} if d.clothing != "none" else {})},
         "repeats": ts.repeats, "simulation": {"store": d.store, "scope": d.scope},
         "export": {"test_fraction": 0.0},
     }  # fmt: skip
@@ -122,13 +136,12 @@ def _train(study: StudyFile, data: Path, run: Path, seed: int) -> Path:
     from lidarcap.model import ModelConfig
     from lidarcap.train import TrainOptions, train
 
-    m = study.model
+    r = study.model.resolved()
     last = run / "last.pt"
-    if last.is_file() and load_checkpoint(last)["epoch"] + 1 >= m.epochs:
+    if last.is_file() and load_checkpoint(last)["epoch"] + 1 >= r.epochs:
         return last
-    config = ModelConfig(variant=m.variant, width=m.width, dropout=m.dropout)
-    opts = TrainOptions(epochs=m.epochs, batch_size=m.batch_size, lr=m.lr, device=study.device, augment=m.augment,
-                        resume=last.is_file(), seed=seed)  # fmt: skip
+    config = ModelConfig(variant=r.variant, width=r.width, dropout=r.dropout)
+    opts = TrainOptions.from_recipe(study.model.recipe, r, device=study.device, resume=last.is_file(), seed=seed)
     return train(data, run, config, opts)
 
 
@@ -139,7 +152,7 @@ def run_study(study: StudyFile, out_dir: str | Path) -> list[dict]:
     from simlidar.body import load_body
     from lidarcap.checkpoint import load_checkpoint, model_from_checkpoint
     from lidarcap.evaluate import evaluate_file
-    from lidarcap.stress import StressSpec, build_setting, travelling_motions, write_csv
+    from lidarcap.stress import StressSpec, matched_set, write_csv
 
     out = Path(out_dir)
     for sub in ("data", "runs", "sets", "results"):
@@ -160,17 +173,18 @@ def run_study(study: StudyFile, out_dir: str | Path) -> list[dict]:
         ckpt = _train(study, data, out / "runs" / key, seed)
         state = load_checkpoint(ckpt)
         model = model_from_checkpoint(state, study.device)
+        batch = study.model.resolved().batch_size
         body = load_body(state["config"]["body"], device=study.device)
         t = study.test
         spec = StressSpec(sensors=list(study.test_sensors), distances=list(study.distances), motions=list(t.motions),
-                          scene=t.scene, frames=t.frames, bodies=t.bodies, seed=10_000 + seed, body_model=state["config"]["body"])  # fmt: skip
-        moving = travelling_motions(spec.motions, spec.frames / 10.0)
+                          scene=t.scene, frames=t.frames, bodies=t.bodies, clothing=study.data.clothing, seed=10_000 + seed,
+                          body_model=state["config"]["body"])  # fmt: skip
         mine = []
         for sensor in study.test_sensors:
             for distance in study.distances:
                 bar.set_postfix(model=key, step=f"test {sensor} {distance:g} m")
-                path, npts = build_setting(spec, sensor, distance, moving, out / "sets", study.workers)
-                res = evaluate_file(model, body, path, state.get("mean_rotmats"), study.model.batch_size, study.device)
+                path, npts = matched_set(spec, sensor, distance, out / "sets", study.workers)
+                res = evaluate_file(model, body, path, state.get("mean_rotmats"), batch, study.device)
                 mine.append({"train": name, "train_sensors": "+".join(study.train[name].sensors), "seed": seed,
                              "test_sensor": sensor, "in_sensor": sensor in study.train[name].sensors, "distance_m": distance,
                              "points_mean": float(npts.mean()) if npts.size else 0.0,
@@ -185,8 +199,32 @@ def run_study(study: StudyFile, out_dir: str | Path) -> list[dict]:
 
 
 def _mean_std(values: list[float]) -> tuple[float, float]:
+    """Mean and sample standard deviation (ddof 1; 0 for one value)."""
     a = np.asarray(values, dtype=float)
-    return float(a.mean()), float(a.std()) if len(a) > 1 else 0.0
+    return float(a.mean()), float(a.std(ddof=1)) if len(a) > 1 else 0.0
+
+
+def gap_by_seed(rows: list[dict], study: StudyFile, distance: float) -> list[dict]:
+    """Per seed at ``distance``: in-sensor and out-of-sensor MPJPE of the single-sensor models, the
+    gap (out - in), the mixes' MPJPE on the same out-of-sensor test sensors and the share of the
+    gap it recovers ((out - mix) / gap; None without a mix or a gap under 1 mm). Paired within a
+    seed: every model of a seed is tested on the same people."""
+    singles = {n for n, t in study.train.items() if len(t.sensors) == 1}
+    mixes = {n for n, t in study.train.items() if len(t.sensors) > 1}
+    out = []
+    for seed in study.seeds:
+        at = [r for r in rows if r["seed"] == seed and r["distance_m"] == distance]
+        ins = [r["mpjpe_mm"] for r in at if r["train"] in singles and r["in_sensor"]]
+        outs = [r["mpjpe_mm"] for r in at if r["train"] in singles and not r["in_sensor"]]
+        if not ins or not outs:
+            continue
+        sensors = {r["test_sensor"] for r in at if r["train"] in singles and not r["in_sensor"]}
+        mix = [r["mpjpe_mm"] for r in at if r["train"] in mixes and r["test_sensor"] in sensors]
+        gap = float(np.mean(outs) - np.mean(ins))
+        mix_mm = float(np.mean(mix)) if mix else None
+        out.append({"seed": seed, "in": float(np.mean(ins)), "out": float(np.mean(outs)), "gap": gap, "mix": mix_mm,
+                    "recovered": (float(np.mean(outs)) - mix_mm) / gap if mix_mm is not None and gap > 1.0 else None})  # fmt: skip
+    return out
 
 
 def matrix(rows: list[dict], study: StudyFile, metric: str, distance: float | None = None) -> np.ndarray:
@@ -253,8 +291,6 @@ def plot_study(rows: list[dict], study: StudyFile, out: Path) -> list[Path]:
 def summary(rows: list[dict], study: StudyFile) -> str:
     """``study.md``: the matrices and the cross-sensor gap, in numbers."""
     names, sensors = list(study.train), list(study.test_sensors)
-    singles = [n for n in names if len(study.train[n].sensors) == 1]
-    mixes = [n for n in names if len(study.train[n].sensors) > 1]
     lines = [f"# Study `{study.name}`", "", f"{len(rows)} cells: {len(names)} training sets x {len(study.seeds)} seeds x "
              f"{len(sensors)} test sensors x {len(study.distances)} distances. Mean over seeds (± std over seeds).", ""]  # fmt: skip
     for metric in METRICS:
@@ -270,20 +306,29 @@ def summary(rows: list[dict], study: StudyFile) -> str:
             lines.append(f"| {name} | " + " | ".join(cells) + " |")
         base = [np.mean([r[f"mean_pose_{metric}"] for r in rows if r["test_sensor"] == s]) for s in sensors]
         lines += ["| mean pose | " + " | ".join(f"{b:.3g}" for b in base) + " |", ""]
+    def interval(vals: list[float], fmt: str = ".1f") -> str:
+        mu, sd = _mean_std(vals)
+        return f"{mu:{fmt}} ± {sd:{fmt}}" if len(vals) > 1 else f"{mu:{fmt}}"
+
     lines += ["## The cross-sensor gap (MPJPE, mm)", "",
-              "In-sensor: a single-sensor model tested on its own sensor; out-of-sensor: on the other test sensors.", "",
-              "| distance (m) | in-sensor | out-of-sensor | gap | mix on the same cells | recovered |", "|---|---|---|---|---|---|"]
+              "In-sensor: a single-sensor model tested on its own sensor; out-of-sensor: on the other test sensors. "
+              "Each cell: mean over seeds ± sample std over seeds; the gap and the recovery are computed per seed "
+              "(paired: one seed's models meet the same test people) and then summarised.", "",
+              "| distance (m) | in-sensor | out-of-sensor | gap | gap / std | per seed | mix on the same cells | recovered | per seed |",
+              "|---|---|---|---|---|---|---|---|---|"]  # fmt: skip
     for d in study.distances:
-        ins = [r["mpjpe_mm"] for r in rows if r["train"] in singles and r["in_sensor"] and r["distance_m"] == d]
-        outs = [r["mpjpe_mm"] for r in rows if r["train"] in singles and not r["in_sensor"] and r["distance_m"] == d]
-        out_sensors = {r["test_sensor"] for r in rows if r["train"] in singles and not r["in_sensor"] and r["distance_m"] == d}
-        mix = [r["mpjpe_mm"] for r in rows if r["train"] in mixes and r["distance_m"] == d and r["test_sensor"] in out_sensors]
-        if not ins or not outs:
+        per = gap_by_seed(rows, study, d)
+        if not per:
             continue
-        gap = np.mean(outs) - np.mean(ins)
-        rec = f"{(np.mean(outs) - np.mean(mix)) / gap:.0%}" if mix and gap > 1.0 else "-"  # no gap (< 1 mm): nothing to recover
-        lines.append(f"| {d:g} | {np.mean(ins):.1f} | {np.mean(outs):.1f} | {gap:+.1f} | "
-                     f"{np.mean(mix):.1f} | {rec} |" if mix else f"| {d:g} | {np.mean(ins):.1f} | {np.mean(outs):.1f} | {gap:+.1f} | - | - |")  # fmt: skip
+        gaps = [p["gap"] for p in per]
+        _, sd = _mean_std(gaps)
+        ratio = f"{abs(np.mean(gaps)) / sd:.1f}" if sd > 0 else "-"
+        mixes = [p["mix"] for p in per if p["mix"] is not None]
+        recs = [p["recovered"] for p in per if p["recovered"] is not None]
+        lines.append(f"| {d:g} | {interval([p['in'] for p in per])} | {interval([p['out'] for p in per])} | "
+                     f"{interval(gaps)} | {ratio} | {' / '.join(f'{g:+.1f}' for g in gaps)} | "
+                     f"{interval(mixes) if mixes else '-'} | {interval(recs, '.0%') if recs else '-'} | "
+                     f"{' / '.join(f'{x:.0%}' for x in recs) if recs else '-'} |")  # fmt: skip
     lines += ["", "Recovered = (out-of-sensor MPJPE of the single-sensor models - the mix's MPJPE on the same test "
               "sensors) / the gap. Seeds: " + ", ".join(map(str, study.seeds)) + "; data manifests under `data/*/manifest.json`, "
               "runs under `runs/*/data_manifest.json`.", ""]  # fmt: skip

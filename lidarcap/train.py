@@ -38,6 +38,7 @@ from lidarcap.evaluate import evaluate_file
 from lidarcap.grouping import GROUP_KEYS
 from lidarcap.inference import mean_rotations
 from lidarcap.model import LiDARCap, LiDARCapLoss, ModelConfig
+from lidarcap.recipes import Recipe
 
 
 @dataclass
@@ -59,6 +60,14 @@ class TrainOptions:
 
     def to_dict(self) -> dict:
         return asdict(self)
+
+    @classmethod
+    def from_recipe(cls, name: str, recipe: Recipe, **run) -> TrainOptions:
+        """The training fields of ``recipe`` (named ``name``) and the run's own fields (device,
+        seed, resume, ...)."""
+        r = recipe
+        return cls(epochs=r.epochs, batch_size=r.batch_size, lr=r.lr, weight_decay=r.weight_decay, augment=r.augment,
+                   schedule=r.schedule, warmup_steps=r.warmup_steps, recipe=name, **run)  # fmt: skip
 
 
 SCHEDULES = ("plateau", "cosine")

@@ -17,10 +17,10 @@ TINY = {
     "train": {"vlp-32c": {"sensors": ["vlp-32c"], "repeats": 2}, "os1-64": {"sensors": ["os1-64"], "repeats": 2},
               "mix": {"sensors": ["vlp-32c", "os1-64"]}},
     "test_sensors": ["vlp-32c", "os1-64"], "distances": [14.0],
-    "data": {"scene": "open-field", "motions": ["waving"], "bodies": 1, "duration_s": 1.6,
+    "data": {"scenes": ["open-field"], "motions": ["waving"], "bodies": 1, "duration_s": 1.6,
              "placements": [{"type": "standing", "distance": [12.0, 16.0]}]},
     "test": {"motions": ["waving"], "frames": 16, "bodies": 1},
-    "model": {"variant": "pgru", "width": 0.05, "epochs": 1, "batch_size": 2},
+    "model": {"recipe": "cpu", "width": 0.05, "epochs": 1, "batch_size": 2},
 }
 
 
