@@ -5,8 +5,8 @@ numpy reference), in two compiled passes per segment of keys: one over the verti
 azimuth, elevation, horizontal distance, and how far each moves over the segment's keys), one
 over the triangles, which computes each triangle's padded angular box as the reference does,
 walks the lasers inside its elevation interval and the columns inside its azimuth interval,
-intersects each candidate ray with the triangle as posed for that ray (Moller-Trumbore in
-float64, the numpy formulas term for term, so no float changes order) and keeps, per ray, the
+intersects each candidate ray with the triangle as posed for that ray (``triangle.intersect``:
+Moller-Trumbore in float64, the numpy formulas term for term, so no float changes order) and keeps, per ray, the
 nearest hit (ties: the smaller triangle index, as the reference's stable sort does). Nothing of
 size (candidates) is materialised. Boxes and segments may differ from the reference's in the
 last bit (other float order): that never changes a hit, since every box is padded.
@@ -27,6 +27,7 @@ from numba import njit
 
 from simlidar.raycast.angular import _EPS_RAD, BodyHits, ray_grid
 from simlidar.raycast.scratch import filled, restore
+from simlidar.raycast.triangle import corner, intersect, unit_normal
 
 __all__ = ["cast_angular_compiled"]
 
@@ -172,19 +173,11 @@ def _normals(ray, tri, block, interp, alpha, pts, faces, nv):  # pragma: no cove
     out = np.empty((ray.shape[0], 3))
     for h in range(ray.shape[0]):
         base = block[h] * nv
-        c = np.empty((3, 3))
-        for k in range(3):
-            f = faces[tri[h], k]
-            for d in range(3):
-                x = pts[base + f, d]
-                c[k, d] = x + alpha[ray[h]] * (pts[base + nv + f, d] - x) if interp else x
-        e1x, e1y, e1z = c[1, 0] - c[0, 0], c[1, 1] - c[0, 1], c[1, 2] - c[0, 2]
-        e2x, e2y, e2z = c[2, 0] - c[0, 0], c[2, 1] - c[0, 1], c[2, 2] - c[0, 2]
-        nx = e1y * e2z - e1z * e2y
-        ny = e1z * e2x - e1x * e2z
-        nz = e1x * e2y - e1y * e2x
-        norm = np.sqrt(nx * nx + ny * ny + nz * nz)
-        out[h, 0], out[h, 1], out[h, 2] = nx / norm, ny / norm, nz / norm
+        a = alpha[ray[h]] if interp else 0.0
+        p0x, p0y, p0z = corner(pts, base, nv, faces[tri[h], 0], interp, a)
+        p1x, p1y, p1z = corner(pts, base, nv, faces[tri[h], 1], interp, a)
+        p2x, p2y, p2z = corner(pts, base, nv, faces[tri[h], 2], interp, a)
+        out[h, 0], out[h, 1], out[h, 2] = unit_normal(p0x, p0y, p0z, p1x, p1y, p1z, p2x, p2y, p2z)
     return out
 
 
@@ -241,43 +234,13 @@ def _cast_faces(table, faces, first, last, pts, nv, off, sin_off, eps, k, step, 
                 if b < first or b > last:
                     continue
                 base = b * nv
-                if interp:
-                    a = alpha[r]
-                    p0x = pts[base + f0, 0] + a * (pts[base + nv + f0, 0] - pts[base + f0, 0])
-                    p0y = pts[base + f0, 1] + a * (pts[base + nv + f0, 1] - pts[base + f0, 1])
-                    p0z = pts[base + f0, 2] + a * (pts[base + nv + f0, 2] - pts[base + f0, 2])
-                    p1x = pts[base + f1, 0] + a * (pts[base + nv + f1, 0] - pts[base + f1, 0])
-                    p1y = pts[base + f1, 1] + a * (pts[base + nv + f1, 1] - pts[base + f1, 1])
-                    p1z = pts[base + f1, 2] + a * (pts[base + nv + f1, 2] - pts[base + f1, 2])
-                    p2x = pts[base + f2, 0] + a * (pts[base + nv + f2, 0] - pts[base + f2, 0])
-                    p2y = pts[base + f2, 1] + a * (pts[base + nv + f2, 1] - pts[base + f2, 1])
-                    p2z = pts[base + f2, 2] + a * (pts[base + nv + f2, 2] - pts[base + f2, 2])
-                else:
-                    p0x, p0y, p0z = pts[base + f0, 0], pts[base + f0, 1], pts[base + f0, 2]
-                    p1x, p1y, p1z = pts[base + f1, 0], pts[base + f1, 1], pts[base + f1, 2]
-                    p2x, p2y, p2z = pts[base + f2, 0], pts[base + f2, 1], pts[base + f2, 2]
-                e1x, e1y, e1z = p1x - p0x, p1y - p0y, p1z - p0z
-                e2x, e2y, e2z = p2x - p0x, p2y - p0y, p2z - p0z
-                dx, dy, dz = dirs[r, 0], dirs[r, 1], dirs[r, 2]
-                px = dy * e2z - dz * e2y
-                py = dz * e2x - dx * e2z
-                pz = dx * e2y - dy * e2x
-                det = e1x * px + e1y * py + e1z * pz
-                if not abs(det) > 1e-300:
-                    continue
-                inv = 1.0 / det
-                tx, ty, tz = origins[r, 0] - p0x, origins[r, 1] - p0y, origins[r, 2] - p0z
-                u = (tx * px + ty * py + tz * pz) * inv
-                if not u >= 0.0:  # written so that NaN is rejected, as numpy's (u >= 0) does
-                    continue
-                qx = ty * e1z - tz * e1y
-                qy = tz * e1x - tx * e1z
-                qz = tx * e1y - ty * e1x
-                v = (dx * qx + dy * qy + dz * qz) * inv
-                if not (v >= 0.0 and u + v <= 1.0):
-                    continue
-                t = (e2x * qx + e2y * qy + e2z * qz) * inv
-                if not (t >= 0.0 and t <= t_max):
+                a = alpha[r] if interp else 0.0
+                p0x, p0y, p0z = corner(pts, base, nv, f0, interp, a)
+                p1x, p1y, p1z = corner(pts, base, nv, f1, interp, a)
+                p2x, p2y, p2z = corner(pts, base, nv, f2, interp, a)
+                t, u, v = intersect(origins[r, 0], origins[r, 1], origins[r, 2], dirs[r, 0], dirs[r, 1], dirs[r, 2],
+                                    p0x, p0y, p0z, p1x, p1y, p1z, p2x, p2y, p2z, t_max)  # fmt: skip
+                if t < 0.0:
                     continue
                 if t < best_t[r] or (t == best_t[r] and tri < best_tri[r]):
                     if best_tri[r] < 0:
