@@ -6,7 +6,7 @@ manifest (but for the software version and the files' sha256, which hold HDF5's 
 A change that is meant to change output bytes regenerates the references and says so in its
 commit message:
 
-    python tests/test_golden_bytes.py --regenerate
+    python tests/test_golden_bytes.py --regenerate [static moving footprint lidarcap]
 """
 
 from __future__ import annotations
@@ -113,17 +113,17 @@ def test_a_changed_byte_is_named():
     assert differences(got, want) == [f"{key}: element 3 is {flipped[3]!r}, reference {want[key][3]!r}"]
 
 
-def regenerate() -> None:
+def regenerate(names: list[str]) -> None:
     import tempfile
 
     with tempfile.TemporaryDirectory() as tmp:
-        for name in CONFIGS:
+        for name in names:
             arrays = outputs(generate(name, Path(tmp) / name))
             np.savez_compressed(GOLDEN / f"{name}.npz", **arrays)
             print(f"wrote {GOLDEN / name}.npz ({len(arrays)} datasets)")
 
 
 if __name__ == "__main__":
-    if sys.argv[1:] != ["--regenerate"]:
-        sys.exit("usage: python tests/test_golden_bytes.py --regenerate")
-    regenerate()
+    if sys.argv[1:2] != ["--regenerate"] or not set(sys.argv[2:]) <= set(CONFIGS):
+        sys.exit(f"usage: python tests/test_golden_bytes.py --regenerate [{' '.join(CONFIGS)}] (default: all)")
+    regenerate(sys.argv[2:] or list(CONFIGS))

@@ -96,13 +96,15 @@ def test_angular_and_bvh_casters_agree_on_interpolated_poses(scan_and_body):
     assert _compare(a, b, len(static.dirs_w)) > 100
 
 
-def test_factory_picks_the_angular_caster_only_for_a_fixed_rotating_grid(scan_and_body):
+def test_factory_picks_the_angular_caster_for_a_fixed_rotating_grid_else_the_clustered_one(scan_and_body):
     from dataclasses import replace
 
     static = scan_and_body[0]
     assert isinstance(posed_caster_for(static), AngularPosedCaster)
-    assert isinstance(posed_caster_for(replace(static, angular_grid=False)), BVHPosedCaster)
-    assert isinstance(posed_caster_for(replace(static, platform=object())), BVHPosedCaster)  # moving
+    from simlidar.raycast.clustered import ClusteredPosedCaster
+
+    assert isinstance(posed_caster_for(replace(static, angular_grid=False)), ClusteredPosedCaster)
+    assert isinstance(posed_caster_for(replace(static, platform=object())), ClusteredPosedCaster)  # moving
     assert posed_caster_for(static, "embree").name == "embree"
     mine = BVHPosedCaster("embree")
     assert posed_caster_for(static, mine) is mine
@@ -142,3 +144,50 @@ def test_the_compiled_caster_angles_err_less_than_its_pad():
     got = np.array([_atan_ratio(a, b) for a, b in zip(y, x)])
     assert np.abs(got - np.arctan2(y, x)).max() <= _ATAN_ERR_RAD
     assert (np.abs(y) <= 0.5 * x).sum() > 5000  # the series' domain is exercised
+
+
+@pytest.mark.parametrize("interpolated", [False, True])
+def test_clustered_caster_equals_the_angular_caster_bit_for_bit(scan_and_body, interpolated):
+    """On the rays the angular caster takes (a rotating grid from a fixed pose), the any-ray
+    clustered caster finds the same nearest hits: every field equal to the last bit."""
+    from simlidar.raycast.clustered import ClusteredPosedCaster
+
+    static, v, faces = scan_and_body
+    blocks = _window_rays(static, v, 1)
+    if interpolated:
+        keys = np.stack([v, v + [0.05, 0.02, 0.0], v + [0.1, 0.03, 0.01]])
+        pos = np.linspace(0.0, 2.0, len(blocks))
+        key = np.minimum(np.floor(pos).astype(np.int64), 1)
+        mesh = PosedMesh(faces, keys, blocks, key, pos - key)
+    else:
+        mesh = PosedMesh.of_poses(faces, [(v + [0.004 * i, 0.0, 0.001 * i], r) for i, r in enumerate(blocks)])
+    a = AngularPosedCaster(static.sensor, static.world_from_sensor).cast_posed(mesh, static.origins_w, static.dirs_w)
+    c = ClusteredPosedCaster().cast_posed(mesh, static.origins_w, static.dirs_w)
+    assert len(a) > 100
+    for field in ("ray", "pose", "t", "prim_id", "uv", "normal"):
+        assert np.array_equal(getattr(a, field), getattr(c, field)), field
+
+
+def test_clustered_caster_agrees_with_the_bvh_caster_on_any_rays(body_zup):
+    """Rays the angular caster cannot take — every origin different (a sensor moving 1 m during
+    the sweep) and random directions toward the body — in many interpolated poses: the same hits
+    as Embree's BVH rebuilt per pose (triangles away from shared edges, t within 1e-4 m)."""
+    from simlidar.raycast.clustered import ClusteredPosedCaster
+
+    v, faces = body_zup
+    v = v + [8.0, 1.0, 0.0]
+    rng = np.random.default_rng(5)
+    n = 6000
+    origins = np.stack([np.linspace(0.0, 1.0, n), np.zeros(n), np.full(n, 1.7)], axis=1)
+    target = v[rng.integers(len(v), size=n)] + rng.normal(0.0, 0.05, (n, 3))
+    dirs = target - origins
+    dirs /= np.linalg.norm(dirs, axis=1, keepdims=True)
+    keys = np.stack([v, v + [0.03, 0.01, 0.0], v + [0.06, 0.03, 0.01]])
+    blocks = np.array_split(np.arange(n), 40)
+    pos = np.linspace(0.0, 2.0, len(blocks))
+    key = np.minimum(np.floor(pos).astype(np.int64), 1)
+    mesh = PosedMesh(faces, keys, blocks, key, pos - key)
+    c = ClusteredPosedCaster().cast_posed(mesh, origins, dirs, t_max=50.0)
+    b = BVHPosedCaster("embree").cast_posed(mesh, origins, dirs, t_max=50.0)
+    assert _compare(c, b, n) > 0.5 * n
+    assert len(np.unique(c.pose)) == len(blocks)

@@ -8,8 +8,11 @@ Implementations (pick one with ``posed_caster_for(scan)``):
 - ``AngularPosedCaster``: a rotating pattern from a fixed pose; inverts the (column, laser) ray
   grid, builds no acceleration structure — compiled (``simlidar.raycast.compiled``, the default)
   or its numpy reference (``simlidar.raycast.angular``), the same hits bit for bit.
-- ``BVHPosedCaster``: any rays (moving sensors, other scan patterns); one Embree or Mitsuba
-  structure, rebuilt per pose (``make_raycaster``).
+- ``ClusteredPosedCaster`` (``simlidar.raycast.clustered``): any rays (moving sensors, other
+  scan patterns), compiled; a fixed triangle clustering whose boxes are refitted per pose, no
+  BVH build; on a rotating grid it gives the angular caster's hits bit for bit.
+- ``BVHPosedCaster``: any rays, the reference; one Embree or Mitsuba structure, rebuilt per pose
+  (``make_raycaster``).
 - ``BatchedPosedCaster`` (``simlidar.raycast.batched``, NVIDIA Warp): any rays, many person-frames
   per launch (``cast_batch``), on a GPU when Warp sees one.
 """
@@ -227,14 +230,17 @@ def posed_caster_for(scan, prefer: str | PosedMeshCaster = "angular") -> PosedMe
     ``angular_grid``: a ``simlidar.simulate.sweep.StaticScan``).
 
     ``prefer="angular"`` (default): the compiled angular caster when the rays are a rotating grid
-    from a fixed pose (the static fast path), else the BVH caster on ``POSED_BVH_BACKEND``; "angular-numpy" the
-    same caster's numpy reference. A backend name ("embree",
-    "mitsuba", "default") forces the BVH caster (the reference path); a caster object is used as is.
+    from a fixed pose (the static fast path), else the compiled any-ray caster
+    (``simlidar.raycast.clustered``: moving sensors, other patterns); "angular-numpy" the angular
+    caster's numpy reference. A backend name ("embree", "mitsuba", "default") forces the BVH caster
+    (the reference path); a caster object is used as is.
     """
     if not isinstance(prefer, str):
         return prefer
     if prefer in ("angular", "angular-numpy"):
         if getattr(scan, "moving", False) or not getattr(scan, "angular_grid", True):
-            return BVHPosedCaster()
+            from simlidar.raycast.clustered import ClusteredPosedCaster
+
+            return ClusteredPosedCaster()
         return AngularPosedCaster(scan.sensor, scan.world_from_sensor, compiled=prefer == "angular")
     return BVHPosedCaster(prefer)
