@@ -334,8 +334,7 @@ def test_moving_platform_casts_every_subray_grid():
 
 def test_a_footprint_needs_the_rotating_pattern():
     from simlidar.errors import SimlidarError
-    from simlidar.sensor.pattern import make_pattern
+    from simlidar.sensor import load_sensor
 
-    sensor = _sensor(beam_divergence_rad=(DIV, DIV), subrays=7)
-    with pytest.raises(SimlidarError, match="beam.subrays: 1 with the risley pattern"):
-        cast_static(sensor, _plate_scene(12.0), pattern=make_pattern(None, "risley-mid40"))
+    with pytest.raises(SimlidarError, match="beam.subrays: expected 1 with the risley pattern"):
+        load_sensor("risley-mid40", yaml_overrides={"beam": {"divergence_mrad": [2.0, 2.0], "subrays": 7}})

@@ -1,14 +1,16 @@
-"""A second scan pattern, a Risley-prism rosette, plugged into the simulator
-through the pattern interface only; its points per frame and angular coverage against their
-analytic values."""
+"""A second scan pattern, a Risley-prism rosette (``risley-mid40``: a sensor file with a
+``pattern: {type: risley}`` section), plugged into the simulator through the pattern interface
+only; its points per frame and angular coverage against their analytic values."""
 
 import numpy as np
 import pytest
 
+from simlidar.sensor import load_sensor
 from simlidar.sensor.pattern import make_pattern
-from simlidar.sensor.risley import RISLEY_DESIGNS, RisleyPattern
+from simlidar.sensor.risley import RisleyDesign, RisleyPattern
 
-DESIGN = RISLEY_DESIGNS["mid40"]
+SENSOR = load_sensor("risley-mid40")
+DESIGN = RisleyDesign.of(SENSOR)
 
 
 def _off_axis(dirs: np.ndarray) -> np.ndarray:
@@ -16,7 +18,7 @@ def _off_axis(dirs: np.ndarray) -> np.ndarray:
 
 
 def test_rosette_angles_match_the_analytic_pattern():
-    rays = make_pattern(None, "risley-mid40").frame_rays()
+    rays = make_pattern(SENSOR).frame_rays()
     assert len(rays) == DESIGN.shots_per_frame == 10_000
     np.testing.assert_allclose(np.linalg.norm(rays.directions, axis=1), 1.0, atol=1e-12)
     phi = _off_axis(rays.directions)
@@ -34,7 +36,7 @@ def test_rosette_angles_match_the_analytic_pattern():
 
 def test_rosette_does_not_repeat_and_fills_its_field_of_view():
     def covered(frames: int, cell_deg: float = 0.5) -> float:
-        dirs = np.concatenate([RisleyPattern(DESIGN, frame_index=f).frame_rays().directions for f in range(frames)])
+        dirs = np.concatenate([RisleyPattern(SENSOR, frame_index=f).frame_rays().directions for f in range(frames)])
         phi, psi = np.degrees(_off_axis(dirs)), np.arctan2(dirs[:, 2], dirs[:, 1])
         R = np.degrees(DESIGN.half_fov_rad)
         n = int(np.ceil(2 * R / cell_deg))
@@ -47,7 +49,7 @@ def test_rosette_does_not_repeat_and_fills_its_field_of_view():
 
     one, ten = covered(1), covered(10)
     assert one < 0.5 < 0.99 < ten  # each frame draws new petals: 34 % of the disk in 0.1 s, > 99 % in 1 s
-    first, second = RisleyPattern(DESIGN, frame_index=0).frame_rays(), RisleyPattern(DESIGN, frame_index=1).frame_rays()
+    first, second = RisleyPattern(SENSOR, frame_index=0).frame_rays(), RisleyPattern(SENSOR, frame_index=1).frame_rays()
     assert np.abs(first.directions - second.directions).max() > 0.1
 
 
@@ -59,8 +61,8 @@ def test_rosette_sweep_against_a_wall_gives_the_analytic_count_and_ranges(tmp_pa
 
     p = tmp_path / "wall.yaml"
     p.write_text("name: wall\nsensor: {mount: {z: 2.0}}\nobjects:\n  - {type: box, center: [20.5, 0, 0], size: [1.0, 100.0, 100.0]}\n")
-    pattern = make_pattern(None, "risley-mid40")
-    static = cast_static(pattern.sensor.noiseless(), load_scene(p), pattern=pattern)
+    pattern = make_pattern(SENSOR)
+    static = cast_static(SENSOR.noiseless(), load_scene(p))
     pts = simulate_sweep(static, [], 0.0, np.random.default_rng(0))
     assert len(pts) == DESIGN.shots_per_frame
     np.testing.assert_allclose(pts["x"], 20.0, atol=2e-5)
@@ -75,7 +77,7 @@ def test_scan_cli_takes_the_rosette(tmp_path):
     from simlidar.cli import main
 
     out = tmp_path / "rosette.h5"
-    assert main(["scan", "--pattern", "risley-mid40", "--scene", "street", "--no-noise", "--out", str(out)]) == 0
+    assert main(["scan", "--sensor", "risley-mid40", "--scene", "street", "--no-noise", "--out", str(out)]) == 0
     with h5py.File(out) as f:
         assert f.attrs["sensor"] == "risley-mid40" and 0 < len(f["points/x"]) <= DESIGN.shots_per_frame
         assert np.all(f["points/laser"][()] == 0)

@@ -30,8 +30,11 @@ OUSTER = {
 }
 
 
+DESIGNED = {"risley-mid40", "mems-raster"}  # non-rotating patterns, designed from published figures (no calibration file)
+
+
 def test_every_named_preset_ships():
-    assert set(list_presets()) == set(VELODYNE) | set(OUSTER) | {"waymo-top"}
+    assert set(list_presets()) == set(VELODYNE) | set(OUSTER) | {"waymo-top"} | DESIGNED
 
 
 def test_calibration_files_ship_with_the_tests():

@@ -7,7 +7,7 @@ import argparse
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("scan", help="simulate one sweep of a sensor in a scene and write it to a point file")
-    p.add_argument("--sensor", default="lidarhuman26m", help="preset name or sensor YAML path (default: lidarhuman26m)")
+    p.add_argument("--sensor", default="lidarhuman26m", help="preset name or sensor YAML path (default: lidarhuman26m; risley-mid40 and mems-raster: non-rotating patterns)")
     p.add_argument("--scene", default="patio", help="scene name or scene YAML path (default: patio)")
     p.add_argument("--out", required=True, help="output file: .h5 (everything), .ply, .pcd or .bin (KITTI)")
     p.add_argument("--person-distance", type=float, default=None, metavar="M",
@@ -18,9 +18,6 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--platform", default=None, metavar="YAML",
                    help="what carries the sensor, as in a generation config's sensor entry: '{type: linear, speed_mps: 10}', "
                         "'{type: trajectory, file: path.csv}' (default: static on the scene's mount)")
-    p.add_argument("--pattern", default="rotating",
-                   help="scan pattern: rotating (the sensor's own) or risley-mid40 (a designed Livox-style rosette; "
-                        "replaces --sensor)")
     p.add_argument("--block-columns", type=int, default=1, metavar="N",
                    help="columns (rosette: shots) sharing one body pose (default 1; a rosette wants ~100)")
     p.set_defaults(func=run)
@@ -58,14 +55,7 @@ def run(args: argparse.Namespace) -> int:
     out = Path(args.out)
     if out.suffix.lower() not in FORMATS:
         raise fail("--out", str(out), f"expected a file ending in {', '.join(FORMATS)}")
-    from simlidar.sensor.pattern import make_pattern
-
-    pattern = None
-    if args.pattern != "rotating":
-        pattern = make_pattern(None, args.pattern)
-        sensor = pattern.sensor
-    else:
-        sensor = load_sensor(args.sensor)
+    sensor = load_sensor(args.sensor)
     if args.block_columns < 1:
         raise fail("--block-columns", str(args.block_columns), "a positive integer")
     if args.no_noise:
@@ -79,7 +69,7 @@ def run(args: argparse.Namespace) -> int:
     spec = parse_platform(args.platform)
     attrs = {"sensor": sensor.name, "scene": scene.name, "seed": args.seed}
     if spec is None or spec["type"] == "static":
-        static = cast_static(sensor, scene, backend=args.backend, pattern=pattern)
+        static = cast_static(sensor, scene, backend=args.backend)
         attrs["world_from_sensor"] = static.world_from_sensor.tolist()
     else:  # a moving sensor: every ray posed at its own firing time; points in the sensor frame of that instant
         from simlidar.platform import make_platform
@@ -87,7 +77,7 @@ def run(args: argparse.Namespace) -> int:
         from simlidar.simulate.sweep import cast_moving, prepare_moving
 
         platform = make_platform(spec, world_from_sensor(scene.sensor_mount))
-        static = cast_moving(prepare_moving(sensor, scene, platform, backend=args.backend, pattern=pattern), 0.0)
+        static = cast_moving(prepare_moving(sensor, scene, platform, backend=args.backend), 0.0)
         ends = platform.world_from_sensor(np.array([0.0, sensor.sweep_period_s]))
         sweep = platform.window(0.0, sensor.sweep_period_s) if hasattr(platform, "window") else platform  # a path: this sweep's rows
         attrs.update(world_from_sensor=ends[0].tolist(), world_from_sensor_end=ends[1].tolist(), platform=sweep.record())

@@ -56,12 +56,18 @@ def build_shard(spec: ShardSpec):
 
 
 def shard_platform(spec: ShardSpec, people: list):
-    """The shard's moving ``simlidar.platform.Platform``, or None for a sensor on the scene's mount;
-    ``people`` (``Person``) carry an attached sensor, whose path is sampled over every sweep."""
-    if not spec.platform or spec.platform.get("type", "static") == "static":
-        return None
+    """The shard's ``simlidar.platform.Platform`` when each sweep is cast on its own (a moving
+    sensor, or a scan pattern that does not repeat: the static mount's platform), or None for a
+    sensor on the scene's mount whose scene is cast once; ``people`` (``Person``) carry an
+    attached sensor, whose path is sampled over every sweep."""
     from simlidar.platform import make_platform
     from simlidar.sensor import world_from_sensor
+    from simlidar.sensor.pattern import make_pattern
+
+    if not spec.platform or spec.platform.get("type", "static") == "static":
+        if make_pattern(spec.sensor).repeats:
+            return None
+        return make_platform(None, world_from_sensor(spec.scene.sensor_mount))
 
     n_frames = max(1, int(round(spec.duration_s * spec.sensor.rate_hz)))
     return make_platform(spec.platform, world_from_sensor(spec.scene.sensor_mount), people,

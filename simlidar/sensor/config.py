@@ -122,6 +122,8 @@ def _from_file(f: SensorFile, source: str) -> Sensor:
         v = (data[section] or {}).get(key)
         if v is not None:
             values[field] = tuple(float(x) * factor for x in v) if isinstance(v, list) else v
+    if data["pattern"] is not None and data["pattern"]["type"] != "rotating":
+        values["pattern"] = data["pattern"]
     return build_sensor(values, source, yaml_names=True)
 
 
@@ -220,6 +222,7 @@ def build_sensor(values: dict[str, Any], source: str, yaml_names: bool = False) 
         subrays=int(subrays),
         return_mode=str(values["return_mode"]),
         range_resolution_m=scalar("range_resolution_m", 0.0, lo_open=True),
+        pattern=values.get("pattern"),
     )
 
 
@@ -263,4 +266,6 @@ def sensor_to_yaml(sensor: Sensor) -> str:
     if reports_return_fields(sensor):  # a thin-ray single-return sensor dumps as before (the files' sensor attribute)
         body["beam"] = {"divergence_mrad": [round(v * 1e3, 9) for v in sensor.beam_divergence_rad], "subrays": sensor.subrays}
         body["returns"] = {"mode": sensor.return_mode, "range_resolution_m": sensor.range_resolution_m}
+    if sensor.pattern is not None:
+        body["pattern"] = dict(sensor.pattern)
     return yaml.safe_dump(body, sort_keys=False, default_flow_style=None, width=100)

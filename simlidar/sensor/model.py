@@ -16,7 +16,8 @@ Mount = tuple[float, float, float, float, float, float]
 
 @dataclass(frozen=True, eq=False)
 class Sensor:
-    """A spinning multi-beam LiDAR. Build one with ``load_sensor``; change it with ``with_overrides``.
+    """A LiDAR: by default a spinning multi-beam one; ``pattern`` names another scan pattern
+    (``simlidar.sensor.pattern``: a one-laser scanner whose ``columns`` are its shots per frame). Build one with ``load_sensor``; change it with ``with_overrides``.
 
     Per-beam arrays (length L = number of lasers) are indexed by laser id = firing order.
     ``firing_offset_s[l]`` is the time of laser l's firing after the start of its column;
@@ -54,6 +55,11 @@ class Sensor:
     subrays: int = 1
     return_mode: str = "strongest"
     range_resolution_m: float = 1.0
+    pattern: dict | None = None  # the sensor file's ``pattern`` section (YAML units); None: rotating
+
+    @property
+    def pattern_type(self) -> str:
+        return "rotating" if self.pattern is None else str(self.pattern["type"])
 
     @property
     def num_beams(self) -> int:

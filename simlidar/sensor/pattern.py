@@ -7,12 +7,20 @@ laser and ring (``simlidar.sensor.rays.SweepRays``). Posing the rays in the worl
 platform's job (``simlidar.platform``), turning hits into returns the return model's
 (``simlidar.sensor.returns.apply_returns``).
 
-``RotatingPattern`` is the spinning multi-beam LiDAR of the real per-laser tables. It has no grid
-maths of its own: every ray comes from ``simlidar.sensor.rays.sweep_rays`` (the one
-implementation of the rotating ray grid), so its rays are that grid's, bit for bit. A new pattern
-(``simlidar.sensor.risley``: a Risley-prism rosette; a solid-state raster) is a class with the
-same members, registered in ``PATTERNS``; ``angular_grid = False`` tells the simulator its rays
-are not the rotating grid, so bodies go through a ray-casting backend.
+The sensor file's ``pattern`` section picks the kind (``PATTERNS``, by its ``type``):
+
+- ``rotating`` (every spinning preset; the default): ``RotatingPattern``, whose rays all come
+  from ``simlidar.sensor.rays.sweep_rays`` (the one implementation of the rotating ray grid);
+- ``risley`` (``simlidar.sensor.risley``): a non-repeating Risley-prism rosette; frame f
+  continues the pattern where frame f - 1 stopped;
+- ``raster`` (``simlidar.sensor.raster``): a two-axis MEMS raster, the same every frame.
+
+A pattern has ``kind``, ``angular_grid`` (True only for the rotating (column, laser) grid the
+angular body caster inverts; otherwise people go through the any-ray caster), ``repeats`` (the
+same rays every frame: the static scene is then cast once per sequence), ``frame_period_s``,
+``rays_per_frame``, ``rays`` and ``frame_rays``. A new kind is a class with those members and
+a ``(sensor, frame_index)`` constructor, registered in ``PATTERNS`` and given a section in
+``simlidar.sensor.schema``.
 """
 
 from __future__ import annotations
@@ -28,6 +36,9 @@ from simlidar.sensor.rays import SweepRays, sweep_rays
 class ScanPattern(Protocol):
     """What the simulator needs of a scan pattern (sensor frame, seconds since the frame start)."""
 
+    kind: str
+    angular_grid: bool  # the rays are the rotating (column, laser) grid
+    repeats: bool  # every frame fires the same rays
     frame_period_s: float  # one frame (a sweep, a rosette period), s
 
     def rays(self, t_start_s: float = 0.0, t_end_s: float | None = None) -> SweepRays:
@@ -44,8 +55,9 @@ class RotatingPattern:
 
     kind = "rotating"
     angular_grid = True  # the rays form the regular (column, laser) grid the angular body caster inverts
+    repeats = True
 
-    def __init__(self, sensor: Sensor):
+    def __init__(self, sensor: Sensor, frame_index: int = 0):
         self.sensor = sensor
 
     @property
@@ -73,26 +85,19 @@ class RotatingPattern:
         return sweep_rays(self.sensor)
 
 
-def _risley(name: str):
-    def make(sensor: Sensor | None = None, frame_index: int = 0):
-        from simlidar.sensor.risley import RISLEY_DESIGNS, RisleyPattern
+def _kinds() -> dict[str, type]:
+    from simlidar.sensor.raster import RasterPattern
+    from simlidar.sensor.risley import RisleyPattern
 
-        return RisleyPattern(RISLEY_DESIGNS[name], sensor, frame_index)
-
-    return make
+    return {"rotating": RotatingPattern, "risley": RisleyPattern, "raster": RasterPattern}
 
 
-# name -> factory(sensor) of a pattern; "rotating" is every preset's own; "risley-mid40" the
-# designed rosette (its sensor: simlidar.sensor.risley.risley_sensor)
-PATTERNS: dict[str, object] = {"rotating": RotatingPattern, "risley-mid40": _risley("mid40")}
+PATTERNS: dict[str, type] = {}  # type -> class(sensor, frame_index); filled on first use (the kinds import this module)
 
 
-def make_pattern(sensor: Sensor | None, kind: str = "rotating") -> ScanPattern:
-    """The scan pattern ``kind`` (a key of ``PATTERNS``); a Risley pattern makes its own sensor when
-    ``sensor`` is None."""
-    if kind not in PATTERNS:
-        from simlidar.errors import fail
-
-        raise fail("--pattern" if sensor is None else f"sensor '{sensor.name}'", "pattern",
-                   f"one of {', '.join(sorted(PATTERNS))}, found {kind!r}")
-    return PATTERNS[kind](sensor)
+def make_pattern(sensor: Sensor, frame_index: int = 0) -> ScanPattern:
+    """The scan pattern of ``sensor`` (its ``pattern`` section's type) at frame ``frame_index``
+    of a sequence (a non-repeating pattern continues from frame to frame)."""
+    if not PATTERNS:
+        PATTERNS.update(_kinds())
+    return PATTERNS[sensor.pattern_type](sensor, frame_index)

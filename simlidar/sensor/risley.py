@@ -15,11 +15,12 @@ field of view grows with integration time. One laser fires ``shot_rate_hz`` shot
 frame is ``frame_rate_hz``. In the ``SweepRays`` layout a shot is a one-ray "column" (laser 0,
 ring 0), so the returns, the writers and the simulator's per-column bookkeeping apply unchanged.
 
-``RISLEY_DESIGNS['mid40']`` is *designed, not calibrated*: 100,000 shots/s, a 38.4 deg circular
-field of view (d1 = d2 = 9.6 deg) and prism speeds 7294 and -4664 rpm as published for the
-Livox Mid-40 (Liu et al., "Low-cost retina-like robotic lidars based on incommensurable
-scanning", IEEE/ASME Trans. Mechatronics 2021); range 1-260 m and 2 cm range noise from its
-data sheet.
+The preset ``risley-mid40`` (``simlidar/sensor/presets/risley-mid40.yaml``) is *designed, not
+calibrated*: 100,000 shots/s, a 38.4 deg circular field of view (d1 = d2 = 9.6 deg) and prism
+speeds 7294 and -4664 rpm as published for the Livox Mid-40 (Liu et al., "Low-cost retina-like
+robotic lidars based on incommensurable scanning", IEEE/ASME Trans. Mechatronics 2021); range
+1-260 m and 2 cm range noise from its data sheet. Any other design is a sensor file with a
+``pattern: {type: risley, ...}`` section.
 """
 
 from __future__ import annotations
@@ -34,16 +35,19 @@ from simlidar.sensor.rays import SweepRays
 
 @dataclass(frozen=True)
 class RisleyDesign:
-    """Two prisms: deflections (deg) and speeds (rpm, signed), one laser at ``shot_rate_hz``."""
+    """Two prisms: deflections (deg) and speeds (rpm, signed), one laser at ``shot_rate_hz``,
+    frames at ``frame_rate_hz`` (the sensor's ``rate_hz``)."""
 
-    name: str
-    deflection_deg: tuple[float, float] = (9.6, 9.6)
-    prism_rpm: tuple[float, float] = (7294.0, -4664.0)
-    shot_rate_hz: float = 100_000.0
-    frame_rate_hz: float = 10.0
-    min_range_m: float = 1.0
-    max_range_m: float = 260.0
-    noise_sigma_m: float = 0.02
+    deflection_deg: tuple[float, float]
+    prism_rpm: tuple[float, float]
+    shot_rate_hz: float
+    frame_rate_hz: float
+
+    @classmethod
+    def of(cls, sensor: Sensor) -> RisleyDesign:
+        """The design in ``sensor``'s ``pattern`` section (type ``risley``)."""
+        p = sensor.pattern
+        return cls(tuple(p["deflection_deg"]), tuple(p["prism_rpm"]), float(p["shot_rate_hz"]), float(sensor.rate_hz))
 
     @property
     def shots_per_frame(self) -> int:
@@ -60,35 +64,18 @@ class RisleyDesign:
         return abs(self.prism_rpm[0] - self.prism_rpm[1]) / 60.0
 
 
-RISLEY_DESIGNS: dict[str, RisleyDesign] = {"mid40": RisleyDesign("mid40")}
-
-
-def risley_sensor(design: RisleyDesign) -> Sensor:
-    """The ``Sensor`` that carries a Risley design's timing, range limits and return model: one
-    laser, ``shots_per_frame`` one-ray columns per frame at ``frame_rate_hz``."""
-    from simlidar.sensor.config import build_sensor
-
-    return build_sensor({
-        "name": f"risley-{design.name}", "elevation_rad": np.zeros(1), "azimuth_offset_rad": np.zeros(1),
-        "beam_origin_offset_m": 0.0, "columns": design.shots_per_frame, "rate_hz": design.frame_rate_hz,
-        "direction": "ccw", "firing_offset_s": np.zeros(1), "min_range_m": design.min_range_m,
-        "max_range_m": design.max_range_m, "noise_sigma_a_m": design.noise_sigma_m, "noise_sigma_b": 0.0,
-        "drop_prob": 0.0, "weak_drop_intensity": 0.0, "weak_drop_softness": 0.25, "intensity_ref_range_m": 10.0,
-        "intensity_falloff_exp": 2.0, "source": f"designed Risley rosette '{design.name}' (simlidar.sensor.risley)",
-        "start_azimuth_rad": 0.0}, source=f"risley design '{design.name}'")
-
-
 class RisleyPattern:
-    """The rosette of ``design`` as a scan pattern (``simlidar.sensor.pattern.ScanPattern``).
+    """The rosette of ``sensor``'s design as a scan pattern (``simlidar.sensor.pattern``).
     ``frame_index`` offsets the prisms' phase: frame f starts at t = f / frame_rate_hz, so
     consecutive frames continue the non-repetitive pattern instead of restarting it."""
 
     kind = "risley"
-    angular_grid = False  # no regular (column, laser) grid: bodies are cast by a ray-casting backend
+    angular_grid = False  # no regular (column, laser) grid: bodies go through the any-ray caster
+    repeats = False
 
-    def __init__(self, design: RisleyDesign, sensor: Sensor | None = None, frame_index: int = 0):
-        self.design = design
-        self.sensor = sensor or risley_sensor(design)
+    def __init__(self, sensor: Sensor, frame_index: int = 0):
+        self.sensor = sensor
+        self.design = RisleyDesign.of(sensor)
         self.frame_index = int(frame_index)
 
     @property

@@ -132,12 +132,12 @@ class StaticScan:
         return self.platform is not None
 
 
-def cast_static(sensor: Sensor, scene: Scene, mount=None, backend: str = "default", pattern=None) -> StaticScan:
-    """Cast every ray of one sweep against the static scene, once. ``mount`` overrides the
-    scene's (x, y, z, roll, pitch, yaw in metres/radians); ``pattern`` (default: the sensor's
-    rotating pattern) is any ``simlidar.sensor.pattern.ScanPattern``."""
+def cast_static(sensor: Sensor, scene: Scene, mount=None, backend: str = "default", frame_index: int = 0) -> StaticScan:
+    """Cast every ray of one sweep of the sensor's scan pattern (``simlidar.sensor.pattern``) at
+    frame ``frame_index`` (a non-repeating pattern's frames differ) against the static scene,
+    once. ``mount`` overrides the scene's (x, y, z, roll, pitch, yaw in metres/radians)."""
     T = world_from_sensor(mount if mount is not None else scene.sensor_mount)
-    pattern = pattern if pattern is not None else make_pattern(sensor)
+    pattern = make_pattern(sensor, frame_index)
     rays = pattern.frame_rays()
     R, p = T[:3, :3], T[:3, 3]
     origins_w = rays.origins @ R.T + p
@@ -145,7 +145,7 @@ def cast_static(sensor: Sensor, scene: Scene, mount=None, backend: str = "defaul
     caster = _scene_caster(scene, backend)
     hits = caster.cast(origins_w, dirs_w, t_max=sensor.max_range_m * 1.5)
     subrays = [cast_static(s, scene, mount, backend) for s in _subray_sensors(sensor, pattern)]  # thin sub-ray grids
-    if getattr(pattern, "angular_grid", True):
+    if pattern.angular_grid:
         return _static_scan(sensor, scene, T, origins_w, dirs_w, rays, hits, subrays=subrays)
     return _static_scan(sensor, scene, T, origins_w, dirs_w, rays, hits, angular_grid=False)
 
@@ -155,7 +155,7 @@ def _subray_sensors(sensor: Sensor, pattern) -> list[Sensor]:
     needs the rotating pattern (its sub-rays are shifted beam tables)."""
     if sensor.subrays == 1:
         return []
-    if pattern is not None and not isinstance(pattern, RotatingPattern):
+    if not isinstance(pattern, RotatingPattern):
         from simlidar.errors import fail
 
         raise fail(f"sensor '{sensor.name}'", "beam.subrays", f"1 with the {getattr(pattern, 'kind', 'given')} pattern "
@@ -190,13 +190,14 @@ def _static_scan(sensor: Sensor, scene: Scene, T: np.ndarray, origins_w: np.ndar
 
 @dataclass
 class MovingScene:
-    """The static scene seen from a moving sensor: the caster is built once, the pattern's rays are
-    posed through the platform and cast once per sweep (``cast_moving``)."""
+    """The static scene seen from a moving sensor (or through a non-repeating pattern): the caster
+    is built once, each sweep's rays are posed through the platform and cast (``cast_moving``)."""
 
     sensor: Sensor
     scene: Scene
     platform: object  # simlidar.platform.Platform
-    rays: object      # the pattern's frame rays (simlidar.sensor.SweepRays), sensor frame
+    pattern: object   # the sensor's scan pattern at frame 0 (simlidar.sensor.pattern)
+    rays: object      # its frame rays (simlidar.sensor.SweepRays), sensor frame
     caster: object
     angular_grid: bool = True
     subrays: list[MovingScene] = field(default_factory=list)  # the beam footprint's other sub-ray grids
@@ -207,12 +208,12 @@ class MovingScene:
         return self.platform.pose(0.0)
 
 
-def prepare_moving(sensor: Sensor, scene: Scene, platform, backend: str = "default", pattern=None) -> MovingScene:
-    """Build the static scene's caster once for a sensor carried by ``platform`` (not static);
-    ``pattern`` as for ``cast_static``."""
-    rays = (pattern if pattern is not None else make_pattern(sensor)).frame_rays()
-    return MovingScene(sensor, scene, platform, rays, _scene_caster(scene, backend),
-                       angular_grid=getattr(pattern, "angular_grid", True),
+def prepare_moving(sensor: Sensor, scene: Scene, platform, backend: str = "default") -> MovingScene:
+    """Build the static scene's caster once for a sensor carried by ``platform`` (a moving one, or
+    the static mount of a sensor whose pattern does not repeat)."""
+    pattern = make_pattern(sensor)
+    return MovingScene(sensor, scene, platform, pattern, pattern.frame_rays(), _scene_caster(scene, backend),
+                       angular_grid=pattern.angular_grid,
                        subrays=[prepare_moving(s, scene, platform, backend) for s in _subray_sensors(sensor, pattern)])
 
 
@@ -224,6 +225,8 @@ def cast_moving(moving: MovingScene, t0: float) -> StaticScan:
     from simlidar.platform import rotate_vectors, transform_points
 
     sensor, rays, platform = moving.sensor, moving.rays, moving.platform
+    if not moving.pattern.repeats:  # this sweep's own rays: the pattern continues from frame to frame
+        rays = make_pattern(sensor, int(round(t0 * sensor.rate_hz))).frame_rays()
     poses = platform.world_from_sensor(t0 + rays.time_s)
     origins_w = transform_points(poses, rays.origins)
     dirs_w = rotate_vectors(poses, rays.directions)
