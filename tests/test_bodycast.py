@@ -9,7 +9,9 @@ from simlidar.raycast import available_backends, make_raycaster
 from simlidar.scene import load_scene
 from simlidar.sensor import load_sensor, sweep_rays
 from simlidar.raycast.angular import block_map, cast_body, ray_grid
-from simlidar.simulate.sweep import _angular_window, cast_static, simulate_sweep
+from simlidar.simulate.plan import angular_window
+from simlidar.simulate.scene_scan import cast_static
+from simlidar.simulate.sweep import simulate_sweep
 
 pytestmark = pytest.mark.skipif("embree" not in available_backends(), reason="needs embreex")
 
@@ -98,7 +100,7 @@ def compare(static, verts, faces, block_cols) -> int:
 
 
 def blocks_of(static, verts, block_columns: int):
-    cols = _angular_window(static, verts, 0.3)
+    cols = angular_window(static, verts, 0.3)
     blocks = np.unique(cols // block_columns)
     return [cols[(cols // block_columns) == b] for b in blocks]
 

@@ -117,7 +117,7 @@ def _standing(body, outfit, sensor, distance=16.0, seed=1):
     from simlidar.motion import make_action, place_motion
     from simlidar.scene import load_scene
     from simlidar.simulate.people import Person
-    from simlidar.simulate.sweep import cast_static
+    from simlidar.simulate.scene_scan import cast_static
 
     scene = load_scene("patio")
     motion = place_motion(make_action("standing", duration_s=4.0, fps=30.0), {"type": "standing", "distance": distance,

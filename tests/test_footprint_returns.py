@@ -16,7 +16,8 @@ from simlidar.sensor.footprint import footprint, subray_sensors, unit_pattern
 from simlidar.sensor.rays import sweep_rays
 from simlidar.sensor.returns import return_intensity
 from simlidar.sensor.waveform import pulse_returns
-from simlidar.simulate.sweep import cast_static, simulate_sweep
+from simlidar.simulate.scene_scan import cast_static
+from simlidar.simulate.sweep import simulate_sweep
 
 D_PLATE, HALF_PLATE = 10.0, 1.0  # the plate: x = 10 m, |y| <= 1 m, |z| <= 1 m
 DIV = 0.02  # 20 mrad FWHM: the footprint's half-maximum radius R = 10 mrad (about 6.5 columns of 4096)
@@ -317,7 +318,7 @@ def test_moving_platform_casts_every_subray_grid():
     returns as the static fast path."""
     from simlidar.platform import make_platform
     from simlidar.sensor import world_from_sensor
-    from simlidar.simulate.sweep import cast_moving, prepare_moving
+    from simlidar.simulate.scene_scan import cast_moving, prepare_moving
 
     sensor = _sensor(beam_divergence_rad=(DIV, DIV), subrays=7, return_mode="dual", range_resolution_m=1.0)
     scene = _plate_scene(12.0)

@@ -5,7 +5,7 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from simlidar.errors import SimlidarError
-from simlidar.motion import Motion, load_motion, make_action, save_amass
+from simlidar.motion import load_motion, make_action, save_amass
 from simlidar.motion.kinematics import motion_joints
 
 
@@ -109,7 +109,7 @@ def test_bvh_export_round_trip(tmp_path):
 
 # joint table: name, parent, offset in metres (y-up, T-pose, facing +z)
 def _skeleton(style: str):
-    up, lf = ("Hips", "Spine", "Spine1", "Spine2", "Neck", "Head"), []
+    up = ("Hips", "Spine", "Spine1", "Spine2", "Neck", "Head")
     legs = {
         "humanik": ("{S}UpLeg", "{S}Leg", "{S}Foot", "{S}ToeBase"),
         "mixamo": ("mixamorig:{S}UpLeg", "mixamorig:{S}Leg", "mixamorig:{S}Foot", "mixamorig:{S}ToeBase"),

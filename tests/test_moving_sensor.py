@@ -130,7 +130,8 @@ def test_trajectory_platform_matches_the_linear_one(tmp_path):
     from simlidar.platform import LinearPlatform, TrajectoryPlatform
     from simlidar.scene import load_scene
     from simlidar.sensor import load_sensor, world_from_sensor
-    from simlidar.simulate.sweep import cast_moving, prepare_moving, simulate_sweep
+    from simlidar.simulate.scene_scan import cast_moving, prepare_moving
+    from simlidar.simulate.sweep import simulate_sweep
 
     scene = load_scene("street")
     sensor = load_sensor("vlp-16", columns=256).noiseless()

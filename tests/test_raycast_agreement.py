@@ -46,7 +46,7 @@ def test_static_scene_agrees(other):
 def test_dynamic_mesh_after_set_vertices_agrees(other):
     origin, _ = sweep()
     meshes = ground_boxes_body()
-    body_v, body_f = meshes[-1][1], meshes[-1][2]
+    body_v = meshes[-1][1]
     rng = np.random.default_rng(3)
     aim = np.array([21.5, 1.0, 0.9]) + rng.uniform([-0.4, -0.4, -1.0], [0.4, 0.4, 1.0], (5000, 3))
     d = (aim - origin) / np.linalg.norm(aim - origin, axis=1, keepdims=True)

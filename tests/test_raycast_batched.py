@@ -14,7 +14,8 @@ from simlidar.raycast import AngularPosedCaster, BVHPosedCaster, PosedMesh  # no
 from simlidar.raycast.batched import BatchedPosedCaster  # noqa: E402
 from simlidar.scene import load_scene  # noqa: E402
 from simlidar.sensor import load_sensor  # noqa: E402
-from simlidar.simulate.sweep import _angular_window, cast_static  # noqa: E402
+from simlidar.simulate.plan import angular_window
+from simlidar.simulate.scene_scan import cast_static  # noqa: E402
 
 FIELDS = ("ray", "pose", "t", "prim_id", "uv", "normal")
 
@@ -32,7 +33,7 @@ def scan_and_meshes(body_zup):
     meshes = []
     for f in range(3):  # each frame: the body stepping, its window in 2-column blocks, interpolated keys
         vf = v + [0.05 * f, 0.02 * f, 0.0]
-        cols = _angular_window(static, vf[None], 0.3)
+        cols = angular_window(static, vf[None], 0.3)
         blocks = [(c[:, None] * L + np.arange(L)).ravel() for c in np.array_split(cols, len(cols) // 2)]
         keys = np.stack([vf, vf + [0.01, 0.0, 0.0], vf + [0.02, 0.01, 0.005]])
         pos = np.linspace(0.0, 2.0, len(blocks))

@@ -11,7 +11,8 @@ from simlidar.raycast import (AngularPosedCaster, BVHPosedCaster, PosedMesh, ava
                               posed_caster_for)
 from simlidar.scene import load_scene
 from simlidar.sensor import load_sensor
-from simlidar.simulate.sweep import _angular_window, cast_static
+from simlidar.simulate.plan import angular_window
+from simlidar.simulate.scene_scan import cast_static
 
 pytestmark = pytest.mark.skipif("embree" not in available_backends(), reason="needs embreex")
 
@@ -34,7 +35,7 @@ def scan_and_body(body_zup):
 def _window_rays(static, verts, block_cols: int):
     """The body's angular window split into blocks of ``block_cols`` columns: each block's rays."""
     L = static.sensor.num_beams
-    cols = _angular_window(static, verts[None], 0.3)
+    cols = angular_window(static, verts[None], 0.3)
     assert len(cols) > 10
     return [(c[:, None] * L + np.arange(L)).ravel() for c in np.array_split(cols, max(1, len(cols) // block_cols))]
 

@@ -57,7 +57,8 @@ def test_rosette_sweep_against_a_wall_gives_the_analytic_count_and_ranges(tmp_pa
     """Through the unchanged simulator (cast_static + simulate_sweep with the pattern): a wall 20 m
     ahead catches every shot, so points per frame = shots per frame, each at range 20 / cos(phi)."""
     from simlidar.scene import load_scene
-    from simlidar.simulate.sweep import cast_static, simulate_sweep
+    from simlidar.simulate.scene_scan import cast_static
+    from simlidar.simulate.sweep import simulate_sweep
 
     p = tmp_path / "wall.yaml"
     p.write_text("name: wall\nsensor: {mount: {z: 2.0}}\nobjects:\n  - {type: box, center: [20.5, 0, 0], size: [1.0, 100.0, 100.0]}\n")

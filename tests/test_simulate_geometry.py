@@ -8,7 +8,8 @@ import pytest
 
 from simlidar.scene import load_scene
 from simlidar.sensor import load_sensor
-from simlidar.simulate.sweep import cast_static, simulate_sweep
+from simlidar.simulate.scene_scan import cast_static
+from simlidar.simulate.sweep import simulate_sweep
 
 
 def _scene(tmp_path, objects: str, z: float = 1.5):

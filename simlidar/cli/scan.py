@@ -50,7 +50,8 @@ def run(args: argparse.Namespace) -> int:
     from simlidar.formats.points import FORMATS, write_points
     from simlidar.scene import CLASS_NAMES, load_scene
     from simlidar.sensor import load_sensor
-    from simlidar.simulate.sweep import cast_static, simulate_sweep
+    from simlidar.simulate.scene_scan import cast_static
+    from simlidar.simulate.sweep import simulate_sweep
 
     out = Path(args.out)
     if out.suffix.lower() not in FORMATS:
@@ -74,7 +75,7 @@ def run(args: argparse.Namespace) -> int:
     else:  # a moving sensor: every ray posed at its own firing time; points in the sensor frame of that instant
         from simlidar.platform import make_platform
         from simlidar.sensor import world_from_sensor
-        from simlidar.simulate.sweep import cast_moving, prepare_moving
+        from simlidar.simulate.scene_scan import cast_moving, prepare_moving
 
         platform = make_platform(spec, world_from_sensor(scene.sensor_mount))
         static = cast_moving(prepare_moving(sensor, scene, platform, backend=args.backend), 0.0)

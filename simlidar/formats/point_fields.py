@@ -1,6 +1,6 @@
 """The per-point schema of every sweep: field name -> numpy dtype, in the order files store them.
 
-Simulation (``simlidar.simulate.sweep``), the sequence and point-file writers, validation and the
+Simulation (``simlidar.simulate.points``), the sequence and point-file writers, validation and the
 ROS 2 export all read this one table (``docs/FORMAT.md`` documents each field). Coordinates are
 in the sensor frame (x forward, y left, z up), metres; ``time`` is seconds since the sweep start.
 """

@@ -39,7 +39,7 @@ def build_shard(spec: ShardSpec):
     from simlidar.body import load_body
     from simlidar.body.clothing import dress
     from simlidar.simulate.people import Person, placed_motion
-    from simlidar.simulate.sweep import cast_static, prepare_moving
+    from simlidar.simulate.scene_scan import cast_static, prepare_moving
 
     sensor, scene = spec.sensor, spec.scene
     if not spec.simulation.noise:
@@ -81,7 +81,9 @@ def _wearer(spec: ShardSpec) -> int:
 
 def iter_frames(spec: ShardSpec, built=None):
     """Yield (frame index, sweep start time, SweepPoints, ground truth dict) for every frame."""
-    from simlidar.simulate.sweep import MovingScene, cast_moving, cast_plans, plan_people, simulate_sweep
+    from simlidar.simulate.plan import cast_plans, plan_people
+    from simlidar.simulate.scene_scan import MovingScene, cast_moving
+    from simlidar.simulate.sweep import simulate_sweep
 
     sensor, scene, people, static = built or build_shard(spec)
     moving = static if isinstance(static, MovingScene) else None
@@ -237,7 +239,7 @@ def run_shard(spec: ShardSpec, out_dir: str | Path, config_json: str = "{}",
 
 
 def _run_shard(spec: ShardSpec, out_dir: str | Path, config_json: str, progress) -> dict:
-    from simlidar.simulate.sweep import MovingScene
+    from simlidar.simulate.scene_scan import MovingScene
 
     built = build_shard(spec)
     sensor, scene, people, static = built

@@ -227,7 +227,7 @@ class BVHPosedCaster:
 
 def posed_caster_for(scan, prefer: str | PosedMeshCaster = "angular") -> PosedMeshCaster:
     """The posed-mesh caster for a sweep ``scan`` (``sensor``, ``world_from_sensor``, ``moving``,
-    ``angular_grid``: a ``simlidar.simulate.sweep.StaticScan``).
+    ``angular_grid``: a ``simlidar.simulate.scene_scan.StaticScan``).
 
     ``prefer="angular"`` (default): the compiled angular caster when the rays are a rotating grid
     from a fixed pose (the static fast path), else the compiled any-ray caster

@@ -15,7 +15,7 @@ import torch
 from simlidar.body import BodyModel, load_body
 from simlidar.body.clothing import ClothedBody
 from simlidar.body.rotations import axis_angle_to_matrix, matrix_to_axis_angle
-from simlidar.simulate.sweep import BodyInstance, face_rings
+from simlidar.simulate.bodies import BodyInstance, face_rings
 
 
 _RINGS: dict[int, np.ndarray] = {}  # mesh topology hash -> face rings

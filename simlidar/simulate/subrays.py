@@ -15,7 +15,7 @@ from simlidar.raycast import AngularPosedCaster, PosedHits, PosedMesh, PosedMesh
 
 
 class SubrayCaster:
-    """One posed-mesh caster per sub-ray grid ``scans`` (``simlidar.simulate.sweep.StaticScan``,
+    """One posed-mesh caster per sub-ray grid ``scans`` (``simlidar.simulate.scene_scan.StaticScan``,
     the centre first); ``prefer`` as for ``posed_caster_for`` (a caster object serves every grid, so
     it must take any rays: an angular caster inverts one sensor's grid only)."""
 

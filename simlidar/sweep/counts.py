@@ -196,7 +196,7 @@ class CountSweep:
     def __init__(self, sensor: Sensor, setup: SweepSetup, body=None, scene=None):
         from simlidar.body import load_body
         from simlidar.scene import load_scene
-        from simlidar.simulate.sweep import cast_static
+        from simlidar.simulate.scene_scan import cast_static
 
         self.sensor = sensor
         self.setup = setup

@@ -1,0 +1,162 @@
+"""The people planner: for each person and sweep, which rays can see it and in which pose.
+
+A person is cast only inside its angular window (the columns whose rays can reach it, padded by
+its motion within the sweep and, for a moving sensor, by the sensor's travel and turn). The
+window's columns are grouped in rolling-shutter blocks of ``block_columns``; each block sees the
+body at the block's mid firing time, interpolated between key poses skinned no more than 4 ms
+apart (``PersonPlan``). Planning a batch of sweeps calls every body function once.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from simlidar.raycast import PosedMesh, RaySets
+from simlidar.sensor.footprint import reach_rad
+from simlidar.simulate.bodies import BodyInstance
+from simlidar.simulate.scene_scan import StaticScan
+
+
+def angular_window(static: StaticScan, verts_w: np.ndarray, margin_m: float, turn_rad: float = 0.0) -> np.ndarray:
+    """Column indices whose rays can reach the body whose vertices (any frames) are ``verts_w``;
+    ``turn_rad`` widens the window by how far a moving sensor turns within the sweep."""
+    sensor = static.sensor
+    T = static.world_from_sensor
+    pts = (verts_w.reshape(-1, 3) - T[:3, 3]) @ T[:3, :3]  # sensor frame
+    az = np.arctan2(pts[:, 1], pts[:, 0])
+    dist = np.maximum(np.hypot(pts[:, 0], pts[:, 1]), 1e-3)
+    pad = margin_m / dist.min() + np.abs(sensor.azimuth_offset_rad).max() + sensor.beam_origin_offset_m / dist.min()
+    if turn_rad:
+        pad = pad + turn_rad
+    # azimuth of every column's encoder angle (beam 0 offset removed) — from the ray table
+    L = sensor.num_beams
+    col_az = static.rays.azimuth_rad.reshape(-1, L)[:, 0] - sensor.azimuth_offset_rad[0]
+    centre = np.angle(np.mean(np.exp(1j * az)))
+    half = np.max(np.abs(np.angle(np.exp(1j * (az - centre))))) + pad
+    diff = np.abs(np.angle(np.exp(1j * (col_az - centre))))
+    return np.nonzero(diff <= half + 2 * np.pi / sensor.columns)[0]
+
+
+@dataclass
+class PersonPlan:
+    """One person's part of one sweep, planned before the cast: the columns of its angular window
+    grouped in rolling-shutter blocks (``block_rays``: every laser of a block's columns), the key
+    times (K,) absolute s and the key poses (K,V,3) world metres, each block's key interval and
+    weight (``key_b``, ``alpha_b``), and ``time_s``: when the window's middle column fired.
+    ``hits``: the person's hits when cast beforehand (``cast_plans``: a batched caster)."""
+
+    cols: np.ndarray
+    block_rays: RaySets
+    key_times: np.ndarray
+    key_verts: np.ndarray
+    key_b: np.ndarray
+    alpha_b: np.ndarray
+    time_s: float
+    hits: object | None = None  # simlidar.raycast.PosedHits
+
+    def mesh(self, body: BodyInstance) -> PosedMesh:
+        """The person's posed mesh for this sweep: each block's rays see its interpolated pose."""
+        return PosedMesh(body.faces, self.key_verts, self.block_rays, self.key_b, self.alpha_b)
+
+
+def cast_plans(static: StaticScan, bodies: list[BodyInstance], plans: list[list[PersonPlan | None]], caster) -> None:
+    """Cast every planned person of every sweep in one ``caster.cast_batch`` call (a batched
+    caster, ``simlidar.raycast.batched``), all seen by ``static``; the hits go to ``plan.hits``.
+    A beam footprint's sub-ray grids are cast in ``simulate_sweep`` instead (nothing done here)."""
+    if static.subrays:
+        return
+    todo = [(body, plan) for sweep in plans for body, plan in zip(bodies, sweep) if plan is not None]
+    t_max = static.sensor.max_range_m * 1.5
+    hits = caster.cast_batch([(plan.mesh(body), static.origins_w, static.dirs_w, t_max) for body, plan in todo])
+    for (_, plan), h in zip(todo, hits):
+        plan.hits = h
+
+
+def plan_people(static: StaticScan, bodies: list[BodyInstance], t0s, block_columns: int = 1,
+                margin_m: float = 0.3) -> list[list[PersonPlan | None]]:
+    """Plan the people of the sweeps starting at ``t0s`` (absolute s), all seen by ``static``
+    (one scan: a static platform's, or one moving sweep's): per sweep, per body, its
+    ``PersonPlan`` or None (not cast, or outside the field of view).
+
+    Every body function is called once for all the sweeps (its root at each sweep's start, middle
+    and end; its joints at the middles; its key poses), so that planning a batch of sweeps costs
+    hardly more than one; a sweep's plan does not depend on the batch it was planned in.
+    """
+    sensor = static.sensor
+    L = sensor.num_beams
+    period = 1.0 / sensor.rate_hz
+    t0s = np.asarray(t0s, dtype=np.float64).reshape(-1)
+    mids = t0s + 0.5 * period
+    turn = reach_rad(sensor)  # the windows widen by how far sub-rays reach beside their beam (0: thin rays)
+    if static.moving:  # the windows (centred on the mid-sweep pose) widen by the sensor's travel and turn
+        if len(t0s) != 1:
+            raise ValueError("a moving scan is planned one sweep at a time")
+        travel, spin = static.platform.max_travel(t0s[0], t0s[0] + period)
+        margin_m, turn = margin_m + travel, turn + spin
+    col_time = static.column_time
+    plans: list[list[PersonPlan | None]] = [[None] * len(bodies) for _ in t0s]
+    for k, body in enumerate(bodies):
+        if not body.cast:
+            continue
+        # window: the body at mid-sweep, padded by how far its root moves within the sweep
+        roots = body.root_fn(np.stack([t0s, mids, t0s + period], axis=1).ravel()).reshape(len(t0s), 3, 3)
+        drift = np.linalg.norm(roots - roots[:, 1:2], axis=2).max(axis=1)
+        if body.joints_fn is not None:  # bound the mesh by its joints: no skinning needed
+            bound, reach = body.joints_fn(mids), body.reach_m
+        else:
+            bound, reach = body.pose_fn(mids), 0.0
+        pending = []
+        for f in range(len(t0s)):
+            cols = angular_window(static, bound[f : f + 1], margin_m + float(drift[f]) + reach, turn)
+            if len(cols) == 0:
+                continue
+            blocks, block_of, counts = np.unique(cols // block_columns, return_inverse=True, return_counts=True)
+            cols_sorted = cols[np.argsort(block_of, kind="stable")]
+            lo, hi = np.full(len(blocks), np.inf), np.full(len(blocks), -np.inf)
+            np.minimum.at(lo, block_of, col_time[cols])
+            np.maximum.at(hi, block_of, col_time[cols])
+            t_blocks = t0s[f] + 0.5 * (lo + hi)  # each block's mid firing time
+            keys = _key_times(t_blocks)
+            key_b, alpha_b = _key_weights(keys, t_blocks)
+            # block b's rays: every laser of its columns; its pose: interpolated between two key poses
+            block_rays = RaySets((cols_sorted[:, None] * L + np.arange(L)).ravel(), np.concatenate([[0], np.cumsum(counts) * L]))
+            pending.append((f, PersonPlan(cols, block_rays, keys, None, key_b, alpha_b,
+                                          t0s[f] + _window_mid_time(col_time, cols, sensor.columns))))
+        if pending:  # every key pose of every sweep in one call
+            verts = body.pose_fn(np.concatenate([p.key_times for _, p in pending]))
+            ends = np.cumsum([len(p.key_times) for _, p in pending])
+            for (f, plan), a, b in zip(pending, ends - [len(p.key_times) for _, p in pending], ends):
+                plan.key_verts = verts[a:b]
+                plans[f][k] = plan
+    return plans
+
+
+def _key_times(t_blocks: np.ndarray, max_gap_s: float = 0.004) -> np.ndarray:
+    """Key times (K,) spanning the blocks' times, no more than ``max_gap_s`` apart, at which the
+    body is skinned. Between keys a vertex moves on a line to well under a millimetre
+    (acceleration a: error a h^2 / 8, 0.04 mm for a = 20 m/s^2, h = 4 ms), so the pose at any
+    time inside is the linear interpolation of its two keys."""
+    t_lo, t_hi = float(t_blocks.min()), float(t_blocks.max())
+    n_keys = 1 if t_hi - t_lo < 1e-9 else int(np.ceil((t_hi - t_lo) / max_gap_s)) + 1
+    return np.linspace(t_lo, t_hi, n_keys)
+
+
+def _key_weights(keys: np.ndarray, times: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """For each time: the key interval (index of its first key) and the weight of the second."""
+    if len(keys) == 1:
+        return np.zeros(len(times), dtype=np.int64), np.zeros(len(times))
+    pos = np.interp(times, keys, np.arange(len(keys)))
+    key = np.minimum(np.floor(pos).astype(np.int64), len(keys) - 2)
+    return key, pos - key
+
+
+def _window_mid_time(col_time: np.ndarray, cols: np.ndarray, n_columns: int) -> float:
+    """Mid firing time of a (possibly wrapping) set of columns, seconds within the sweep."""
+    c = np.sort(cols)
+    gaps = np.diff(np.concatenate([c, [c[0] + n_columns]]))
+    start = c[(np.argmax(gaps) + 1) % len(c)]  # first column after the largest gap
+    span = (c - start) % n_columns
+    mid = (start + span.max() // 2) % n_columns
+    return float(col_time[mid])

@@ -1,0 +1,158 @@
+"""The scene scan: the static scene's hits for every ray of a sweep, sensor pattern to world.
+
+For a sensor on a static mount whose pattern repeats, the static scene is cast once per
+(sensor, mount) and reused for every frame (``cast_static``: the fast path). For a moving
+platform (``simlidar.platform``), or a pattern that continues from frame to frame (the Risley
+rosette), every ray is posed at its own firing time and the scene is cast once per sweep
+(``prepare_moving`` builds the caster once, ``cast_moving(t0)`` casts one sweep). Either way the
+result is a ``StaticScan``: per-ray tables in the world frame (hits, labels, return intensity),
+plus the beam footprint's other sub-ray grids (``StaticScan.subrays``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from simlidar.raycast import Hits, make_raycaster
+from simlidar.scene import Scene
+from simlidar.sensor import Sensor, world_from_sensor
+from simlidar.sensor.footprint import subray_sensors
+from simlidar.sensor.pattern import RotatingPattern, make_pattern
+from simlidar.sensor.returns import return_intensity, weak_drop_probability
+
+
+@dataclass
+class StaticScan:
+    """Static-scene hits for every ray of a sweep (cached across frames), world frame."""
+
+    sensor: Sensor
+    world_from_sensor: np.ndarray
+    origins_w: np.ndarray
+    dirs_w: np.ndarray
+    rays: object
+    hits: Hits
+    reflectivity: np.ndarray          # (num_geoms,)
+    semantic: np.ndarray              # (num_geoms,) uint8
+    num_static: int = 0
+    ray_label: np.ndarray | None = None  # (N,) uint8 semantic class of each ray's static hit
+    ray_intensity: np.ndarray | None = None  # (N,) float64 return intensity of each ray's static hit (0 on a miss)
+    ray_pweak: np.ndarray | None = None      # (N,) float64 its weak-drop probability (sensor.returns)
+    column_time: np.ndarray | None = None  # (C,) firing time of laser 0 of each column, s
+    time_s32: np.ndarray | None = None     # (N,) float32 firing time of each ray within the sweep, s
+    origins_s32: np.ndarray | None = None  # (N,3) float32 beam origins, sensor frame
+    dirs_s32: np.ndarray | None = None     # (N,3) float32 beam directions, sensor frame
+    platform: object | None = None  # a moving simlidar.platform.Platform (None: the sensor stands on world_from_sensor)
+    t0: float = 0.0                 # moving: the sweep's start time these world rays were posed for, s
+    angular_grid: bool = True       # the rays are the rotating (column, laser) grid (False: any other pattern)
+    subrays: list[StaticScan] = field(default_factory=list)  # the beam footprint's other sub-ray grids (sub-ray 1..N-1)
+
+    @property
+    def moving(self) -> bool:
+        """True when every ray was posed by a moving platform at its own firing time (``cast_moving``)."""
+        return self.platform is not None
+
+
+def cast_static(sensor: Sensor, scene: Scene, mount=None, backend: str = "default", frame_index: int = 0) -> StaticScan:
+    """Cast every ray of one sweep of the sensor's scan pattern (``simlidar.sensor.pattern``) at
+    frame ``frame_index`` (a non-repeating pattern's frames differ) against the static scene,
+    once. ``mount`` overrides the scene's (x, y, z, roll, pitch, yaw in metres/radians)."""
+    T = world_from_sensor(mount if mount is not None else scene.sensor_mount)
+    pattern = make_pattern(sensor, frame_index)
+    rays = pattern.frame_rays()
+    R, p = T[:3, :3], T[:3, 3]
+    origins_w = rays.origins @ R.T + p
+    dirs_w = rays.directions @ R.T
+    caster = _scene_caster(scene, backend)
+    hits = caster.cast(origins_w, dirs_w, t_max=sensor.max_range_m * 1.5)
+    subrays = [cast_static(s, scene, mount, backend) for s in _subray_sensors(sensor, pattern)]  # thin sub-ray grids
+    if pattern.angular_grid:
+        return _static_scan(sensor, scene, T, origins_w, dirs_w, rays, hits, subrays=subrays)
+    return _static_scan(sensor, scene, T, origins_w, dirs_w, rays, hits, angular_grid=False)
+
+
+def _subray_sensors(sensor: Sensor, pattern) -> list[Sensor]:
+    """The thin-ray sensors of the footprint's sub-rays 1..N-1 (none for one sub-ray); a footprint
+    needs the rotating pattern (its sub-rays are shifted beam tables)."""
+    if sensor.subrays == 1:
+        return []
+    if not isinstance(pattern, RotatingPattern):
+        from simlidar.errors import fail
+
+        raise fail(f"sensor '{sensor.name}'", "beam.subrays", f"1 with the {getattr(pattern, 'kind', 'given')} pattern "
+                   f"(a beam footprint needs the rotating pattern), found {sensor.subrays}")
+    return subray_sensors(sensor)[1:]
+
+
+def _scene_caster(scene: Scene, backend: str):
+    caster = make_raycaster(backend)
+    for m in scene.meshes:
+        caster.add_mesh(m.name, m.vertices, m.faces)
+    return caster
+
+
+def _static_scan(sensor: Sensor, scene: Scene, T: np.ndarray, origins_w: np.ndarray, dirs_w: np.ndarray, rays,
+                 hits: Hits, **extra) -> StaticScan:
+    """The per-ray tables of a static-scene cast (world rays ``origins_w``/``dirs_w``)."""
+    refl = np.array([m.reflectivity for m in scene.meshes], dtype=np.float32)
+    sem = np.array([m.semantic_id for m in scene.meshes], dtype=np.uint8)
+    hit = hits.geom_id >= 0
+    g = np.clip(hits.geom_id, 0, len(scene.meshes) - 1)
+    # a static hit's return intensity (|cos incidence|, reflectivity as float32), the same every sweep
+    ray_cos = np.abs(np.einsum("ij,ij->i", hits.normal, dirs_w.astype(np.float32))).astype(np.float32)
+    intensity = return_intensity(sensor, hits.t, ray_cos, np.where(hit, refl[g], 0).astype(np.float32))
+    return StaticScan(sensor, T, origins_w, dirs_w, rays, hits, refl, sem, len(scene.meshes),
+                      ray_label=np.where(hit, sem[g], 0).astype(np.uint8),
+                      ray_intensity=intensity, ray_pweak=weak_drop_probability(sensor, intensity),
+                      column_time=rays.time_s.reshape(-1, sensor.num_beams)[:, 0].copy(),
+                      time_s32=rays.time_s.astype(np.float32),
+                      origins_s32=rays.origins.astype(np.float32), dirs_s32=rays.directions.astype(np.float32), **extra)
+
+
+@dataclass
+class MovingScene:
+    """The static scene seen from a moving sensor (or through a non-repeating pattern): the caster
+    is built once, each sweep's rays are posed through the platform and cast (``cast_moving``)."""
+
+    sensor: Sensor
+    scene: Scene
+    platform: object  # simlidar.platform.Platform
+    pattern: object   # the sensor's scan pattern at frame 0 (simlidar.sensor.pattern)
+    rays: object      # its frame rays (simlidar.sensor.SweepRays), sensor frame
+    caster: object
+    angular_grid: bool = True
+    subrays: list[MovingScene] = field(default_factory=list)  # the beam footprint's other sub-ray grids
+
+    @property
+    def world_from_sensor(self) -> np.ndarray:
+        """(4,4) the sensor's pose at t = 0."""
+        return self.platform.pose(0.0)
+
+
+def prepare_moving(sensor: Sensor, scene: Scene, platform, backend: str = "default") -> MovingScene:
+    """Build the static scene's caster once for a sensor carried by ``platform`` (a moving one, or
+    the static mount of a sensor whose pattern does not repeat)."""
+    pattern = make_pattern(sensor)
+    return MovingScene(sensor, scene, platform, pattern, pattern.frame_rays(), _scene_caster(scene, backend),
+                       angular_grid=pattern.angular_grid,
+                       subrays=[prepare_moving(s, scene, platform, backend) for s in _subray_sensors(sensor, pattern)])
+
+
+def cast_moving(moving: MovingScene, t0: float) -> StaticScan:
+    """Cast the sweep starting at absolute time ``t0`` (s): every ray posed in the world at its own
+    firing time t0 + time_s (``platform.world_from_sensor``, one pose per ray), then cast against
+    the static scene. The scan's ``world_from_sensor`` is the pose at mid-sweep (it centres the
+    people's angular windows; points stay in the sensor frame of their own firing instant)."""
+    from simlidar.platform import rotate_vectors, transform_points
+
+    sensor, rays, platform = moving.sensor, moving.rays, moving.platform
+    if not moving.pattern.repeats:  # this sweep's own rays: the pattern continues from frame to frame
+        rays = make_pattern(sensor, int(round(t0 * sensor.rate_hz))).frame_rays()
+    poses = platform.world_from_sensor(t0 + rays.time_s)
+    origins_w = transform_points(poses, rays.origins)
+    dirs_w = rotate_vectors(poses, rays.directions)
+    hits = moving.caster.cast(origins_w, dirs_w, t_max=sensor.max_range_m * 1.5)
+    mid = platform.pose(t0 + 0.5 * sensor.sweep_period_s)
+    return _static_scan(sensor, moving.scene, mid, origins_w, dirs_w, rays, hits, platform=platform, t0=float(t0),
+                        angular_grid=moving.angular_grid, subrays=[cast_moving(m, t0) for m in moving.subrays])
