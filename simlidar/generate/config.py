@@ -47,6 +47,16 @@ class ShardSpec:
     platform: dict | None = None  # the sensor entry's platform ({type: linear, ...}; None = static on the mount)
     deskew: bool = False          # also store motion-compensated points (moving platforms)
 
+    @property
+    def n_frames(self) -> int:
+        """Sweeps in the sequence: the duration at the sensor's rate, at least one."""
+        return frames_in(self.duration_s, self.sensor.rate_hz)
+
+
+def frames_in(duration_s: float, rate_hz: float) -> int:
+    """Sweeps of a sequence of ``duration_s`` at ``rate_hz``: round(duration x rate), at least one."""
+    return max(1, int(round(duration_s * rate_hz)))
+
 
 @dataclass
 class GenerationConfig:
@@ -150,7 +160,7 @@ def _check_platform(platform: dict | None, sensor, duration_s: float, src: str, 
         rows = read_trajectory(platform["file"])
     except SimlidarError as e:
         raise SimlidarError(f"{src}: {where}.file: {e}") from None
-    end = max(1, int(round(duration_s * sensor.rate_hz))) / sensor.rate_hz
+    end = frames_in(duration_s, sensor.rate_hz) / sensor.rate_hz
     if rows[0, 0] > 0.0 or rows[-1, 0] < end:
         raise fail(src, f"{where}.file", f"a trajectory covering t = 0 .. {end:g} s (every sweep of the sequence), "
                                          f"found {rows[0, 0]:g} .. {rows[-1, 0]:g} s")

@@ -44,7 +44,7 @@ def write_manifest(out_dir: Path, cfg: GenerationConfig, done: dict[str, dict], 
 
 def _frame_counts(specs: list[ShardSpec]) -> dict[str, int]:
     """Frames of each shard (duration x its resolved sensor's rate)."""
-    return {spec.name: max(1, int(round(spec.duration_s * spec.sensor.rate_hz))) for spec in specs}
+    return {spec.name: spec.n_frames for spec in specs}
 
 
 def _pool_shard(args: tuple) -> dict:

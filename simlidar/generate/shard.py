@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import hashlib
 from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
 
@@ -69,7 +70,7 @@ def shard_platform(spec: ShardSpec, people: list):
             return None
         return make_platform(None, world_from_sensor(spec.scene.sensor_mount))
 
-    n_frames = max(1, int(round(spec.duration_s * spec.sensor.rate_hz)))
+    n_frames = spec.n_frames
     return make_platform(spec.platform, world_from_sensor(spec.scene.sensor_mount), people,
                          span_s=(0.0, n_frames / spec.sensor.rate_hz))
 
@@ -79,108 +80,144 @@ def _wearer(spec: ShardSpec) -> int:
     return int(spec.platform.get("person", 1)) - 1 if spec.platform and spec.platform.get("type") == "attached" else -1
 
 
-def iter_frames(spec: ShardSpec, built=None):
-    """Yield (frame index, sweep start time, SweepPoints, ground truth dict) for every frame."""
-    from simlidar.simulate.plan import cast_plans, plan_people
-    from simlidar.simulate.scene_scan import MovingScene, cast_moving
-    from simlidar.simulate.sweep import simulate_sweep
+def people_caster(spec: ShardSpec, static) -> tuple[object, bool]:
+    """The shard's people caster, resolved once: the batched Warp caster (``people_caster: warp``),
+    the compiled angular caster (a static rotating sensor without a footprint: it casts a batch's
+    person-frames on threads, so the next batch may be made ready aside), or "angular" — the
+    choice ``posed_caster_for`` makes per scan (the any-ray caster for moving sensors and other
+    patterns, one caster per sub-ray grid for a footprint). Returns (caster, may prefetch aside)."""
+    from simlidar.simulate.scene_scan import MovingScene
 
-    sensor, scene, people, static = built or build_shard(spec)
-    moving = static if isinstance(static, MovingScene) else None
-    T = static.world_from_sensor
-    S = np.linalg.inv(T)
-    rng = np.random.default_rng([spec.seed, spec.index])
-    n_frames = max(1, int(round(spec.duration_s * sensor.rate_hz)))
-    instances = [p.instance() for p in people]
-    if _wearer(spec) >= 0:  # the wearer of an attached sensor is not cast (docs/GENERATE.md)
-        instances[_wearer(spec)].cast = False
-    block = spec.simulation.block_columns
-    scope = spec.simulation.scope
-    store_vertices = spec.simulation.store_vertices
-    period = 1.0 / sensor.rate_hz
-    caster = "angular"  # posed_caster_for's choice per scan
-    aside_ok = False  # the next batch may be made ready on another thread (CPU kernels only)
     if spec.simulation.people_caster == "warp":
         from simlidar.raycast.batched import BatchedPosedCaster
 
-        caster = BatchedPosedCaster()
-    elif moving is None and not static.subrays:  # the angular caster casts a batch's person-frames on threads
+        return BatchedPosedCaster(), False
+    if not isinstance(static, MovingScene) and not static.subrays:
         from simlidar.raycast import AngularPosedCaster, posed_caster_for
 
-        if isinstance(chosen := posed_caster_for(static, caster), AngularPosedCaster):
-            caster, aside_ok = chosen, True
-    # a static sensor's frames are planned FRAME_BATCH at a time (every body function called once
-    # per batch); a moving one's scan changes every sweep, so it is planned per sweep
-    batch = 1 if moving is not None else FRAME_BATCH
+        chosen = posed_caster_for(static, "angular")
+        if isinstance(chosen, AngularPosedCaster):
+            return chosen, True
+    return "angular", False
 
-    def plan(first: int):
-        """Batch ``first``: its frames, start times, scan, plans and the people's labels."""
-        frames = range(first, min(first + batch, n_frames))
-        t0s = np.array([f / sensor.rate_hz for f in frames])
-        scan = cast_moving(moving, float(t0s[0])) if moving is not None else static  # moving: cast per sweep
-        plans = plan_people(scan, instances, t0s, block_columns=block)
+
+@dataclass
+class Planned:
+    """One batch of sweeps, planned: frame indices, start times (s), the scene scan, the people's
+    plans per sweep and their labels per person."""
+
+    frames: range
+    t0s: np.ndarray
+    scan: object
+    plans: list
+    labels: list
+
+
+class ShardFrames:
+    """The frames of one shard in three steps per batch — ``plan`` (the scene scan of a moving
+    sweep, the people's windows and key poses, the labels), ``cast`` (the batch's people in one
+    call, when the caster batches) and ``simulate`` (each sweep's returns, in frame order: the
+    random draws follow the frames) — batched by ``batch`` sweeps (``FRAME_BATCH`` for a static
+    scan; a moving scan changes every sweep, so 1)."""
+
+    def __init__(self, spec: ShardSpec, built=None):
+        from simlidar.simulate.scene_scan import MovingScene
+
+        self.spec = spec
+        self.sensor, _, self.people, static = built or build_shard(spec)
+        self.static = static
+        self.moving = static if isinstance(static, MovingScene) else None
+        self.S = np.linalg.inv(static.world_from_sensor)
+        self.rng = np.random.default_rng([spec.seed, spec.index])
+        self.instances = [p.instance() for p in self.people]
+        if _wearer(spec) >= 0:  # the wearer of an attached sensor is not cast (docs/GENERATE.md)
+            self.instances[_wearer(spec)].cast = False
+        self.caster, self.aside_ok = people_caster(spec, static)
+        self.batch = 1 if self.moving is not None else FRAME_BATCH
+        self.firsts = range(0, spec.n_frames, self.batch)
+
+    def plan(self, first: int) -> Planned:
+        from simlidar.simulate.plan import plan_people
+        from simlidar.simulate.scene_scan import cast_moving
+
+        rate, sim = self.sensor.rate_hz, self.spec.simulation
+        frames = range(first, min(first + self.batch, self.spec.n_frames))
+        t0s = np.array([f / rate for f in frames])
+        scan = cast_moving(self.moving, float(t0s[0])) if self.moving is not None else self.static
+        plans = plan_people(scan, self.instances, t0s, block_columns=sim.block_columns)
         # the labels' time of each person in each sweep: when its window's middle column fired
-        times = np.array([[t0 + 0.5 * period if p is None else p.time_s for p in plan] for t0, plan in zip(t0s, plans)])
-        labels = [_labels(person, times[:, k], store_vertices, S if moving is None else None, moving)
-                  for k, person in enumerate(people)]
-        return frames, t0s, scan, plans, labels
+        times = np.array([[t0 + 0.5 / rate if p is None else p.time_s for p in plan] for t0, plan in zip(t0s, plans)])
+        labels = [_labels(person, times[:, k], sim.store_vertices, self.S if self.moving is None else None, self.moving)
+                  for k, person in enumerate(self.people)]  # fmt: skip
+        return Planned(frames, t0s, scan, plans, labels)
 
-    def cast(planned) -> None:
-        """The people of a planned batch cast in one call, when the caster batches."""
-        if not isinstance(caster, str):
-            cast_plans(planned[2], instances, planned[3], caster)
+    def cast(self, planned: Planned) -> None:
+        if not isinstance(self.caster, str):
+            from simlidar.simulate.plan import cast_plans
 
-    def simulate(planned):
-        frames, t0s, scan, plans, labels = planned
-        for i, f in enumerate(frames):
-            pts = simulate_sweep(scan, instances, float(t0s[i]), rng, block_columns=block, scope=scope,
-                                 plans=plans[i], body_caster=caster)
-            gt = {key: np.asarray([lab[key][i] for lab in labels]) for key in labels[0]} if labels else {}
-            gt["num_points"] = np.asarray([int(np.count_nonzero(pts["instance"] == k + 1)) for k in range(len(people))])
-            yield f, float(t0s[i]), pts, _ordered(gt, store_vertices)
+            cast_plans(planned.scan, self.instances, planned.plans, self.caster)
 
-    def planned_and_cast(first: int):
-        planned = plan(first)
-        cast(planned)
+    def planned_and_cast(self, first: int) -> Planned:
+        planned = self.plan(first)
+        self.cast(planned)
         return planned
 
-    def aside(job, arg):
-        """``job(arg)`` on the aside thread, its kernels on that thread alone: with this thread,
-        two busy threads."""
-        def one_thread():
-            with limited(1):
-                return job(arg)
+    def simulate(self, planned: Planned):
+        from simlidar.simulate.sweep import simulate_sweep
 
-        return _ASIDE.submit(one_thread)
+        sim = self.spec.simulation
+        for i, f in enumerate(planned.frames):
+            pts = simulate_sweep(planned.scan, self.instances, float(planned.t0s[i]), self.rng, block_columns=sim.block_columns,
+                                 scope=sim.scope, plans=planned.plans[i], body_caster=self.caster)  # fmt: skip
+            labels = planned.labels
+            gt = {key: np.asarray([lab[key][i] for lab in labels]) for key in labels[0]} if labels else {}
+            gt["num_points"] = np.asarray([int(np.count_nonzero(pts["instance"] == k + 1)) for k in range(len(self.people))])
+            yield f, float(planned.t0s[i]), pts, _ordered(gt, sim.store_vertices)
 
-    firsts = range(0, n_frames, batch)
-    if not (aside_ok and threads() > 1):
-        for first in firsts:
-            planned = plan(first)
-            cast(planned)
-            yield from simulate(planned)
+
+def iter_frames(spec: ShardSpec, built=None):
+    """Yield (frame index, sweep start time, SweepPoints, ground truth dict) for every frame."""
+    src = ShardFrames(spec, built)
+    if not (src.aside_ok and threads() > 1):
+        for first in src.firsts:
+            yield from src.simulate(src.planned_and_cast(first))
         return
-    # The compiled angular caster and several threads: the next batch is made ready on a thread of its own
-    # while this one simulates a batch (the draws stay in this thread, in frame order). Whole
-    # sweeps (heavy here): the next batch is planned and cast aside; people only (light here):
-    # it is planned here and cast aside, the compiled kernels needing no GIL. Measured on 2 cores
-    # (docs/GENERATE.md).
-    if scope == "all":
-        pending = aside(planned_and_cast, firsts[0])
+    yield from _with_prefetch(src)
+
+
+def _aside(job, arg):
+    """``job(arg)`` on the aside thread, its kernels on that thread alone: with this thread, two
+    busy threads."""
+    def one_thread():
+        with limited(1):
+            return job(arg)
+
+    return _ASIDE.submit(one_thread)
+
+
+def _with_prefetch(src: ShardFrames):
+    """The compiled angular caster and several threads: the next batch is made ready on a thread
+    of its own while this one's sweeps are simulated (the draws stay in this thread, in frame
+    order). Whole sweeps (heavy here): the next batch is planned and cast aside; people only
+    (light here): it is planned here and cast aside, the compiled kernels needing no GIL.
+    Measured on 2 cores (docs/GENERATE.md)."""
+    firsts = src.firsts
+    if src.spec.simulation.scope == "all":
+        pending = _aside(src.planned_and_cast, firsts[0])
         for b in range(len(firsts)):
             planned = pending.result()
             if b + 1 < len(firsts):
-                pending = aside(planned_and_cast, firsts[b + 1])
-            yield from simulate(planned)
+                pending = _aside(src.planned_and_cast, firsts[b + 1])
+            yield from src.simulate(planned)
         return
-    planned = plan(firsts[0])
-    pending = aside(cast, planned)
+    planned = src.plan(firsts[0])
+    pending = _aside(src.cast, planned)
     for b in range(len(firsts)):
-        following = plan(firsts[b + 1]) if b + 1 < len(firsts) else None
+        following = src.plan(firsts[b + 1]) if b + 1 < len(firsts) else None
         pending.result()
         if following is not None:
-            pending = aside(cast, following)
-        yield from simulate(planned)
+            pending = _aside(src.cast, following)
+        yield from src.simulate(planned)
         planned = following
 
 
