@@ -69,7 +69,9 @@ def dotted(loc: tuple | list) -> str:
     for i, p in enumerate(parts):
         if isinstance(p, str) and p in UNION_TAGS and i > 0 and (isinstance(parts[i - 1], int) or parts[i - 1] in UNION_FIELDS):
             continue
-        if isinstance(p, str) and (p in _TYPE_LABELS or not p.isidentifier()):  # e.g. 'constrained-float'
+        if isinstance(p, str) and p.isdigit():  # an index named in a field error's dotted key
+            p = int(p)
+        elif isinstance(p, str) and (p in _TYPE_LABELS or not p.isidentifier()):  # e.g. 'constrained-float'
             continue
         out += f"[{p}]" if isinstance(p, int) else (f".{p}" if out else str(p))
     return out
@@ -94,6 +96,12 @@ def _expected(err: dict) -> str:
 
 def schema_error(source: str, error: ValidationError) -> SimlidarError:
     """The first error of ``error`` as one line: ``source: dotted.path: expected ..., found ...``."""
+    loc, text = describe(error)
+    return fail(source, dotted(loc) or None, text)
+
+
+def describe(error: ValidationError) -> tuple[list, str]:
+    """The first error of ``error``: its location (keys and list indices) and what was expected."""
     err = error.errors(include_url=False)[0]
     loc, kind = list(err["loc"]), err["type"]
     ctx = err.get("ctx") or {}
@@ -113,7 +121,7 @@ def schema_error(source: str, error: ValidationError) -> SimlidarError:
         text = _expected(err)
     else:
         text = f"expected {_expected(err)}, found {found}"
-    return fail(source, dotted(loc) or None, text)
+    return loc, text
 
 
 def validate(model: type[Schema], data: Any, source: str, **context: Any) -> Schema:

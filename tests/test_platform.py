@@ -7,7 +7,7 @@ import pytest
 from simlidar.errors import SimlidarError
 from simlidar.platform import LinearPlatform, StaticPlatform, TrajectoryPlatform, from_record, make_platform
 from simlidar.sensor import load_sensor, sweep_rays, world_from_sensor
-from simlidar.sensor.pattern import RotatingPattern, make_pattern
+from simlidar.sensor.patterns import RotatingPattern, make_pattern
 
 FIELDS = ("origins", "directions", "time_s", "column", "laser", "ring", "azimuth_rad")
 

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from simlidar.sensor import load_sensor
-from simlidar.sensor.pattern import make_pattern
-from simlidar.sensor.risley import RisleyDesign, RisleyPattern
+from simlidar.sensor.patterns import make_pattern
+from simlidar.sensor.patterns.risley import RisleyDesign, RisleyPattern
 
 SENSOR = load_sensor("risley-mid40")
 DESIGN = RisleyDesign.of(SENSOR)

@@ -16,7 +16,7 @@ import yaml
 
 from simlidar.formats import points_in_world
 from simlidar.sensor import load_sensor
-from simlidar.sensor.pattern import make_pattern
+from simlidar.sensor.patterns import make_pattern
 from test_moving_sensor import _triangle_distance  # tests/ is on the path (pytest rootdir conftest)
 
 
@@ -46,7 +46,7 @@ def test_pattern_generation_puts_points_on_the_scene_and_the_person(tmp_path, se
     scene = spec.scene
     _, _, people, _ = build_shard(spec)
     with h5py.File(path) as f:
-        assert yaml.safe_load(f.attrs["sensor"])["pattern"]["type"] == make_pattern(load_sensor(sensor)).kind
+        assert yaml.safe_load(f.attrs["sensor"])["pattern"]["type"] == make_pattern(load_sensor(sensor)).type
         frames = [_frame(f, i) for i in range(2)]
         t0 = f["frames/time_s"][()]
     same = np.array_equal(frames[0]["column"], frames[1]["column"]) and np.array_equal(frames[0]["x"], frames[1]["x"])

@@ -17,6 +17,7 @@ from pydantic_core import PydanticCustomError
 
 from simlidar.body.clothing import check_clothing_name, clothing_names
 from simlidar.schema import UNION_FIELDS, UNION_TAGS, Schema, field_error
+from simlidar.platform import PLATFORMS
 from simlidar.sensor.schema import SensorFile
 
 Distance = Annotated[float, Field(gt=0.0, le=10000.0)]
@@ -84,67 +85,11 @@ Placement = Annotated[Union[Standing, Line, Circle, RandomWalk], Field(discrimin
 PLACEMENT_TYPES = ("standing", "line", "circle", "random_walk")
 UNION_TAGS.update(PLACEMENT_TYPES + ("name", "entry"))
 
-class StaticPlatformEntry(Schema):
-    """The sensor stays on the scene's mount (the default when ``platform`` is not given)."""
-
-    type: Literal["static"]
-
-
-class LinearPlatformEntry(Schema):
-    """A vehicle driving from the scene's mount at constant speed and yaw rate (simlidar.platform.linear)."""
-
-    type: Literal["linear"]
-    speed_mps: float = Field(ge=0.0, le=100.0, description="speed along the heading, m/s")
-    heading_deg: Angle | None = Field(None, description="world direction of travel at t = 0, deg ccw from +x (default: the mount's yaw)")
-    yaw_rate_deg_s: float = Field(0.0, ge=-360.0, le=360.0, description="turn rate about the world z axis, deg/s (0: a straight line)")
-
-
-class TrajectoryPlatformEntry(Schema):
-    """A recorded path: CSV rows t, x, y, z, roll, pitch, yaw (s, world m, deg), linear + slerp."""
-
-    type: Literal["trajectory"]
-    file: str = Field(min_length=1, description="trajectory CSV, relative to the config file")
-
-    @field_validator("file")
-    @classmethod
-    def _relative_to_config(cls, v: str, info: ValidationInfo) -> str:
-        base = (info.context or {}).get("base_dir")
-        if base is not None and not Path(v).is_absolute():
-            v = str((Path(base) / v).resolve())
-        return v
-
-
-class AttachedPlatformEntry(Schema):
-    """Rides on a person's joint (a head- or backpack-mounted unit, simlidar.platform.attached); the
-    wearer's own body is not cast."""
-
-    type: Literal["attached"]
-    joint: str = Field("head", description="SMPL joint name (head, spine3, pelvis, ...)")
-    person: int = Field(1, ge=1, le=16, description="which person of the sequence wears it (1-based)")
-    offset_m: Annotated[list[Annotated[float, Field(ge=-2.0, le=2.0)]], Field(min_length=3, max_length=3)] = Field(
-        [0.0, 0.25, 0.05], description="sensor origin in the joint's frame (x left, y up, z forward), m")
-
-    @field_validator("joint")
-    @classmethod
-    def _smpl_joint(cls, v: str) -> str:
-        from simlidar.body.skeleton import SMPL_JOINT_NAMES
-
-        if v not in SMPL_JOINT_NAMES:
-            raise ValueError(f"one of {', '.join(SMPL_JOINT_NAMES)}")
-        return v
-
-
-PlatformEntry = Annotated[Union[StaticPlatformEntry, LinearPlatformEntry, TrajectoryPlatformEntry, AttachedPlatformEntry],
-                          Field(discriminator="type")]
-PLATFORM_TYPES = ("static", "linear", "trajectory", "attached")
-UNION_TAGS.update(PLATFORM_TYPES)
-UNION_FIELDS.add("platform")
-
 # a sensor entry: a preset or file plus any sensor-file field as an override, in YAML units
 _SENSOR_OVERRIDES = {n: ((Annotated[f.annotation, *f.metadata] if f.metadata else f.annotation) | None, None)
                      for n, f in SensorFile.model_fields.items() if n not in ("name", "source")}  # the file's types and bounds
 SensorEntry = create_model("SensorEntry", __base__=Schema, preset=(str, Field(min_length=1)),
-                           platform=(PlatformEntry | None, Field(None, description="what carries the sensor (default: static on the scene's mount)")),
+                           platform=(PLATFORMS.field() | None, Field(None, description="what carries the sensor (default: static on the scene's mount)")),
                            deskew=(bool | None, Field(None, description="moving platform: also store points motion-compensated into the sweep-start sensor frame")),
                            **_SENSOR_OVERRIDES)
 

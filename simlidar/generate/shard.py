@@ -63,7 +63,7 @@ def shard_platform(spec: ShardSpec, people: list):
     attached sensor, whose path is sampled over every sweep."""
     from simlidar.platform import make_platform
     from simlidar.sensor import world_from_sensor
-    from simlidar.sensor.pattern import make_pattern
+    from simlidar.sensor.patterns import make_pattern
 
     if not spec.platform or spec.platform.get("type", "static") == "static":
         if make_pattern(spec.sensor).repeats:

@@ -20,22 +20,46 @@ Pose at any time needs the body and the motion, so the sequence file stores the 
 
 from __future__ import annotations
 
-from typing import Callable
+from typing import Annotated, Callable, Literal
 
 import numpy as np
+from pydantic import Field, field_validator
 
-from simlidar.platform.base import Platform, pose_matrices
+from simlidar.platform.base import PLATFORMS, Platform, pose_matrices
+from simlidar.schema import Schema
 
 # columns: the sensor's x (forward), y (left), z (up) axes in SMPL body axes (x left, y up, z forward)
 BODY_FROM_SENSOR = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [1.0, 0.0, 0.0]])
 
 
+class AttachedSection(Schema):
+    """Rides on a person's joint (a head- or backpack-mounted unit, simlidar.platform.attached); the
+    wearer's own body is not cast."""
+
+    type: Literal["attached"]
+    joint: str = Field("head", description="SMPL joint name (head, spine3, pelvis, ...)")
+    person: int = Field(1, ge=1, le=16, description="which person of the sequence wears it (1-based)")
+    offset_m: Annotated[list[Annotated[float, Field(ge=-2.0, le=2.0)]], Field(min_length=3, max_length=3)] = Field(
+        [0.0, 0.25, 0.05], description="sensor origin in the joint's frame (x left, y up, z forward), m")
+
+    @field_validator("joint")
+    @classmethod
+    def _smpl_joint(cls, v: str) -> str:
+        from simlidar.body.skeleton import SMPL_JOINT_NAMES
+
+        if v not in SMPL_JOINT_NAMES:
+            raise ValueError(f"one of {', '.join(SMPL_JOINT_NAMES)}")
+        return v
+
+
+@PLATFORMS.register
 class AttachedPlatform(Platform):
     """Rides on a joint: ``joint_frames(times) -> (R (N,3,3), p (N,3))``, the joint's world rotation
     and position at absolute times (s); ``offset_m`` (3,) in the joint's frame; ``span_s`` the
     times the stored samples cover."""
 
     type = "attached"
+    Section = AttachedSection
 
     def __init__(self, joint_frames: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]], joint: str, person: int,
                  offset_m=(0.0, 0.25, 0.05), span_s: tuple[float, float] = (0.0, 1.0), sample_rate_hz: float = 1000.0,
@@ -68,3 +92,25 @@ class AttachedPlatform(Platform):
         samples = np.column_stack([t, poses[:, :3, 3], ypr[:, 2], ypr[:, 1], ypr[:, 0]])
         return {"type": "attached", "joint": self.joint, "person": self.person, "offset_m": self.offset.tolist(),
                 "sample_rate_hz": self.sample_rate_hz, "samples": samples.tolist()}
+
+    @classmethod
+    def build(cls, section, mount: np.ndarray, people=None, span_s=(0.0, 1.0)) -> AttachedPlatform:
+        """Rides on ``people[section.person - 1]``; the path is sampled over ``span_s`` for the file."""
+        from simlidar.body import SMPL_JOINT_NAMES
+
+        person = people[section.person - 1]
+        j = SMPL_JOINT_NAMES.index(section.joint)
+
+        def joint_frames(t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+            rot, pos = person.joint_frames(t)
+            return rot[:, j], pos[:, j]
+
+        return cls(joint_frames, SMPL_JOINT_NAMES[j], section.person, section.offset_m, span_s,
+                   breakpoints_fps=float(getattr(person.motion, "fps", 0.0)) or None)
+
+    @classmethod
+    def from_record(cls, record: dict):
+        """The path as sampled when the file was written (a ``TrajectoryPlatform``)."""
+        from simlidar.platform.trajectory import TrajectoryPlatform
+
+        return TrajectoryPlatform(np.asarray(record["samples"]), record.get("file", f"attached to {record.get('joint', '')}"))

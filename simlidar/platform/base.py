@@ -12,6 +12,8 @@ from abc import ABC, abstractmethod
 
 import numpy as np
 
+from simlidar.registry import Registry
+
 
 def pose_matrices(rotations: np.ndarray, positions: np.ndarray) -> np.ndarray:
     """(N,4,4) float64 rigid poses from rotations (N,3,3) and positions (N,3), metres."""
@@ -35,7 +37,11 @@ def rotate_vectors(poses: np.ndarray, vectors: np.ndarray) -> np.ndarray:
 
 
 class Platform(ABC):
-    """Carries the sensor: its world pose as a function of absolute time (s)."""
+    """Carries the sensor: its world pose as a function of absolute time (s). A kind has ``type``,
+    ``Section`` (its config schema), ``build(section, mount, people, span_s)`` (from the validated
+    section: ``mount`` (4,4) the scene's world-from-sensor, ``people`` the sequence's
+    ``simlidar.simulate.people.Person``, ``span_s`` the times the sequence covers) and
+    ``from_record(record)`` (from what a sequence file stores), and is added to ``PLATFORMS``."""
 
     type: str = ""
     is_static: bool = False  # True: one pose for all time (the simulator's fast path)
@@ -47,6 +53,16 @@ class Platform(ABC):
     @abstractmethod
     def record(self) -> dict:
         """A JSON-able definition from which ``simlidar.platform.from_record`` rebuilds this platform."""
+
+    @classmethod
+    @abstractmethod
+    def build(cls, section, mount: np.ndarray, people: list | None, span_s: tuple[float, float]) -> Platform:
+        """The platform of a validated config section."""
+
+    @classmethod
+    @abstractmethod
+    def from_record(cls, record: dict) -> Platform:
+        """The platform a sequence file stored (``record()``)."""
 
     def pose(self, time_s: float) -> np.ndarray:
         """(4,4) float64 pose at one time."""
@@ -62,3 +78,6 @@ class Platform(ABC):
         rel = np.einsum("ji,njk->nik", mid[:3, :3], poses[:, :3, :3])  # mid^T R(t)
         cos = np.clip((np.trace(rel, axis1=1, axis2=2) - 1.0) / 2.0, -1.0, 1.0)
         return dist, float(np.arccos(cos).max())
+
+
+PLATFORMS: Registry[Platform] = Registry("platform")

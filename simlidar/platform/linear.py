@@ -13,16 +13,34 @@ radius v / w (a straight line when w = 0):
 
 from __future__ import annotations
 
+from typing import Annotated, Literal
+
 import numpy as np
+from pydantic import Field
 
-from simlidar.platform.base import Platform, pose_matrices
+from simlidar.platform.base import PLATFORMS, Platform, pose_matrices
+from simlidar.schema import Schema
 
 
+Angle = Annotated[float, Field(ge=-360.0, le=360.0)]  # deg
+
+
+class LinearSection(Schema):
+    """A vehicle driving from the scene's mount at constant speed and yaw rate (simlidar.platform.linear)."""
+
+    type: Literal["linear"]
+    speed_mps: float = Field(ge=0.0, le=100.0, description="speed along the heading, m/s")
+    heading_deg: Angle | None = Field(None, description="world direction of travel at t = 0, deg ccw from +x (default: the mount's yaw)")
+    yaw_rate_deg_s: float = Field(0.0, ge=-360.0, le=360.0, description="turn rate about the world z axis, deg/s (0: a straight line)")
+
+
+@PLATFORMS.register
 class LinearPlatform(Platform):
     """Constant speed (m/s) and yaw rate (rad/s) from ``start`` (4,4) at t = 0; ``heading_rad`` is
     the world direction of travel at t = 0 (None: the start pose's yaw)."""
 
     type = "linear"
+    Section = LinearSection
 
     def __init__(self, start: np.ndarray, speed_mps: float, heading_rad: float | None = None,
                  yaw_rate_rad_s: float = 0.0):
@@ -48,3 +66,14 @@ class LinearPlatform(Platform):
     def record(self) -> dict:
         return {"type": "linear", "start_world_from_sensor": self.start.tolist(), "speed_mps": self.speed,
                 "heading_deg": float(np.degrees(self.heading)), "yaw_rate_deg_s": float(np.degrees(self.yaw_rate))}
+
+    @classmethod
+    def build(cls, section, mount: np.ndarray, people=None, span_s=(0.0, 1.0)) -> LinearPlatform:
+        h = section.heading_deg
+        return cls(mount, float(section.speed_mps), None if h is None else np.radians(float(h)),
+                   np.radians(float(section.yaw_rate_deg_s)))
+
+    @classmethod
+    def from_record(cls, record: dict) -> LinearPlatform:
+        return cls(np.asarray(record["start_world_from_sensor"]), record["speed_mps"], np.radians(record["heading_deg"]),
+                   np.radians(record["yaw_rate_deg_s"]))

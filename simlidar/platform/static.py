@@ -2,15 +2,26 @@
 
 from __future__ import annotations
 
+from typing import Literal
+
 import numpy as np
 
-from simlidar.platform.base import Platform
+from simlidar.platform.base import PLATFORMS, Platform
+from simlidar.schema import Schema
 
 
+class StaticSection(Schema):
+    """The sensor stays on the scene's mount (the default when ``platform`` is not given)."""
+
+    type: Literal["static"]
+
+
+@PLATFORMS.register
 class StaticPlatform(Platform):
     """One pose ``world_from_sensor`` (4,4) for every time."""
 
     type = "static"
+    Section = StaticSection
     is_static = True
 
     def __init__(self, world_from_sensor: np.ndarray):
@@ -22,3 +33,11 @@ class StaticPlatform(Platform):
 
     def record(self) -> dict:
         return {"type": "static", "world_from_sensor": self.T.tolist()}
+
+    @classmethod
+    def build(cls, section, mount: np.ndarray, people=None, span_s=(0.0, 1.0)) -> StaticPlatform:
+        return cls(mount)
+
+    @classmethod
+    def from_record(cls, record: dict) -> StaticPlatform:
+        return cls(np.asarray(record["world_from_sensor"]))

@@ -11,11 +11,14 @@ Positions are interpolated linearly in time, orientations by spherical linear in
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Literal
 
 import numpy as np
+from pydantic import Field, ValidationInfo, field_validator
 
 from simlidar.errors import fail
-from simlidar.platform.base import Platform, pose_matrices
+from simlidar.platform.base import PLATFORMS, Platform, pose_matrices
+from simlidar.schema import Schema
 
 COLUMNS = ("t", "x", "y", "z", "roll", "pitch", "yaw")
 
@@ -48,10 +51,27 @@ def read_trajectory(path: str | Path) -> np.ndarray:
     return arr
 
 
+class TrajectorySection(Schema):
+    """A recorded path: CSV rows t, x, y, z, roll, pitch, yaw (s, world m, deg), linear + slerp."""
+
+    type: Literal["trajectory"]
+    file: str = Field(min_length=1, description="trajectory CSV, relative to the config file")
+
+    @field_validator("file")
+    @classmethod
+    def _relative_to_config(cls, v: str, info: ValidationInfo) -> str:
+        base = (info.context or {}).get("base_dir")
+        if base is not None and not Path(v).is_absolute():
+            v = str((Path(base) / v).resolve())
+        return v
+
+
+@PLATFORMS.register
 class TrajectoryPlatform(Platform):
     """Poses interpolated from ``samples`` (M,7): t [s], x, y, z [m], roll, pitch, yaw [deg]."""
 
     type = "trajectory"
+    Section = TrajectorySection
 
     def __init__(self, samples: np.ndarray, file: str = ""):
         from scipy.spatial.transform import Rotation, Slerp
@@ -88,3 +108,11 @@ class TrajectoryPlatform(Platform):
 
     def record(self) -> dict:
         return {"type": "trajectory", "file": self.file, "columns": list(COLUMNS), "samples": self.samples.tolist()}
+
+    @classmethod
+    def build(cls, section, mount: np.ndarray, people=None, span_s=(0.0, 1.0)) -> TrajectoryPlatform:
+        return cls.from_file(section.file)
+
+    @classmethod
+    def from_record(cls, record: dict) -> TrajectoryPlatform:
+        return cls(np.asarray(record["samples"]), record.get("file", ""))

@@ -17,7 +17,7 @@ Mount = tuple[float, float, float, float, float, float]
 @dataclass(frozen=True, eq=False)
 class Sensor:
     """A LiDAR: by default a spinning multi-beam one; ``pattern`` names another scan pattern
-    (``simlidar.sensor.pattern``: a one-laser scanner whose ``columns`` are its shots per frame). Build one with ``load_sensor``; change it with ``with_overrides``.
+    (``simlidar.sensor.patterns``: a one-laser scanner whose ``columns`` are its shots per frame). Build one with ``load_sensor``; change it with ``with_overrides``.
 
     Per-beam arrays (length L = number of lasers) are indexed by laser id = firing order.
     ``firing_offset_s[l]`` is the time of laser l's firing after the start of its column;

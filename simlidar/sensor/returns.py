@@ -1,7 +1,7 @@
 """The return model: from true ranges to what the sensor reports (range noise, intensity, ray drop,
 range limits). ``noisy_returns`` is the last step of every sweep: the simulator calls it, per
 sweep, through ``simlidar.sensor.waveform.pulse_returns`` (the beam footprint's sub-ray hits
-resolved into returns) after the scan pattern (``simlidar.sensor.pattern``) fired its rays and
+resolved into returns) after the scan pattern (``simlidar.sensor.patterns``) fired its rays and
 the platform (``simlidar.platform``) posed them. ``apply_returns`` is the same for one thin ray
 per pulse, from ranges, incidence and reflectivity."""
 

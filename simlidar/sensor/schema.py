@@ -7,12 +7,13 @@ before validation, so the model always sees the merged mapping.
 
 from __future__ import annotations
 
-from typing import Annotated, ClassVar, Literal, Union
+from typing import Annotated, ClassVar, Literal
 
 from pydantic import Field, model_validator
 
-from simlidar.schema import UNION_FIELDS, UNION_TAGS, Schema, field_error
+from simlidar.schema import Schema, field_error
 from simlidar.sensor.footprint import SUBRAY_COUNTS
+from simlidar.sensor.patterns import PATTERNS
 from simlidar.sensor.waveform import RETURN_MODES
 
 Degrees = Annotated[float, Field(ge=-360.0, le=360.0)]
@@ -36,42 +37,6 @@ class ReturnsSection(Schema):
         None, description="strongest, last, dual (last + strongest, Velodyne) or dual_strongest (strongest + second, Ouster)")
     range_resolution_m: float | None = Field(None, gt=0.0, le=100.0,
                                              description="sub-ray hits closer than this merge into one return, m")
-
-
-class RotatingSection(Schema):
-    """The spinning multi-beam pattern: ``columns`` firings of every laser per revolution."""
-
-    type: Literal["rotating"]
-
-
-class RisleySection(Schema):
-    """A Risley-prism rosette (``simlidar.sensor.risley``): two wedge prisms on the +x axis, one
-    laser; a frame is 1 / rate_hz s of the non-repeating pattern (``columns`` = shots per frame)."""
-
-    type: Literal["risley"]
-    deflection_deg: list[Annotated[float, Field(gt=0.0, le=45.0)]] = Field(min_length=2, max_length=2,
-                                                                           description="each prism's beam deflection, deg")
-    prism_rpm: list[Annotated[float, Field(ge=-100_000.0, le=100_000.0)]] = Field(
-        min_length=2, max_length=2, description="each prism's signed rotation speed, rpm")
-    shot_rate_hz: float = Field(gt=0.0, le=10_000_000.0, description="laser shots per second")
-
-
-class RasterSection(Schema):
-    """A two-axis MEMS raster (``simlidar.sensor.raster``): a resonant mirror sweeps the beam across
-    ``fov_deg[0]`` sinusoidally, line after line, while a slow mirror steps it down ``fov_deg[1]``;
-    one laser, ``lines`` lines per frame (``columns`` = shots per frame)."""
-
-    type: Literal["raster"]
-    fov_deg: list[Annotated[float, Field(gt=0.0, le=180.0)]] = Field(min_length=2, max_length=2,
-                                                                     description="[horizontal, vertical] field of view, deg")
-    lines: int = Field(ge=2, le=10_000, description="scan lines per frame (two per resonant period: both directions)")
-    shot_rate_hz: float = Field(gt=0.0, le=10_000_000.0, description="laser shots per second")
-
-
-PATTERN_TYPES = ("rotating", "risley", "raster")
-PatternSection = Annotated[Union[RotatingSection, RisleySection, RasterSection], Field(discriminator="type")]
-UNION_TAGS.update(PATTERN_TYPES)
-UNION_FIELDS.add("pattern")
 
 
 class SensorFile(Schema):
@@ -104,7 +69,8 @@ class SensorFile(Schema):
     intensity_falloff_exp: float = Field(2.0, ge=0.0, le=8.0)
     beam: BeamSection | None = Field(None, description="beam divergence and footprint sub-rays (default: a thin ray)")
     returns: ReturnsSection | None = Field(None, description="return mode and range resolution (default: strongest, 1 m)")
-    pattern: PatternSection | None = Field(None, description="scan pattern: rotating (default), risley or raster")
+    pattern: PATTERNS.field() | None = Field(None, description="scan pattern: {type: rotating} (default), risley, raster, ... "
+                                                                 "(simlidar.sensor.patterns)")
 
     @model_validator(mode="after")
     def _per_laser_lists_match(self) -> SensorFile:
@@ -119,13 +85,14 @@ class SensorFile(Schema):
                                                   f"found {max(self.firing_offset_us)}")  # fmt: skip
         if self.max_range_m <= self.min_range_m:
             raise field_error("max_range_m", f"expected more than min_range_m ({self.min_range_m}), found {self.max_range_m}")
-        if self.pattern is not None and self.pattern.type != "rotating":
+        pattern = self.pattern.model_dump() if self.pattern is not None else {"type": "rotating"}
+        if pattern["type"] != "rotating":
             if n != 1:
-                raise field_error("elevation_deg", f"expected one laser ([0.0]) with the {self.pattern.type} pattern, found {n}")
+                raise field_error("elevation_deg", f"expected one laser ([0.0]) with the {pattern['type']} pattern, found {n}")
             if (self.beam and self.beam.subrays or 1) > 1:
-                raise field_error("beam.subrays", f"expected 1 with the {self.pattern.type} pattern (a beam footprint needs "
+                raise field_error("beam.subrays", f"expected 1 with the {pattern['type']} pattern (a beam footprint needs "
                                                   f"the rotating pattern), found {self.beam.subrays}")  # fmt: skip
-            shots = self.pattern.shot_rate_hz / self.rate_hz
+            shots = pattern.get("shot_rate_hz", self.rate_hz * self.columns) / self.rate_hz  # one-laser scanners' shots
             if abs(shots - self.columns) > 1e-6 * shots:
                 raise field_error("columns", f"expected the shots per frame, pattern.shot_rate_hz / rate_hz = {shots:g}, "
                                              f"found {self.columns}")  # fmt: skip

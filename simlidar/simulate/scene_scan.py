@@ -19,7 +19,7 @@ from simlidar.raycast import Hits, make_raycaster
 from simlidar.scene import Scene
 from simlidar.sensor import Sensor, world_from_sensor
 from simlidar.sensor.footprint import subray_sensors
-from simlidar.sensor.pattern import RotatingPattern, make_pattern
+from simlidar.sensor.patterns import RotatingPattern, make_pattern
 from simlidar.sensor.returns import return_intensity, weak_drop_probability
 
 
@@ -55,7 +55,7 @@ class StaticScan:
 
 
 def cast_static(sensor: Sensor, scene: Scene, mount=None, backend: str = "default", frame_index: int = 0) -> StaticScan:
-    """Cast every ray of one sweep of the sensor's scan pattern (``simlidar.sensor.pattern``) at
+    """Cast every ray of one sweep of the sensor's scan pattern (``simlidar.sensor.patterns``) at
     frame ``frame_index`` (a non-repeating pattern's frames differ) against the static scene,
     once. ``mount`` overrides the scene's (x, y, z, roll, pitch, yaw in metres/radians)."""
     T = world_from_sensor(mount if mount is not None else scene.sensor_mount)
@@ -80,7 +80,7 @@ def _subray_sensors(sensor: Sensor, pattern) -> list[Sensor]:
     if not isinstance(pattern, RotatingPattern):
         from simlidar.errors import fail
 
-        raise fail(f"sensor '{sensor.name}'", "beam.subrays", f"1 with the {getattr(pattern, 'kind', 'given')} pattern "
+        raise fail(f"sensor '{sensor.name}'", "beam.subrays", f"1 with the {pattern.type} pattern "
                    f"(a beam footprint needs the rotating pattern), found {sensor.subrays}")
     return subray_sensors(sensor)[1:]
 
@@ -118,7 +118,7 @@ class MovingScene:
     sensor: Sensor
     scene: Scene
     platform: object  # simlidar.platform.Platform
-    pattern: object   # the sensor's scan pattern at frame 0 (simlidar.sensor.pattern)
+    pattern: object   # the sensor's scan pattern at frame 0 (simlidar.sensor.patterns)
     rays: object      # its frame rays (simlidar.sensor.SweepRays), sensor frame
     caster: object
     angular_grid: bool = True

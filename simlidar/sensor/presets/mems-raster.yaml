@@ -3,7 +3,7 @@
 # 100 lines per frame at 10 Hz (a 500 Hz resonant mirror, both sweep directions used),
 # 150,000 shots/s (150 shots per line), 0.5-75 m, 3 cm range noise. The raster repeats every frame.
 name: mems-raster
-source: designed two-axis MEMS raster (simlidar.sensor.raster)
+source: designed two-axis MEMS raster (simlidar.sensor.patterns.raster)
 pattern: {type: raster, fov_deg: [70.0, 30.0], lines: 100, shot_rate_hz: 150000.0}
 elevation_deg: [0.0]
 columns: 15000

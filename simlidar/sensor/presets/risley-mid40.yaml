@@ -4,7 +4,7 @@
 # view) turning at 7294 and -4664 rpm. Datasheet: 100,000 shots/s, 1-260 m, 2 cm range noise.
 # A frame is 0.1 s of the non-repeating pattern: 10,000 one-ray columns; the next frame continues it.
 name: risley-mid40
-source: designed Risley rosette after the Livox Mid-40 (simlidar.sensor.risley)
+source: designed Risley rosette after the Livox Mid-40 (simlidar.sensor.patterns.risley)
 pattern: {type: risley, deflection_deg: [9.6, 9.6], prism_rpm: [7294.0, -4664.0], shot_rate_hz: 100000.0}
 elevation_deg: [0.0]
 columns: 10000

@@ -27,9 +27,14 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import numpy as np
+from typing import Annotated, Literal
 
+import numpy as np
+from pydantic import Field
+
+from simlidar.schema import Schema
 from simlidar.sensor.model import Sensor
+from simlidar.sensor.patterns import PATTERNS
 from simlidar.sensor.rays import SweepRays
 
 
@@ -64,12 +69,26 @@ class RisleyDesign:
         return abs(self.prism_rpm[0] - self.prism_rpm[1]) / 60.0
 
 
+class RisleySection(Schema):
+    """A Risley-prism rosette : two wedge prisms on the +x axis, one
+    laser; a frame is 1 / rate_hz s of the non-repeating pattern (``columns`` = shots per frame)."""
+
+    type: Literal["risley"]
+    deflection_deg: list[Annotated[float, Field(gt=0.0, le=45.0)]] = Field(min_length=2, max_length=2,
+                                                                           description="each prism's beam deflection, deg")
+    prism_rpm: list[Annotated[float, Field(ge=-100_000.0, le=100_000.0)]] = Field(
+        min_length=2, max_length=2, description="each prism's signed rotation speed, rpm")
+    shot_rate_hz: float = Field(gt=0.0, le=10_000_000.0, description="laser shots per second")
+
+
+@PATTERNS.register
 class RisleyPattern:
-    """The rosette of ``sensor``'s design as a scan pattern (``simlidar.sensor.pattern``).
+    """The rosette of ``sensor``'s design as a scan pattern (``simlidar.sensor.patterns``).
     ``frame_index`` offsets the prisms' phase: frame f starts at t = f / frame_rate_hz, so
     consecutive frames continue the non-repetitive pattern instead of restarting it."""
 
-    kind = "risley"
+    type = "risley"
+    Section = RisleySection
     angular_grid = False  # no regular (column, laser) grid: bodies go through the any-ray caster
     repeats = False
 

@@ -17,16 +17,35 @@ scanner's do. The pattern is the same every frame. ``mems-raster``
 
 from __future__ import annotations
 
-import numpy as np
+from typing import Annotated, Literal
 
+import numpy as np
+from pydantic import Field
+
+from simlidar.schema import Schema
 from simlidar.sensor.model import Sensor
+from simlidar.sensor.patterns import PATTERNS
 from simlidar.sensor.rays import SweepRays
 
 
+class RasterSection(Schema):
+    """A two-axis MEMS raster : a resonant mirror sweeps the beam across
+    ``fov_deg[0]`` sinusoidally, line after line, while a slow mirror steps it down ``fov_deg[1]``;
+    one laser, ``lines`` lines per frame (``columns`` = shots per frame)."""
+
+    type: Literal["raster"]
+    fov_deg: list[Annotated[float, Field(gt=0.0, le=180.0)]] = Field(min_length=2, max_length=2,
+                                                                     description="[horizontal, vertical] field of view, deg")
+    lines: int = Field(ge=2, le=10_000, description="scan lines per frame (two per resonant period: both directions)")
+    shot_rate_hz: float = Field(gt=0.0, le=10_000_000.0, description="laser shots per second")
+
+
+@PATTERNS.register
 class RasterPattern:
     """The raster of ``sensor``'s ``pattern: {type: raster, fov_deg, lines, shot_rate_hz}``."""
 
-    kind = "raster"
+    type = "raster"
+    Section = RasterSection
     angular_grid = False  # no rotating (column, laser) grid: bodies go through the any-ray caster
     repeats = True
 

@@ -1,0 +1,176 @@
+"""A new kind is one class: a test registers a scan pattern and a platform of its own
+(``simlidar.registry``) and runs them through config validation, generation and the files'
+records, end to end, without touching the simulator.
+
+- ``line2d``: a single-line 2-D scanner (one laser sweeping a flat fan, as a SICK LMS does, tilted
+  down by its one laser's elevation),
+  validated as a sensor file's ``pattern`` section;
+- ``lift``: a platform rising vertically at constant speed, validated as a sensor entry's
+  ``platform``, recorded in the file and rebuilt by ``from_record`` for ``points_in_world``.
+"""
+
+from __future__ import annotations
+
+import json
+from typing import Literal
+
+import h5py
+import numpy as np
+import pytest
+import yaml
+from pydantic import Field
+
+from simlidar.errors import SimlidarError
+from simlidar.formats import points_in_world
+from simlidar.platform import PLATFORMS, Platform, pose_matrices
+from simlidar.schema import Schema
+from simlidar.sensor.patterns import PATTERNS
+from simlidar.sensor.rays import SweepRays
+from test_moving_sensor import _triangle_distance  # tests/ is on the path (pytest rootdir conftest)
+
+
+class Line2DSection(Schema):
+    type: Literal["line2d"]
+    fov_deg: float = Field(gt=0.0, le=360.0)
+    shot_rate_hz: float = Field(gt=0.0)
+
+
+class Line2DPattern:
+    type = "line2d"
+    Section = Line2DSection
+    angular_grid = False
+    repeats = True
+
+    def __init__(self, sensor, frame_index: int = 0):
+        self.sensor = sensor
+        self.fov = np.radians(sensor.pattern["fov_deg"])
+
+    @property
+    def frame_period_s(self) -> float:
+        return 1.0 / self.sensor.rate_hz
+
+    @property
+    def rays_per_frame(self) -> int:
+        return self.sensor.columns
+
+    def rays(self, t_start_s: float = 0.0, t_end_s: float | None = None) -> SweepRays:
+        shot = np.arange(self.sensor.columns)
+        time = shot / self.sensor.pattern["shot_rate_hz"]
+        end = self.frame_period_s if t_end_s is None else t_end_s
+        keep = (time >= t_start_s) & (time < end)
+        shot, time = shot[keep], time[keep]
+        az = -0.5 * self.fov + self.fov * shot / max(1, self.sensor.columns - 1)
+        el = self.sensor.elevation_rad[0]  # the fan's tilt
+        dirs = np.stack([np.cos(el) * np.cos(az), np.cos(el) * np.sin(az), np.full_like(az, np.sin(el))], axis=1)
+        n = len(shot)
+        return SweepRays(origins=np.zeros((n, 3)), directions=dirs, time_s=time, column=shot.astype(np.int32),
+                         laser=np.zeros(n, np.int16), ring=np.zeros(n, np.int16), azimuth_rad=az)
+
+    def frame_rays(self) -> SweepRays:
+        return self.rays()
+
+
+class LiftSection(Schema):
+    type: Literal["lift"]
+    speed_mps: float = Field(ge=0.0, le=5.0)
+
+
+class LiftPlatform(Platform):
+    type = "lift"
+    Section = LiftSection
+
+    def __init__(self, start: np.ndarray, speed_mps: float):
+        self.start, self.speed = np.asarray(start, dtype=np.float64), float(speed_mps)
+
+    def world_from_sensor(self, times_s: np.ndarray) -> np.ndarray:
+        t = np.asarray(times_s, dtype=np.float64).reshape(-1)
+        pos = self.start[:3, 3] + np.outer(t, [0.0, 0.0, self.speed])
+        return pose_matrices(np.broadcast_to(self.start[:3, :3], (len(t), 3, 3)), pos)
+
+    def record(self) -> dict:
+        return {"type": "lift", "start_world_from_sensor": self.start.tolist(), "speed_mps": self.speed}
+
+    @classmethod
+    def build(cls, section, mount, people=None, span_s=(0.0, 1.0)) -> LiftPlatform:
+        return cls(mount, section.speed_mps)
+
+    @classmethod
+    def from_record(cls, record: dict) -> LiftPlatform:
+        return cls(np.asarray(record["start_world_from_sensor"]), record["speed_mps"])
+
+
+@pytest.fixture
+def kinds():
+    PATTERNS.register(Line2DPattern)
+    PLATFORMS.register(LiftPlatform)
+    yield
+    PATTERNS.unregister("line2d")
+    PLATFORMS.unregister("lift")
+
+
+def _sensor_file(tmp_path):
+    path = tmp_path / "line2d.yaml"
+    path.write_text(yaml.safe_dump({
+        "name": "line2d", "pattern": {"type": "line2d", "fov_deg": 120.0, "shot_rate_hz": 20000.0},
+        "elevation_deg": [-8.0], "columns": 1000, "rate_hz": 20.0, "direction": "ccw", "start_azimuth_deg": 0.0,
+        "min_range_m": 0.1, "max_range_m": 60.0}))
+    return path
+
+
+def test_registered_kinds_run_end_to_end(tmp_path, kinds):
+    from simlidar.generate.config import load_generation_config
+    from simlidar.generate.shard import build_shard, run_shard, shard_path
+
+    cfg = load_generation_config({
+        "duration_s": 0.1, "seed": 3, "scenes": ["street"], "motions": ["waving"],
+        "sensors": [{"preset": str(_sensor_file(tmp_path)), "platform": {"type": "lift", "speed_mps": 2.0}}],
+        "placements": [{"type": "standing", "distance": 6.0, "azimuth_deg": 10.0}],
+        "simulation": {"noise": False, "store": "all"}, "export": {"lidarcap": False}}, source="registry test")
+    spec = cfg.shards[0]
+    run_shard(spec, tmp_path, json.dumps(cfg.raw))
+    path = shard_path(tmp_path, spec)
+    _, scene, people, _ = build_shard(spec)
+    with h5py.File(path) as f:
+        assert yaml.safe_load(f.attrs["sensor"])["pattern"] == {"type": "line2d", "fov_deg": 120.0, "shot_rate_hz": 20000.0}
+        assert json.loads(f.attrs["platform"])["type"] == "lift"
+        assert np.all(f["points/laser"][:] == 0) and len(f["points/x"]) > 200
+        a, b = f["frames/offsets"][0], f["frames/offsets"][1]
+        geom, prim, inst = f["points/geom_id"][a:b], f["points/prim_id"][a:b], f["points/instance"][a:b]
+        t = f["frames/time_s"][0] + f["points/time"][a:b].astype(np.float64)
+        z_start, z_end = f["frames/world_from_sensor"][0][2, 3], f["frames/world_from_sensor_end"][0][2, 3]
+    assert z_end - z_start == pytest.approx(2.0 / 20.0)  # the lift rose 0.1 m during the sweep
+    pw = points_in_world(path, 0)
+    static = geom < len(scene.meshes)
+    for gi in np.unique(geom[static]):
+        sel = static & (geom == gi)
+        m = scene.meshes[gi]
+        tri = np.asarray(m.vertices, dtype=np.float64)[np.asarray(m.faces)[prim[sel]]]
+        assert _triangle_distance(pw[sel], tri[:, 0], tri[:, 1], tri[:, 2]).max() < 1e-3
+    on = inst == 1
+    assert on.sum() >= 5  # the fan crosses the person at the sensor's height
+    verts, _ = people[0].posed(t[on])
+    tri = verts[np.arange(on.sum())[:, None], people[0].body.faces_np[prim[on]]]
+    assert _triangle_distance(pw[on], tri[:, 0], tri[:, 1], tri[:, 2]).max() < 1e-3
+
+
+def test_a_registered_kind_is_validated_by_its_own_section(tmp_path, kinds):
+    from simlidar.generate.config import load_generation_config
+    from simlidar.sensor import load_sensor
+
+    with pytest.raises(SimlidarError, match=r"pattern\.fov_deg: expected less than or equal to 360"):
+        load_sensor(_sensor_file(tmp_path), yaml_overrides={"pattern": {"type": "line2d", "fov_deg": 400.0, "shot_rate_hz": 2e4}})
+    with pytest.raises(SimlidarError, match=r"sensors\[0\]\.platform\.speed_mps: expected less than or equal to 5"):
+        load_generation_config({"sensors": [{"preset": "vlp-16", "platform": {"type": "lift", "speed_mps": 9.0}}],
+                                "scenes": ["street"], "motions": ["walking"]}, source="x.yaml")
+
+
+def test_an_unregistered_type_names_the_registered_ones():
+    from simlidar.generate.config import load_generation_config
+
+    with pytest.raises(SimlidarError, match=r"platform\.type: expected one of attached, linear, static, trajectory, found 'lift'"):
+        load_generation_config({"sensors": [{"preset": "vlp-16", "platform": {"type": "lift", "speed_mps": 1.0}}],
+                                "scenes": ["street"], "motions": ["walking"]}, source="x.yaml")
+    with pytest.raises(ValueError, match="already registered"):
+        class Other(LiftPlatform):
+            type = "linear"
+        PLATFORMS.register(Other)
