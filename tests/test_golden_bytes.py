@@ -102,6 +102,25 @@ def test_outputs_match_the_golden_bytes(name, tmp_path):
     assert not diff, f"{name}: {len(diff)} dataset(s) differ from tests/data/golden/{name}.npz:\n" + "\n".join(diff[:20])
 
 
+def test_the_clustered_caster_gives_the_static_golden_bytes(tmp_path):
+    """The any-ray caster chosen by config (``people_caster: clustered``) on the static sensor: the
+    angular caster's hits bit for bit, so every point and label dataset of the reference."""
+    import yaml
+
+    from simlidar.cli import main
+
+    cfg = yaml.safe_load((GOLDEN / "static.yaml").read_text())
+    cfg["simulation"]["people_caster"] = "clustered"
+    path = tmp_path / "static.yaml"
+    path.write_text(yaml.safe_dump(cfg))
+    assert main(["generate", str(path), "--out", str(tmp_path / "out")]) == 0
+    got = outputs(tmp_path / "out")
+    want = reference("static")
+    data = [k for k in want if ":points/" in k or ":people/" in k or ":frames/" in k]
+    assert len(data) > 20
+    assert not differences({k: got[k] for k in data}, {k: want[k] for k in data})
+
+
 def test_a_changed_byte_is_named():
     """The comparison is not blind: one flipped bit in one dataset is reported as that dataset."""
     want = reference("static")

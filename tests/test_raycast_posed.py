@@ -109,6 +109,13 @@ def test_factory_picks_the_angular_caster_for_a_fixed_rotating_grid_else_the_clu
     assert posed_caster_for(static, "embree").name == "embree"
     mine = BVHPosedCaster("embree")
     assert posed_caster_for(static, mine) is mine
+    assert isinstance(posed_caster_for(static, "clustered"), ClusteredPosedCaster)
+    from simlidar.errors import SimlidarError
+
+    with pytest.raises(SimlidarError, match="people_caster: a caster that takes any rays"):
+        posed_caster_for(replace(static, platform=object()), "angular")
+    with pytest.raises(SimlidarError, match="people_caster: one of auto, angular"):
+        posed_caster_for(static, "fastest")
 
 
 @pytest.mark.parametrize("interpolated", [False, True])

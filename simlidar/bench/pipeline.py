@@ -29,9 +29,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--frames", type=int, default=20, help="frames timed per setting (default 20)")
     p.add_argument("--people", default="1,3", help="people counts to time (default 1,3)")
     p.add_argument("--block-columns", type=int, default=1, help="rolling-shutter block (default 1 column: every column its own pose)")
-    p.add_argument("--people-caster", choices=["auto", "warp"], default="auto",
-                   help="LiDARCap-ready frames through this people caster (simulation.people_caster; warp: the batched "
-                        "Warp caster, on a GPU when Warp sees one)")
+    p.add_argument("--people-caster", choices=["auto", "angular", "clustered", "bvh", "warp"], default="auto",
+                   help="LiDARCap-ready frames through this people caster (simulation.people_caster; clustered: the "
+                        "any-ray caster; warp: the batched Warp caster, on a GPU when Warp sees one)")
     p.add_argument("--peer", action="store_true", help="also time the peer script (smplx + Open3D; the bench extra) with 1 person")
     p.add_argument("--json", help="write every figure to this JSON file")
 

@@ -151,9 +151,11 @@ class Simulation(Schema):
     store_vertices: bool = Field(False, description="also store posed vertices per frame and person")
     reflectivity: Annotated[list[Annotated[float, Field(ge=0.0, le=1.0)]], Field(min_length=2, max_length=2)] = Field(
         [0.3, 0.7], description="band of clothing reflectivity drawn per person")
-    people_caster: Literal["auto", "warp"] = Field(
-        "auto", description="auto: the compiled angular caster (a rotating sensor on a static mount), else the BVH "
-                            "caster; warp: the batched Warp caster, 16 sweeps per launch, on a GPU when Warp sees one")
+    people_caster: Literal["auto", "angular", "clustered", "bvh", "warp"] = Field(
+        "auto", description="auto: the compiled angular caster (a rotating sensor on a static mount), else the compiled "
+                            "any-ray clustered caster; angular, clustered: that one (angular takes a fixed rotating grid "
+                            "only); bvh: the Embree BVH rebuilt per pose (the reference, slow); warp: the batched Warp "
+                            "caster, 16 sweeps per launch, on a GPU when Warp sees one")
 
     _band = field_validator("reflectivity")(classmethod(lambda cls, v: _ordered_band(v)))
 

@@ -81,24 +81,22 @@ def _wearer(spec: ShardSpec) -> int:
 
 
 def people_caster(spec: ShardSpec, static) -> tuple[object, bool]:
-    """The shard's people caster, resolved once: the batched Warp caster (``people_caster: warp``),
-    the compiled angular caster (a static rotating sensor without a footprint: it casts a batch's
-    person-frames on threads, so the next batch may be made ready aside), or "angular" — the
-    choice ``posed_caster_for`` makes per scan (the any-ray caster for moving sensors and other
-    patterns, one caster per sub-ray grid for a footprint). Returns (caster, may prefetch aside)."""
+    """The shard's people caster, resolved once from ``simulation.people_caster``
+    (``simlidar.raycast.posed_caster_for``): a caster object for a static scan of one grid (a
+    batched one casts a whole batch of person-frames in one call), else the kind's name, resolved
+    per sweep (a moving scan changes every sweep) and per sub-ray grid (a footprint). Returns
+    (caster, whether the next batch may be made ready aside: the compiled angular caster's CPU
+    threads)."""
+    from simlidar.raycast import AngularPosedCaster, posed_caster_for
     from simlidar.simulate.scene_scan import MovingScene
 
-    if spec.simulation.people_caster == "warp":
-        from simlidar.raycast.batched import BatchedPosedCaster
-
-        return BatchedPosedCaster(), False
-    if not isinstance(static, MovingScene) and not static.subrays:
-        from simlidar.raycast import AngularPosedCaster, posed_caster_for
-
-        chosen = posed_caster_for(static, "angular")
-        if isinstance(chosen, AngularPosedCaster):
-            return chosen, True
-    return "angular", False
+    kind = spec.simulation.people_caster
+    if isinstance(static, MovingScene) or static.subrays:
+        if kind == "warp":  # one object serves every sweep and grid: it takes any rays
+            return posed_caster_for(static, kind), False
+        return kind, False
+    caster = posed_caster_for(static, kind)
+    return caster, type(caster) is AngularPosedCaster
 
 
 @dataclass
@@ -152,7 +150,7 @@ class ShardFrames:
         return Planned(frames, t0s, scan, plans, labels)
 
     def cast(self, planned: Planned) -> None:
-        if not isinstance(self.caster, str):
+        if not isinstance(self.caster, str) and self.caster.batched:
             from simlidar.simulate.plan import cast_plans
 
             cast_plans(planned.scan, self.instances, planned.plans, self.caster)

@@ -16,8 +16,10 @@ Posed meshes (many poses of one mesh, each over its own rays, one call):
 
 from simlidar.raycast.factory import DEFAULT_BACKEND, available_backends, make_raycaster
 from simlidar.raycast.hits import Hits, RayCaster
-from simlidar.raycast.posed import (AngularPosedCaster, BVHPosedCaster, PosedHits, PosedMesh, PosedMeshCaster,
-                                    RaySets, posed_caster_for)
+from simlidar.raycast.posed import (PEOPLE_CASTERS, AngularPosedCaster, BVHPosedCaster, PosedHits, PosedMesh,
+                                    PosedMeshCaster, RaySets, posed_caster_for)
 
-__all__ = ["DEFAULT_BACKEND", "AngularPosedCaster", "BVHPosedCaster", "Hits", "PosedHits", "PosedMesh",
+__all__ = ["DEFAULT_BACKEND", "PEOPLE_CASTERS", "AngularPosedCaster", "BVHPosedCaster", "Hits", "PosedHits", "PosedMesh",
            "PosedMeshCaster", "RayCaster", "RaySets", "available_backends", "make_raycaster", "posed_caster_for"]
+
+from simlidar.raycast import batched, clustered  # noqa: E402,F401  (their people-caster kinds register themselves)

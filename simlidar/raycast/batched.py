@@ -27,7 +27,7 @@ import numpy as np
 
 from simlidar.errors import fail
 from simlidar.raycast.angular import hits_from_nearest
-from simlidar.raycast.posed import PosedHits, PosedMesh
+from simlidar.raycast.posed import PEOPLE_CASTERS, PosedHits, PosedMesh
 
 __all__ = ["BOX_PAD_M", "BatchedPosedCaster", "warp_available"]
 
@@ -40,6 +40,7 @@ def warp_available() -> bool:
     return importlib.util.find_spec("warp") is not None
 
 
+@PEOPLE_CASTERS.register
 @dataclass
 class BatchedPosedCaster:
     """Posed meshes cast in batches through Warp on ``device`` ("auto": "cuda" when Warp sees a
@@ -48,6 +49,14 @@ class BatchedPosedCaster:
     device: str = "auto"
     name: str = "warp"
     _resolved: str | None = field(default=None, repr=False)
+
+    type = "warp"
+    any_rays = True
+    batched = True
+
+    @classmethod
+    def for_scan(cls, scan) -> BatchedPosedCaster:
+        return cls()
 
     @property
     def resolved_device(self) -> str:

@@ -24,7 +24,7 @@ import numpy as np
 from numba import njit
 
 from simlidar.parallel import runs, thread_map
-from simlidar.raycast.posed import PosedHits, PosedMesh
+from simlidar.raycast.posed import PEOPLE_CASTERS, PosedHits, PosedMesh
 from simlidar.raycast.triangle import corner, intersect, unit_normal
 
 LEAF = 16  # triangles per leaf
@@ -32,12 +32,21 @@ GROUP = 16  # leaves per group
 PAD_M = 1e-6  # every box grows by this much on each side, m
 
 
+@PEOPLE_CASTERS.register
 @dataclass
 class ClusteredPosedCaster:
     """Any rays, any poses (``PosedMeshCaster``): a compiled walk of a per-pose two-level box
     hierarchy over a fixed triangle clustering; exact float64 hits."""
 
     name: str = "clustered"
+
+    type = "clustered"
+    any_rays = True
+    batched = False
+
+    @classmethod
+    def for_scan(cls, scan) -> ClusteredPosedCaster:
+        return cls()
 
     def cast_posed(self, mesh: PosedMesh, origins: np.ndarray, directions: np.ndarray,
                    t_max: float = np.inf) -> PosedHits:

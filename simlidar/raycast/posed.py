@@ -26,8 +26,9 @@ from typing import Protocol
 import numpy as np
 
 from simlidar.parallel import thread_map
-from simlidar.raycast.factory import POSED_BVH_BACKEND, make_raycaster
+from simlidar.raycast.factory import POSED_BVH_BACKEND, available_backends, make_raycaster
 from simlidar.raycast.scratch import filled, restore
+from simlidar.registry import Registry
 
 
 class RaySets(Sequence):
@@ -124,9 +125,14 @@ class PosedHits:
 
 
 class PosedMeshCaster(Protocol):
-    """Casts a mesh in many poses, each over its own subset of the rays, in one call."""
+    """Casts a mesh in many poses, each over its own subset of the rays, in one call. A kind
+    declares its capabilities: ``any_rays`` (False: only a rotating grid seen from a fixed pose)
+    and ``batched`` (``cast_batch`` casts many person-frames at once), and is built for a scan by
+    ``for_scan(scan)``."""
 
     name: str
+    any_rays: bool
+    batched: bool
 
     def cast_posed(self, mesh: PosedMesh, origins: np.ndarray, directions: np.ndarray,
                    t_max: float = np.inf) -> PosedHits:
@@ -135,6 +141,10 @@ class PosedMeshCaster(Protocol):
         ...
 
 
+PEOPLE_CASTERS: Registry[PosedMeshCaster] = Registry("people caster")
+
+
+@PEOPLE_CASTERS.register
 @dataclass
 class AngularPosedCaster:
     """The angular caster for a rotating pattern seen from a fixed pose: the rays must be the
@@ -145,6 +155,14 @@ class AngularPosedCaster:
     sensor: object  # simlidar.sensor.Sensor
     world_from_sensor: np.ndarray
     compiled: bool = True
+
+    type = "angular"
+    any_rays = False
+    batched = True
+
+    @classmethod
+    def for_scan(cls, scan) -> AngularPosedCaster:
+        return cls(scan.sensor, scan.world_from_sensor)
 
     @property
     def name(self) -> str:
@@ -188,13 +206,34 @@ class AngularPosedCaster:
         return thread_map(lambda item: self.cast_posed(*item), items)
 
 
+@PEOPLE_CASTERS.register
+class AngularReferenceCaster(AngularPosedCaster):
+    """The angular caster's numpy reference (``compiled=False``): the same hits, bit for bit."""
+
+    type = "angular-numpy"
+
+    @classmethod
+    def for_scan(cls, scan) -> AngularReferenceCaster:
+        return cls(scan.sensor, scan.world_from_sensor, compiled=False)
+
+
+@PEOPLE_CASTERS.register
 @dataclass
 class BVHPosedCaster:
     """Any rays: each pose's mesh in one dynamic mesh of a ``make_raycaster(backend)`` caster
     (Embree, Mitsuba or Open3D), rebuilt per pose and cast over that pose's rays (exact, one build
-    per pose). Default: ``POSED_BVH_BACKEND``, the core backend that rebuilds a body fastest."""
+    per pose: the reference). Default: ``POSED_BVH_BACKEND``, the core backend that rebuilds a
+    body fastest."""
 
     backend: str = POSED_BVH_BACKEND
+
+    type = "bvh"
+    any_rays = True
+    batched = False
+
+    @classmethod
+    def for_scan(cls, scan) -> BVHPosedCaster:
+        return cls()
 
     @property
     def name(self) -> str:
@@ -225,22 +264,34 @@ class BVHPosedCaster:
                          normal=normal[first])
 
 
-def posed_caster_for(scan, prefer: str | PosedMeshCaster = "angular") -> PosedMeshCaster:
-    """The posed-mesh caster for a sweep ``scan`` (``sensor``, ``world_from_sensor``, ``moving``,
-    ``angular_grid``: a ``simlidar.simulate.scene_scan.StaticScan``).
+def fixed_grid(scan) -> bool:
+    """True when ``scan``'s rays are a rotating (column, laser) grid seen from a fixed pose."""
+    return not getattr(scan, "moving", False) and getattr(scan, "angular_grid", True)
 
-    ``prefer="angular"`` (default): the compiled angular caster when the rays are a rotating grid
-    from a fixed pose (the static fast path), else the compiled any-ray caster
-    (``simlidar.raycast.clustered``: moving sensors, other patterns); "angular-numpy" the angular
-    caster's numpy reference. A backend name ("embree", "mitsuba", "default") forces the BVH caster
-    (the reference path); a caster object is used as is.
+
+def posed_caster_for(scan, prefer: str | PosedMeshCaster = "auto") -> PosedMeshCaster:
+    """The people caster for a sweep ``scan`` (``sensor``, ``world_from_sensor``, ``moving``,
+    ``angular_grid``: a ``simlidar.simulate.scene_scan.StaticScan``) — the one place that chooses.
+
+    ``prefer``: "auto" (default: the compiled angular caster when the rays are a rotating grid
+    from a fixed pose, else the compiled any-ray ``clustered`` caster); a kind of
+    ``PEOPLE_CASTERS`` by name ("angular", "angular-numpy", "clustered", "bvh", "warp"; one that
+    takes only a fixed rotating grid is refused for other scans); a ray-casting backend name
+    ("embree", "mitsuba", "open3d", "default": the BVH reference caster on it); or a caster
+    object, used as is.
     """
+    from simlidar.errors import fail
+
     if not isinstance(prefer, str):
         return prefer
-    if prefer in ("angular", "angular-numpy"):
-        if getattr(scan, "moving", False) or not getattr(scan, "angular_grid", True):
-            from simlidar.raycast.clustered import ClusteredPosedCaster
-
-            return ClusteredPosedCaster()
-        return AngularPosedCaster(scan.sensor, scan.world_from_sensor, compiled=prefer == "angular")
-    return BVHPosedCaster(prefer)
+    if prefer == "auto":
+        prefer = "angular" if fixed_grid(scan) else "clustered"
+    if prefer in PEOPLE_CASTERS:
+        kind = PEOPLE_CASTERS[prefer]
+        if not kind.any_rays and not fixed_grid(scan):
+            raise fail("simulation", "people_caster", f"a caster that takes any rays for a moving sensor or a non-rotating "
+                                                      f"pattern ({prefer!r} takes a fixed rotating grid only)")  # fmt: skip
+        return kind.for_scan(scan)
+    if prefer in ("default", *available_backends()):
+        return BVHPosedCaster(prefer)
+    raise fail("simulation", "people_caster", f"one of auto, {', '.join(PEOPLE_CASTERS.types)} or a backend name, found {prefer!r}")

@@ -19,12 +19,12 @@ class SubrayCaster:
     the centre first); ``prefer`` as for ``posed_caster_for`` (a caster object serves every grid, so
     it must take any rays: an angular caster inverts one sensor's grid only)."""
 
-    def __init__(self, scans: list, prefer: str | PosedMeshCaster = "angular"):
+    def __init__(self, scans: list, prefer: str | PosedMeshCaster = "auto"):
         self.scans = scans
         self.casters = [posed_caster_for(s, prefer) for s in scans]
         for c, s in zip(self.casters[1:], scans[1:]):
             if isinstance(c, AngularPosedCaster) and c.sensor is not s.sensor:
-                raise ValueError("an AngularPosedCaster inverts one grid; give a backend name or 'angular' for a beam footprint")
+                raise ValueError("an AngularPosedCaster inverts one grid; give a kind name ('auto', 'angular') for a beam footprint")
         self.rays_per_grid = len(scans[0].dirs_w)
 
     def cast_posed(self, mesh: PosedMesh, t_max: float = np.inf) -> PosedHits:

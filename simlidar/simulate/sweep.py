@@ -42,7 +42,7 @@ def simulate_sweep(
     rng: np.random.Generator,
     block_columns: int = 1,
     margin_m: float = 0.3,
-    body_caster: str | PosedMeshCaster = "angular",
+    body_caster: str | PosedMeshCaster = "auto",
     scope: str = "all",
     plans: list[PersonPlan | None] | None = None,
 ) -> SweepPoints:
@@ -53,10 +53,11 @@ def simulate_sweep(
     is skinned at a few key times across the window (<= 4 ms apart) and interpolated linearly to
     each block's time; nearer hits replace static ones. People are cast through the posed-mesh
     caster ``simlidar.raycast.posed_caster_for(static, body_caster)``, one ``cast_posed`` call per
-    person with every block's pose: ``body_caster`` "angular" (default: the compiled angular
-    caster for a rotating pattern from a fixed pose, the compiled any-ray caster otherwise),
-    "angular-numpy" (the angular caster's numpy reference), a ray-casting backend name ("embree",
-    "mitsuba", "default": the BVH reference path, one build per block) or a ``PosedMeshCaster``.
+    person with every block's pose: ``body_caster`` "auto" (default: the compiled angular caster
+    for a rotating pattern from a fixed pose, the compiled any-ray caster otherwise), a kind of
+    ``simlidar.raycast.PEOPLE_CASTERS`` ("angular", "angular-numpy": its numpy reference,
+    "clustered", "bvh", "warp"), a ray-casting backend name ("embree", "mitsuba", "default": the
+    BVH reference path, one build per block) or a ``PosedMeshCaster``.
     ``margin_m`` pads the angular window. ``plans``: the people planned beforehand
     (``plan_people``, e.g. for a batch of sweeps); by default planned here.
     ``scope``: "all" returns the whole sweep; "people" only the columns of the people's angular
