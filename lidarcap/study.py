@@ -194,8 +194,33 @@ def run_study(study: StudyFile, out_dir: str | Path) -> list[dict]:
         rows += mine
     write_csv(out / "study.csv", rows)
     plot_study(rows, study, out)
-    write_text_atomic(out / "study.md", summary(rows, study))
+    write_text_atomic(out / "study.md", summary(rows, study, training_record(out, study)))
     return rows
+
+
+def training_record(out: Path, study: StudyFile) -> dict:
+    """Where and how fast the models trained: the device (a GPU's name), torch, and per model
+    its training samples/s (mean over epochs) and seconds, from each run's checkpoint log."""
+    import platform
+
+    import torch
+
+    from lidarcap.checkpoint import load_checkpoint
+
+    device = study.device
+    if device.startswith("cuda") and torch.cuda.is_available():
+        device = f"{device} ({torch.cuda.get_device_name(torch.device(device))})"
+    else:
+        device = f"{device} ({platform.processor() or platform.machine()}, {torch.get_num_threads()} threads)"
+    models = {}
+    for seed in study.seeds:
+        for name in study.train:
+            last = out / "runs" / f"{name}_s{seed}" / "last.pt"
+            if last.is_file():
+                log = load_checkpoint(last)["log"]
+                models[f"{name}_s{seed}"] = (float(np.mean([r["train_samples_per_s"] for r in log])),
+                                             float(sum(r.get("epoch_s", 0.0) for r in log)))
+    return {"device": device, "torch": torch.__version__, "models": models}
 
 
 def _mean_std(values: list[float]) -> tuple[float, float]:
@@ -288,8 +313,9 @@ def plot_study(rows: list[dict], study: StudyFile, out: Path) -> list[Path]:
     return written
 
 
-def summary(rows: list[dict], study: StudyFile) -> str:
-    """``study.md``: the matrices and the cross-sensor gap, in numbers."""
+def summary(rows: list[dict], study: StudyFile, record: dict | None = None) -> str:
+    """``study.md``: the matrices and the cross-sensor gap, in numbers (and, given
+    ``training_record``, where and how fast the models trained)."""
     names, sensors = list(study.train), list(study.test_sensors)
     lines = [f"# Study `{study.name}`", "", f"{len(rows)} cells: {len(names)} training sets x {len(study.seeds)} seeds x "
              f"{len(sensors)} test sensors x {len(study.distances)} distances. Mean over seeds (± std over seeds).", ""]  # fmt: skip
@@ -332,4 +358,11 @@ def summary(rows: list[dict], study: StudyFile) -> str:
     lines += ["", "Recovered = (out-of-sensor MPJPE of the single-sensor models - the mix's MPJPE on the same test "
               "sensors) / the gap. Seeds: " + ", ".join(map(str, study.seeds)) + "; data manifests under `data/*/manifest.json`, "
               "runs under `runs/*/data_manifest.json`.", ""]  # fmt: skip
+    if record and record["models"]:
+        rates = [r for r, _ in record["models"].values()]
+        total = sum(t for _, t in record["models"].values())
+        lines += ["## Training", "", f"Device: {record['device']}, torch {record['torch']}; recipe "
+                  f"`{study.model.recipe}` ({', '.join(f'{k} {v}' for k, v in study.model.resolved().to_dict().items())}). "
+                  f"{len(rates)} models: {np.mean(rates):.1f} training samples/s on average "
+                  f"({min(rates):.1f}-{max(rates):.1f}), {total / 60.0:.1f} min of training in all.", ""]  # fmt: skip
     return "\n".join(lines)

@@ -38,6 +38,7 @@ def test_tiny_study_fills_every_cell(tmp_path, capsys):
     assert (out / "study_mpjpe_mm.png").stat().st_size > 10_000 and (out / "study_pck_05.png").is_file()
     text = (out / "study.md").read_text()
     assert "cross-sensor gap" in text and "mean pose" in text
+    assert "Device: cpu" in text and "training samples/s" in text
     before = (out / "study.csv").read_bytes()
     assert main(["study", str(cfg), "--out", str(out)]) == 0  # every step cached: same table
     assert (out / "study.csv").read_bytes() == before
@@ -46,7 +47,7 @@ def test_tiny_study_fills_every_cell(tmp_path, capsys):
 def test_study_configs_are_valid_and_bad_ones_refused(tmp_path, capsys):
     from pathlib import Path
 
-    for name in ("study-cpu.yaml", "study-gpu.yaml"):
+    for name in ("study-cpu.yaml", "study-gpu.yaml", "study-gpu-cut.yaml"):
         load_study(Path(__file__).parents[1] / "configs" / name)
     bad = tmp_path / "bad.yaml"
     bad.write_text(yaml.safe_dump({**TINY, "model": {"widht": 0.1}}))
