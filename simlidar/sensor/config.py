@@ -20,10 +20,9 @@ import yaml  # the resolved dump
 
 from simlidar.errors import SimlidarError, fail
 from simlidar.schema import read_yaml, validate
-from simlidar.sensor.footprint import SUBRAY_COUNTS
-from simlidar.sensor.model import Sensor
+from simlidar.sensor.model import RETURN_MODES, SUBRAY_COUNTS, Sensor
 from simlidar.sensor.schema import SensorFile
-from simlidar.sensor.waveform import RETURN_MODES, reports_return_fields
+from simlidar.sensor.waveform import reports_return_fields
 
 # code field -> (YAML key, factor YAML value x factor = code value); other fields keep their name and unit
 _ARRAY_KEYS = {

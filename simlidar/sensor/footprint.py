@@ -29,9 +29,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from simlidar.sensor.model import Sensor
-
-SUBRAY_COUNTS = (1, 7, 19, 37, 61)  # 1 + 3 K (K + 1): the centre and K rings of 6k sub-rays
+from simlidar.sensor.model import SUBRAY_COUNTS, Sensor
 
 
 @dataclass(frozen=True, eq=False)

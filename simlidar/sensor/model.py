@@ -12,6 +12,8 @@ from dataclasses import dataclass
 import numpy as np
 
 Mount = tuple[float, float, float, float, float, float]
+SUBRAY_COUNTS = (1, 7, 19, 37, 61)  # 1 + 3 K (K + 1): the footprint's centre and K rings of 6k sub-rays
+RETURN_MODES = ("strongest", "last", "dual", "dual_strongest")  # simlidar.sensor.waveform
 
 
 @dataclass(frozen=True, eq=False)
@@ -29,7 +31,7 @@ class Sensor:
     Gaussian beam, rad) sampled by ``subrays`` sub-rays (1 = one thin ray, the default;
     ``simlidar.sensor.footprint``); sub-ray hits closer than ``range_resolution_m`` merge into one
     return, and ``return_mode`` ("strongest", "last", "dual", "dual_strongest") picks what is
-    reported (``simlidar.sensor.waveform.RETURN_MODES``).
+    reported (``RETURN_MODES``, ``simlidar.sensor.waveform``).
     """
 
     name: str

@@ -12,9 +12,8 @@ from typing import Annotated, ClassVar, Literal
 from pydantic import Field, model_validator
 
 from simlidar.schema import Schema, field_error
-from simlidar.sensor.footprint import SUBRAY_COUNTS
+from simlidar.sensor.model import RETURN_MODES, SUBRAY_COUNTS
 from simlidar.sensor.patterns import PATTERNS
-from simlidar.sensor.waveform import RETURN_MODES
 
 Degrees = Annotated[float, Field(ge=-360.0, le=360.0)]
 

@@ -35,7 +35,6 @@ from simlidar.sensor.footprint import footprint
 from simlidar.sensor.model import Sensor
 from simlidar.sensor.returns import noisy_returns, valid_returns
 
-RETURN_MODES = ("strongest", "last", "dual", "dual_strongest")
 DUAL_MODES = ("dual", "dual_strongest")
 
 
