@@ -40,6 +40,18 @@ def _window_rays(static, verts, block_cols: int):
     return [(c[:, None] * L + np.arange(L)).ravel() for c in np.array_split(cols, max(1, len(cols) // block_cols))]
 
 
+def _column_poses(static, v, faces, interpolated: bool) -> PosedMesh:
+    """The body posed per column of its window: interpolated between three key poses, or one
+    explicit pose per column stepping 4 mm."""
+    blocks = _window_rays(static, v, 1)
+    if interpolated:
+        keys = np.stack([v, v + [0.05, 0.02, 0.0], v + [0.1, 0.03, 0.01]])
+        pos = np.linspace(0.0, 2.0, len(blocks))
+        key = np.minimum(np.floor(pos).astype(np.int64), 1)
+        return PosedMesh(faces, keys, blocks, key, pos - key)
+    return PosedMesh.of_poses(faces, [(v + [0.004 * i, 0.0, 0.001 * i], r) for i, r in enumerate(blocks)])
+
+
 def _compare(a, b, n_rays: int):
     """Both PosedHits agree: rays, pose, triangle ids away from shared edges, t within 1e-4 m."""
     def table(h):
@@ -123,14 +135,7 @@ def test_compiled_angular_caster_equals_the_numpy_reference_bit_for_bit(scan_and
     """The numba kernel and the numpy reference: the same rays, triangles, poses, and every float
     equal to the last bit (explicit and interpolated poses, a body close enough to need segments)."""
     static, v, faces = scan_and_body
-    blocks = _window_rays(static, v, 1)
-    if interpolated:
-        keys = np.stack([v, v + [0.05, 0.02, 0.0], v + [0.1, 0.03, 0.01]])
-        pos = np.linspace(0.0, 2.0, len(blocks))
-        key = np.minimum(np.floor(pos).astype(np.int64), 1)
-        mesh = PosedMesh(faces, keys, blocks, key, pos - key)
-    else:
-        mesh = PosedMesh.of_poses(faces, [(v + [0.004 * i, 0.0, 0.001 * i], r) for i, r in enumerate(blocks)])
+    mesh = _column_poses(static, v, faces, interpolated)
     out = [AngularPosedCaster(static.sensor, static.world_from_sensor, compiled=c).cast_posed(
         mesh, static.origins_w, static.dirs_w) for c in (True, False)]
     assert len(out[0]) > 100
@@ -161,14 +166,7 @@ def test_clustered_caster_equals_the_angular_caster_bit_for_bit(scan_and_body, i
     from simlidar.raycast.clustered import ClusteredPosedCaster
 
     static, v, faces = scan_and_body
-    blocks = _window_rays(static, v, 1)
-    if interpolated:
-        keys = np.stack([v, v + [0.05, 0.02, 0.0], v + [0.1, 0.03, 0.01]])
-        pos = np.linspace(0.0, 2.0, len(blocks))
-        key = np.minimum(np.floor(pos).astype(np.int64), 1)
-        mesh = PosedMesh(faces, keys, blocks, key, pos - key)
-    else:
-        mesh = PosedMesh.of_poses(faces, [(v + [0.004 * i, 0.0, 0.001 * i], r) for i, r in enumerate(blocks)])
+    mesh = _column_poses(static, v, faces, interpolated)
     a = AngularPosedCaster(static.sensor, static.world_from_sensor).cast_posed(mesh, static.origins_w, static.dirs_w)
     c = ClusteredPosedCaster().cast_posed(mesh, static.origins_w, static.dirs_w)
     assert len(a) > 100
