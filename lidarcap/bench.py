@@ -88,7 +88,7 @@ def run_bench(body: str = "open", device: str = "cpu", batch_size: int = 8, step
     for mode in modes:
         if mode == "compiled" and dev.type != "cpu":
             continue
-        model.encoder.dedupe = mode != "reference"  # the reference: dense rows, as before
+        model.encoder.dedupe = mode != "reference"  # the reference: the dense rows of the torch layers
         model.train()
         for i in range(steps + 1):
             if i == 1:

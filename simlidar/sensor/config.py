@@ -248,7 +248,8 @@ def sensor_to_yaml(sensor: Sensor) -> str:
 
     ``beam`` and ``returns`` are written when they change the simulation (several sub-rays or a
     dual mode: ``simlidar.sensor.waveform.reports_return_fields``); a thin-ray single-return
-    sensor, whatever its datasheet divergence, dumps as it did before the footprint model."""
+    sensor, whatever its datasheet divergence, dumps without them (its files equal the thin-ray
+    model's); ``pattern`` is written for a non-rotating pattern only."""
     body = {
         "name": sensor.name,
         "source": sensor.source,
@@ -262,7 +263,7 @@ def sensor_to_yaml(sensor: Sensor) -> str:
         "start_azimuth_deg": _deg(sensor.start_azimuth_rad),
         **{k: getattr(sensor, k) for k in _MODEL_KEYS},
     }
-    if reports_return_fields(sensor):  # a thin-ray single-return sensor dumps as before (the files' sensor attribute)
+    if reports_return_fields(sensor):  # a thin-ray single-return sensor dumps without them (the files' sensor attribute)
         body["beam"] = {"divergence_mrad": [round(v * 1e3, 9) for v in sensor.beam_divergence_rad], "subrays": sensor.subrays}
         body["returns"] = {"mode": sensor.return_mode, "range_resolution_m": sensor.range_resolution_m}
     if sensor.pattern is not None:
