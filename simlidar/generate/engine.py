@@ -60,25 +60,7 @@ def run_generation(cfg: GenerationConfig, out_dir: str | Path, workers: int = 1,
         raise fail("--engine", engine, "expected 'local' or 'ray'")
     if workers < 1:
         raise fail("--workers", str(workers), "expected a positive number of workers")
-    old = read_manifest(out)
-    if old is not None and not resume:
-        raise fail(str(out), None, "already holds a dataset; use --resume to finish it or choose another --out")
-    if old is not None and old.get("config_hash") != cfg.config_hash:
-        raise fail(str(out / MANIFEST), "config_hash", "differs from this config; --resume needs the same config")
-    (out / "sequences").mkdir(parents=True, exist_ok=True)
-    # temporary files left by a killed run: anywhere under the folder on --resume (sequences,
-    # manifest, LiDARCap export, preview), and next to the manifest and the shards otherwise
-    if resume:
-        leftover_temporaries(out, remove=True)
-    else:
-        for folder in (out, out / "sequences"):
-            leftover_temporaries(folder, remove=True, recursive=False)
-    done: dict[str, dict] = {}
-    if old is not None:
-        for e in old.get("shards", []):
-            f = out / e["file"]
-            if f.is_file() and sha256_file(f) == e["sha256"]:
-                done[e["name"]] = e
+    done = _done_shards(cfg, out, resume)
     todo = [s for s in cfg.shards if s.name not in done]
     for s in todo:  # a file without a manifest entry (or with a wrong checksum) is redone
         p = shard_path(out, s)
@@ -102,23 +84,51 @@ def run_generation(cfg: GenerationConfig, out_dir: str | Path, workers: int = 1,
             for s in todo:
                 finished(run_shard(s, out, config_json, progress=bar.update), counted=True)
         else:
-            from simlidar.interrupts import sigint_deferred, worker_context
-
-            # the workers (replacements of maxtasksperchild included) start with SIGINT blocked
-            # and then ignore it, and a Ctrl-C while the pool is created is held back until it
-            # exists: Ctrl-C reaches this process alone (simlidar/interrupts.py)
-            with contextlib.ExitStack() as stack:
-                with sigint_deferred():
-                    pool = stack.enter_context(worker_context("spawn").Pool(workers, maxtasksperchild=8))
-                try:
-                    for entry in pool.imap_unordered(_pool_shard, [(s, str(out), config_json) for s in todo]):
-                        finished(entry, counted=False)
-                except KeyboardInterrupt:
-                    pool.terminate()
-                    raise
+            _run_pool(todo, out, config_json, workers, finished)
     finally:
         bar.close()
     return read_manifest(out)
+
+
+def _done_shards(cfg: GenerationConfig, out: Path, resume: bool) -> dict[str, dict]:
+    """The shards already in ``out`` whose files match their manifest checksums (a resume); the
+    folder checked (a dataset needs ``resume``, and the same config) and cleared of the temporary
+    files a killed run left: anywhere under it on a resume (sequences, manifest, LiDARCap export,
+    preview), next to the manifest and the shards otherwise."""
+    old = read_manifest(out)
+    if old is not None and not resume:
+        raise fail(str(out), None, "already holds a dataset; use --resume to finish it or choose another --out")
+    if old is not None and old.get("config_hash") != cfg.config_hash:
+        raise fail(str(out / MANIFEST), "config_hash", "differs from this config; --resume needs the same config")
+    (out / "sequences").mkdir(parents=True, exist_ok=True)
+    if resume:
+        leftover_temporaries(out, remove=True)
+    else:
+        for folder in (out, out / "sequences"):
+            leftover_temporaries(folder, remove=True, recursive=False)
+    done: dict[str, dict] = {}
+    for e in (old or {}).get("shards", []):
+        f = out / e["file"]
+        if f.is_file() and sha256_file(f) == e["sha256"]:
+            done[e["name"]] = e
+    return done
+
+
+def _run_pool(todo: list[ShardSpec], out: Path, config_json: str, workers: int, finished) -> None:
+    """The shards on ``workers`` local processes. The workers (replacements of maxtasksperchild
+    included) start with SIGINT blocked and then ignore it, and a Ctrl-C while the pool is created
+    is held back until it exists: Ctrl-C reaches this process alone (simlidar/interrupts.py)."""
+    from simlidar.interrupts import sigint_deferred, worker_context
+
+    with contextlib.ExitStack() as stack:
+        with sigint_deferred():
+            pool = stack.enter_context(worker_context("spawn").Pool(workers, maxtasksperchild=8))
+        try:
+            for entry in pool.imap_unordered(_pool_shard, [(s, str(out), config_json) for s in todo]):
+                finished(entry, counted=False)
+        except KeyboardInterrupt:
+            pool.terminate()
+            raise
 
 
 def _run_ray(todo: list[ShardSpec], out: Path, config_json: str, workers: int, address: str | None, finished) -> None:
