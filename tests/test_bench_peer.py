@@ -28,13 +28,13 @@ def test_peer_points_lie_on_the_posed_body(built):
     from simlidar.bench.peer import PeerScript
     from simlidar.body import read_body_arrays
 
-    sensor, scene, people, static = built
+    sensor, scene, people, sim = built
     person = people[0]
-    peer = PeerScript(person, sensor.noiseless(), static.world_from_sensor, read_body_arrays("open"), scene.ground_z)
+    peer = PeerScript(person, sensor.noiseless(), sim.world_from_sensor, read_body_arrays("open"), scene.ground_z)
     cloud, parts, n = peer.frame(0.2)
     assert cloud.shape == (512, 3) and n > 20 and parts.min() >= 0 and parts.max() <= 23
     verts = person.posed(np.array([0.2]))[0][0]  # our LBS, world frame
-    S = np.linalg.inv(static.world_from_sensor)
+    S = np.linalg.inv(sim.world_from_sensor)
     local = verts @ S[:3, :3].T + S[:3, 3]
     # a hit lies on a triangle; the nearest vertex is within a triangle's size (~3 cm on the open body)
     dist, _ = cKDTree(local).query(cloud)

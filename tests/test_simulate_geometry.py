@@ -65,7 +65,8 @@ def test_people_scope_returns_the_same_person_points():
     cfg = load_generation_config({"duration_s": 0.2, "sensors": [{"preset": "os1-64", "columns": 1024}],
                                   "motions": ["waving"], "people_per_scene": 2, "simulation": {"noise": False},
                                   "placements": [{"type": "standing", "distance": [12.0, 20.0]}]})
-    _, _, people, static = build_shard(cfg.shards[0])
+    _, _, people, sim = build_shard(cfg.shards[0])
+    static = sim.static
     bodies = [p.instance() for p in people]
     full = simulate_sweep(static, bodies, 0.1, np.random.default_rng(0))
     part = simulate_sweep(static, bodies, 0.1, np.random.default_rng(0), scope="people")

@@ -67,7 +67,8 @@ def _run(args: argparse.Namespace) -> int:
     for k in [int(x) for x in args.people.split(",")]:
         spec = _spec(args.sensor, args.columns, k, args.frames, args.block_columns)
         built = build_shard(spec)
-        sensor, scene, people, static = built
+        sensor, scene, people, sim = built
+        static = sim.static  # a static mount: the scan cast once
         n_rays = len(static.hits.t)
         # raw ray casting with every backend: scene + posed bodies in one caster, every ray of the sweep
         reps = max(3, args.frames // 4)
@@ -186,7 +187,8 @@ def _peer(built, body_model: str):
     from simlidar.body import read_body_arrays
     from simlidar.bench.peer import PeerScript
 
-    sensor, scene, people, static = built
+    sensor, scene, people, sim = built
+    static = sim.static
     try:
         peer = PeerScript(people[0], sensor, static.world_from_sensor, read_body_arrays(body_model),
                           scene.ground_z)  # fmt: skip

@@ -50,8 +50,7 @@ def run(args: argparse.Namespace) -> int:
     from simlidar.formats.points import FORMATS, write_points
     from simlidar.scene import CLASS_NAMES, load_scene
     from simlidar.sensor import load_sensor
-    from simlidar.simulate.scene_scan import cast_static
-    from simlidar.simulate.sweep import simulate_sweep
+    from simlidar.simulate.simulator import Simulator
 
     out = Path(args.out)
     if out.suffix.lower() not in FORMATS:
@@ -69,20 +68,21 @@ def run(args: argparse.Namespace) -> int:
         bodies.append(standing_person(scene, args.person_distance))
     spec = parse_platform(args.platform)
     attrs = {"sensor": sensor.name, "scene": scene.name, "seed": args.seed}
-    if spec is None or spec["type"] == "static":
-        static = cast_static(sensor, scene, backend=args.backend)
-        attrs["world_from_sensor"] = static.world_from_sensor.tolist()
-    else:  # a moving sensor: every ray posed at its own firing time; points in the sensor frame of that instant
+    platform = None
+    if spec is not None and spec["type"] != "static":  # every ray posed at its own firing time; points in the sensor frame of that instant
         from simlidar.platform import make_platform
         from simlidar.sensor import world_from_sensor
-        from simlidar.simulate.scene_scan import cast_moving, prepare_moving
 
         platform = make_platform(spec, world_from_sensor(scene.sensor_mount))
-        static = cast_moving(prepare_moving(sensor, scene, platform, backend=args.backend), 0.0)
+    sim = Simulator(sensor, scene, platform, backend=args.backend)
+    static = sim.scan(0.0)
+    if platform is None:
+        attrs["world_from_sensor"] = static.world_from_sensor.tolist()
+    else:
         ends = platform.world_from_sensor(np.array([0.0, sensor.sweep_period_s]))
         sweep = platform.window(0.0, sensor.sweep_period_s) if hasattr(platform, "window") else platform  # a path: this sweep's rows
         attrs.update(world_from_sensor=ends[0].tolist(), world_from_sensor_end=ends[1].tolist(), platform=sweep.record())
-    pts = simulate_sweep(static, bodies, 0.0, np.random.default_rng(args.seed), block_columns=args.block_columns)
+    pts = sim.sweep(bodies, 0.0, np.random.default_rng(args.seed), scan=static, block_columns=args.block_columns)
     attrs["frame"] = "sensor (x forward, y left, z up), metres" + (", at each point's firing time" if static.moving else "")
     write_points(out, pts.fields, attrs)
     labels, counts = np.unique(pts["label"], return_counts=True)

@@ -34,13 +34,13 @@ def sha256_file(path: str | Path) -> str:
 
 
 def build_shard(spec: ShardSpec):
-    """The spec's resolved (sensor, scene, people, static scan), ready to simulate. With a moving
-    platform the last item is a ``MovingScene`` (the scene's caster, cast per sweep), else the
-    ``StaticScan`` cast once for the whole sequence (the fast path)."""
+    """The spec's resolved (sensor, scene, people, ``Simulator``), ready to simulate: the
+    simulator holds the static scene cast once for the whole sequence (the fast path), or, with
+    a moving platform or a pattern that does not repeat, the scene's caster for each sweep."""
     from simlidar.body import load_body
     from simlidar.body.clothing import dress
     from simlidar.simulate.people import Person, placed_motion
-    from simlidar.simulate.scene_scan import cast_static, prepare_moving
+    from simlidar.simulate.simulator import Simulator
 
     sensor, scene = spec.sensor, spec.scene
     if not spec.simulation.noise:
@@ -49,26 +49,17 @@ def build_shard(spec: ShardSpec):
     people = [Person(body, placed_motion(p, scene, spec.duration_s), np.asarray(p["betas"]), p["reflectivity"],
                      clothing=dress(body, np.asarray(p["betas"]), p["clothing"]) if "clothing" in p else None)
               for p in spec.people]
-    platform = shard_platform(spec, people)
-    if platform is not None:
-        return sensor, scene, people, prepare_moving(sensor, scene, platform, backend=spec.simulation.backend)
-    static = cast_static(sensor, scene, backend=spec.simulation.backend)
-    return sensor, scene, people, static
+    return sensor, scene, people, Simulator(sensor, scene, shard_platform(spec, people), backend=spec.simulation.backend)
 
 
 def shard_platform(spec: ShardSpec, people: list):
-    """The shard's ``simlidar.platform.Platform`` when each sweep is cast on its own (a moving
-    sensor, or a scan pattern that does not repeat: the static mount's platform), or None for a
-    sensor on the scene's mount whose scene is cast once; ``people`` (``Person``) carry an
-    attached sensor, whose path is sampled over every sweep."""
+    """The shard's moving ``simlidar.platform.Platform``, or None for a sensor on the scene's mount;
+    ``people`` (``Person``) carry an attached sensor, whose path is sampled over every sweep."""
     from simlidar.platform import make_platform
     from simlidar.sensor import world_from_sensor
-    from simlidar.sensor.patterns import make_pattern
 
     if not spec.platform or spec.platform.get("type", "static") == "static":
-        if make_pattern(spec.sensor).repeats:
-            return None
-        return make_platform(None, world_from_sensor(spec.scene.sensor_mount))
+        return None
 
     n_frames = spec.n_frames
     return make_platform(spec.platform, world_from_sensor(spec.scene.sensor_mount), people,
@@ -80,7 +71,7 @@ def _wearer(spec: ShardSpec) -> int:
     return int(spec.platform.get("person", 1)) - 1 if spec.platform and spec.platform.get("type") == "attached" else -1
 
 
-def people_caster(spec: ShardSpec, static) -> tuple[object, bool]:
+def people_caster(spec: ShardSpec, sim) -> tuple[object, bool]:
     """The shard's people caster, resolved once from ``simulation.people_caster``
     (``simlidar.raycast.posed_caster_for``): a caster object for a static scan of one grid (a
     batched one casts a whole batch of person-frames in one call), else the kind's name, resolved
@@ -88,14 +79,13 @@ def people_caster(spec: ShardSpec, static) -> tuple[object, bool]:
     (caster, whether the next batch may be made ready aside: the compiled angular caster's CPU
     threads)."""
     from simlidar.raycast import AngularPosedCaster, posed_caster_for
-    from simlidar.simulate.scene_scan import MovingScene
 
     kind = spec.simulation.people_caster
-    if isinstance(static, MovingScene) or static.subrays:
+    if sim.moving is not None or sim.static.subrays:
         if kind == "warp":  # one object serves every sweep and grid: it takes any rays
-            return posed_caster_for(static, kind), False
+            return posed_caster_for(sim.scene_scan, kind), False
         return kind, False
-    caster = posed_caster_for(static, kind)
+    caster = posed_caster_for(sim.static, kind)
     return caster, type(caster) is AngularPosedCaster
 
 
@@ -119,29 +109,25 @@ class ShardFrames:
     scan; a moving scan changes every sweep, so 1)."""
 
     def __init__(self, spec: ShardSpec, built=None):
-        from simlidar.simulate.scene_scan import MovingScene
-
         self.spec = spec
-        self.sensor, _, self.people, static = built or build_shard(spec)
-        self.static = static
-        self.moving = static if isinstance(static, MovingScene) else None
-        self.S = np.linalg.inv(static.world_from_sensor)
+        self.sensor, _, self.people, self.sim = built or build_shard(spec)
+        self.moving = self.sim.moving
+        self.S = np.linalg.inv(self.sim.world_from_sensor)
         self.rng = np.random.default_rng([spec.seed, spec.index])
         self.instances = [p.instance() for p in self.people]
         if _wearer(spec) >= 0:  # the wearer of an attached sensor is not cast (docs/GENERATE.md)
             self.instances[_wearer(spec)].cast = False
-        self.caster, self.aside_ok = people_caster(spec, static)
+        self.caster, self.aside_ok = people_caster(spec, self.sim)
         self.batch = 1 if self.moving is not None else FRAME_BATCH
         self.firsts = range(0, spec.n_frames, self.batch)
 
     def plan(self, first: int) -> Planned:
         from simlidar.simulate.plan import plan_people
-        from simlidar.simulate.scene_scan import cast_moving
 
         rate, sim = self.sensor.rate_hz, self.spec.simulation
         frames = range(first, min(first + self.batch, self.spec.n_frames))
         t0s = np.array([f / rate for f in frames])
-        scan = cast_moving(self.moving, float(t0s[0])) if self.moving is not None else self.static
+        scan = self.sim.scan(float(t0s[0]))  # a moving scan: this batch's one sweep
         plans = plan_people(scan, self.instances, t0s, block_columns=sim.block_columns)
         # the labels' time of each person in each sweep: when its window's middle column fired
         times = np.array([[t0 + 0.5 / rate if p is None else p.time_s for p in plan] for t0, plan in zip(t0s, plans)])
@@ -161,11 +147,9 @@ class ShardFrames:
         return planned
 
     def simulate(self, planned: Planned):
-        from simlidar.simulate.sweep import simulate_sweep
-
         sim = self.spec.simulation
         for i, f in enumerate(planned.frames):
-            pts = simulate_sweep(planned.scan, self.instances, float(planned.t0s[i]), self.rng, block_columns=sim.block_columns,
+            pts = self.sim.sweep(self.instances, float(planned.t0s[i]), self.rng, scan=planned.scan, block_columns=sim.block_columns,
                                  scope=sim.scope, plans=planned.plans[i], body_caster=self.caster)  # fmt: skip
             labels = planned.labels
             gt = {key: np.asarray([lab[key][i] for lab in labels]) for key in labels[0]} if labels else {}
@@ -274,10 +258,8 @@ def run_shard(spec: ShardSpec, out_dir: str | Path, config_json: str = "{}",
 
 
 def _run_shard(spec: ShardSpec, out_dir: str | Path, config_json: str, progress) -> dict:
-    from simlidar.simulate.scene_scan import MovingScene
-
     built = build_shard(spec)
-    sensor, scene, people, static = built
+    sensor, scene, people, sim = built
     final = shard_path(out_dir, spec)
     attrs = {
         "config": config_json, "shard": spec.name, "shard_index": spec.index, "seed": spec.seed,
@@ -288,7 +270,7 @@ def _run_shard(spec: ShardSpec, out_dir: str | Path, config_json: str, progress)
         "frame_convention": "points in the sensor frame (x forward, y left, z up), metres",
         "block_columns": spec.simulation.block_columns,
     }
-    platform = static.platform if isinstance(static, MovingScene) else None
+    platform = sim.platform
     samples = None
     if platform is not None:  # what a reader needs to pose every point at its own firing time
         attrs["platform"] = platform.record()
@@ -313,7 +295,7 @@ def _run_shard(spec: ShardSpec, out_dir: str | Path, config_json: str, progress)
                     keep = fields["instance"] > 0
                     fields = {k: v[keep] for k, v in fields.items()}
                 if platform is None:
-                    w.append(fields, t0, static.world_from_sensor, gt)
+                    w.append(fields, t0, sim.world_from_sensor, gt)
                 else:  # the sensor's pose at the sweep's start and end
                     if deskew:  # every point in the sensor frame at the sweep's start
                         xyz = np.stack([fields["x"], fields["y"], fields["z"]], axis=1).astype(np.float64)

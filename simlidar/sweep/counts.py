@@ -1,7 +1,7 @@
 """Simulated points on a person, setting by setting: one sensor (columns, noise) and one distance.
 
 The person is the only moving thing: the static scene is cast once per sensor and mount
-(``cast_static``) and reused for every distance, pose, orientation and body. A sample is one
+(``simlidar.simulate.simulator.Simulator``) and reused for every distance, pose, orientation and body. A sample is one
 sweep of one person; a track is one (body, orientation) pair followed for ``frames``
 consecutive sweeps at the sensor's rate. Distances are horizontal, from the sensor's foot to the
 person's pelvis (what ``place_motion``'s ``standing`` path places), metres. World z-up.
@@ -196,7 +196,7 @@ class CountSweep:
     def __init__(self, sensor: Sensor, setup: SweepSetup, body=None, scene=None):
         from simlidar.body import load_body
         from simlidar.scene import load_scene
-        from simlidar.simulate.scene_scan import cast_static
+        from simlidar.simulate.simulator import Simulator
 
         self.sensor = sensor
         self.setup = setup
@@ -204,7 +204,8 @@ class CountSweep:
         self.body = body if body is not None else load_body(setup.body)
         self.mount = sweep_mount(setup, self.scene.ground_z)
         self.T = world_from_sensor(self.mount)
-        self.static = cast_static(sensor, self.scene, mount=self.mount)
+        self.sim = Simulator(sensor, self.scene, mount=self.mount)
+        self.static = self.sim.scan(0.0)
         self.tracks = make_tracks(setup, self.body, setup.frames / sensor.rate_hz, 360.0 / sensor.columns)
         self._silhouettes: dict[tuple[int, int], Silhouette] = {}
 
@@ -238,7 +239,6 @@ class CountSweep:
         """
         from dataclasses import replace
 
-        from simlidar.simulate.sweep import simulate_sweep
         from simlidar.sweep.analytic import beams_on_body
 
         distances = [float(d) for d in distances_m]
@@ -260,7 +260,7 @@ class CountSweep:
                                root_fn=lambda t, o=offset: ref.state_at(t)[1] + o)
                 for f in range(frames):
                     i = ti * frames + f
-                    pts = simulate_sweep(self.static, [inst], f * period, rng, block_columns=self.setup.block_columns)
+                    pts = self.sim.sweep([inst], f * period, rng, scan=self.static, block_columns=self.setup.block_columns)
                     on = pts["instance"] == 1
                     points[di, i] = int(on.sum())
                     parts[di, i] = len(np.unique(pts["body_part"][on])) / NUM_PARTS
