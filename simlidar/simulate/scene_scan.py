@@ -11,6 +11,9 @@ plus the beam footprint's other sub-ray grids (``StaticScan.subrays``).
 
 from __future__ import annotations
 
+import dataclasses
+import hashlib
+from collections import OrderedDict
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -57,7 +60,42 @@ class StaticScan:
 def cast_static(sensor: Sensor, scene: Scene, mount=None, backend: str = "default", frame_index: int = 0) -> StaticScan:
     """Cast every ray of one sweep of the sensor's scan pattern (``simlidar.sensor.patterns``) at
     frame ``frame_index`` (a non-repeating pattern's frames differ) against the static scene,
-    once. ``mount`` overrides the scene's (x, y, z, roll, pitch, yaw in metres/radians)."""
+    once. ``mount`` overrides the scene's (x, y, z, roll, pitch, yaw in metres/radians).
+
+    The scan is kept for the next shards of the same sensor, scene, mount and backend in this
+    process (``_STATIC_SCANS``: a dataset's shards share them; a scan is never written)."""
+    key = _scan_key(sensor, scene, mount, backend, frame_index)
+    if key in _STATIC_SCANS:
+        _STATIC_SCANS.move_to_end(key)
+        return _STATIC_SCANS[key]
+    scan = _cast_static(sensor, scene, mount, backend, frame_index)
+    _STATIC_SCANS[key] = scan
+    while len(_STATIC_SCANS) > STATIC_SCANS_KEPT:
+        _STATIC_SCANS.popitem(last=False)
+    return scan
+
+
+STATIC_SCANS_KEPT = 4  # a scan of a 128 x 2048 sensor holds ~30 MB
+_STATIC_SCANS: OrderedDict[str, StaticScan] = OrderedDict()
+
+
+def _scan_key(sensor: Sensor, scene: Scene, mount, backend: str, frame_index: int) -> str:
+    """What a static scan depends on: every field of the sensor, the scene's meshes (geometry,
+    reflectivity, class), the mount, the backend and the frame, as one digest."""
+    h = hashlib.sha256()
+    for f in dataclasses.fields(sensor):
+        v = getattr(sensor, f.name)
+        h.update(v.tobytes() if isinstance(v, np.ndarray) else repr(v).encode())
+    h.update(repr((scene.name, tuple(scene.sensor_mount), None if mount is None else tuple(map(float, mount)), backend,
+                   int(frame_index))).encode())  # fmt: skip
+    for m in scene.meshes:
+        h.update(repr((m.name, m.semantic, m.semantic_id, float(m.reflectivity))).encode())
+        h.update(np.ascontiguousarray(m.vertices).tobytes())
+        h.update(np.ascontiguousarray(m.faces).tobytes())
+    return h.hexdigest()
+
+
+def _cast_static(sensor: Sensor, scene: Scene, mount, backend: str, frame_index: int) -> StaticScan:
     T = world_from_sensor(mount if mount is not None else scene.sensor_mount)
     pattern = make_pattern(sensor, frame_index)
     rays = pattern.frame_rays()
