@@ -16,7 +16,7 @@ changes (``tests/test_registry.py`` registers small kinds of its own and runs th
 
 from __future__ import annotations
 
-from typing import Annotated, Any, Generic, TypeVar
+from typing import Annotated, Any, Generic, TypeVar, Union
 
 from pydantic import PlainValidator, ValidationError, ValidationInfo
 from pydantic_core import PydanticCustomError
@@ -78,10 +78,13 @@ class Registry(Generic[T]):
 
     def field(self) -> Any:
         """A pydantic field type: a mapping validated by its kind's ``Section`` (the validation
-        context, e.g. a config's ``base_dir``, passed on)."""
+        context, e.g. a config's ``base_dir``, passed on); its JSON Schema (for editors) is the
+        union of the sections registered when the field is made."""
         def check(value: Any, info: ValidationInfo) -> Any:
             if isinstance(value, tuple(k.Section for k in self._kinds.values())):
                 return value  # already validated (a model copied with its sections)
             return self.validate_section(value, info.context)
 
-        return Annotated[Any, PlainValidator(check, json_schema_input_type=dict)]
+        sections = tuple(k.Section for k in self._kinds.values())
+        shown = Union[sections] if len(sections) > 1 else sections[0] if sections else dict
+        return Annotated[Any, PlainValidator(check, json_schema_input_type=shown)]
