@@ -23,6 +23,7 @@ axis: the LiDARCap paper's Fig. 9a for any sensor).
 from __future__ import annotations
 
 import csv
+import functools
 import hashlib
 import io
 import json
@@ -83,7 +84,13 @@ def parse_distances(text: str) -> list[float]:
 
 def travelling_motions(motions: list[str], duration_s: float) -> set[str]:
     """The motions whose mean horizontal speed exceeds ``simlidar.motion.paths.LOCOMOTION_SPEED``
-    (the threshold at which ``place_motion`` bends a motion onto its path), m/s."""
+    (the threshold at which ``place_motion`` bends a motion onto its path), m/s. Kept per
+    (motions, duration): every setting of a stress run or a study asks the same."""
+    return set(_travelling(tuple(motions), float(duration_s)))
+
+
+@functools.lru_cache(maxsize=64)
+def _travelling(motions: tuple[str, ...], duration_s: float) -> frozenset[str]:
     from simlidar.motion import list_actions, make_action
     from simlidar.motion.paths import LOCOMOTION_SPEED
 
@@ -96,7 +103,7 @@ def travelling_motions(motions: list[str], duration_s: float) -> set[str]:
         path = np.linalg.norm(np.diff(m.trans[:, :2], axis=0), axis=1).sum()
         if path / m.duration_s > LOCOMOTION_SPEED:
             out.add(name)
-    return out
+    return frozenset(out)
 
 
 def setting_configs(spec: StressSpec, sensor: str, distance: float) -> dict[str, dict]:

@@ -85,7 +85,7 @@ def test_raster_angles_follow_the_mirrors():
     assert el.max() == pytest.approx(v / 2) and el.min() == pytest.approx(-v / 2, abs=v / len(rays) * 2)
     turns = np.count_nonzero(np.diff(np.sign(np.diff(az))) != 0)  # one turn of the fast mirror per line
     assert abs(turns - (sensor.pattern["lines"] - 1)) <= 1
-    np.testing.assert_allclose(np.diff(el), -v / len(rays) * (1.0 / 1.0), rtol=1e-9)  # the slow mirror: linear
+    np.testing.assert_allclose(np.diff(el), -v / len(rays), rtol=1e-9)  # the slow mirror: linear
 
 
 def test_pattern_section_is_validated(tmp_path):

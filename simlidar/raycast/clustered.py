@@ -25,7 +25,7 @@ from numba import njit
 
 from simlidar.parallel import runs, thread_map
 from simlidar.raycast.posed import PEOPLE_CASTERS, PosedHits, PosedMesh
-from simlidar.raycast.triangle import corner, intersect, unit_normal
+from simlidar.raycast.triangle import corner, intersect, posed_normals
 
 LEAF = 16  # triangles per leaf
 GROUP = 16  # leaves per group
@@ -83,7 +83,7 @@ class ClusteredPosedCaster:
         hit = np.flatnonzero(best_tri >= 0)
         hit = hit[np.argsort(rays[hit], kind="stable")]
         tri, pose = best_tri[hit], pose_of[hit]
-        normal = _normals(tri, pose, pts, nv, faces, key, alpha, interp)
+        normal = posed_normals(np.arange(len(hit)), tri, key[pose], interp, alpha[pose], pts, faces, nv)
         return PosedHits(ray=rays[hit], pose=pose.astype(np.int64), t=best_t[hit].astype(np.float32),
                          prim_id=tri.astype(np.int32), uv=best_uv[hit].astype(np.float32),
                          normal=normal.astype(np.float32))  # fmt: skip
@@ -211,15 +211,3 @@ def _cast_rays(rays, pose_of, o, d, t_max, pts, nv, faces, order, key, alpha, in
                     if t < best_t[i] or (t == best_t[i] and tri < best_tri[i]):
                         best_t[i], best_tri[i] = t, tri
                         best_uv[i, 0], best_uv[i, 1] = u, v
-
-
-@njit(cache=True, nogil=True)
-def _normals(tri, pose, pts, nv, faces, key, alpha, interp):  # pragma: no cover
-    out = np.empty((tri.shape[0], 3))
-    for h in range(tri.shape[0]):
-        base, a = key[pose[h]] * nv, alpha[pose[h]]
-        p0x, p0y, p0z = corner(pts, base, nv, faces[tri[h], 0], interp, a)
-        p1x, p1y, p1z = corner(pts, base, nv, faces[tri[h], 1], interp, a)
-        p2x, p2y, p2z = corner(pts, base, nv, faces[tri[h], 2], interp, a)
-        out[h, 0], out[h, 1], out[h, 2] = unit_normal(p0x, p0y, p0z, p1x, p1y, p1z, p2x, p2y, p2z)
-    return out

@@ -27,7 +27,7 @@ from numba import njit
 
 from simlidar.raycast.angular import _EPS_RAD, BodyHits, ray_grid
 from simlidar.raycast.scratch import filled, restore
-from simlidar.raycast.triangle import corner, intersect, unit_normal
+from simlidar.raycast.triangle import corner, intersect, posed_normals
 
 __all__ = ["cast_angular_compiled"]
 
@@ -75,7 +75,7 @@ def cast_angular_compiled(sensor, world_from_sensor: np.ndarray, origins: np.nda
     block = ray_key[ray]
     hits = BodyHits(ray=ray, t=best_t[ray], prim_id=tri.astype(np.int32),
                     uv=np.stack([best_u[ray], best_v[ray]], axis=1),
-                    normal=_normals(ray, tri, block, interp, alpha, pts, faces, verts.shape[1]),
+                    normal=posed_normals(ray, tri, block, interp, alpha, pts, faces, verts.shape[1]),
                     block=block.astype(np.int32))
     for a, fill in ((best_t, np.inf), (best_tri, -1), (best_u, 0.0), (best_v, 0.0)):
         restore(a, ray, fill)
@@ -163,21 +163,6 @@ def _vertex_table(verts, ref, first, last, R, p):  # pragma: no cover (compiled)
             d = max(hi - x, x - lo)
             m2 += d * d
         out[i, 3] = np.sqrt(m2)
-    return out
-
-
-@njit(cache=True, nogil=True)
-def _normals(ray, tri, block, interp, alpha, pts, faces, nv):  # pragma: no cover (compiled)
-    """Unit cross(v1 - v0, v2 - v0) of each hit's posed triangle: the corners, the cross product and
-    the norm as ``angular.hits_from_nearest`` computes them (numpy's order), so bit-identical."""
-    out = np.empty((ray.shape[0], 3))
-    for h in range(ray.shape[0]):
-        base = block[h] * nv
-        a = alpha[ray[h]] if interp else 0.0
-        p0x, p0y, p0z = corner(pts, base, nv, faces[tri[h], 0], interp, a)
-        p1x, p1y, p1z = corner(pts, base, nv, faces[tri[h], 1], interp, a)
-        p2x, p2y, p2z = corner(pts, base, nv, faces[tri[h], 2], interp, a)
-        out[h, 0], out[h, 1], out[h, 2] = unit_normal(p0x, p0y, p0z, p1x, p1y, p1z, p2x, p2y, p2z)
     return out
 
 

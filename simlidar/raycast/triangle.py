@@ -66,3 +66,19 @@ def corner(pts, base, nv, f, interp, a):  # pragma: no cover
         return (pts[i, 0] + a * (pts[j, 0] - pts[i, 0]), pts[i, 1] + a * (pts[j, 1] - pts[i, 1]),
                 pts[i, 2] + a * (pts[j, 2] - pts[i, 2]))  # fmt: skip
     return pts[i, 0], pts[i, 1], pts[i, 2]
+
+
+@njit(cache=True, nogil=True)
+def posed_normals(ray, tri, block, interp, alpha, pts, faces, nv):  # pragma: no cover
+    """(H,3) unit cross(v1 - v0, v2 - v0) of each hit's posed triangle ``tri[h]``: key ``block[h]``
+    of the stacked poses ``pts``, interpolated by ``alpha[ray[h]]`` when ``interp``; the corners,
+    cross product and norm in numpy's order (``angular.hits_from_nearest``), so bit-identical."""
+    out = np.empty((ray.shape[0], 3))
+    for h in range(ray.shape[0]):
+        base = block[h] * nv
+        a = alpha[ray[h]] if interp else 0.0
+        p0x, p0y, p0z = corner(pts, base, nv, faces[tri[h], 0], interp, a)
+        p1x, p1y, p1z = corner(pts, base, nv, faces[tri[h], 1], interp, a)
+        p2x, p2y, p2z = corner(pts, base, nv, faces[tri[h], 2], interp, a)
+        out[h, 0], out[h, 1], out[h, 2] = unit_normal(p0x, p0y, p0z, p1x, p1y, p1z, p2x, p2y, p2z)
+    return out

@@ -168,13 +168,14 @@ class MovingScene:
         return self.platform.pose(0.0)
 
 
-def prepare_moving(sensor: Sensor, scene: Scene, platform, backend: str = "default") -> MovingScene:
+def prepare_moving(sensor: Sensor, scene: Scene, platform, backend: str = "default", caster=None) -> MovingScene:
     """Build the static scene's caster once for a sensor carried by ``platform`` (a moving one, or
-    the static mount of a sensor whose pattern does not repeat)."""
+    the static mount of a sensor whose pattern does not repeat); a beam footprint's sub-ray grids
+    share it (``caster``: one already built for this scene)."""
     pattern = make_pattern(sensor)
-    return MovingScene(sensor, scene, platform, pattern, pattern.frame_rays(), _scene_caster(scene, backend),
-                       angular_grid=pattern.angular_grid,
-                       subrays=[prepare_moving(s, scene, platform, backend) for s in _subray_sensors(sensor, pattern)])
+    caster = caster if caster is not None else _scene_caster(scene, backend)
+    return MovingScene(sensor, scene, platform, pattern, pattern.frame_rays(), caster, angular_grid=pattern.angular_grid,
+                       subrays=[prepare_moving(s, scene, platform, backend, caster) for s in _subray_sensors(sensor, pattern)])
 
 
 def cast_moving(moving: MovingScene, t0: float) -> StaticScan:
