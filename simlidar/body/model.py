@@ -140,13 +140,21 @@ class BodyModel(torch.nn.Module):
         (B, N, 3), model frame plus ``trans``, metres. The body's own forward kinematics and
         skinning (``simlidar.body.lbs``): a point with the weights and rest position of a
         body vertex lands exactly where that vertex does."""
-        rot = self.rotations(pose)
-        batch = rot.shape[0]
-        b = self._betas(betas, batch)
-        rest = shape_joints(b, self.j_template, self.j_shapedirs)
-        _, transforms = forward_kinematics(rot.double(), rest.double(), self.parents_list)
-        p = self._tensor(points, "points").expand(batch, -1, -1)
-        return skin(p, transforms, self._tensor(weights, "weights"), trans=None if trans is None else self._trans(trans, batch))
+        return self.surface_skinner(points, weights)(pose, betas, trans)
+
+    def surface_skinner(self, points, weights):
+        """``skin_points`` for one surface posed many times: ``points`` and ``weights`` are checked
+        and converted once; the returned function takes (pose, betas=None, trans=None)."""
+        p, w = self._tensor(points, "points"), self._tensor(weights, "weights")
+
+        def pose_surface(pose, betas=None, trans=None) -> torch.Tensor:
+            rot = self.rotations(pose)
+            batch = rot.shape[0]
+            rest = shape_joints(self._betas(betas, batch), self.j_template, self.j_shapedirs)
+            _, transforms = forward_kinematics(rot.double(), rest.double(), self.parents_list)
+            return skin(p.expand(batch, -1, -1), transforms, w, trans=None if trans is None else self._trans(trans, batch))
+
+        return pose_surface
 
     def _trans(self, trans, batch: int) -> torch.Tensor:
         t = self._tensor(trans, "trans")

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 
+import numba
 import numpy as np
 
 from simlidar.registry import Registry
@@ -27,13 +28,52 @@ def pose_matrices(rotations: np.ndarray, positions: np.ndarray) -> np.ndarray:
 
 def transform_points(poses: np.ndarray, points: np.ndarray) -> np.ndarray:
     """(N,3) float64: point i moved by pose i (``poses`` (N,4,4), ``points`` (N,3))."""
-    pts = np.asarray(points, dtype=np.float64)
-    return np.einsum("nij,nj->ni", poses[:, :3, :3], pts) + poses[:, :3, 3]
+    poses, pts = _rigid_inputs(poses, points)
+    out = np.empty_like(pts)
+    _apply_poses(poses, pts, True, out)
+    return out
 
 
 def rotate_vectors(poses: np.ndarray, vectors: np.ndarray) -> np.ndarray:
     """(N,3) float64: vector i rotated by pose i (no translation)."""
-    return np.einsum("nij,nj->ni", poses[:, :3, :3], np.asarray(vectors, dtype=np.float64))
+    poses, vec = _rigid_inputs(poses, vectors)
+    out = np.empty_like(vec)
+    _apply_poses(poses, vec, False, out)
+    return out
+
+
+def rays_in_world(rotation: np.ndarray, positions: np.ndarray, origins: np.ndarray, directions: np.ndarray):
+    """World rays of sensor-frame rays (``origins``, ``directions`` (N,3)) under poses that share
+    one ``rotation`` (3,3) and differ in ``positions`` (N,3), metres: (origins_w, directions_w),
+    float64, the same numbers as ``transform_points``/``rotate_vectors`` with the poses built."""
+    o, d = (np.ascontiguousarray(a, dtype=np.float64) for a in (origins, directions))
+    out_o, out_d = np.empty_like(o), np.empty_like(d)
+    _apply_rotation(np.ascontiguousarray(rotation, dtype=np.float64), np.ascontiguousarray(positions, dtype=np.float64),
+                    o, d, out_o, out_d)
+    return out_o, out_d
+
+
+def _rigid_inputs(poses, points):
+    return (np.ascontiguousarray(poses, dtype=np.float64).reshape(-1, 4, 4),
+            np.ascontiguousarray(points, dtype=np.float64).reshape(-1, 3))
+
+
+# each sum as (x0 + x2) + x1, the order numpy's einsum("nij,nj->ni") used before these kernels
+# (the recorded sequences' bits); fixed here, it no longer depends on numpy's SIMD paths
+@numba.njit(cache=True, nogil=True)
+def _apply_poses(poses, pts, translate, out):
+    for n in range(len(pts)):
+        for i in range(3):
+            v = (poses[n, i, 0] * pts[n, 0] + poses[n, i, 2] * pts[n, 2]) + poses[n, i, 1] * pts[n, 1]
+            out[n, i] = v + poses[n, i, 3] if translate else v
+
+
+@numba.njit(cache=True, nogil=True)
+def _apply_rotation(R, p, o, d, out_o, out_d):
+    for n in range(len(o)):
+        for i in range(3):
+            out_o[n, i] = ((R[i, 0] * o[n, 0] + R[i, 2] * o[n, 2]) + R[i, 1] * o[n, 1]) + p[n, i]
+            out_d[n, i] = (R[i, 0] * d[n, 0] + R[i, 2] * d[n, 2]) + R[i, 1] * d[n, 1]
 
 
 class Platform(ABC):
@@ -49,6 +89,12 @@ class Platform(ABC):
     @abstractmethod
     def world_from_sensor(self, times_s: np.ndarray) -> np.ndarray:
         """(N,4,4) float64 world-from-sensor poses at absolute times ``times_s`` (N,), seconds."""
+
+    def rays_in_world(self, times_s: np.ndarray, origins: np.ndarray, directions: np.ndarray):
+        """World rays (origins_w, directions_w) (N,3) float64 of sensor-frame rays fired at
+        absolute times ``times_s`` (N,) s, each posed at its own time."""
+        poses = self.world_from_sensor(times_s)
+        return transform_points(poses, origins), rotate_vectors(poses, directions)
 
     @abstractmethod
     def record(self) -> dict:

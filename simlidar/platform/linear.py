@@ -18,7 +18,7 @@ from typing import Annotated, Literal
 import numpy as np
 from pydantic import Field
 
-from simlidar.platform.base import PLATFORMS, Platform, pose_matrices
+from simlidar.platform.base import PLATFORMS, Platform, pose_matrices, rays_in_world
 from simlidar.schema import Schema
 
 
@@ -54,7 +54,7 @@ class LinearPlatform(Platform):
         t = np.asarray(times_s, dtype=np.float64).reshape(-1)
         h, w, v = self.heading, self.yaw_rate, self.speed
         if w == 0.0:
-            d = np.stack([v * t * np.cos(h), v * t * np.sin(h), np.zeros_like(t)], axis=1)
+            d = self._straight(t)
         else:
             d = np.stack([v * (np.sin(h + w * t) - np.sin(h)) / w, v * (np.cos(h) - np.cos(h + w * t)) / w,
                           np.zeros_like(t)], axis=1)
@@ -62,6 +62,17 @@ class LinearPlatform(Platform):
         rz = np.zeros((len(t), 3, 3))
         rz[:, 0, 0], rz[:, 0, 1], rz[:, 1, 0], rz[:, 1, 1], rz[:, 2, 2] = c, -s, s, c, 1.0
         return pose_matrices(rz @ self.start[:3, :3], self.start[:3, 3] + d)
+
+    def _straight(self, t: np.ndarray) -> np.ndarray:
+        h, v = self.heading, self.speed
+        return np.stack([v * t * np.cos(h), v * t * np.sin(h), np.zeros_like(t)], axis=1)
+
+    def rays_in_world(self, times_s: np.ndarray, origins: np.ndarray, directions: np.ndarray):
+        if self.yaw_rate != 0.0:
+            return super().rays_in_world(times_s, origins, directions)
+        # a straight line: one rotation for every ray (the poses' matrices are never built)
+        t = np.asarray(times_s, dtype=np.float64).reshape(-1)
+        return rays_in_world(self.start[:3, :3], self.start[:3, 3] + self._straight(t), origins, directions)
 
     def record(self) -> dict:
         return {"type": "linear", "start_world_from_sensor": self.start.tolist(), "speed_mps": self.speed,

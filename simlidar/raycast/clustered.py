@@ -4,8 +4,9 @@ BVH build per pose.
 A person's triangles are put in a fixed two-level hierarchy once per call: sorted along a Morton
 curve of their centroids in the first key pose, cut into leaves of ``LEAF`` consecutive
 triangles and groups of ``GROUP`` leaves. A body's surface is continuous, so a leaf stays a
-small patch in every pose of a sweep; per pose only the leaves' and groups' boxes are recomputed
-(one pass over the triangles' corners, as posed for that pose), and each ray walks the groups and
+small patch in every pose of a sweep; per key segment only the leaves' and groups' boxes are
+recomputed (one pass over the triangles' corners at that key and the next: every pose
+interpolated between them lies inside, so poses share their segment's boxes), and each ray walks the groups and
 leaves its slab test keeps, intersecting the triangles of those leaves
 (``simlidar.raycast.triangle.intersect``, float64, the angular caster's formula and corners). The
 nearest hit is kept, ties to the smaller triangle index: the result does not depend on the order
@@ -70,22 +71,25 @@ class ClusteredPosedCaster:
         interp = mesh.pose_alpha is not None and n_keys > 1
         key = np.ascontiguousarray(mesh.pose_key, dtype=np.int64)
         alpha = np.ascontiguousarray(mesh.pose_alpha, dtype=np.float64) if interp else np.zeros(len(key))
+        # boxes per key segment, not per pose: a pose between keys k and k + 1 lies inside the
+        # union of the two keys' boxes (any box holding the triangles gives the same hits)
+        used = np.zeros(n_keys, dtype=np.bool_)
+        used[key[pose_of]] = True
+        segments = np.flatnonzero(used)
+        box_of = np.searchsorted(segments, key).astype(np.int64)  # each pose's row of the boxes
         n_leaves = -(-len(order) // LEAF)
         n_groups = -(-n_leaves // GROUP)
-        leaf_box = np.empty((mesh.num_poses, n_leaves, 6))
-        group_box = np.empty((mesh.num_poses, n_groups + 1, 6))  # the last: the whole mesh
-        used = np.zeros(mesh.num_poses, dtype=np.bool_)
-        used[pose_of] = True
-        poses = np.flatnonzero(used)
-        thread_map(lambda s: _pose_boxes(pts, nv, faces, order, key, alpha, interp, poses[s], leaf_box, group_box),
-                   runs(len(poses)))  # fmt: skip
+        leaf_box = np.empty((len(segments), n_leaves, 6))
+        group_box = np.empty((len(segments), n_groups + 1, 6))  # the last: the whole mesh
+        thread_map(lambda s: _segment_boxes(pts, nv, faces, order, segments, interp, s.start, s.stop, leaf_box, group_box),
+                   runs(len(segments)))  # fmt: skip
         o = np.ascontiguousarray(origins, dtype=np.float64)
         d = np.ascontiguousarray(directions, dtype=np.float64)
         best_t = np.full(len(rays), np.inf)
         best_tri = np.full(len(rays), -1, dtype=np.int64)
         best_uv = np.zeros((len(rays), 2))
         thread_map(lambda s: _cast_rays(rays[s], pose_of[s], o, d, float(t_max), pts, nv, faces, order, key, alpha,
-                                        interp, leaf_box, group_box, best_t[s], best_tri[s], best_uv[s]),
+                                        interp, box_of, leaf_box, group_box, best_t[s], best_tri[s], best_uv[s]),
                    runs(len(rays)))  # fmt: skip
         hit = np.flatnonzero(best_tri >= 0)
         hit = hit[np.argsort(rays[hit], kind="stable")]
@@ -147,36 +151,40 @@ def morton_order(verts: np.ndarray, faces: np.ndarray) -> np.ndarray:
 
 
 @njit(cache=True, nogil=True)
-def _pose_boxes(pts, nv, faces, order, key, alpha, interp, poses, leaf_box, group_box):  # pragma: no cover
-    """The padded boxes of every leaf and group, and of the whole mesh (the last group entry), in
-    each pose of ``poses`` (written in place)."""
+def _segment_boxes(pts, nv, faces, order, segments, interp, first, stop, leaf_box, group_box):  # pragma: no cover
+    """The padded boxes of every leaf and group, and of the whole mesh (the last group entry), for
+    rows ``first:stop`` of ``segments`` (key indices; written in place): the triangles at that key
+    and, with ``interp``, at the next one too (every pose interpolated between them lies inside)."""
     n_tri = order.shape[0]
-    for p in poses:
-        base = key[p] * nv
-        a = alpha[p]
+    n_keys = pts.shape[0] // nv
+    for row in range(first, stop):
+        base = segments[row] * nv
+        bases = 2 if interp and segments[row] + 1 < n_keys else 1
         for leaf in range(leaf_box.shape[1]):
             lo0 = lo1 = lo2 = np.inf
             hi0 = hi1 = hi2 = -np.inf
             for i in range(leaf * LEAF, min((leaf + 1) * LEAF, n_tri)):
                 tri = order[i]
                 for k in range(3):
-                    x, y, z = corner(pts, base, nv, faces[tri, k], interp, a)
-                    lo0, lo1, lo2 = min(lo0, x), min(lo1, y), min(lo2, z)
-                    hi0, hi1, hi2 = max(hi0, x), max(hi1, y), max(hi2, z)
-            b = leaf_box[p, leaf]
+                    for step in range(bases):
+                        v = base + step * nv + faces[tri, k]
+                        x, y, z = pts[v, 0], pts[v, 1], pts[v, 2]
+                        lo0, lo1, lo2 = min(lo0, x), min(lo1, y), min(lo2, z)
+                        hi0, hi1, hi2 = max(hi0, x), max(hi1, y), max(hi2, z)
+            b = leaf_box[row, leaf]
             b[0], b[1], b[2] = lo0 - PAD_M, lo1 - PAD_M, lo2 - PAD_M
             b[3], b[4], b[5] = hi0 + PAD_M, hi1 + PAD_M, hi2 + PAD_M
-        whole = group_box[p, group_box.shape[1] - 1]
+        whole = group_box[row, group_box.shape[1] - 1]
         for c in range(3):
             whole[c], whole[3 + c] = np.inf, -np.inf
         for g in range(group_box.shape[1] - 1):
-            gb = group_box[p, g]
+            gb = group_box[row, g]
             for c in range(3):
                 gb[c], gb[3 + c] = np.inf, -np.inf
             for leaf in range(g * GROUP, min((g + 1) * GROUP, leaf_box.shape[1])):
                 for c in range(3):
-                    gb[c] = min(gb[c], leaf_box[p, leaf, c])
-                    gb[3 + c] = max(gb[3 + c], leaf_box[p, leaf, 3 + c])
+                    gb[c] = min(gb[c], leaf_box[row, leaf, c])
+                    gb[3 + c] = max(gb[3 + c], leaf_box[row, leaf, 3 + c])
             for c in range(3):
                 whole[c] = min(whole[c], gb[c])
                 whole[3 + c] = max(whole[3 + c], gb[3 + c])
@@ -202,10 +210,10 @@ def _enters(box, ox, oy, oz, ix, iy, iz, t_far):  # pragma: no cover
 
 
 @njit(cache=True, nogil=True)
-def _cast_rays(rays, pose_of, o, d, t_max, pts, nv, faces, order, key, alpha, interp, leaf_box, group_box,
+def _cast_rays(rays, pose_of, o, d, t_max, pts, nv, faces, order, key, alpha, interp, box_of, leaf_box, group_box,
                best_t, best_tri, best_uv):  # pragma: no cover
-    """Nearest hit of each ray ``rays[i]`` with the mesh in pose ``pose_of[i]`` (in place; ties:
-    the smaller triangle index)."""
+    """Nearest hit of each ray ``rays[i]`` with the mesh in pose ``pose_of[i]`` (its boxes: row
+    ``box_of[pose]``; in place; ties: the smaller triangle index)."""
     n_tri = order.shape[0]
     for i in range(rays.shape[0]):
         r, p = rays[i], pose_of[i]
@@ -215,6 +223,7 @@ def _cast_rays(rays, pose_of, o, d, t_max, pts, nv, faces, order, key, alpha, in
         iz = 1.0 / dz if dz != 0.0 else np.inf
         base = key[p] * nv
         a = alpha[p]
+        p = box_of[p]
         n_groups = group_box.shape[1] - 1
         if not _enters(group_box[p, n_groups], ox, oy, oz, ix, iy, iz, t_max):
             continue  # misses the whole mesh (most rays of a sweep)

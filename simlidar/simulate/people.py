@@ -55,7 +55,7 @@ class Person:
         if c is not None:  # what is cast: the clothed surface, its proxy vertices labelled by their body vertex
             v = c.rest_vertices
             self._vertex_parts = self._vertex_parts[c.vertex_body]
-            self._skin_t = tuple(torch.as_tensor(a, dtype=self.body.dtype) for a in (c.rest_vertices, c.weights))
+            self._pose_surface = self.body.surface_skinner(c.rest_vertices, c.weights)
         # the farthest any vertex lies from its nearest joint, at rest (+10 % for skinning stretch)
         self._reach = 1.1 * float(np.sqrt(((v[:, None] - j[None]) ** 2).sum(-1)).min(1).max())
 
@@ -83,7 +83,7 @@ class Person:
             return self.posed(times_s)[0]
         pose, trans = self.motion.at_times(np.asarray(times_s, dtype=np.float64), rotmats=True)
         with torch.no_grad():
-            v = self.body.skin_points(*self._skin_t, pose, np.repeat(self.betas[None], len(pose), axis=0), trans)
+            v = self._pose_surface(pose, np.repeat(self.betas[None], len(pose), axis=0), trans)
         return v.double().numpy()
 
     def joints(self, times_s: np.ndarray) -> np.ndarray:

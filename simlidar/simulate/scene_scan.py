@@ -183,14 +183,10 @@ def cast_moving(moving: MovingScene, t0: float) -> StaticScan:
     firing time t0 + time_s (``platform.world_from_sensor``, one pose per ray), then cast against
     the static scene. The scan's ``world_from_sensor`` is the pose at mid-sweep (it centres the
     people's angular windows; points stay in the sensor frame of their own firing instant)."""
-    from simlidar.platform import rotate_vectors, transform_points
-
     sensor, rays, platform = moving.sensor, moving.rays, moving.platform
     if not moving.pattern.repeats:  # this sweep's own rays: the pattern continues from frame to frame
         rays = make_pattern(sensor, int(round(t0 * sensor.rate_hz))).frame_rays()
-    poses = platform.world_from_sensor(t0 + rays.time_s)
-    origins_w = transform_points(poses, rays.origins)
-    dirs_w = rotate_vectors(poses, rays.directions)
+    origins_w, dirs_w = platform.rays_in_world(t0 + rays.time_s, rays.origins, rays.directions)
     hits = moving.caster.cast(origins_w, dirs_w, t_max=sensor.max_range_m * 1.5)
     mid = platform.pose(t0 + 0.5 * sensor.sweep_period_s)
     return _static_scan(sensor, moving.scene, mid, origins_w, dirs_w, rays, hits, platform=platform, t0=float(t0),

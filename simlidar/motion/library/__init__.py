@@ -10,7 +10,8 @@ loops cleanly (``Motion.loop`` is True).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
+from functools import lru_cache
 from typing import Callable
 
 import numpy as np
@@ -69,7 +70,18 @@ def make_action(
     name: str, duration_s: float = 10.0, fps: float = 30.0, speed: float = 1.0, amplitude: float = 1.0,
     variation: float = 0.0, seed: int = 0, betas: np.ndarray | None = None,
 ) -> Motion:  # fmt: skip
-    """Generate a library action as a looping Motion (see the module docstring for the parameters)."""
+    """Generate a library action as a looping Motion (see the module docstring for the parameters).
+    The same arguments give the same motion: it is built once per process (a config check and
+    every shard of a sequence ask for it again) and each call returns its own copy."""
+    key = None if betas is None else tuple(np.asarray(betas, dtype=np.float64).reshape(-1).tolist())
+    m = _built_action(name, float(duration_s), float(fps), float(speed), float(amplitude), float(variation), int(seed), key)
+    return replace(m, poses=m.poses.copy(), trans=m.trans.copy(), betas=None if m.betas is None else m.betas.copy())
+
+
+@lru_cache(maxsize=64)
+def _built_action(name: str, duration_s: float, fps: float, speed: float, amplitude: float, variation: float, seed: int,
+                  betas: tuple | None) -> Motion:  # fmt: skip
+    betas = None if betas is None else np.asarray(betas)
     src = f"action {name!r}"
     if name not in ACTIONS:
         raise fail(src, "name", f"one of {list_actions()}")
