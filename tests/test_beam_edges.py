@@ -12,7 +12,7 @@ from simlidar.generate.config import load_generation_config
 from simlidar.generate.shard import build_shard, iter_frames
 from simlidar.raycast.compiled import cast_angular_compiled
 from simlidar.raycast.edge import BeamShape, cast_edges
-from simlidar.sensor import load_sensor, sweep_rays
+from simlidar.sensor import load_sensor, sweep_rays, with_overrides
 from simlidar.sensor.footprint import footprint, subray_sensors
 
 DIV = (3.14e-3, 1.57e-3)  # an elliptical beam, wider than the OS2 table's 3 mrad spacing across the scan
@@ -31,7 +31,7 @@ def _plate(distance: float, yaw_deg: float) -> tuple[np.ndarray, np.ndarray]:
 def _reference(sensor, verts, faces):
     """Per ray: the covered share of the beam and the power-weighted range, from the 61 sub-ray
     grids cast exactly (thin rays, Moller-Trumbore)."""
-    ref = sensor.with_overrides(beam_model="subrays", subrays=61)
+    ref = with_overrides(sensor, beam={"model": "subrays", "subrays": 61})
     w = footprint(ref).weights
     n = sensor.columns * sensor.num_beams
     cover, ranged = np.zeros(n), np.zeros(n)
@@ -47,7 +47,7 @@ def _reference(sensor, verts, faces):
 
 @pytest.mark.parametrize("distance,yaw", [(12.0, 0.0), (20.0, 40.0)])
 def test_plate_coverage_counts_per_ring_and_ranges_match_the_subray_reference(distance, yaw):
-    sensor = load_sensor("lidarhuman26m").with_overrides(beam_divergence_rad=DIV, beam_model="edge")
+    sensor = with_overrides(load_sensor("lidarhuman26m"), beam={"divergence_rad": DIV, "model": "edge"})
     verts, faces = _plate(distance, yaw)
     rays = sweep_rays(sensor)
     e = cast_edges(sensor, np.eye(4), rays.origins.astype(np.float64), rays.directions.astype(np.float64), verts, faces,
@@ -70,7 +70,7 @@ def test_plate_coverage_counts_per_ring_and_ranges_match_the_subray_reference(di
 
 
 def test_a_plate_seen_edge_on_or_from_behind_covers_nothing():
-    sensor = load_sensor("lidarhuman26m").with_overrides(beam_divergence_rad=DIV, beam_model="edge")
+    sensor = with_overrides(load_sensor("lidarhuman26m"), beam={"divergence_rad": DIV, "model": "edge"})
     verts, faces = _plate(15.0, 0.0)
     rays = sweep_rays(sensor)
     args = (sensor, np.eye(4), rays.origins.astype(np.float64), rays.directions.astype(np.float64))
@@ -165,7 +165,7 @@ def test_two_entry_returns_are_the_general_waveforms(mode):
     e = rng.uniform(0, 0.2, 2 * m)
     e[:50] = e[m:m + 50]  # ties of energy
     g = np.r_[rng.integers(0, 3, m), np.full(m, 7)]
-    sensor = load_sensor("vlp-16").with_overrides(return_mode=mode)
+    sensor = with_overrides(load_sensor("vlp-16"), return_model={"mode": mode})
     a = pulse_returns(sensor, r, e, g, np.arange(m), np.random.default_rng(3), weights=np.ones(2))
     b = two_entry_returns(sensor, r, e, g, np.random.default_rng(3))
     assert len(a) > 0.9 * m

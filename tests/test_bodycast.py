@@ -7,7 +7,7 @@ import pytest
 
 from simlidar.raycast import available_backends, make_raycaster
 from simlidar.scene import load_scene
-from simlidar.sensor import load_sensor, sweep_rays
+from simlidar.sensor import load_sensor, sweep_rays, with_overrides
 from simlidar.raycast.angular import block_map, cast_body, ray_grid
 from simlidar.simulate.plan import angular_window
 from simlidar.simulate.scene_scan import cast_static
@@ -54,7 +54,7 @@ def embree_reference(static, verts, faces, block_cols):
     for b, cols in enumerate(block_cols):
         idx = (cols[:, None] * L + np.arange(L)).ravel()
         caster.set_vertices("body", verts[b])
-        h = caster.cast(static.origins_w[idx], static.dirs_w[idx], t_max=static.sensor.max_range_m * 1.5)
+        h = caster.cast(static.origins_w[idx], static.dirs_w[idx], t_max=static.sensor.return_model.max_range_m * 1.5)
         t[idx], prim[idx], uv[idx] = h.t, h.prim_id, h.uv
     return t, prim, uv
 
@@ -68,7 +68,7 @@ def compare(static, verts, faces, block_cols) -> int:
     n = len(static.dirs_w)
     et, ep, euv = embree_reference(static, verts, faces, block_cols)
     bh = cast_body(static, verts, faces, block_map(static.sensor.columns, block_cols),
-                   t_max=static.sensor.max_range_m * 1.5)
+                   t_max=static.sensor.return_model.max_range_m * 1.5)
     assert np.all(np.diff(bh.ray) > 0)  # one hit per ray, sorted
     at, ap, auv = np.full(n, np.inf), np.full(n, -1), np.zeros((n, 2))
     at[bh.ray], ap[bh.ray], auv[bh.ray] = bh.t, bh.prim_id, bh.uv
@@ -107,7 +107,7 @@ def blocks_of(static, verts, block_columns: int):
 
 @pytest.mark.parametrize("name", SENSORS + ["ccw"])
 def test_ray_grid_is_the_sweep_azimuth(name):
-    sensor = load_sensor("hdl-64e").with_overrides(direction="ccw") if name == "ccw" else load_sensor(name)
+    sensor = with_overrides(load_sensor("hdl-64e"), direction="ccw") if name == "ccw" else load_sensor(name)
     rays = sweep_rays(sensor)
     k, step = ray_grid(sensor)
     grid = k[rays.laser] + step * rays.column
@@ -144,7 +144,7 @@ def test_sweep_angular_equals_embree_path():
     from simlidar.simulate.people import standing_person
 
     scene = load_scene("open-field")
-    static = cast_static(load_sensor("os1-128").noiseless().with_overrides(beam_model="thin"), scene)
+    static = cast_static(with_overrides(load_sensor("os1-128").noiseless(), beam={"model": "thin"}), scene)
     bodies = [standing_person(scene, 9.0, azimuth_deg=10.0), standing_person(scene, 14.0, azimuth_deg=-20.0)]
     out = {c: simulate_sweep(static, bodies, 0.3, np.random.default_rng(0), block_columns=4, body_caster=c)
            for c in ("angular", "embree")}

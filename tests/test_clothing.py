@@ -147,25 +147,25 @@ def test_dark_coat_drops_as_the_return_model_says(body):
     """Points on a dark coat: the reflectivity reaching the return model is the coat's, and the
     share that survives weak-return drop is the mean of 1 - weak_drop_probability(intensity)
     over the same hits cast without weak drop (within 4 sigma), far below the light skin's."""
-    from simlidar.sensor import load_sensor
+    from simlidar.sensor import load_sensor, with_overrides
     from simlidar.sensor.returns import weak_drop_probability
     from simlidar.simulate.sweep import simulate_sweep
 
-    sensor = load_sensor("os1-128", columns=2048).with_overrides(noise_sigma_a_m=0.0, noise_sigma_b=0.0, drop_prob=0.0)
+    sensor = with_overrides(load_sensor("os1-128", columns=2048), return_model={"noise_sigma_a_m": 0.0, "noise_sigma_b": 0.0, "drop_prob": 0.0})
     person, static, c = _standing(body, draw_outfit(["dark_coat"], 0), sensor, distance=20.0)
     coat = c.garments.index("coat")
     inst = person.instance()
     counts, expect, var, refl = 0, 0.0, 0.0, []
     for f in range(24):
         kept = simulate_sweep(static, [inst], f * 0.1, np.random.default_rng(f), scope="people")
-        every = simulate_sweep(replace(static, sensor=sensor.with_overrides(weak_drop_intensity=0.0)), [inst], f * 0.1,
+        every = simulate_sweep(replace(static, sensor=with_overrides(sensor, return_model={"weak_drop_intensity": 0.0})), [inst], f * 0.1,
                                np.random.default_rng(f), scope="people")
         on_coat = (every["instance"] == 1) & (c.face_garment[np.maximum(every["prim_id"], 0)] == coat)
         p = weak_drop_probability(sensor, every["intensity"][on_coat])
         expect += float((1.0 - p).sum())
         var += float((p * (1.0 - p)).sum())
         counts += int(((kept["instance"] == 1) & (c.face_garment[np.maximum(kept["prim_id"], 0)] == coat)).sum())
-        falloff = np.minimum(1.0, (sensor.intensity_ref_range_m / every["range"][on_coat]) ** 2)
+        falloff = np.minimum(1.0, (sensor.return_model.intensity_ref_range_m / every["range"][on_coat]) ** 2)
         refl.append(every["intensity"][on_coat] / falloff)  # = reflectivity x |cos incidence|
     refl = np.concatenate(refl)
     assert len(refl) > 500

@@ -11,7 +11,7 @@ import pytest
 import yaml
 
 from simlidar.scene import SEMANTIC_CLASSES, Scene, SceneMesh
-from simlidar.sensor import load_sensor, sensor_to_yaml
+from simlidar.sensor import load_sensor, sensor_to_yaml, with_overrides
 from simlidar.sensor.footprint import footprint, subray_sensors, unit_pattern
 from simlidar.sensor.rays import sweep_rays
 from simlidar.sensor.returns import return_intensity
@@ -38,10 +38,11 @@ def _plate_scene(d_wall: float) -> Scene:
 def _sensor(**kw):
     """9 lasers over +-2 deg (the plate covers them all: no horizontal edge), 4096 columns, noise off."""
     n = 9
-    base = load_sensor("vlp-16").noiseless().with_overrides(
-        elevation_rad=np.radians(np.linspace(-2.0, 2.0, n)), azimuth_offset_rad=np.zeros(n), firing_offset_s=np.zeros(n),
-        columns=4096, start_azimuth_rad=np.pi, min_range_m=0.5, beam_model="thin")
-    return base.with_overrides(**kw) if kw else base
+    quiet = load_sensor("vlp-16").noiseless()
+    base = with_overrides(quiet, elevation_rad=np.radians(np.linspace(-2.0, 2.0, n)), azimuth_offset_rad=np.zeros(n),
+                          firing_offset_s=np.zeros(n), columns=4096, start_azimuth_rad=np.pi, beam={"model": "thin"},
+                          return_model={"min_range_m": 0.5})
+    return with_overrides(base, **kw) if kw else base
 
 
 def _axes(sensor) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -111,7 +112,7 @@ def test_thin_rays_put_no_point_between_plate_and_wall():
 @pytest.mark.parametrize("mode", ["strongest", "dual", "last"])
 def test_footprint_straddling_an_edge_separated_beyond_the_range_resolution(mode):
     """Wall 2 m behind the plate (resolution 1 m): straddling pulses see two surfaces, never in between."""
-    sensor = _sensor(beam_divergence_rad=(DIV, DIV), subrays=7, return_mode=mode, range_resolution_m=1.0)
+    sensor = _sensor(beam={"divergence_rad": (DIV, DIV), "subrays": 7}, return_model={"mode": mode, "range_resolution_m": 1.0})
     pts = simulate_sweep(cast_static(sensor, _plate_scene(12.0)), [], 0.0, np.random.default_rng(0))
     u, on_plate, r_sub, energy, straddle, border = _analytic(sensor, 12.0)
     pulse = _pulses(pts, sensor)
@@ -155,7 +156,7 @@ def test_footprint_within_the_range_resolution_gives_the_mixed_pixel():
     """Wall 0.5 m behind the plate (resolution 1 m): a straddling pulse reports one return whose range is
     the energy-weighted mean of its sub-ray hits, in between the two surfaces, flagged mixed."""
     d_wall = 10.5
-    sensor = _sensor(beam_divergence_rad=(DIV, DIV), subrays=7, return_mode="strongest", range_resolution_m=1.0)
+    sensor = _sensor(beam={"divergence_rad": (DIV, DIV), "subrays": 7}, return_model={"mode": "strongest", "range_resolution_m": 1.0})
     pts = simulate_sweep(cast_static(sensor, _plate_scene(d_wall)), [], 0.0, np.random.default_rng(0))
     u, on_plate, r_sub, energy, straddle, border = _analytic(sensor, d_wall)
     i = _pulses(pts, sensor)
@@ -201,7 +202,7 @@ def test_gaussian_weights_are_the_beam_power_of_each_cell():
 def test_subray_grids_point_at_their_offsets():
     """Sub-ray j of every ray of a steep table (OS0-128, +-45 deg) lies at the angle |(dh, dv)| from the
     ray, dh counter-clockwise and dv up (dot products of the swept rays)."""
-    sensor = load_sensor("os0-128", columns=64).with_overrides(beam_divergence_rad=(0.02, 0.01), subrays=19)
+    sensor = with_overrides(load_sensor("os0-128", columns=64), beam={"divergence_rad": (0.02, 0.01), "subrays": 19})
     axis = sweep_rays(sensor).directions
     off = footprint(sensor).offsets_rad
     for s, (dh, dv) in zip(subray_sensors(sensor)[1:], off[1:]):
@@ -215,7 +216,7 @@ def test_subray_grids_point_at_their_offsets():
 
 @pytest.mark.parametrize("mode,k", [("strongest", 1), ("dual", 2), ("dual_strongest", 2)])
 def test_draws_are_a_fixed_number_per_pulse(mode, k):
-    sensor = _sensor(beam_divergence_rad=(DIV, DIV), subrays=7, return_mode=mode)
+    sensor = _sensor(beam={"divergence_rad": (DIV, DIV), "subrays": 7}, return_model={"mode": mode})
     rng = np.random.default_rng(5)
     n_rays, n = 400, 150
     r = rng.uniform(5, 30, 7 * n_rays).astype(np.float32)
@@ -229,7 +230,7 @@ def test_draws_are_a_fixed_number_per_pulse(mode, k):
 
 
 def test_a_sweep_that_hits_nothing_draws_nothing():
-    for sensor in (_sensor(), _sensor(beam_divergence_rad=(DIV, DIV), subrays=7, return_mode="dual")):
+    for sensor in (_sensor(), _sensor(beam={"divergence_rad": (DIV, DIV), "subrays": 7}, return_model={"mode": "dual"})):
         rng = np.random.default_rng(2)
         state = rng.bit_generator.state
         r = np.full(7 * 10, np.inf, np.float32)
@@ -247,7 +248,7 @@ def test_thin_rays_and_strongest_are_the_thin_model_bit_for_bit():
     scene = load_scene("open-field")
     bodies = [standing_person(scene, 14.0)]
     default = load_sensor("lidarhuman26m", yaml_overrides={"beam": "thin"}, columns=1024)
-    assert default.beam_model == "thin" and "beam:" not in sensor_to_yaml(default)
+    assert default.beam.model == "thin" and "beam:" not in sensor_to_yaml(default)
     explicit = [load_sensor("lidarhuman26m", yaml_overrides={"beam": beam, "returns": {"mode": "strongest"}}, columns=1024)
                 for beam in ({"model": "thin", "subrays": 1}, {"model": "thin", "divergence_mrad": [8.0, 8.0], "subrays": 1})]
     ref = simulate_sweep(cast_static(default, scene), bodies, 0.05, np.random.default_rng(3))
@@ -266,9 +267,9 @@ def test_people_seen_by_any_subray_get_their_return():
     from simlidar.simulate.people import standing_person
 
     n = 24
-    sensor = load_sensor("vlp-16").noiseless().with_overrides(
-        elevation_rad=np.radians(np.linspace(-8.0, 6.0, n)), azimuth_offset_rad=np.zeros(n), firing_offset_s=np.zeros(n),
-        columns=2048, start_azimuth_rad=np.pi, beam_divergence_rad=(0.008, 0.008), subrays=7, return_mode="dual")
+    sensor = with_overrides(load_sensor("vlp-16").noiseless(), elevation_rad=np.radians(np.linspace(-8.0, 6.0, n)),
+                            azimuth_offset_rad=np.zeros(n), firing_offset_s=np.zeros(n), columns=2048, start_azimuth_rad=np.pi,
+                            beam={"divergence_rad": (0.008, 0.008), "subrays": 7}, return_model={"mode": "dual"})
     scene = Scene("wall", [_rect("wall", 11.0, 40.0, 10.0, "wall")], (0.0, 0.0, 1.0, 0.0, 0.0, 0.0), (5.0, 20.0),
                   (-np.pi, np.pi))  # no ground: the person's sub-ray hits are the only ones within the resolution
     bodies = [standing_person(scene, 8.0)]
@@ -290,14 +291,14 @@ def test_footprint_sections_merge_with_the_base(tmp_path):
     path = tmp_path / "wide.yaml"
     path.write_text("base: vls-128\nbeam: {subrays: 7}\nreturns: {mode: dual}\n")
     s = load_sensor(path)
-    assert (s.subrays, s.return_mode, s.range_resolution_m) == (7, "dual", 1.0)
-    assert s.beam_divergence_rad == pytest.approx((3.0e-3, 1.5e-3))
+    assert (s.beam.subrays, s.return_model.mode, s.return_model.range_resolution_m) == (7, "dual", 1.0)
+    assert s.beam.divergence_rad == pytest.approx((3.0e-3, 1.5e-3))
     o = load_sensor("os1-128", yaml_overrides={"beam": {"subrays": 19}})
-    assert o.beam_divergence_rad == pytest.approx((3.14e-3, 3.14e-3)) and o.subrays == 19
+    assert o.beam.divergence_rad == pytest.approx((3.14e-3, 3.14e-3)) and o.beam.subrays == 19
     dumped = tmp_path / "dumped.yaml"  # the resolved dump carries both sections and loads back
     dumped.write_text(sensor_to_yaml(s))
     back = load_sensor(dumped)
-    assert (back.subrays, back.return_mode) == (7, "dual") and back.beam_divergence_rad == pytest.approx((3.0e-3, 1.5e-3))
+    assert (back.beam.subrays, back.return_model.mode) == (7, "dual") and back.beam.divergence_rad == pytest.approx((3.0e-3, 1.5e-3))
 
 
 def test_generated_files_carry_return_fields_only_with_a_footprint(tmp_path):
@@ -331,7 +332,7 @@ def test_moving_platform_casts_every_subray_grid():
     from simlidar.sensor import world_from_sensor
     from simlidar.simulate.scene_scan import cast_moving, prepare_moving
 
-    sensor = _sensor(beam_divergence_rad=(DIV, DIV), subrays=7, return_mode="dual", range_resolution_m=1.0)
+    sensor = _sensor(beam={"divergence_rad": (DIV, DIV), "subrays": 7}, return_model={"mode": "dual", "range_resolution_m": 1.0})
     scene = _plate_scene(12.0)
     still = make_platform({"type": "linear", "speed_mps": 0.0}, world_from_sensor(scene.sensor_mount))
     moving = cast_moving(prepare_moving(sensor, scene, still), 0.0)

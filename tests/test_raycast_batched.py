@@ -47,7 +47,7 @@ def scan_and_meshes(body_zup):
 
 def test_batched_caster_equals_the_compiled_angular_caster_bit_for_bit(scan_and_meshes):
     static, meshes = scan_and_meshes
-    t_max = static.sensor.max_range_m * 1.5
+    t_max = static.sensor.return_model.max_range_m * 1.5
     batch = BatchedPosedCaster("cpu").cast_batch([(m, static.origins_w, static.dirs_w, t_max) for m in meshes])
     angular = AngularPosedCaster(static.sensor, static.world_from_sensor)
     for mesh, got in zip(meshes, batch):

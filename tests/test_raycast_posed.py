@@ -86,7 +86,7 @@ def test_angular_and_bvh_casters_agree_on_explicit_poses(scan_and_body, backend)
     blocks = _window_rays(static, v, 4)
     poses = [(v + [0.003 * i, -0.002 * i, 0.0], rays) for i, rays in enumerate(blocks)]
     mesh = PosedMesh.of_poses(faces, poses)
-    t_max = static.sensor.max_range_m * 1.5
+    t_max = static.sensor.return_model.max_range_m * 1.5
     angular = AngularPosedCaster(static.sensor, static.world_from_sensor)
     a = angular.cast_posed(mesh, static.origins_w, static.dirs_w, t_max=t_max)
     b = BVHPosedCaster(backend).cast_posed(mesh, static.origins_w, static.dirs_w, t_max=t_max)

@@ -7,7 +7,7 @@ import pytest
 
 from simlidar.cli import main
 from simlidar.errors import SimlidarError
-from simlidar.sensor import list_presets, load_sensor
+from simlidar.sensor import list_presets, load_sensor, with_overrides
 
 GOOD = "elevation_deg: [-10, 0, 10]\ncolumns: 512\nrate_hz: 10\nmax_range_m: 100\n"
 CASES = {
@@ -66,15 +66,17 @@ def test_unknown_preset_lists_known_names(capsys):
 def test_bad_overrides_name_the_field():
     s = load_sensor("vlp-16")
     with pytest.raises(SimlidarError, match="columns"):
-        s.with_overrides(columns=0)
-    with pytest.raises(SimlidarError, match="firing_offset_s"):  # VLP-16 offsets do not fit 16384 columns
-        s.with_overrides(columns=16384)
+        with_overrides(s, columns=0)
+    with pytest.raises(SimlidarError, match="firing_offset_us"):  # VLP-16 offsets do not fit 16384 columns
+        with_overrides(s, columns=16384)
     with pytest.raises(SimlidarError, match="max_range_m"):
-        s.with_overrides(max_range_m=-3.0)
-    with pytest.raises(SimlidarError, match="elevation_rad"):
-        s.with_overrides(elevation_rad=np.array([]), azimuth_offset_rad=np.array([]), firing_offset_s=np.array([]))
+        with_overrides(s, return_model={"max_range_m": -3.0})
+    with pytest.raises(SimlidarError, match="elevation_deg"):
+        with_overrides(s, elevation_rad=np.array([]), azimuth_offset_rad=np.array([]), firing_offset_s=np.array([]))
     with pytest.raises(SimlidarError, match="colums"):
-        s.with_overrides(colums=5)
+        with_overrides(s, colums=5)
+    with pytest.raises(SimlidarError, match="beam.model"):
+        with_overrides(s, beam={"model": "fat"})
 
 
 def test_cli_lists_presets_and_prints_yaml(capsys):

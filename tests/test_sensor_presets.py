@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 import yaml
 
-from simlidar.sensor import list_presets, load_sensor, sensor_to_yaml
+from simlidar.sensor import list_presets, load_sensor, sensor_to_yaml, with_overrides
 
 # the real calibration files, shipped with the tests (tests/data/calibration/README.md: origin and licences)
 REF = Path(__file__).resolve().parent / "data" / "calibration"
@@ -92,7 +92,7 @@ def test_ring_is_elevation_rank(name):
 def test_waymo_top_design():
     s = load_sensor("waymo-top")
     el = np.sort(np.degrees(s.elevation_rad))
-    assert s.num_beams == 64 and s.max_range_m == 75.0
+    assert s.num_beams == 64 and s.return_model.max_range_m == 75.0
     assert el[0] == pytest.approx(-17.6, abs=1e-9) and el[-1] == pytest.approx(2.4, abs=1e-9)
     steps = np.diff(el)
     assert np.all(np.diff(steps) < 0)  # spacing shrinks towards the top (horizon side): denser near the horizon
@@ -112,7 +112,7 @@ def test_timing_figures():
 
 @pytest.mark.parametrize("name", ["vlp-16", "os1-128", "hdl-64e"])
 def test_resolved_yaml_round_trips(tmp_path, name):
-    s = load_sensor(name).with_overrides(columns=512, start_azimuth_rad=np.radians(12.0))
+    s = with_overrides(load_sensor(name), columns=512, start_azimuth_rad=np.radians(12.0))
     path = tmp_path / "mine.yaml"
     path.write_text(sensor_to_yaml(s))
     t = load_sensor(path)
@@ -120,7 +120,7 @@ def test_resolved_yaml_round_trips(tmp_path, name):
     np.testing.assert_allclose(t.azimuth_offset_rad, s.azimuth_offset_rad, rtol=0, atol=1e-11)
     np.testing.assert_allclose(t.firing_offset_s, s.firing_offset_s, rtol=0, atol=1e-12)
     assert t.start_azimuth_rad == pytest.approx(s.start_azimuth_rad, abs=1e-11)
-    assert (t.columns, t.name, t.max_range_m, t.noise_sigma_a_m) == (512, s.name, s.max_range_m, s.noise_sigma_a_m)
+    assert (t.columns, t.name, t.return_model) == (512, s.name, s.return_model)
 
 
 def test_user_file_with_base_and_overrides(tmp_path):
@@ -130,4 +130,5 @@ def test_user_file_with_base_and_overrides(tmp_path):
     assert (s.columns, s.rate_hz, s.num_beams, s.name) == (2048, 5.0, 128, "tilted")
     assert s.start_azimuth_rad == pytest.approx(np.radians(90))
     n = s.noiseless()
-    assert n.noise_sigma_a_m == n.noise_sigma_b == n.drop_prob == n.weak_drop_intensity == 0.0
+    q = n.return_model
+    assert q.noise_sigma_a_m == q.noise_sigma_b == q.drop_prob == q.weak_drop_intensity == 0.0

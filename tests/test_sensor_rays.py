@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from simlidar.sensor import load_sensor, sweep_rays, world_from_sensor
+from simlidar.sensor import load_sensor, sweep_rays, with_overrides, world_from_sensor
 
 
 @pytest.mark.parametrize("name", ["vlp-16", "hdl-64e", "vls-128", "os1-64"])
@@ -26,7 +26,7 @@ def test_times_in_sweep_and_increasing_with_column(name):
 
 @pytest.mark.parametrize("direction", ["cw", "ccw"])
 def test_azimuth_turns_with_the_documented_direction(direction):
-    s = load_sensor("os1-64").with_overrides(direction=direction)
+    s = with_overrides(load_sensor("os1-64"), direction=direction)
     r = sweep_rays(s)
     az = np.unwrap(r.azimuth_rad.reshape(s.columns, s.num_beams)[:, 0])
     step = np.diff(az)

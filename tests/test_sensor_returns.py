@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from simlidar.sensor import apply_returns, load_sensor
+from simlidar.sensor import apply_returns, load_sensor, with_overrides
 
 N = 40_000
 
@@ -13,7 +13,7 @@ N = 40_000
 def _quiet(**kw):
     base = dict(noise_sigma_a_m=0.0, noise_sigma_b=0.0, drop_prob=0.0, weak_drop_intensity=0.0)
     base.update(kw)
-    return load_sensor("os1-128").with_overrides(**base)
+    return with_overrides(load_sensor("os1-128"), return_model=base)
 
 
 def test_noise_off_returns_exact_ranges():
@@ -74,7 +74,7 @@ def test_intensity_formula_and_range_falloff():
 
 def test_misses_and_range_limits_are_never_valid():
     s = _quiet()
-    r = np.array([np.inf, np.nan, 0.5 * s.min_range_m, s.max_range_m * 1.01, 30.0])
+    r = np.array([np.inf, np.nan, 0.5 * s.return_model.min_range_m, s.return_model.max_range_m * 1.01, 30.0])
     out = apply_returns(s, r, np.ones(5), np.ones(5), np.random.default_rng(5))
     np.testing.assert_array_equal(out.valid, [False, False, False, False, True])
     assert np.isnan(out.range_m[:4]).all() and np.all(out.intensity[:4] == 0)

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 import trimesh
 
-from simlidar.sensor import list_presets, load_sensor
+from simlidar.sensor import list_presets, load_sensor, with_overrides
 from simlidar.sweep import beams_on_body, expected_points, fit_power_law, silhouette
 
 
@@ -25,7 +25,7 @@ def test_expected_points_uniform_table_is_the_classic_formula():
     (width / (d x column step)), within one beam's quantisation."""
     step = np.radians(0.05)
     sensor = load_sensor("os1-128", elevation_rad=np.arange(-10.0, 10.0, 0.05) * np.pi / 180 + step / 2,
-                         azimuth_offset_rad=np.zeros(400), firing_offset_s=np.zeros(400), columns=4096, beam_model="thin")
+                         azimuth_offset_rad=np.zeros(400), firing_offset_s=np.zeros(400), columns=4096, beam={"model": "thin"})
     H, w = 1.7, 0.4
     for d in (10.0, 20.0, 30.0):
         rows = (np.arctan2(H / 2, d) - np.arctan2(-H / 2, d)) / step
@@ -37,7 +37,7 @@ def test_expected_points_uniform_table_is_the_classic_formula():
 
 
 def test_expected_points_scale_with_columns_and_width():
-    s1, s2 = (load_sensor("lidarhuman26m", columns=c, beam_model="thin") for c in (1024, 2048))
+    s1, s2 = (load_sensor("lidarhuman26m", columns=c, beam={"model": "thin"}) for c in (1024, 2048))
     args = (np.radians(12.0), 1.7)
     a = expected_points(s1, 17.0, 5.0, *args, 0.3)
     assert expected_points(s2, 17.0, 5.0, *args, 0.3) == pytest.approx(2 * a)
@@ -74,20 +74,20 @@ def test_a_diverging_beam_widens_the_outline_by_the_detectable_share():
 
     from simlidar.sweep.analytic import EDGE_COS, EDGE_REFLECTIVITY, edge_reach
 
-    thin = load_sensor("lidarhuman26m", beam_model="thin")
+    thin = load_sensor("lidarhuman26m", beam={"model": "thin"})
     edge = load_sensor("lidarhuman26m")
-    assert edge.beam_model == "edge"
+    assert edge.beam.model == "edge"
     for d in (12.0, 20.0, 28.0):
-        tau = edge.weak_drop_intensity / (EDGE_REFLECTIVITY * EDGE_COS * min(1.0, (10.0 / d) ** 2))
+        tau = edge.return_model.weak_drop_intensity / (EDGE_REFLECTIVITY * EDGE_COS * min(1.0, (10.0 / d) ** 2))
         lo, hi = -5.0, 5.0
         for _ in range(80):  # Q(x sqrt(2 ln 2)) = 0.5 erfc(x sqrt(ln 2)) is decreasing in x
             mid = 0.5 * (lo + hi)
             lo, hi = (mid, hi) if 0.5 * erfc(mid * sqrt(log(2.0))) > tau else (lo, mid)
         x = min(max(lo, 0.0), 2.5)
         assert float(edge_reach(edge, d)) == pytest.approx(x, abs=1e-6)
-        width = 0.4 + 2 * x * 0.5 * edge.beam_divergence_rad[0] * d  # level sensor: rho = d
+        width = 0.4 + 2 * x * 0.5 * edge.beam.divergence_rad[0] * d  # level sensor: rho = d
         ratio = expected_points(edge, d, 0.85, 0.0, 1.7, 0.4) / expected_points(thin, d, 0.85, 0.0, 1.7, 0.4)
         assert ratio >= width / 0.4 * 0.97  # wider, and the elevation interval longer too
-    dim = edge.with_overrides(weak_drop_intensity=0.06)  # above half of what a full beam on the outline reflects at 20 m
+    dim = with_overrides(edge, return_model={"weak_drop_intensity": 0.06})  # above half of what a full beam on the outline reflects at 20 m
     assert float(edge_reach(dim, 20.0)) == 0.0  # no widening (the count is before drops: no shrinking either)
     assert expected_points(dim, 20.0, 0.85, 0.0, 1.7, 0.4) == expected_points(thin, 20.0, 0.85, 0.0, 1.7, 0.4)

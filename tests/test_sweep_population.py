@@ -67,7 +67,7 @@ def test_lidarhuman26m_analytic_table2_mean_matches_the_paper(body):
     from simlidar.sensor import load_sensor
     from simlidar.sweep import CountSweep, SweepSetup, expected_points, silhouette
 
-    sweep = CountSweep(load_sensor("lidarhuman26m", beam_model="thin"), SweepSetup(frames=1, population="paper"), body=body)
+    sweep = CountSweep(load_sensor("lidarhuman26m", beam={"model": "thin"}), SweepSetup(frames=1, population="paper"), body=body)
     assert len(sweep.tracks) == 13 * 4
     sils = []
     for track in sweep.tracks:  # each track's first pose, seen along its direction from the sensor

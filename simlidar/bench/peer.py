@@ -68,9 +68,9 @@ class PeerScript:
         rays_t = np.concatenate([rays.origins, rays.directions], axis=1).astype(np.float32)
         ans = scene.cast_rays(o3d.core.Tensor(rays_t))
         dist = ans["t_hit"].numpy()
-        on_body = (ans["geometry_ids"].numpy() == body_id) & np.isfinite(dist) & (dist <= self.sensor.max_range_m)
+        on_body = (ans["geometry_ids"].numpy() == body_id) & np.isfinite(dist) & (dist <= self.sensor.return_model.max_range_m)
         d = dist[on_body].astype(np.float64)
-        sigma = self.sensor.noise_sigma_a_m + self.sensor.noise_sigma_b * d
+        sigma = self.sensor.return_model.noise_sigma_a_m + self.sensor.return_model.noise_sigma_b * d
         d = d + self.rng.normal(0.0, 1.0, d.shape) * sigma
         pts = rays.origins[on_body] + d[:, None] * rays.directions[on_body]
         parts = self.vertex_parts[self.faces[ans["primitive_ids"].numpy()[on_body], 0]]

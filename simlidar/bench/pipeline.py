@@ -104,7 +104,7 @@ def _run(args: argparse.Namespace) -> int:
                     fix_points_num(pts.xyz[sel].astype(np.float64), rng)
 
         passes = [lidarcap_ready]
-        if sensor.beam_model != "thin":  # the same frames with thin rays, for the beam model's cost
+        if sensor.beam.model != "thin":  # the same frames with thin rays, for the beam model's cost
             thin_spec = _spec(args.sensor, args.columns, k, args.frames, args.block_columns, beam="thin")
             thin_ready = replace(thin_spec, simulation=ready.simulation)
             thin_built = build_shard(thin_spec)
@@ -116,10 +116,10 @@ def _run(args: argparse.Namespace) -> int:
             passes.append(lambda: run_peer(times))
         fps = _timed(args.frames, passes)
         ready_fps = fps[0]
-        thin_fps = fps[1] if len(passes) > 1 and sensor.beam_model != "thin" else ready_fps
+        thin_fps = fps[1] if len(passes) > 1 and sensor.beam.model != "thin" else ready_fps
         if peer_pass is not None:
             peer = {"lidarcap_ready_fps": fps[-1], "points_mean": float(np.mean(counts))}
-        beam = {"model": sensor.beam_model, "thin_lidarcap_ready_fps": thin_fps, "cost_ratio": ready_fps / thin_fps,
+        beam = {"model": sensor.beam.model, "thin_lidarcap_ready_fps": thin_fps, "cost_ratio": ready_fps / thin_fps,
                 "person_points": float(np.mean(ready_points["own"])) if ready_points["own"] else 0.0,
                 "thin_person_points": float(np.mean(ready_points["thin"] or ready_points["own"] or [0]))}
         rows.append((k, n_rays, raw_fps, raw_name, raw, pipe_fps, ready_fps, n_pts[0] / args.frames, beam))

@@ -190,8 +190,8 @@ def _expand(cfg: GenerationConfig, src: str) -> list[ShardSpec]:
             v = pl.get(key)
             for x in (v if isinstance(v, list) else [v] if v is not None else []):
                 for s in sensors:
-                    if x > s.max_range_m:
-                        raise fail(src, f"placements[{i}].{key}", f"a distance within {s.name}'s max range {s.max_range_m} m, found {x}")
+                    if x > s.return_model.max_range_m:
+                        raise fail(src, f"placements[{i}].{key}", f"a distance within {s.name}'s max range {s.return_model.max_range_m} m, found {x}")
     sim = model.simulation
     seed, duration, k_people = model.seed, model.duration_s, model.people_per_scene
     shards: list[ShardSpec] = []

@@ -40,7 +40,7 @@ class ClusteredPosedCaster:
     hierarchy over a fixed triangle clustering; exact float64 hits. ``beam``: also measure each
     ray's Gaussian beam on the mesh (``simlidar.raycast.edge.cast_edges_any``, the person seen
     from the rays' mean origin in the orientation ``world_from_sensor``; ``PosedHits.edges``), as
-    ``for_scan`` sets for a sensor whose ``beam_model`` is "edge"."""
+    ``for_scan`` sets for a sensor whose ``beam.model`` is "edge"."""
 
     name: str = "clustered"
     beam: object | None = None  # simlidar.raycast.edge.BeamShape

@@ -10,8 +10,32 @@ import numpy as np
 from simlidar.raycast.layered import LayeredCaster, Mesh
 
 
+def prefer_newest_llvm() -> str | None:
+    """Point Dr.Jit at the newest system libLLVM (``DRJIT_LIBLLVM_PATH``) before it first loads,
+    unless the user set the variable: Dr.Jit takes the first one it finds, and LLVM 15 (Debian
+    12's default) casts rays but aborts the process compiling Mitsuba's render kernels (camera
+    images; ``simlidar.camera``). Returns the library used, None when Dr.Jit picks."""
+    import glob
+    import os
+    import re
+    import sys
+
+    if "DRJIT_LIBLLVM_PATH" in os.environ or "drjit" in sys.modules:
+        return os.environ.get("DRJIT_LIBLLVM_PATH")
+    found = []
+    for path in glob.glob("/usr/lib/x86_64-linux-gnu/libLLVM*.so*") + glob.glob("/usr/lib/llvm-*/lib/libLLVM*.so*"):
+        m = re.match(r"libLLVM(?:-(\d+)|\.so\.(\d+))", os.path.basename(path))  # libLLVM-15.so.1, libLLVM.so.19.1
+        if m and os.path.isfile(path):
+            found.append((int(m.group(1) or m.group(2)), path))
+    if not found:
+        return None
+    os.environ["DRJIT_LIBLLVM_PATH"] = max(found)[1]
+    return os.environ["DRJIT_LIBLLVM_PATH"]
+
+
 def choose_variant() -> str:
     """``cuda_ad_rgb`` when Dr.Jit sees a CUDA device, else ``llvm_ad_rgb``; sets it in Mitsuba."""
+    prefer_newest_llvm()
     import drjit as dr
     import mitsuba as mi
 

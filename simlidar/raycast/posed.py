@@ -155,7 +155,7 @@ class AngularPosedCaster:
     ``compiled`` (default): the numba kernel (``simlidar.raycast.compiled``); False: the numpy
     reference (``simlidar.raycast.angular``) — the same hits, bit for bit. ``beam``: also measure
     each ray's Gaussian beam on the mesh (``simlidar.raycast.edge``; ``PosedHits.edges``), as
-    ``for_scan`` sets for a sensor whose ``beam_model`` is "edge"."""
+    ``for_scan`` sets for a sensor whose ``beam.model`` is "edge"."""
 
     sensor: object  # simlidar.sensor.Sensor
     world_from_sensor: np.ndarray
@@ -229,11 +229,12 @@ class AngularPosedCaster:
 
 def beam_of(sensor):
     """The ``simlidar.raycast.edge.BeamShape`` of a sensor whose beam model is "edge", else None."""
-    if getattr(sensor, "beam_model", "thin") != "edge":
+    beam = getattr(sensor, "beam", None)
+    if beam is None or beam.model != "edge":
         return None
     from simlidar.raycast.edge import BeamShape
 
-    return BeamShape(tuple(sensor.beam_divergence_rad))
+    return BeamShape(tuple(sensor.beam.divergence_rad))
 
 
 @PEOPLE_CASTERS.register

@@ -9,6 +9,7 @@ field. The sensor's pose in the world is not the sensor's business: the scene's
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import os
 from importlib import resources
@@ -18,32 +19,24 @@ from typing import Any
 import numpy as np
 import yaml  # the resolved dump
 
-from simlidar.errors import SimlidarError, fail
+from simlidar.errors import fail
 from simlidar.schema import read_yaml, validate
-from simlidar.sensor.model import BEAM_MODELS, RETURN_MODES, SUBRAY_COUNTS, Sensor
-from simlidar.sensor.schema import SensorFile, beam_shorthand
+from simlidar.sensor.model import BeamModel, ReturnModel, Sensor
+from simlidar.sensor.schema import BeamSection, ReturnsSection, SensorFile, beam_shorthand
 from simlidar.sensor.waveform import reports_return_fields
 
-# code field -> (YAML key, factor YAML value x factor = code value); other fields keep their name and unit
-_ARRAY_KEYS = {
+# device field -> (YAML key, factor: YAML value x factor = code value); other device fields keep their name and unit
+_CONVERTED = {
     "elevation_rad": ("elevation_deg", math.pi / 180.0),
     "azimuth_offset_rad": ("azimuth_offset_deg", math.pi / 180.0),
     "firing_offset_s": ("firing_offset_us", 1e-6),
+    "start_azimuth_rad": ("start_azimuth_deg", math.pi / 180.0),
 }
-_SCALAR_KEYS = {"start_azimuth_rad": ("start_azimuth_deg", math.pi / 180.0)}
-_MODEL_KEYS = (
-    "min_range_m", "max_range_m", "noise_sigma_a_m", "noise_sigma_b", "drop_prob", "weak_drop_intensity",
-    "weak_drop_softness", "intensity_ref_range_m", "intensity_falloff_exp",
-)
+_DEVICE = ("name", "source", "beam_origin_offset_m", "columns", "rate_hz", "direction", *_CONVERTED)
+# the return model's fields at the top level of a sensor file (the rest are in its ``returns`` section)
+_RETURNS_TOP = ("min_range_m", "max_range_m", "noise_sigma_a_m", "noise_sigma_b", "drop_prob", "weak_drop_intensity",
+                "weak_drop_softness", "intensity_ref_range_m", "intensity_falloff_exp")
 _SECTIONS = ("beam", "returns")  # nested mappings: a base or an override replaces only the keys it names
-# code field -> (section, YAML key, factor for lists): the return model's fields
-_SECTION_KEYS = {
-    "beam_divergence_rad": ("beam", "divergence_mrad", 1e-3),
-    "subrays": ("beam", "subrays", None),
-    "beam_model": ("beam", "model", None),
-    "return_mode": ("returns", "mode", None),
-    "range_resolution_m": ("returns", "range_resolution_m", None),
-}
 YAML_KEYS = tuple(f.alias or n for n, f in SensorFile.model_fields.items())
 _PRESET_DIR = resources.files("simlidar.sensor") / "presets"
 
@@ -109,128 +102,86 @@ def sensor_file(name_or_path: str | os.PathLike, overrides: dict[str, Any] | Non
 
 
 def _from_file(f: SensorFile, source: str) -> Sensor:
-    """Convert a validated sensor file (degrees, microseconds) into a Sensor (radians, seconds)."""
+    """The Sensor (radians, seconds) of a validated sensor file (degrees, microseconds): the file's
+    schema has checked every field, this converts units and resolves the beam model."""
     n = len(f.elevation_deg)
-    data = f.model_dump()
-    values: dict[str, Any] = {"name": f.name, "source": f.source or source}
-    for field, (key, factor) in _ARRAY_KEYS.items():
-        values[field] = np.asarray(data[key] if data[key] is not None else np.zeros(n), dtype=np.float64) * factor
-    for field, (key, factor) in _SCALAR_KEYS.items():
-        values[field] = float(data[key]) * factor
-    for key in ("beam_origin_offset_m", "rate_hz", "columns", "direction") + _MODEL_KEYS:
-        values[key] = data[key]
-    for field, (section, key, factor) in _SECTION_KEYS.items():  # unset: the Sensor's default
-        v = (data[section] or {}).get(key)
-        if v is not None:
-            values[field] = tuple(float(x) * factor for x in v) if isinstance(v, list) else v
-    if data["pattern"] is not None and data["pattern"]["type"] != "rotating":
-        values["pattern"] = data["pattern"]
-    return build_sensor(values, source, yaml_names=True)
-
-
-def build_sensor(values: dict[str, Any], source: str, yaml_names: bool = False) -> Sensor:
-    """Validate every field (code units) and build a Sensor; errors name ``source`` and the field."""
-    names = {f: k for f, (k, _) in {**_ARRAY_KEYS, **_SCALAR_KEYS}.items()} if yaml_names else {}
-    if yaml_names:
-        names.update({f: f"{sec}.{k}" for f, (sec, k, _) in _SECTION_KEYS.items()})
-    values = {**{f: Sensor.__dataclass_fields__[f].default for f in _SECTION_KEYS}, **values}  # unset: a thin ray
-
-    def bad(field: str, expected: str) -> SimlidarError:
-        return fail(source, names.get(field, field), expected)
-
-    def scalar(field: str, lo: float, hi: float = math.inf, lo_open: bool = False) -> float:
-        v = values[field]
-        try:
-            v = float(v)
-        except (TypeError, ValueError):
-            raise bad(field, f"expected a number, got {v!r}") from None
-        if not math.isfinite(v) or v < lo or (lo_open and v == lo) or v > hi:
-            interval = f"{'(' if lo_open else '['}{lo}, {hi}{')' if hi == math.inf else ']'}"
-            raise bad(field, f"expected a finite number in {interval}, got {v!r}")
-        return v
-
-    name = values.get("name")
-    if not isinstance(name, str) or not name:
-        raise bad("name", "expected a non-empty string")
+    beam, returns = f.beam or BeamSection(), f.returns or ReturnsSection()
+    subrays = beam.subrays or 1
     arrays = {}
-    for field in _ARRAY_KEYS:
-        try:
-            a = np.array(values[field], dtype=np.float64).reshape(-1)
-        except (TypeError, ValueError):
-            raise bad(field, "expected a list of numbers") from None
-        if not np.all(np.isfinite(a)):
-            raise bad(field, "expected finite numbers")
-        a.setflags(write=False)
-        arrays[field] = a
-    n = arrays["elevation_rad"].shape[0]
-    if n == 0:
-        raise bad("elevation_rad", "expected at least one beam (got zero)")
-    for field in ("azimuth_offset_rad", "firing_offset_s"):
-        if arrays[field].shape[0] != n:
-            raise bad(field, f"expected {n} values (one per beam, like the elevation table), got {arrays[field].shape[0]}")
-    if np.any(np.abs(arrays["elevation_rad"]) > math.pi / 2):
-        raise bad("elevation_rad", "expected elevations within [-90, 90] deg")
-    if np.any(np.abs(arrays["azimuth_offset_rad"]) >= math.pi):
-        raise bad("azimuth_offset_rad", "expected azimuth offsets within (-180, 180) deg")
-    columns = values["columns"]
-    if isinstance(columns, bool) or not isinstance(columns, (int, np.integer)) or columns < 1:
-        raise bad("columns", f"expected a positive integer, got {columns!r}")
-    rate = scalar("rate_hz", 0.0, lo_open=True)
-    period = 1.0 / (rate * int(columns))
-    off = arrays["firing_offset_s"]
-    if np.any(off < 0) or np.any(off >= period):
-        raise bad("firing_offset_s", f"expected offsets in [0, column period = {period * 1e6:.4g} us)")
-    if values["direction"] not in ("cw", "ccw"):
-        raise bad("direction", f"expected 'cw' or 'ccw', got {values['direction']!r}")
-    min_r = scalar("min_range_m", 0.0)
-    max_r = scalar("max_range_m", 0.0, lo_open=True)
-    if max_r <= min_r:
-        raise bad("max_range_m", f"expected max_range_m > min_range_m ({min_r})")
-    try:
-        divergence = tuple(float(v) for v in values["beam_divergence_rad"])
-    except (TypeError, ValueError):
-        raise bad("beam_divergence_rad", "expected two numbers (horizontal, vertical)") from None
-    if len(divergence) != 2 or not all(math.isfinite(v) and v >= 0.0 for v in divergence):
-        raise bad("beam_divergence_rad", f"expected two finite numbers >= 0 (horizontal, vertical), got {divergence!r}")
-    subrays = values["subrays"]
-    if isinstance(subrays, bool) or subrays not in SUBRAY_COUNTS:
-        raise bad("subrays", f"expected one of {', '.join(map(str, SUBRAY_COUNTS))}, got {subrays!r}")
-    if subrays > 1 and max(divergence) <= 0.0:
-        raise bad("beam_divergence_rad", f"expected a divergence above 0 with {subrays} subrays")
-    model = "subrays" if subrays > 1 else values["beam_model"]  # more than one sub-ray: the reference
-    if model not in BEAM_MODELS or (model == "subrays" and subrays == 1):
-        raise bad("beam_model", f"expected one of {', '.join(BEAM_MODELS)} (subrays: more than 1 sub-ray), got {model!r}")
-    if model == "edge" and min(divergence) <= 0.0:
-        raise bad("beam_divergence_rad", f"expected both divergences above 0 with the edge model, got {divergence!r}")
-    if values["return_mode"] not in RETURN_MODES:
-        raise bad("return_mode", f"expected one of {', '.join(RETURN_MODES)}, got {values['return_mode']!r}")
+    for field, (key, factor) in _CONVERTED.items():
+        v = getattr(f, key)
+        a = np.asarray(v if v is not None else np.zeros(n), dtype=np.float64) * factor
+        if a.ndim:
+            a.setflags(write=False)
+        arrays[field] = a if a.ndim else float(a)
     return Sensor(
-        name=name,
-        elevation_rad=arrays["elevation_rad"],
-        azimuth_offset_rad=arrays["azimuth_offset_rad"],
-        beam_origin_offset_m=scalar("beam_origin_offset_m", 0.0, 1.0),
-        columns=int(columns),
-        rate_hz=rate,
-        direction=values["direction"],
-        firing_offset_s=off,
-        min_range_m=min_r,
-        max_range_m=max_r,
-        noise_sigma_a_m=scalar("noise_sigma_a_m", 0.0),
-        noise_sigma_b=scalar("noise_sigma_b", 0.0),
-        drop_prob=scalar("drop_prob", 0.0, 1.0),
-        weak_drop_intensity=scalar("weak_drop_intensity", 0.0),
-        weak_drop_softness=scalar("weak_drop_softness", 0.0),
-        intensity_ref_range_m=scalar("intensity_ref_range_m", 0.0, lo_open=True),
-        intensity_falloff_exp=scalar("intensity_falloff_exp", 0.0),
-        source=str(values.get("source", source)),
-        start_azimuth_rad=scalar("start_azimuth_rad", -math.inf),
-        beam_divergence_rad=divergence,
-        subrays=int(subrays),
-        beam_model=str(model),
-        return_mode=str(values["return_mode"]),
-        range_resolution_m=scalar("range_resolution_m", 0.0, lo_open=True),
-        pattern=values.get("pattern"),
-    )
+        name=f.name, source=f.source or source, beam_origin_offset_m=float(f.beam_origin_offset_m), columns=int(f.columns),
+        rate_hz=float(f.rate_hz), direction=f.direction, **arrays,
+        return_model=ReturnModel(**{k: float(getattr(f, k)) for k in _RETURNS_TOP}, mode=returns.mode or "strongest",
+                                 range_resolution_m=float(returns.range_resolution_m or 1.0)),
+        beam=BeamModel(divergence_rad=tuple(float(x) * 1e-3 for x in (beam.divergence_mrad or (0.0, 0.0))),
+                       model="subrays" if subrays > 1 else (beam.model or "thin"), subrays=int(subrays)),
+        pattern=f.pattern.model_dump() if f.pattern is not None and f.pattern.type != "rotating" else None,
+    )  # fmt: skip
+
+
+def sensor_mapping(sensor: Sensor) -> dict[str, Any]:
+    """The sensor as the mapping of a sensor file (YAML keys and units, every section)."""
+    out: dict[str, Any] = {k: getattr(sensor, k) for k in _DEVICE if k not in _CONVERTED}
+    for field, (key, factor) in _CONVERTED.items():
+        v = np.asarray(getattr(sensor, field), dtype=np.float64) / factor
+        out[key] = v.tolist()
+    rm, beam = sensor.return_model, sensor.beam
+    out.update({k: getattr(rm, k) for k in _RETURNS_TOP})
+    out["beam"] = {"model": beam.model, "divergence_mrad": [v * 1e3 for v in beam.divergence_rad], "subrays": beam.subrays}
+    out["returns"] = {"mode": rm.mode, "range_resolution_m": rm.range_resolution_m}
+    if sensor.pattern is not None:
+        out["pattern"] = dict(sensor.pattern)
+    return out
+
+
+def with_overrides(sensor: Sensor, beam: dict[str, Any] | None = None, return_model: dict[str, Any] | None = None,
+                   **device: Any) -> Sensor:
+    """A copy of ``sensor`` with fields replaced in code units (radians, seconds, metres), checked
+    by the sensor file's schema: device fields by name (``columns=512``,
+    ``start_azimuth_rad=0.0``), the beam's and the return model's as mappings of their fields
+    (``beam={"model": "thin"}``, ``return_model={"mode": "dual", "drop_prob": 0.0}``). Replaced
+    values are kept exactly as given, the others exactly as they were. Raises SimlidarError
+    naming the field (its sensor-file key) when a value is invalid."""
+    where = f"sensor '{sensor.name}' overrides"
+    for given, known, what in ((device, _DEVICE, "a device field"), (beam or {}, BeamModel.__dataclass_fields__, "beam."),
+                               (return_model or {}, ReturnModel.__dataclass_fields__, "return_model.")):  # fmt: skip
+        unknown = sorted(set(given) - set(known))
+        if unknown:
+            raise fail(where, unknown[0], f"unknown field; expected {what if what.endswith('field') else what + '*'} "
+                                          f"among {sorted(known)}")  # fmt: skip
+    changed = dataclasses.replace(sensor, **{k: v for k, v in device.items() if k not in _CONVERTED})
+    mapping = sensor_mapping(changed)
+    for field, value in device.items():
+        if field in _CONVERTED:
+            key, factor = _CONVERTED[field]
+            try:
+                mapping[key] = (np.asarray(value, dtype=np.float64) / factor).tolist()
+            except (TypeError, ValueError):
+                raise fail(where, key, f"expected numbers, got {value!r}") from None
+    b = dict(beam or {})
+    if "divergence_rad" in b:
+        b["divergence_mrad"] = [float(v) * 1e3 for v in b.pop("divergence_rad")]
+    mapping["beam"] = {**mapping["beam"], **b}
+    r = dict(return_model or {})
+    mapping["returns"] = {**mapping["returns"], **{k: r.pop(k) for k in ("mode", "range_resolution_m") if k in r}}
+    mapping.update(r)
+    built = _from_file(validate(SensorFile, mapping, where), sensor.source)
+    # what went through a unit conversion keeps its exact bits: the caller's value, else the sensor's
+    exact = {f: np.array(device[f], dtype=np.float64) if f in device else getattr(sensor, f) for f in _CONVERTED}
+    for f, v in exact.items():
+        if isinstance(v, np.ndarray):
+            if v.ndim:
+                v.setflags(write=False)
+            else:
+                exact[f] = float(v)
+    div = tuple(float(x) for x in (beam or {}).get("divergence_rad", sensor.beam.divergence_rad))
+    return dataclasses.replace(built, **exact, beam=dataclasses.replace(built.beam, divergence_rad=div))
 
 
 def load_sensor(name_or_path: str | os.PathLike, yaml_overrides: dict[str, Any] | None = None, **overrides: Any) -> Sensor:
@@ -238,12 +189,12 @@ def load_sensor(name_or_path: str | os.PathLike, yaml_overrides: dict[str, Any] 
 
     ``yaml_overrides`` replace fields in YAML keys and units (degrees, microseconds) before
     validation, as a generation config's ``sensors: [{preset: ..., columns: 1024}]`` does;
-    ``overrides`` replace fields of the built Sensor in code units (radians, seconds), e.g.
-    ``columns=512``.
+    ``overrides`` are ``with_overrides``'s, in code units (radians, seconds), e.g. ``columns=512``
+    or ``beam={"model": "thin"}``.
     """
     f = sensor_file(name_or_path, yaml_overrides)
     sensor = _from_file(f, sensor_source(name_or_path)[1])
-    return sensor.with_overrides(**overrides) if overrides else sensor
+    return with_overrides(sensor, **overrides) if overrides else sensor
 
 
 def _deg(a: np.ndarray | float) -> Any:
@@ -269,12 +220,13 @@ def sensor_to_yaml(sensor: Sensor) -> str:
         "rate_hz": sensor.rate_hz,
         "direction": sensor.direction,
         "start_azimuth_deg": _deg(sensor.start_azimuth_rad),
-        **{k: getattr(sensor, k) for k in _MODEL_KEYS},
+        **{k: getattr(sensor.return_model, k) for k in _RETURNS_TOP},
     }
     if reports_return_fields(sensor):  # a thin-ray single-return sensor dumps without them (the files' sensor attribute)
-        body["beam"] = {"model": sensor.beam_model, "divergence_mrad": [round(v * 1e3, 9) for v in sensor.beam_divergence_rad],
-                        "subrays": sensor.subrays}
-        body["returns"] = {"mode": sensor.return_mode, "range_resolution_m": sensor.range_resolution_m}
+        beam, rm = sensor.beam, sensor.return_model
+        body["beam"] = {"model": beam.model, "divergence_mrad": [round(v * 1e3, 9) for v in beam.divergence_rad],
+                        "subrays": beam.subrays}
+        body["returns"] = {"mode": rm.mode, "range_resolution_m": rm.range_resolution_m}
     if sensor.pattern is not None:
         body["pattern"] = dict(sensor.pattern)
     return yaml.safe_dump(body, sort_keys=False, default_flow_style=None, width=100)

@@ -1,9 +1,9 @@
 """The beam's footprint: a diverging beam sampled by N sub-rays (centre + rings), with weights.
 
 A real beam is not a thin ray: it leaves the sensor with a divergence of a few milliradians
-(``Sensor.beam_divergence_rad``: horizontal, vertical full width at half maximum, FWHM), so at
+(``Sensor.beam.divergence_rad``: horizontal, vertical full width at half maximum, FWHM), so at
 20 m its footprint is a few centimetres wide and can fall on a person and the wall behind at
-once. ``footprint(sensor)`` samples it with ``sensor.subrays`` sub-rays in a fixed pattern:
+once. ``footprint(sensor)`` samples it with ``sensor.beam.subrays`` sub-rays in a fixed pattern:
 
 - sub-ray 0 is the beam's axis (the thin ray of the one-sub-ray model);
 - ring k = 1..K holds 6k sub-rays at angles 2 pi i / (6k) (i = 0..6k-1, angle 0 along the
@@ -78,8 +78,8 @@ def unit_pattern(subrays: int) -> tuple[np.ndarray, np.ndarray]:
 
 def footprint(sensor: Sensor) -> Footprint:
     """The sensor's sub-ray pattern: ``unit_pattern`` scaled by half the divergence (rad)."""
-    pos, weights = unit_pattern(sensor.subrays)
-    half = 0.5 * np.asarray(sensor.beam_divergence_rad, dtype=np.float64)
+    pos, weights = unit_pattern(sensor.beam.subrays)
+    half = 0.5 * np.asarray(sensor.beam.divergence_rad, dtype=np.float64)
     return Footprint(offsets_rad=pos * half, weights=weights)
 
 
@@ -88,21 +88,22 @@ def subray_sensors(sensor: Sensor) -> list[Sensor]:
     and azimuth offset + dh_j / cos(elevation) per laser (sub-ray 0: the sensor's own table)."""
     fp = footprint(sensor)
     cos_el = np.cos(sensor.elevation_rad)
-    out = [dataclasses.replace(sensor, subrays=1)]
+    one = dataclasses.replace(sensor.beam, subrays=1)
+    out = [dataclasses.replace(sensor, beam=one)]
     for dh, dv in fp.offsets_rad[1:]:
         el = sensor.elevation_rad + dv
         az = sensor.azimuth_offset_rad + dh / cos_el
         el.setflags(write=False)
         az.setflags(write=False)
-        out.append(dataclasses.replace(sensor, elevation_rad=el, azimuth_offset_rad=az, subrays=1))
+        out.append(dataclasses.replace(sensor, elevation_rad=el, azimuth_offset_rad=az, beam=one))
     return out
 
 
 def reach_rad(sensor: Sensor) -> float:
     """Largest azimuth offset from its axis at which a beam still returns (rad): the outer
     sub-ray's, the edge model's reach (``REACH`` half widths), 0 for a thin ray."""
-    if sensor.beam_model == "thin":
+    if sensor.beam.model == "thin":
         return 0.0
-    k_rings = rings(sensor.subrays)
-    outer = REACH if sensor.beam_model == "edge" else k_rings * REACH / (k_rings + 0.5)
-    return float(outer * 0.5 * sensor.beam_divergence_rad[0] / np.cos(sensor.elevation_rad).min())
+    k_rings = rings(sensor.beam.subrays)
+    outer = REACH if sensor.beam.model == "edge" else k_rings * REACH / (k_rings + 0.5)
+    return float(outer * 0.5 * sensor.beam.divergence_rad[0] / np.cos(sensor.elevation_rad).min())

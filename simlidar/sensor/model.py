@@ -19,24 +19,54 @@ RETURN_MODES = ("strongest", "last", "dual", "dual_strongest")  # simlidar.senso
 BEAM_MODELS = ("thin", "edge", "subrays")
 
 
+@dataclass(frozen=True)
+class ReturnModel:
+    """What the receiver makes of a pulse (``simlidar.sensor.returns``, ``simlidar.sensor.waveform``):
+    returns between ``min_range_m`` and ``max_range_m``; range noise sigma = a + b x range
+    (``noise_sigma_a_m``, ``noise_sigma_b``); random drop ``drop_prob``; returns weaker than
+    ``weak_drop_intensity`` dropped with a soft edge ``weak_drop_softness``; intensity falling
+    off as (``intensity_ref_range_m`` / range) ^ ``intensity_falloff_exp``; returns closer than
+    ``range_resolution_m`` merge into one, and ``mode`` ("strongest", "last", "dual",
+    "dual_strongest": ``RETURN_MODES``) picks what is reported."""
+
+    min_range_m: float
+    max_range_m: float
+    noise_sigma_a_m: float = 0.0
+    noise_sigma_b: float = 0.0
+    drop_prob: float = 0.0
+    weak_drop_intensity: float = 0.0
+    weak_drop_softness: float = 0.25
+    intensity_ref_range_m: float = 10.0
+    intensity_falloff_exp: float = 2.0
+    mode: str = "strongest"
+    range_resolution_m: float = 1.0
+
+
+@dataclass(frozen=True)
+class BeamModel:
+    """The beam: ``divergence_rad`` (horizontal, vertical) full widths at half maximum of a Gaussian
+    beam, modelled as ``model`` (``BEAM_MODELS``): "thin" (one ray), "edge" (the thin ray for the
+    scene, the Gaussian beam's part on each person: ``simlidar.raycast.edge``) or "subrays"
+    (``subrays`` sub-rays per pulse, the reference: ``simlidar.sensor.footprint``)."""
+
+    divergence_rad: tuple[float, float] = (0.0, 0.0)
+    model: str = "thin"
+    subrays: int = 1
+
+
 @dataclass(frozen=True, eq=False)
 class Sensor:
-    """A LiDAR: by default a spinning multi-beam one; ``pattern`` names another scan pattern
-    (``simlidar.sensor.patterns``: a one-laser scanner whose ``columns`` are its shots per frame). Build one with ``load_sensor``; change it with ``with_overrides``.
+    """A LiDAR device: its beam table and timing, with its return model (``return_model``), its
+    beam (``beam``) and its scan pattern (``pattern``: the sensor file's ``pattern`` section, YAML
+    units; None: a spinning multi-beam sensor; another ``simlidar.sensor.patterns`` kind is a
+    one-laser scanner whose ``columns`` are its shots per frame). Build one with ``load_sensor``;
+    change it with ``simlidar.sensor.with_overrides``.
 
     Per-beam arrays (length L = number of lasers) are indexed by laser id = firing order.
     ``firing_offset_s[l]`` is the time of laser l's firing after the start of its column;
     every offset is below ``column_period_s``. ``start_azimuth_rad`` is the encoder azimuth at
-    t = 0 (column 0); the encoder turns clockwise seen from above for ``direction == "cw"``.
-
-    The return model (``simlidar.sensor.returns``, ``simlidar.sensor.waveform``): the beam's
-    beam is ``beam_divergence_rad`` (horizontal, vertical full width at half maximum of a
-    Gaussian beam, rad), modelled as ``beam_model`` (``BEAM_MODELS``): "thin" (one ray, the
-    default of a sensor file without a ``beam`` section), "edge" (the thin ray for the scene, the
-    Gaussian beam's part on each person: ``simlidar.raycast.edge``) or "subrays" (``subrays``
-    sub-rays per pulse, the reference: ``simlidar.sensor.footprint``); returns closer than
-    ``range_resolution_m`` merge into one, and ``return_mode`` ("strongest", "last", "dual",
-    "dual_strongest") picks what is reported (``RETURN_MODES``, ``simlidar.sensor.waveform``).
+    t = 0 (column 0); the encoder turns clockwise seen from above for ``direction == "cw"``;
+    ``beam_origin_offset_m`` is an Ouster beam origin's offset from the axis.
     """
 
     name: str
@@ -47,23 +77,11 @@ class Sensor:
     rate_hz: float
     direction: str
     firing_offset_s: np.ndarray
-    min_range_m: float
-    max_range_m: float
-    noise_sigma_a_m: float
-    noise_sigma_b: float
-    drop_prob: float
-    weak_drop_intensity: float
-    weak_drop_softness: float
-    intensity_ref_range_m: float
-    intensity_falloff_exp: float
+    return_model: ReturnModel
     source: str
     start_azimuth_rad: float = np.pi
-    beam_divergence_rad: tuple[float, float] = (0.0, 0.0)
-    subrays: int = 1
-    beam_model: str = "thin"
-    return_mode: str = "strongest"
-    range_resolution_m: float = 1.0
-    pattern: dict | None = None  # the sensor file's ``pattern`` section (YAML units); None: rotating
+    beam: BeamModel = BeamModel()
+    pattern: dict | None = None
 
     @property
     def pattern_type(self) -> str:
@@ -99,27 +117,11 @@ class Sensor:
     def sweep_period_s(self) -> float:
         return 1.0 / self.rate_hz
 
-    def with_overrides(self, **kw) -> Sensor:
-        """A validated copy with some fields replaced (code units: radians, seconds, metres).
-
-        Example: ``sensor.with_overrides(columns=512, start_azimuth_rad=0.0)``.
-        Raises SimlidarError naming the field when a value is invalid.
-        """
-        from simlidar.sensor.config import build_sensor
-
-        fields = {f.name for f in dataclasses.fields(self)}
-        unknown = sorted(set(kw) - fields)
-        if unknown:
-            from simlidar.errors import fail
-
-            raise fail(f"sensor '{self.name}' overrides", unknown[0], f"unknown field; expected one of {sorted(fields)}")
-        values = {f: getattr(self, f) for f in fields}
-        values.update(kw)
-        return build_sensor(values, source=f"sensor '{self.name}' overrides")
-
     def noiseless(self) -> Sensor:
         """The same sensor with range noise, random drop and weak-return drop switched off."""
-        return self.with_overrides(noise_sigma_a_m=0.0, noise_sigma_b=0.0, drop_prob=0.0, weak_drop_intensity=0.0)
+        quiet = dataclasses.replace(self.return_model, noise_sigma_a_m=0.0, noise_sigma_b=0.0, drop_prob=0.0,
+                                    weak_drop_intensity=0.0)
+        return dataclasses.replace(self, return_model=quiet)
 
 
 def world_from_sensor(mount: Mount | np.ndarray) -> np.ndarray:

@@ -28,7 +28,7 @@ def return_intensity(sensor: Sensor, range_m: np.ndarray, cos_incidence: np.ndar
     """I = reflectivity * |cos(incidence)| * min(1, (r_ref / r)^k)  (float64; 0 where r is not finite)."""
     r = np.asarray(range_m, dtype=np.float64)
     with np.errstate(divide="ignore", invalid="ignore"):
-        falloff = np.minimum(1.0, (sensor.intensity_ref_range_m / r) ** sensor.intensity_falloff_exp)
+        falloff = np.minimum(1.0, (sensor.return_model.intensity_ref_range_m / r) ** sensor.return_model.intensity_falloff_exp)
     i = np.clip(np.asarray(reflectivity, dtype=np.float64), 0.0, None) * np.abs(np.asarray(cos_incidence, dtype=np.float64)) * falloff
     return np.where(np.isfinite(r) & (r > 0), i, 0.0)
 
@@ -39,7 +39,7 @@ def weak_drop_probability(sensor: Sensor, intensity: np.ndarray) -> np.ndarray:
     0.5 at I = I_lim, rising to 1 as I -> 0; s = 0 is a hard cut (drop when I < I_lim); I_lim = 0 disables it.
     """
     i = np.asarray(intensity, dtype=np.float64)
-    lim, soft = sensor.weak_drop_intensity, sensor.weak_drop_softness
+    lim, soft = sensor.return_model.weak_drop_intensity, sensor.return_model.weak_drop_softness
     if lim <= 0.0:
         return np.zeros_like(i)
     if soft <= 0.0:
@@ -109,8 +109,8 @@ def valid_returns(sensor: Sensor, range_m: np.ndarray, intensity: np.ndarray, rn
     u_drop = rng.random(n, dtype=np.float32)
     u_weak = rng.random(n, dtype=np.float32)
     return _noisy_valid(np.asarray(range_m), np.asarray(intensity), z, u_drop, u_weak, np.asarray(p_weak),
-                        float(sensor.noise_sigma_a_m), float(sensor.noise_sigma_b), np.float32(sensor.drop_prob),
-                        float(sensor.min_range_m), float(sensor.max_range_m), rays, float(scale))
+                        float(sensor.return_model.noise_sigma_a_m), float(sensor.return_model.noise_sigma_b), np.float32(sensor.return_model.drop_prob),
+                        float(sensor.return_model.min_range_m), float(sensor.return_model.max_range_m), rays, float(scale))
 
 
 @njit(cache=True, nogil=True)

@@ -14,7 +14,7 @@ fall-off). The waveform is resolved with the sensor's range resolution:
 - its labels are those of the surface that brings it the most energy (the sub-ray hit with the
   most energy on that surface: its mesh, triangle, body vertex), and ``mixed`` says that more
   than one surface (mesh or person) contributed;
-- ``return_mode`` picks what the sensor reports (``RETURN_MODES``): the strongest return, the
+- ``return_model.mode`` picks what the sensor reports (``RETURN_MODES``): the strongest return, the
   last, Velodyne's dual (the last and the strongest; when the last is the strongest, the second
   strongest), or Ouster's dual (the strongest and the second strongest);
 - each reported return gets the range noise, random drop, weak-return drop (on its energy) and
@@ -41,14 +41,14 @@ DUAL_MODES = ("dual", "dual_strongest")
 
 def slots_per_pulse(sensor: Sensor) -> int:
     """Returns a pulse can report: 2 in a dual mode, else 1."""
-    return 2 if sensor.return_mode in DUAL_MODES else 1
+    return 2 if sensor.return_model.mode in DUAL_MODES else 1
 
 
 def reports_return_fields(sensor: Sensor) -> bool:
     """True when the sensor's points carry ``return_index`` and ``mixed``
     (``simlidar.formats.point_fields.RETURN_FIELDS``): several sub-rays or a dual mode. Without
     them the files are those of the thin-ray model, byte for byte."""
-    return sensor.beam_model != "thin" or sensor.return_mode in DUAL_MODES
+    return sensor.beam.model != "thin" or sensor.return_model.mode in DUAL_MODES
 
 
 @dataclass
@@ -84,7 +84,7 @@ def pulse_returns(
     """The returns of the pulses ``rays`` from their sub-ray hits, vectorised.
 
     ``range_m``, ``intensity``, ``surface`` (S*R,): the hit of sub-ray s of grid ray r at index
-    s * R + r (S = ``sensor.subrays``; range inf = miss; ``intensity`` its return intensity,
+    s * R + r (S = ``sensor.beam.subrays``; range inf = miss; ``intensity`` its return intensity,
     ``simlidar.sensor.returns.return_intensity``; ``surface`` an id per mesh or person). ``rays``
     (n,) the grid rays to resolve, ascending, each with at least one sub-ray hit. ``p_weak``
     (S*R,), optional: the weak-drop probability of each hit's intensity, used where a hit is its
@@ -109,8 +109,8 @@ def pulse_returns(
         c_source, c_mixed = entry[0], np.zeros(n, dtype=bool)
     else:
         c_pulse, c_range, c_energy, c_source, c_mixed = _clusters(r, energy, np.asarray(surface)[entry], entry,
-                                                                  sensor.range_resolution_m)
-    slot = _select(sensor.return_mode, c_pulse, c_energy, n)  # (n,K) cluster of each reported slot, -1 none
+                                                                  sensor.return_model.range_resolution_m)
+    slot = _select(sensor.return_model.mode, c_pulse, c_energy, n)  # (n,K) cluster of each reported slot, -1 none
     has = slot >= 0
     c = np.where(has, slot, 0).ravel()
     ret = noisy_returns(sensor, np.where(has.ravel(), c_range[c], np.nan), np.where(has.ravel(), c_energy[c], 0.0), rng)
@@ -135,9 +135,9 @@ def two_entry_returns(sensor: Sensor, range_m: np.ndarray, energy: np.ndarray, s
     m = len(r) // 2
     if m == 0:
         return PulseReturns.none()
-    mode = RETURN_MODE_CODES[sensor.return_mode]
+    mode = RETURN_MODE_CODES[sensor.return_model.mode]
     k = slots_per_pulse(sensor)
-    c_range, c_energy, c_source, c_mixed = _two_entry_slots(r, e, g, m, float(sensor.range_resolution_m), mode, k)
+    c_range, c_energy, c_source, c_mixed = _two_entry_slots(r, e, g, m, float(sensor.return_model.range_resolution_m), mode, k)
     has = c_source >= 0
     q, range32, intensity32 = valid_returns(sensor, np.where(has, c_range, np.nan), np.where(has, c_energy, 0.0), rng)
     return PulseReturns(ray=q // k, source=c_source[q], range_m=range32, intensity=intensity32,

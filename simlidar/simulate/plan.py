@@ -68,7 +68,7 @@ def cast_plans(static: StaticScan, bodies: list[BodyInstance], plans: list[list[
     if static.subrays:
         return
     todo = [(body, plan) for sweep in plans for body, plan in zip(bodies, sweep) if plan is not None]
-    t_max = static.sensor.max_range_m * 1.5
+    t_max = static.sensor.return_model.max_range_m * 1.5
     hits = caster.cast_batch([(plan.mesh(body), static.origins_w, static.dirs_w, t_max) for body, plan in todo])
     for (_, plan), h in zip(todo, hits):
         plan.hits = h

@@ -103,7 +103,7 @@ def _cast_static(sensor: Sensor, scene: Scene, mount, backend: str, frame_index:
     origins_w = rays.origins @ R.T + p
     dirs_w = rays.directions @ R.T
     caster = _scene_caster(scene, backend)
-    hits = caster.cast(origins_w, dirs_w, t_max=sensor.max_range_m * 1.5)
+    hits = caster.cast(origins_w, dirs_w, t_max=sensor.return_model.max_range_m * 1.5)
     subrays = [cast_static(s, scene, mount, backend) for s in _subray_sensors(sensor, pattern)]  # thin sub-ray grids
     if pattern.angular_grid:
         return _static_scan(sensor, scene, T, origins_w, dirs_w, rays, hits, subrays=subrays)
@@ -113,13 +113,13 @@ def _cast_static(sensor: Sensor, scene: Scene, mount, backend: str, frame_index:
 def _subray_sensors(sensor: Sensor, pattern) -> list[Sensor]:
     """The thin-ray sensors of the footprint's sub-rays 1..N-1 (none for one sub-ray); a footprint
     needs the rotating pattern (its sub-rays are shifted beam tables)."""
-    if sensor.subrays == 1:
+    if sensor.beam.subrays == 1:
         return []
     if not isinstance(pattern, RotatingPattern):
         from simlidar.errors import fail
 
         raise fail(f"sensor '{sensor.name}'", "beam.subrays", f"1 with the {pattern.type} pattern "
-                   f"(a beam footprint needs the rotating pattern), found {sensor.subrays}")
+                   f"(a beam footprint needs the rotating pattern), found {sensor.beam.subrays}")
     return subray_sensors(sensor)[1:]
 
 
@@ -187,7 +187,7 @@ def cast_moving(moving: MovingScene, t0: float) -> StaticScan:
     if not moving.pattern.repeats:  # this sweep's own rays: the pattern continues from frame to frame
         rays = make_pattern(sensor, int(round(t0 * sensor.rate_hz))).frame_rays()
     origins_w, dirs_w = platform.rays_in_world(t0 + rays.time_s, rays.origins, rays.directions)
-    hits = moving.caster.cast(origins_w, dirs_w, t_max=sensor.max_range_m * 1.5)
+    hits = moving.caster.cast(origins_w, dirs_w, t_max=sensor.return_model.max_range_m * 1.5)
     mid = platform.pose(t0 + 0.5 * sensor.sweep_period_s)
     return _static_scan(sensor, moving.scene, mid, origins_w, dirs_w, rays, hits, platform=platform, t0=float(t0),
                         angular_grid=moving.angular_grid, subrays=[cast_moving(m, t0) for m in moving.subrays])

@@ -9,7 +9,7 @@ model (``simlidar.sensor.waveform.pulse_returns``) and the point assembler
 (``simlidar.simulate.points``). ``simulate_sweep`` composes them for one sweep; points come out
 in the sensor frame (x forward, y left, z up) of their own firing instant, metres.
 
-A sensor with a beam footprint (``sensor.subrays`` > 1, ``simlidar.sensor.footprint``) fires N
+A sensor with a beam footprint (``sensor.beam.subrays`` > 1, ``simlidar.sensor.footprint``) fires N
 sub-rays per pulse: sub-ray j is the same ray grid from a shifted beam table, so the static scene
 is cast once per sub-ray grid (``StaticScan.subrays``, cached with the scan) and people are cast
 per grid through the same posed-mesh casters; the waveform of each pulse's sub-ray hits gives
@@ -134,7 +134,7 @@ class RayState:
         label = gather("label", lambda sc: sc.ray_label)
         strength = gather("strength", lambda sc: sc.ray_intensity)
         n = len(static.hits.t) if sub is None else len(sub)
-        edge = static.sensor.beam_model == "edge"
+        edge = static.sensor.beam.model == "edge"
         thin = len(scans) == 1 and slots_per_pulse(static.sensor) == 1
         p_weak = gather("p_weak", lambda sc: sc.ray_pweak) if thin else None
         return cls(static, scans, sub, n, t, geom, prim, label, strength,
@@ -147,7 +147,7 @@ def _cast_person(s: RayState, caster: SubrayCaster, body: BodyInstance, plan: Pe
     rays hold (range, mesh, triangle, class, instance, body vertex and part, return intensity)."""
     static, sensor = s.static, s.static.sensor
     R = len(static.hits.t)
-    h = plan.hits if plan.hits is not None and len(s.scans) == 1 else caster.cast_posed(plan.mesh(body), t_max=sensor.max_range_m * 1.5)
+    h = plan.hits if plan.hits is not None and len(s.scans) == 1 else caster.cast_posed(plan.mesh(body), t_max=sensor.return_model.max_range_m * 1.5)
     if s.edge:
         _cast_edges(s, caster, h, body, plan, k)
         return
@@ -201,7 +201,7 @@ def _cast_edges(s: RayState, caster: SubrayCaster, h, body: BodyInstance, plan: 
         ray, pose, cover, g, rng_m, prim, j = (a[inside] for a in (ray, pose, cover, g, rng_m, prim, at_sub))
     else:
         j = ray
-    seen = ~(s.t[j] < rng_m - sensor.range_resolution_m)  # no static surface clearly in front
+    seen = ~(s.t[j] < rng_m - sensor.return_model.range_resolution_m)  # no static surface clearly in front
     ray, pose, cover, g, rng_m, prim, j = (a[seen] for a in (ray, pose, cover, g, rng_m, prim, j))
     refl = np.float32(body.reflectivity) if body.face_reflectivity is None else body.face_reflectivity[prim]
     energy = return_intensity(sensor, rng_m, g, np.broadcast_to(np.asarray(refl, np.float64), g.shape))

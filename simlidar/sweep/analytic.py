@@ -15,7 +15,7 @@ The real, non-uniform beam table is used; per-beam azimuth offsets do not change
 The effective width of a posed body is its silhouette area seen from the sensor's side divided
 by its height (``silhouette``), i.e. the mean width over its height.
 
-A sensor with a diverging beam (``beam_model`` "edge" or "subrays") also returns from beams whose
+A sensor with a diverging beam (``beam.model`` "edge" or "subrays") also returns from beams whose
 axis passes beside the body, while the part of the beam on it reflects enough: along each axis the
 Gaussian beam's share beyond a straight edge at x half widths is Q(x / s), s = 1 / sqrt(2 ln 2)
 (``edge_reach``), and a return needs a share tau = threshold / (reflectivity x cos x fall-off);
@@ -49,10 +49,10 @@ def edge_reach(sensor: Sensor, distance_m: np.ndarray | float, reflectivity: flo
     from simlidar.sensor.footprint import REACH
 
     d = np.asarray(distance_m, dtype=np.float64)
-    if sensor.beam_model == "thin" or sensor.weak_drop_intensity <= 0.0:
-        return np.zeros_like(d) if sensor.beam_model == "thin" else np.full_like(d, REACH)
-    falloff = np.minimum(1.0, (sensor.intensity_ref_range_m / d) ** sensor.intensity_falloff_exp)
-    tau = np.clip(sensor.weak_drop_intensity / (reflectivity * cos_incidence * falloff), 1e-9, 1.0 - 1e-9)
+    if sensor.beam.model == "thin" or sensor.return_model.weak_drop_intensity <= 0.0:
+        return np.zeros_like(d) if sensor.beam.model == "thin" else np.full_like(d, REACH)
+    falloff = np.minimum(1.0, (sensor.return_model.intensity_ref_range_m / d) ** sensor.return_model.intensity_falloff_exp)
+    tau = np.clip(sensor.return_model.weak_drop_intensity / (reflectivity * cos_incidence * falloff), 1e-9, 1.0 - 1e-9)
     return np.clip(-ndtri(tau) / np.sqrt(2.0 * np.log(2.0)), 0.0, REACH)  # Q^-1(tau) = -Phi^-1(tau), up to the beam's reach
 
 
@@ -83,7 +83,7 @@ def expected_points(sensor: Sensor, distance_m: np.ndarray | float, mount_height
     d = np.asarray(distance_m, dtype=np.float64)
     feet, head = elevation_interval(d, mount_height_m, pitch_rad, body_height_m)
     x = edge_reach(sensor, d)[..., None]  # a diverging beam's outline moves out by x half widths
-    h_h, h_v = 0.5 * sensor.beam_divergence_rad[0], 0.5 * sensor.beam_divergence_rad[1]
+    h_h, h_v = 0.5 * sensor.beam.divergence_rad[0], 0.5 * sensor.beam.divergence_rad[1]
     e = sensor.elevation_rad
     inside = (e >= feet[..., None] - x * h_v) & (e <= head[..., None] + x * h_v)
     rho = d[..., None] * np.cos(e) / np.cos(e - pitch_rad)

@@ -282,7 +282,7 @@ class CountSweep:
                         progress.update(1)
         results = []
         for di, d in enumerate(distances):
-            r = SettingResult(self.sensor.name, self.sensor.columns, self.sensor.noise_sigma_a_m, d, points[di],
+            r = SettingResult(self.sensor.name, self.sensor.columns, self.sensor.return_model.noise_sigma_a_m, d, points[di],
                               parts[di], analytic[di], beams[di], population=self.setup.population,
                               clothing=self.setup.clothing_label, unmixed=unmixed[di])
             if captures is not None:

@@ -35,15 +35,15 @@ class SensorSetting:
     beam: str | None = None
 
     def sensor(self):
-        from simlidar.sensor import load_sensor
+        from simlidar.sensor import load_sensor, with_overrides
 
         s = load_sensor(self.name, yaml_overrides={"beam": self.beam} if self.beam else None,
                         **({"columns": self.columns} if self.columns else {}))
         if self.beam is not None:
-            s = s.with_overrides(name=f"{s.name} {self.beam}")
+            s = with_overrides(s, name=f"{s.name} {self.beam}")
         s = s.noiseless() if self.noiseless else s
         if self.noise_m is not None:
-            s = s.with_overrides(noise_sigma_a_m=float(self.noise_m), noise_sigma_b=0.0)
+            s = with_overrides(s, return_model={"noise_sigma_a_m": float(self.noise_m), "noise_sigma_b": 0.0})
         return s
 
 
@@ -55,8 +55,8 @@ def check_distances(distances_m: list[float], sensors, source: str = "--distance
         if not np.isfinite(d) or d <= 0:
             raise fail("sweep", source, f"positive distances in metres, got {d}")
         for s in sensors:
-            if d >= s.max_range_m:
-                raise fail("sweep", source, f"distances below sensor '{s.name}' max range {s.max_range_m:g} m, got {d:g}")
+            if d >= s.return_model.max_range_m:
+                raise fail("sweep", source, f"distances below sensor '{s.name}' max range {s.return_model.max_range_m:g} m, got {d:g}")
 
 
 def run_settings(settings: list[SensorSetting], distances_m: list[float], setup: SweepSetup,
