@@ -1,0 +1,471 @@
+"""RGB, depth, instance and SMPL-part images of a scene with people, rendered with Mitsuba 3.
+
+``CameraRenderer(camera, static_meshes)`` builds the Mitsuba scene once (plain plugin
+dictionaries: ``twosided`` ``diffuse`` BSDFs whose albedo is the LiDAR reflectivity, a ``constant``
+sky and a ``directional`` sun, a ``perspective`` sensor, the ``path`` integrator); ``render`` then
+updates only the camera pose and the people's vertices (``mi.traverse``) when the people keep
+their meshes, and rebuilds the people's shapes otherwise. ``render_frame`` is the one-call form.
+
+What one frame holds (``CameraFrame``; docs/CAMERA.md):
+
+- ``rgb`` (H,W,3) uint8 sRGB: ``mi.render(scene, seed, spp)`` of an ideal pinhole image (box pixel
+  filter), resampled bilinearly (in linear radiance) into the distorted image at each distorted
+  pixel centre mapped through ``undistort_pixels``; without distortion and with fx == fy the
+  render is the image itself.
+- ``depth`` (H,W) float32 metres along the camera's z axis (not the ray length), ``inf`` where the
+  ray hits nothing; ``instance`` (H,W) uint16, 0 for background and static meshes, person k
+  (``PosedPerson.instance_id`` = k) is k + 1; ``part`` (H,W) uint8, SMPL part index + 1 of the
+  person surface seen, 0 elsewhere. These three are exact: one ray through the centre of each
+  distorted pixel (lens distortion undone), cast in the same Mitsuba scene, not sampled.
+- ``joints_uv`` (P,24,2) float32 distorted pixels of the 24 SMPL joints (``project``; NaN for a
+  joint behind the camera) and ``joints_visible`` (P,24) bool: the joint lies in front of the
+  camera and inside the image (``in_image``), and the first surface that the straight ray from the
+  camera centre to the joint meets is either beyond the joint (nothing in front of it) or the
+  person's own skin over the joint: a triangle of this person, hit before the joint, whose SMPL
+  part (``_hit_parts``, as in ``part``) is the joint's own part, its parent's or one of its
+  children's (distances within 2 mm + 1e-5 x the distance). Anything else met first hides the
+  joint: the scene, another person, or another part of the same body (a crossed arm, the torso in
+  front of the far elbow).
+- ``boxes`` (P,4) float32 amodal boxes x0, y0, x1, y1 (pixels, OpenCV centres): the extent of the
+  person's projected mesh vertices that lie in front of the camera, clipped to the image
+  [-0.5, W-0.5] x [-0.5, H-0.5]; NaN when the person is out of view. With lens distortion, a vertex
+  outside the field the image covers extends the box to the image edge on its side (the
+  distortion polynomial is not used beyond its calibrated field). ``visible_boxes`` (P,4) the
+  extent of the person's instance mask (pixel edges), NaN when no pixel shows the person.
+
+Fixed ``spp`` and ``seed`` give byte-identical images on one machine and Mitsuba variant.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from dataclasses import dataclass
+from typing import Any, Sequence
+
+import numpy as np
+
+from simlidar.camera.model import Camera, in_image, invert_rigid, project
+from simlidar.errors import fail
+
+NUM_JOINTS = 24
+# Mitsuba's camera space is x left, y up, z forward (look_at); OpenCV's is x right, y down, z forward
+_MITSUBA_FROM_OPENCV = np.diag([-1.0, -1.0, 1.0, 1.0])
+
+
+@dataclass(frozen=True, eq=False)
+class PosedPerson:
+    """One posed person for a camera frame, z-up world, metres.
+
+    ``vertices`` (V,3) and ``faces`` (F,3) of the surface seen; ``joints`` (24,3) the SMPL joints;
+    exactly one of ``vertex_parts`` (V,) or ``face_parts`` (F,), the SMPL part (joint index 0..23)
+    of each vertex or triangle (a pixel on a triangle takes the part of the triangle or of the
+    triangle's vertex nearest the hit); ``instance_id`` k >= 0 (the instance image shows k + 1);
+    ``albedo`` in [0, 1], the diffuse albedo of the whole person (its LiDAR reflectivity).
+    """
+
+    vertices: np.ndarray
+    faces: np.ndarray
+    joints: np.ndarray
+    instance_id: int
+    vertex_parts: np.ndarray | None = None
+    face_parts: np.ndarray | None = None
+    albedo: float = 0.5
+
+    def __post_init__(self) -> None:
+        src = f"person {self.instance_id!r}"
+        if isinstance(self.instance_id, bool) or not isinstance(self.instance_id, (int, np.integer)) \
+                or not 0 <= self.instance_id < 65535:
+            raise fail(src, "instance_id", "an integer in [0, 65534] (the instance image holds instance_id + 1 as uint16)")
+        object.__setattr__(self, "instance_id", int(self.instance_id))
+        v = np.asarray(self.vertices, dtype=np.float64)
+        if v.ndim != 2 or v.shape[1] != 3 or not np.all(np.isfinite(v)):
+            raise fail(src, "vertices", f"a finite (V,3) array, got shape {v.shape}")
+        f = np.asarray(self.faces)
+        if f.ndim != 2 or f.shape[1] != 3 or not np.issubdtype(f.dtype, np.integer) \
+                or (f.size and (f.min() < 0 or f.max() >= len(v))):
+            raise fail(src, "faces", f"an integer (F,3) array of vertex indices below {len(v)}")
+        j = np.asarray(self.joints, dtype=np.float64)
+        if j.shape != (NUM_JOINTS, 3) or not np.all(np.isfinite(j)):
+            raise fail(src, "joints", f"a finite (24,3) array of the SMPL joints, got shape {j.shape}")
+        if (self.vertex_parts is None) == (self.face_parts is None):
+            raise fail(src, "vertex_parts/face_parts", "exactly one of the two")
+        name, n = ("vertex_parts", len(v)) if self.face_parts is None else ("face_parts", len(f))
+        parts = np.asarray(getattr(self, name))
+        if parts.shape != (n,) or not np.issubdtype(parts.dtype, np.integer) \
+                or (n and (parts.min() < 0 or parts.max() >= NUM_JOINTS)):
+            raise fail(src, name, f"({n},) integer SMPL part indices in [0, 23]")
+        if not 0.0 <= float(self.albedo) <= 1.0:
+            raise fail(src, "albedo", f"a number in [0, 1], got {self.albedo!r}")
+        object.__setattr__(self, "vertices", v)
+        object.__setattr__(self, "faces", f.astype(np.int32))
+        object.__setattr__(self, "joints", j)
+        object.__setattr__(self, name, parts.astype(np.int16))
+        object.__setattr__(self, "albedo", float(self.albedo))
+
+    @classmethod
+    def from_body(cls, body, pose: np.ndarray, betas: np.ndarray | None = None, trans: np.ndarray | None = None, *,
+                  instance_id: int, albedo: float = 0.5) -> "PosedPerson":
+        """A person posed by a ``simlidar.body.BodyModel``: ``pose`` (72,) axis-angle (root first,
+        carrying the y-up body into the z-up world as AMASS does), ``betas``, ``trans`` (3,) m."""
+        import torch
+
+        with torch.no_grad():
+            out = body(np.asarray(pose, np.float64)[None], None if betas is None else np.asarray(betas, np.float64)[None],
+                       None if trans is None else np.asarray(trans, np.float64)[None])
+        return cls(out.vertices[0].double().numpy(), body.faces_np, out.joints[0].double().numpy(), instance_id,
+                   vertex_parts=body.vertex_parts.cpu().numpy(), albedo=albedo)
+
+
+@dataclass
+class CameraFrame:
+    """One rendered camera frame (the module docstring defines every field)."""
+
+    rgb: np.ndarray             # (H,W,3) uint8 sRGB
+    depth: np.ndarray           # (H,W) float32 metres along the camera z axis; inf: nothing
+    instance: np.ndarray        # (H,W) uint16: 0 background/static, person k -> k + 1
+    part: np.ndarray            # (H,W) uint8: SMPL part + 1 of the person seen, 0 elsewhere
+    joints_uv: np.ndarray       # (P,24,2) float32 distorted pixels (NaN behind the camera)
+    joints_visible: np.ndarray  # (P,24) bool
+    boxes: np.ndarray           # (P,4) float32 amodal x0, y0, x1, y1 (projected vertices, clipped); NaN: out of view
+    visible_boxes: np.ndarray   # (P,4) float32 extent of the instance mask; NaN: not seen
+    instance_ids: np.ndarray    # (P,) int32 PosedPerson.instance_id, in the order of the people given
+    world_from_camera: np.ndarray  # (4,4) float64, camera frame (x right, y down, z forward) -> world
+    camera: Camera
+    spp: int
+    seed: int
+
+
+@dataclass
+class _IdealImage:
+    """The pinhole image Mitsuba renders: focal ``f``, principal point (cx, cy), size, in pixels;
+    ``sample_uv`` (H,W,2) where each distorted pixel centre lies in it (None: it is the image)."""
+
+    f: float
+    cx: float
+    cy: float
+    width: int
+    height: int
+    sample_uv: np.ndarray | None
+
+
+def _ideal_image(camera: Camera, rays_xy: np.ndarray, max_scale: float = 4.0) -> _IdealImage:
+    if not camera.has_distortion and camera.fx == camera.fy:
+        return _IdealImage(camera.fx, camera.cx, camera.cy, camera.width, camera.height, None)
+    xy = rays_xy.reshape(-1, 2)
+    ok = np.all(np.isfinite(xy), axis=1)
+    lo, hi = xy[ok].min(0), xy[ok].max(0)
+    f = max(camera.fx, camera.fy)
+    span = hi - lo
+    # cap the ideal image at max_scale x the camera's size (a wide lens lowers the resolution, not the coverage)
+    f = min(f, (max_scale * camera.width - 3) / max(span[0], 1e-12), (max_scale * camera.height - 3) / max(span[1], 1e-12))
+    cx, cy = 1.0 - f * lo[0], 1.0 - f * lo[1]
+    width, height = int(math.ceil(f * span[0])) + 3, int(math.ceil(f * span[1])) + 3
+    sample = np.where(ok[:, None], np.stack([f * xy[:, 0] + cx, f * xy[:, 1] + cy], 1), np.nan)
+    return _IdealImage(f, cx, cy, width, height, sample.reshape(camera.height, camera.width, 2))
+
+
+def _check_backend(variant: str) -> None:
+    import drjit as dr
+
+    if variant.startswith("llvm"):
+        version = tuple(dr.detail.llvm_version())
+        if version < (16,):
+            raise fail("Dr.Jit LLVM backend", None,
+                       f"LLVM {'.'.join(map(str, version))} cannot compile Mitsuba's renderer (it aborts on fminimum); "
+                       "install libLLVM 16 or newer (Debian: libllvm19) and point DRJIT_LIBLLVM_PATH at it")
+
+
+def _srgb8(linear: np.ndarray) -> np.ndarray:
+    """Linear RGB -> 8-bit sRGB (IEC 61966-2-1 transfer function), rounded, clipped."""
+    x = np.clip(np.nan_to_num(np.asarray(linear, np.float32), nan=0.0, posinf=1.0), 0.0, 1.0)
+    s = np.where(x <= np.float32(0.0031308), np.float32(12.92) * x,
+                 np.float32(1.055) * np.power(x, np.float32(1 / 2.4)) - np.float32(0.055))
+    return np.round(s * np.float32(255.0)).astype(np.uint8)
+
+
+class _Bilinear:
+    """Bilinear sampling of an (h,w,C) image at fixed continuous pixel coordinates ``uv`` (H,W,2)
+    (pixel centres at integers); outside or NaN -> 0. The indices and weights are computed once."""
+
+    def __init__(self, uv: np.ndarray, h: int, w: int) -> None:
+        u, v = uv[..., 0].ravel(), uv[..., 1].ravel()
+        ok = np.isfinite(u) & np.isfinite(v) & (u >= 0) & (u <= w - 1) & (v >= 0) & (v <= h - 1)
+        u, v = np.where(ok, u, 0.0), np.where(ok, v, 0.0)
+        u0 = np.clip(np.floor(u).astype(np.int64), 0, max(w - 2, 0))
+        v0 = np.clip(np.floor(v).astype(np.int64), 0, max(h - 2, 0))
+        u1, v1 = np.minimum(u0 + 1, w - 1), np.minimum(v0 + 1, h - 1)
+        a, b = u - u0, v - v0
+        self.index = np.stack([v0 * w + u0, v0 * w + u1, v1 * w + u0, v1 * w + u1])
+        self.weight = (np.stack([(1 - a) * (1 - b), a * (1 - b), (1 - a) * b, a * b]) * ok).astype(np.float32)
+        self.shape = uv.shape[:2]
+
+    def __call__(self, img: np.ndarray) -> np.ndarray:
+        flat = img.reshape(-1, img.shape[-1])
+        out = sum(flat[i] * w[:, None] for i, w in zip(self.index, self.weight))
+        return out.reshape(*self.shape, img.shape[-1])
+
+
+@functools.cache
+def _joint_neighbours() -> list[frozenset[int]]:
+    """For each SMPL joint: itself, its parent and its children (the parts whose skin covers it)."""
+    from simlidar.body.skeleton import SMPL_PARENTS
+
+    near = [{j} for j in range(NUM_JOINTS)]
+    for j, parent in enumerate(SMPL_PARENTS):
+        if parent >= 0:
+            near[j].add(int(parent))
+            near[int(parent)].add(j)
+    return [frozenset(n) for n in near]
+
+
+def _hit_parts(person: PosedPerson, prim: np.ndarray, uv: np.ndarray) -> np.ndarray:
+    """SMPL part (0..23) of hits on ``person``'s triangles ``prim`` at barycentric ``uv``: the
+    triangle's part, or the part of its vertex nearest the hit."""
+    if person.face_parts is not None:
+        return person.face_parts[prim].astype(np.int64)
+    corner = np.argmax(np.stack([1 - uv[:, 0] - uv[:, 1], uv[:, 0], uv[:, 1]], 1), axis=1)
+    return person.vertex_parts[person.faces[prim, corner]].astype(np.int64)
+
+
+class CameraRenderer:
+    """Renders ``CameraFrame``s of one camera in a scene of static meshes and moving people.
+
+    ``camera``: the ``Camera``; ``static_meshes``: ``simlidar.scene.model.SceneMesh`` (vertices
+    world metres, faces, reflectivity as the diffuse albedo), built into the Mitsuba scene once.
+    Lighting: a constant sky of ``sky_radiance`` (linear RGB radiance) and a sun of
+    ``sun_irradiance`` (linear RGB irradiance) from elevation / azimuth (radians, world frame,
+    azimuth 0 on +x, counter-clockwise); ``max_depth`` the path length (2: direct light only).
+    """
+
+    def __init__(self, camera: Camera, static_meshes: Sequence[Any] = (), *,
+                 sky_radiance: tuple[float, float, float] = (0.45, 0.55, 0.75),
+                 sun_irradiance: tuple[float, float, float] = (2.6, 2.5, 2.3),
+                 sun_elevation_rad: float = math.radians(50.0), sun_azimuth_rad: float = math.radians(200.0),
+                 max_depth: int = 3) -> None:
+        from simlidar.raycast.mitsuba_backend import choose_variant
+
+        self.camera = camera
+        self.variant = choose_variant()
+        _check_backend(self.variant)
+        import mitsuba as mi
+
+        self._mi = mi
+
+        from simlidar.camera.model import pixel_rays
+
+        rays = pixel_rays(camera)                                   # (H,W,3) unit, camera frame
+        self._ray_ok = np.all(np.isfinite(rays), axis=-1).reshape(-1)
+        self._rays = np.where(self._ray_ok[:, None], rays.reshape(-1, 3), [0.0, 0.0, 1.0])
+        self.ideal = _ideal_image(camera, rays[..., :2] / rays[..., 2:3])
+        self._resample = None if self.ideal.sample_uv is None else \
+            _Bilinear(self.ideal.sample_uv, self.ideal.height, self.ideal.width)
+        ok_xy = self._rays[self._ray_ok, :2] / self._rays[self._ray_ok, 2:3]
+        margin = 2.0 / max(camera.fx, camera.fy)  # the normalized field the image covers (amodal boxes)
+        self._field = (ok_xy.min(0) - margin, ok_xy.max(0) + margin)
+        ce, se = math.cos(sun_elevation_rad), math.sin(sun_elevation_rad)
+        to_sun = np.array([ce * math.cos(sun_azimuth_rad), ce * math.sin(sun_azimuth_rad), se])
+        self._lights = {
+            "sky": {"type": "constant", "radiance": {"type": "rgb", "value": [float(c) for c in sky_radiance]}},
+            "sun": {"type": "directional", "direction": (-to_sun).tolist(),
+                    "irradiance": {"type": "rgb", "value": [float(c) for c in sun_irradiance]}},
+        }
+        self._max_depth = int(max_depth)
+        self._static = []
+        for i, m in enumerate(static_meshes):
+            if len(m.faces):
+                self._static.append((f"static_{i}", self._mesh(f"static_{i}", np.asarray(m.vertices), np.asarray(m.faces),
+                                                               float(m.reflectivity))))
+        self._scene = None
+        self._params = None
+        self._signature: tuple | None = None
+        self._owner = np.zeros(1, np.int32)
+
+    # --- scene ---------------------------------------------------------------------------------
+    def _mesh(self, name: str, vertices: np.ndarray, faces: np.ndarray, albedo: float):
+        mi = self._mi
+        props = mi.Properties()
+        props["bsdf"] = mi.load_dict({"type": "twosided", "bsdf": {
+            "type": "diffuse", "reflectance": {"type": "rgb", "value": [albedo] * 3}}})
+        m = mi.Mesh(name, len(vertices), len(faces), props=props, has_vertex_normals=False, has_vertex_texcoords=False)
+        p = mi.traverse(m)
+        p["vertex_positions"] = mi.Float(np.ascontiguousarray(vertices, dtype=np.float32).ravel())
+        p["faces"] = mi.UInt32(np.ascontiguousarray(faces, dtype=np.uint32).ravel())
+        p.update()
+        return m
+
+    def _sensor(self, world_from_camera: np.ndarray) -> dict:
+        mi = self._mi
+        ideal = self.ideal
+        return {"type": "perspective", "fov_axis": "y", "fov": math.degrees(2 * math.atan(ideal.height / (2 * ideal.f))),
+                # Mitsuba's principal point offset is a fraction of the film, from its centre; its
+                # film samples have pixel centres at +0.5 where OpenCV's are at integers
+                "principal_point_offset_x": (ideal.width / 2 - ideal.cx - 0.5) / ideal.width,
+                "principal_point_offset_y": (ideal.height / 2 - ideal.cy - 0.5) / ideal.height,
+                "near_clip": 1e-3, "far_clip": 1e6,
+                "to_world": mi.ScalarTransform4f((world_from_camera @ _MITSUBA_FROM_OPENCV).tolist()),
+                "film": {"type": "hdrfilm", "width": ideal.width, "height": ideal.height, "rfilter": {"type": "box"},
+                         "pixel_format": "rgb", "component_format": "float32"},
+                "sampler": {"type": "independent", "sample_count": 1}}
+
+    def _build(self, world_from_camera: np.ndarray, people: Sequence[PosedPerson]) -> None:
+        import drjit as dr
+
+        mi = self._mi
+        persons = [(f"person_{k}", self._mesh(f"person_{k}", p.vertices, p.faces, p.albedo)) for k, p in enumerate(people)]
+        scene = {"type": "scene", "integrator": {"type": "path", "max_depth": self._max_depth},
+                 "sensor": self._sensor(world_from_camera), **self._lights, **dict(self._static), **dict(persons)}
+        self._scene = mi.load_dict(scene)
+        self._params = mi.traverse(self._scene)
+        regs = [int(dr.reinterpret_array(mi.UInt32, mi.ShapePtr(s))[0]) for _, s in self._static + persons]
+        owner = np.full(max(regs, default=0) + 1, -1, np.int32)  # registry index -> -1 miss, 0 static, k + 1 person k
+        for i, r in enumerate(regs):
+            owner[r] = 0 if i < len(self._static) else i - len(self._static) + 1
+        self._owner = owner
+
+    @staticmethod
+    def _topology(people: Sequence[PosedPerson]) -> tuple:
+        return tuple((len(p.vertices), hash(p.faces.tobytes())) for p in people)
+
+    def _update(self, world_from_camera: np.ndarray, people: Sequence[PosedPerson]) -> None:
+        mi = self._mi
+        sig = self._topology(people)
+        if self._scene is None or sig != self._signature:
+            self._build(world_from_camera, people)
+            self._signature = sig
+            return
+        params = self._params
+        params["sensor.to_world"] = mi.ScalarTransform4f((world_from_camera @ _MITSUBA_FROM_OPENCV).tolist())
+        for k, p in enumerate(people):
+            params[f"person_{k}.vertex_positions"] = mi.Float(np.ascontiguousarray(p.vertices, dtype=np.float32).ravel())
+            params[f"person_{k}.bsdf.brdf_0.reflectance.value"] = mi.Color3f(p.albedo, p.albedo, p.albedo)
+        params.update()
+
+    # --- rays ------------------------------------------------------------------------------------
+    def _cast(self, origin: np.ndarray, dirs: np.ndarray):
+        """First hits in the scene: t (N,) float64 (inf: none), owner (N,) (-1, 0, k + 1),
+        prim (N,), barycentric uv (N,2)."""
+        import drjit as dr
+
+        mi = self._mi
+        o = np.broadcast_to(np.asarray(origin, np.float32), dirs.shape)
+        ray = mi.Ray3f(mi.Point3f(*(mi.Float(np.ascontiguousarray(c)) for c in o.T)),
+                       mi.Vector3f(*(mi.Float(np.ascontiguousarray(c, dtype=np.float32)) for c in dirs.T)))
+        pi = self._scene.ray_intersect_preliminary(ray, coherent=True)
+        reg = dr.reinterpret_array(mi.UInt32, pi.shape)
+        dr.eval(pi.t, pi.prim_index, pi.prim_uv, reg)
+        reg = reg.numpy().astype(np.int64)
+        owner = np.where(reg < len(self._owner), self._owner[np.minimum(reg, len(self._owner) - 1)], -1)
+        t = pi.t.numpy().astype(np.float64)
+        t = np.where(owner >= 0, t, np.inf)
+        return t, owner, pi.prim_index.numpy().view(np.int32), np.stack([pi.prim_uv.x.numpy(), pi.prim_uv.y.numpy()], 1)
+
+    # --- one frame -------------------------------------------------------------------------------
+    def render(self, world_from_camera: np.ndarray, people: Sequence[PosedPerson] = (), *, spp: int,
+               seed: int) -> CameraFrame:
+        """Render one frame. ``world_from_camera`` (4,4): camera frame (OpenCV: x right, y down,
+        z forward) -> z-up world, metres (``simlidar.camera.world_from_camera`` from a LiDAR pose);
+        ``people``: ``PosedPerson``s with distinct ``instance_id``; ``spp`` samples per pixel of the
+        RGB render, ``seed`` its sampler seed."""
+        from simlidar.raycast.mitsuba_backend import choose_variant
+
+        if choose_variant() != self.variant:
+            raise fail("CameraRenderer", "variant", f"the Mitsuba variant it was built with ({self.variant})")
+        cam = self.camera
+        T = np.array(world_from_camera, dtype=np.float64)
+        if T.shape != (4, 4) or not np.all(np.isfinite(T)) or not np.allclose(T[:3, :3] @ T[:3, :3].T, np.eye(3), atol=1e-4) \
+                or np.linalg.det(T[:3, :3]) < 0:
+            raise fail("render", "world_from_camera", "a (4,4) rigid transform (orthonormal rotation, no scale)")
+        u_, _, vt_ = np.linalg.svd(T[:3, :3])  # exactly orthonormal (published extrinsics are good to ~1e-6)
+        T[:3, :3] = u_ @ vt_
+        if isinstance(spp, bool) or int(spp) != spp or spp < 1:
+            raise fail("render", "spp", f"a positive integer, got {spp!r}")
+        people = list(people)
+        ids = [p.instance_id for p in people]
+        if len(set(ids)) != len(ids):
+            raise fail("render", "people", f"distinct instance_id values, got {ids}")
+        self._update(T, people)
+
+        # RGB: the ideal pinhole render, resampled into the distorted image
+        img = np.array(self._mi.render(self._scene, seed=int(seed), spp=int(spp)), dtype=np.float32)[..., :3]
+        if self._resample is not None:
+            img = self._resample(img)
+        rgb = _srgb8(img)
+
+        # labels: one exact ray per distorted pixel centre
+        R, c = T[:3, :3], T[:3, 3]
+        t, owner, prim, uv = self._cast(c, self._rays @ R.T)
+        t = np.where(self._ray_ok, t, np.inf)
+        owner = np.where(self._ray_ok & np.isfinite(t), owner, -1)
+        depth = (t * self._rays[:, 2]).astype(np.float32)
+        instance = np.zeros(len(t), np.uint16)
+        part = np.zeros(len(t), np.uint8)
+        for k, p in enumerate(people):
+            sel = owner == k + 1
+            if not sel.any():
+                continue
+            instance[sel] = p.instance_id + 1
+            part[sel] = _hit_parts(p, prim[sel], uv[sel]) + 1
+        H, W = cam.height, cam.width
+        instance, part, depth = instance.reshape(H, W), part.reshape(H, W), depth.reshape(H, W)
+
+        P = len(people)
+        joints_uv = np.full((P, NUM_JOINTS, 2), np.nan, np.float32)
+        visible = np.zeros((P, NUM_JOINTS), bool)
+        boxes = np.full((P, 4), np.nan, np.float32)
+        vboxes = np.full((P, 4), np.nan, np.float32)
+        cam_from_world = invert_rigid(T)
+        for k, p in enumerate(people):
+            jc = p.joints @ cam_from_world[:3, :3].T + cam_from_world[:3, 3]
+            juv, front = project(cam, jc)
+            joints_uv[k] = np.where(front[:, None], juv, np.nan)
+            inside = front & in_image(cam, juv)
+            if inside.any():
+                vec = p.joints - c
+                dist = np.linalg.norm(vec, axis=1)
+                dirs = vec / dist[:, None]
+                t_first, who, jprim, juv_hit = self._cast(c, dirs)
+                tol = 2e-3 + 1e-5 * dist
+                clear = t_first >= dist - tol                  # nothing before the joint
+                skin = np.zeros(NUM_JOINTS, bool)              # first hit: its own skin over the joint
+                own = (who == k + 1) & (t_first < dist + tol)
+                if own.any():
+                    hp = _hit_parts(p, jprim[own], juv_hit[own])
+                    skin[own] = [int(h) in _joint_neighbours()[j] for j, h in zip(np.nonzero(own)[0], hp)]
+                visible[k] = inside & (clear | skin)
+            boxes[k] = self._amodal_box(p.vertices @ cam_from_world[:3, :3].T + cam_from_world[:3, 3])
+            rows, cols = np.nonzero(instance == p.instance_id + 1)
+            if len(rows):
+                vboxes[k] = (cols.min() - 0.5, rows.min() - 0.5, cols.max() + 0.5, rows.max() + 0.5)
+        return CameraFrame(rgb=rgb, depth=depth, instance=instance, part=part, joints_uv=joints_uv,
+                           joints_visible=visible, boxes=boxes, visible_boxes=vboxes,
+                           instance_ids=np.array(ids, np.int32), world_from_camera=T, camera=cam,
+                           spp=int(spp), seed=int(seed))
+
+    def _amodal_box(self, pts_cam: np.ndarray) -> np.ndarray:
+        """x0, y0, x1, y1 of the projected points in front of the camera, clipped to the image; NaN if none / out of view."""
+        cam = self.camera
+        z = pts_cam[:, 2]
+        front = z > 1e-6
+        if not front.any():
+            return np.full(4, np.nan)
+        xy = pts_cam[front, :2] / z[front, None]
+        if cam.has_distortion:
+            from simlidar.camera.model import distort_normalized
+
+            lo, hi = self._field
+            uv = distort_normalized(cam, np.clip(xy, lo, hi))
+            uv = np.where(xy < lo, -np.inf, np.where(xy > hi, np.inf, uv))
+        else:
+            uv = np.stack([cam.fx * xy[:, 0] + cam.cx, cam.fy * xy[:, 1] + cam.cy], 1)
+        x0, y0 = max(uv[:, 0].min(), -0.5), max(uv[:, 1].min(), -0.5)
+        x1, y1 = min(uv[:, 0].max(), cam.width - 0.5), min(uv[:, 1].max(), cam.height - 0.5)
+        if not (x0 < x1 and y0 < y1):
+            return np.full(4, np.nan)
+        return np.array([x0, y0, x1, y1])
+
+
+def render_frame(camera: Camera, world_from_camera: np.ndarray, static_meshes: Sequence[Any],
+                 people: Sequence[PosedPerson], *, spp: int, seed: int, **lighting: Any) -> CameraFrame:
+    """One frame in one call (builds a ``CameraRenderer``; keep one for a sequence)."""
+    return CameraRenderer(camera, static_meshes, **lighting).render(world_from_camera, people, spp=spp, seed=seed)
