@@ -13,6 +13,7 @@ from simlidar.generate.shard import build_shard, iter_frames
 from simlidar.raycast.compiled import cast_angular_compiled
 from simlidar.raycast.edge import BeamShape, cast_edges
 from simlidar.sensor import load_sensor, sweep_rays, with_overrides
+from simlidar.sensor.rays import rotating_grid
 from simlidar.sensor.footprint import footprint, subray_sensors
 
 DIV = (3.14e-3, 1.57e-3)  # an elliptical beam, wider than the OS2 table's 3 mrad spacing across the scan
@@ -37,7 +38,7 @@ def _reference(sensor, verts, faces):
     cover, ranged = np.zeros(n), np.zeros(n)
     for j, sub in enumerate(subray_sensors(ref)):
         rays = sweep_rays(sub)
-        h = cast_angular_compiled(sub, np.eye(4), rays.origins.astype(np.float64), rays.directions.astype(np.float64),
+        h = cast_angular_compiled(rotating_grid(sub), np.eye(4), rays.origins.astype(np.float64), rays.directions.astype(np.float64),
                                   verts, faces, np.zeros(n, np.int64))
         cover[h.ray] += w[j]
         ranged[h.ray] += w[j] * h.t
@@ -50,7 +51,7 @@ def test_plate_coverage_counts_per_ring_and_ranges_match_the_subray_reference(di
     sensor = with_overrides(load_sensor("lidarhuman26m"), beam={"divergence_rad": DIV, "model": "edge"})
     verts, faces = _plate(distance, yaw)
     rays = sweep_rays(sensor)
-    e = cast_edges(sensor, np.eye(4), rays.origins.astype(np.float64), rays.directions.astype(np.float64), verts, faces,
+    e = cast_edges(rotating_grid(sensor), np.eye(4), rays.origins.astype(np.float64), rays.directions.astype(np.float64), verts, faces,
                    np.zeros(len(rays.laser), np.int64), BeamShape(DIV))
     cover_ref, range_ref = _reference(sensor, verts, faces)
     cover = np.zeros_like(cover_ref)
@@ -73,7 +74,7 @@ def test_a_plate_seen_edge_on_or_from_behind_covers_nothing():
     sensor = with_overrides(load_sensor("lidarhuman26m"), beam={"divergence_rad": DIV, "model": "edge"})
     verts, faces = _plate(15.0, 0.0)
     rays = sweep_rays(sensor)
-    args = (sensor, np.eye(4), rays.origins.astype(np.float64), rays.directions.astype(np.float64))
+    args = (rotating_grid(sensor), np.eye(4), rays.origins.astype(np.float64), rays.directions.astype(np.float64))
     key = np.zeros(len(rays.laser), np.int64)
     assert len(cast_edges(*args, verts, faces, key, BeamShape(DIV))) > 100
     assert len(cast_edges(*args, verts, faces[:, ::-1], key, BeamShape(DIV))) == 0  # its back

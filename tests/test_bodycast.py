@@ -8,7 +8,8 @@ import pytest
 from simlidar.raycast import available_backends, make_raycaster
 from simlidar.scene import load_scene
 from simlidar.sensor import load_sensor, sweep_rays, with_overrides
-from simlidar.raycast.angular import block_map, cast_body, ray_grid
+from simlidar.sensor.rays import ray_grid
+from simlidar.raycast.angular import block_map, cast_body
 from simlidar.simulate.plan import angular_window
 from simlidar.simulate.scene_scan import cast_static
 from simlidar.simulate.sweep import simulate_sweep

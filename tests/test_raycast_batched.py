@@ -49,7 +49,7 @@ def test_batched_caster_equals_the_compiled_angular_caster_bit_for_bit(scan_and_
     static, meshes = scan_and_meshes
     t_max = static.sensor.return_model.max_range_m * 1.5
     batch = BatchedPosedCaster("cpu").cast_batch([(m, static.origins_w, static.dirs_w, t_max) for m in meshes])
-    angular = AngularPosedCaster(static.sensor, static.world_from_sensor)
+    angular = AngularPosedCaster(static.grid, static.world_from_sensor)
     for mesh, got in zip(meshes, batch):
         want = angular.cast_posed(mesh, static.origins_w, static.dirs_w, t_max=t_max)
         assert len(want) > 50

@@ -87,7 +87,7 @@ def test_angular_and_bvh_casters_agree_on_explicit_poses(scan_and_body, backend)
     poses = [(v + [0.003 * i, -0.002 * i, 0.0], rays) for i, rays in enumerate(blocks)]
     mesh = PosedMesh.of_poses(faces, poses)
     t_max = static.sensor.return_model.max_range_m * 1.5
-    angular = AngularPosedCaster(static.sensor, static.world_from_sensor)
+    angular = AngularPosedCaster(static.grid, static.world_from_sensor)
     a = angular.cast_posed(mesh, static.origins_w, static.dirs_w, t_max=t_max)
     b = BVHPosedCaster(backend).cast_posed(mesh, static.origins_w, static.dirs_w, t_max=t_max)
     assert len(mesh.pose_rays) > 3 and _compare(a, b, len(static.dirs_w)) > 100
@@ -104,7 +104,7 @@ def test_angular_and_bvh_casters_agree_on_interpolated_poses(scan_and_body):
     pos = np.linspace(0.0, 2.0, len(blocks))
     key = np.minimum(np.floor(pos).astype(np.int64), 1)
     mesh = PosedMesh(faces, keys, blocks, key, pos - key)
-    a = AngularPosedCaster(static.sensor, static.world_from_sensor).cast_posed(mesh, static.origins_w, static.dirs_w)
+    a = AngularPosedCaster(static.grid, static.world_from_sensor).cast_posed(mesh, static.origins_w, static.dirs_w)
     b = BVHPosedCaster("embree").cast_posed(mesh, static.origins_w, static.dirs_w)
     assert _compare(a, b, len(static.dirs_w)) > 100
 
@@ -136,13 +136,13 @@ def test_compiled_angular_caster_equals_the_numpy_reference_bit_for_bit(scan_and
     equal to the last bit (explicit and interpolated poses, a body close enough to need segments)."""
     static, v, faces = scan_and_body
     mesh = _column_poses(static, v, faces, interpolated)
-    out = [AngularPosedCaster(static.sensor, static.world_from_sensor, compiled=c).cast_posed(
+    out = [AngularPosedCaster(static.grid, static.world_from_sensor, compiled=c).cast_posed(
         mesh, static.origins_w, static.dirs_w) for c in (True, False)]
     assert len(out[0]) > 100
     for field in ("ray", "pose", "t", "prim_id", "uv", "normal"):
         assert np.array_equal(getattr(out[0], field), getattr(out[1], field)), field
     # the reused per-ray tables were restored: a second cast gives the same again
-    again = AngularPosedCaster(static.sensor, static.world_from_sensor).cast_posed(mesh, static.origins_w, static.dirs_w)
+    again = AngularPosedCaster(static.grid, static.world_from_sensor).cast_posed(mesh, static.origins_w, static.dirs_w)
     assert np.array_equal(again.t, out[0].t) and np.array_equal(again.ray, out[0].ray)
 
 
@@ -167,7 +167,7 @@ def test_clustered_caster_equals_the_angular_caster_bit_for_bit(scan_and_body, i
 
     static, v, faces = scan_and_body
     mesh = _column_poses(static, v, faces, interpolated)
-    a = AngularPosedCaster(static.sensor, static.world_from_sensor).cast_posed(mesh, static.origins_w, static.dirs_w)
+    a = AngularPosedCaster(static.grid, static.world_from_sensor).cast_posed(mesh, static.origins_w, static.dirs_w)
     c = ClusteredPosedCaster().cast_posed(mesh, static.origins_w, static.dirs_w)
     assert len(a) > 100
     for field in ("ray", "pose", "t", "prim_id", "uv", "normal"):

@@ -26,13 +26,11 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from simlidar.sensor.rays import ray_grid  # the closed form of the one rotating ray grid (sensor/rays.py)
-
 if TYPE_CHECKING:
-    from simlidar.sensor import Sensor
+    from simlidar.sensor.rays import RotatingGrid
 
 __all__ = ["BodyHits", "SegmentBoxes", "block_map", "candidate_boxes", "cast_angular", "cast_body", "hits_from_nearest",
-           "ray_grid", "segments"]
+           "segments"]
 
 _EPS_RAD = 1e-7  # angular slack on every box edge (float64 rounding of the angles)
 
@@ -77,17 +75,17 @@ def cast_body(
 ) -> BodyHits:
     """``cast_angular`` addressed by columns: every ray of column c sees pose ``column_block[c]``
     (-1: that column is not cast), or with ``column_alpha`` (C,) the pose interpolated between
-    ``verts_w[b]`` and ``verts_w[b + 1]``. ``static`` has ``sensor``, ``world_from_sensor`` and the
+    ``verts_w[b]`` and ``verts_w[b + 1]``. ``static`` has ``grid``, ``world_from_sensor`` and the
     sweep's world rays ``origins_w`` / ``dirs_w`` (a ``simlidar.simulate.scene_scan.StaticScan``)."""
-    L = static.sensor.num_beams
+    L = static.grid.num_beams
     ray_key = np.repeat(np.asarray(column_block), L)
     ray_alpha = None if column_alpha is None else np.repeat(np.asarray(column_alpha, dtype=np.float64), L)
-    return cast_angular(static.sensor, static.world_from_sensor, static.origins_w, static.dirs_w, verts_w, faces,
+    return cast_angular(static.grid, static.world_from_sensor, static.origins_w, static.dirs_w, verts_w, faces,
                         ray_key, t_max=t_max, ray_alpha=ray_alpha)
 
 
 def cast_angular(
-    sensor: Sensor,
+    grid: RotatingGrid,
     world_from_sensor: np.ndarray,
     origins: np.ndarray,
     directions: np.ndarray,
@@ -97,7 +95,8 @@ def cast_angular(
     t_max: float = np.inf,
     ray_alpha: np.ndarray | None = None,
 ) -> BodyHits:
-    """Nearest hits of a mesh posed per ray with the rotating sensor's sweep rays (numpy reference;
+    """Nearest hits of a mesh posed per ray with a rotating sweep's rays, the ray ``grid``
+    (``simlidar.sensor.rays.RotatingGrid``; numpy reference:
     ``simlidar.raycast.compiled.cast_angular_compiled`` is the same operation compiled).
 
     ``origins`` / ``directions`` (C*L,3): the sweep's rays (unit; index column * L + laser) in
@@ -111,10 +110,10 @@ def cast_angular(
     ray_key = np.asarray(ray_key)
     interp = ray_alpha is not None and verts.shape[0] > 1
     alpha_all = np.asarray(ray_alpha, dtype=np.float64) if interp else None
-    parts = [_expand_boxes(sensor, b, ray_key) for b in candidate_boxes(sensor, world_from_sensor, verts, faces,
-                                                                          ray_key, span=int(interp))]
+    parts = [_expand_boxes(grid, b, ray_key) for b in candidate_boxes(grid, world_from_sensor, verts, faces,
+                                                                        ray_key, span=int(interp))]
     tri, laser, col = (np.concatenate(p) for p in zip(*parts))
-    ray = col * sensor.num_beams + laser
+    ray = col * grid.num_beams + laser
     v0, e1, e2 = _posed_triangles(verts, faces, tri, ray_key[ray].astype(np.int64),
                                   None if alpha_all is None else alpha_all[ray])
     o, d = origins[ray], directions[ray]
@@ -205,13 +204,13 @@ def segments(verts: np.ndarray, world_from_sensor: np.ndarray, n_columns: int,
 
 
 def candidate_boxes(
-    sensor: Sensor, world_from_sensor: np.ndarray, verts: np.ndarray, faces: np.ndarray, ray_key: np.ndarray,
+    grid: RotatingGrid, world_from_sensor: np.ndarray, verts: np.ndarray, faces: np.ndarray, ray_key: np.ndarray,
     span: int = 0,
 ) -> list[SegmentBoxes]:
     """The triangles' angular boxes, per segment of consecutive keys (``segments``)."""
-    return [_segment_boxes(sensor, world_from_sensor, ref, _motion(verts[first: span_last + 1], ref), faces,
+    return [_segment_boxes(grid, world_from_sensor, ref, _motion(verts[first: span_last + 1], ref), faces,
                            first, last)
-            for ref, first, last, span_last in segments(verts, world_from_sensor, sensor.columns, span)]
+            for ref, first, last, span_last in segments(verts, world_from_sensor, grid.columns, span)]
 
 
 def _motion(verts: np.ndarray, ref: np.ndarray) -> np.ndarray:
@@ -221,7 +220,7 @@ def _motion(verts: np.ndarray, ref: np.ndarray) -> np.ndarray:
 
 
 def _segment_boxes(
-    sensor: Sensor, world_from_sensor: np.ndarray, ref: np.ndarray, motion: np.ndarray, faces: np.ndarray,
+    grid: RotatingGrid, world_from_sensor: np.ndarray, ref: np.ndarray, motion: np.ndarray, faces: np.ndarray,
     first: int, last: int,
 ) -> SegmentBoxes:
     """Boxes for the rays of keys ``first..last``, whose poses lie within ``motion`` (V,) metres
@@ -237,23 +236,22 @@ def _segment_boxes(
     edge = np.sqrt(_max3(np.stack([((qf[i] - qf[j]) ** 2) @ np.ones(3) for i, j in ((0, 1), (1, 2), (2, 0))], 1)))
     m = _max3(motion[faces])
     r = _min3(rh[faces]) - m - edge  # lower bound on the horizontal distance of any hit point
-    near = r <= 4.0 * sensor.beam_origin_offset_m + 1e-6
+    near = r <= 4.0 * grid.origin_offset_m + 1e-6
     r = np.where(near, 1.0, r)
-    eps_par = sensor.beam_origin_offset_m / r
-    sin_off = float(np.abs(np.sin(sensor.azimuth_offset_rad)).max())
+    eps_par = grid.origin_offset_m / r
+    sin_off = float(np.abs(np.sin(grid.azimuth_offset_rad)).max())
     pad_az = np.where(near, np.pi, 1.5 * eps_par * (sin_off + 2.0 * eps_par) + 1.1 * m / r + _EPS_RAD)
     pad_el = np.where(near, np.pi, 0.75 * eps_par + 1.1 * m / r + edge**2 / (8.0 * r**2) + _EPS_RAD)
-    k, step = ray_grid(sensor)
     return SegmentBoxes(_min3(fa) - pad_az, _max3(fa) + pad_az, _min3(fe) - pad_el, _max3(fe) + pad_el,
-                        np.ascontiguousarray(k, dtype=np.float64), float(step), first, last)
+                        np.ascontiguousarray(grid.k, dtype=np.float64), float(grid.step), first, last)
 
 
-def _expand_boxes(sensor: Sensor, b: SegmentBoxes, ray_key: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _expand_boxes(grid: RotatingGrid, b: SegmentBoxes, ray_key: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(triangle, laser, column) triples: every ray of keys ``b.first..b.last`` inside a box."""
-    n_cols = sensor.columns
+    n_cols = grid.columns
     # lasers by elevation
-    order = np.argsort(sensor.elevation_rad)
-    el_sorted = sensor.elevation_rad[order]
+    order = np.argsort(grid.elevation_rad)
+    el_sorted = grid.elevation_rad[order]
     i0 = np.searchsorted(el_sorted, b.e_lo, side="left")
     i1 = np.searchsorted(el_sorted, b.e_hi, side="right")
     tri, j = _expand(i0, i1 - i0)
@@ -266,7 +264,7 @@ def _expand_boxes(sensor: Sensor, b: SegmentBoxes, ray_key: np.ndarray) -> tuple
     idx, c = _expand(c_lo, np.clip(count, 0, n_cols))
     col = np.mod(c, n_cols)
     lz = laser[idx]
-    key = ray_key[col * sensor.num_beams + lz]
+    key = ray_key[col * grid.num_beams + lz]
     keep = (key >= b.first) & (key <= b.last)
     return tri[idx][keep], lz[keep].astype(np.int64), col[keep]
 

@@ -25,7 +25,7 @@ import numpy as np
 from numba import njit
 
 from simlidar.parallel import runs, thread_map
-from simlidar.raycast.posed import PEOPLE_CASTERS, PosedHits, PosedMesh, beam_of
+from simlidar.raycast.posed import PEOPLE_CASTERS, PosedHits, PosedMesh
 from simlidar.raycast.triangle import corner, intersect, posed_normals
 
 LEAF = 16  # triangles per leaf
@@ -40,7 +40,7 @@ class ClusteredPosedCaster:
     hierarchy over a fixed triangle clustering; exact float64 hits. ``beam``: also measure each
     ray's Gaussian beam on the mesh (``simlidar.raycast.edge.cast_edges_any``, the person seen
     from the rays' mean origin in the orientation ``world_from_sensor``; ``PosedHits.edges``), as
-    ``for_scan`` sets for a sensor whose ``beam.model`` is "edge"."""
+    ``for_scan`` sets from the scan (``scan.beam``: the edge model's beam)."""
 
     name: str = "clustered"
     beam: object | None = None  # simlidar.raycast.edge.BeamShape
@@ -53,8 +53,7 @@ class ClusteredPosedCaster:
 
     @classmethod
     def for_scan(cls, scan) -> ClusteredPosedCaster:
-        beam = beam_of(scan.sensor)
-        return cls(beam=beam, world_from_sensor=scan.world_from_sensor, columns=int(scan.sensor.columns))
+        return cls(beam=scan.beam, world_from_sensor=scan.world_from_sensor, columns=int(scan.grid.columns))
 
     def cast_posed(self, mesh: PosedMesh, origins: np.ndarray, directions: np.ndarray,
                    t_max: float = np.inf) -> PosedHits:

@@ -25,14 +25,14 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from simlidar.raycast.angular import _EPS_RAD, BodyHits, ray_grid
+from simlidar.raycast.angular import _EPS_RAD, BodyHits
 from simlidar.raycast.scratch import filled, restore
 from simlidar.raycast.triangle import corner, intersect, posed_normals
 
 __all__ = ["cast_angular_compiled"]
 
 
-def cast_angular_compiled(sensor, world_from_sensor: np.ndarray, origins: np.ndarray, directions: np.ndarray,
+def cast_angular_compiled(grid, world_from_sensor: np.ndarray, origins: np.ndarray, directions: np.ndarray,
                           verts: np.ndarray, faces: np.ndarray, ray_key: np.ndarray, t_max: float = np.inf,
                           ray_alpha: np.ndarray | None = None, segments: list | None = None) -> BodyHits:
     """``simlidar.raycast.angular.cast_angular`` (same arguments, same ``BodyHits``), compiled.
@@ -48,7 +48,7 @@ def cast_angular_compiled(sensor, world_from_sensor: np.ndarray, origins: np.nda
     # per-ray nearest hit so far, reused across casts; every entry written is restored below
     best_t, best_tri = filled("best_t", n, np.inf, np.float64), filled("best_tri", n, -1, np.int64)
     best_u, best_v = filled("best_u", n, 0.0, np.float64), filled("best_v", n, 0.0, np.float64)
-    grid, pads = _sensor_tables(sensor)
+    tables, pads = _grid_tables(grid)
     R = np.ascontiguousarray(world_from_sensor[:3, :3], dtype=np.float64)
     p = np.ascontiguousarray(world_from_sensor[:3, 3], dtype=np.float64)
     rays = (np.ascontiguousarray(origins, dtype=np.float64), np.ascontiguousarray(directions, dtype=np.float64),
@@ -56,8 +56,8 @@ def cast_angular_compiled(sensor, world_from_sensor: np.ndarray, origins: np.nda
     touched, n_touched = np.empty(n, dtype=np.int64), np.zeros(1, dtype=np.int64)  # rays hit (first time)
     best = (best_t, best_tri, best_u, best_v, touched, n_touched)
     pts = verts.reshape(-1, 3)
-    for table, first, last in segments if segments is not None else segment_keys(verts, R, p, sensor.columns, int(interp)):
-        _cast_faces(table, faces, first, last, pts, verts.shape[1], *pads, *grid, *rays, *best)
+    for table, first, last in segments if segments is not None else segment_keys(verts, R, p, grid.columns, int(interp)):
+        _cast_faces(table, faces, first, last, pts, verts.shape[1], *pads, *tables, *rays, *best)
     ray = np.sort(touched[: n_touched[0]])
     tri = best_tri[ray]
     block = ray_key[ray]
@@ -88,26 +88,26 @@ def segment_keys(verts: np.ndarray, R: np.ndarray, p: np.ndarray, n_columns: int
         yield _vertex_table(verts, int(seg[len(seg) // 2]), first, last + span, R, p), first, last
 
 
-_TABLES: dict[int, tuple] = {}  # id(sensor) -> (sensor, its kernel tables)
+_TABLES: dict[int, tuple] = {}  # id(grid) -> (grid, its kernel tables)
 
 
-def _sensor_tables(sensor) -> tuple[tuple, tuple]:
-    """The kernel's per-sensor arguments, computed once per sensor: the ray grid (``ray_grid``),
-    the lasers sorted by elevation with a lookup over them, and the box pads."""
-    hit = _TABLES.get(id(sensor))
-    if hit is not None and hit[0] is sensor:
+def _grid_tables(grid) -> tuple[tuple, tuple]:
+    """The kernel's per-grid arguments (a ``simlidar.sensor.rays.RotatingGrid``), computed once
+    per grid: the azimuth closed form, the lasers sorted by elevation with a lookup over them, and
+    the box pads."""
+    hit = _TABLES.get(id(grid))
+    if hit is not None and hit[0] is grid:
         return hit[1]
-    order = np.argsort(sensor.elevation_rad).astype(np.int64)
-    el_sorted = np.ascontiguousarray(sensor.elevation_rad[order], dtype=np.float64)
-    k, step = ray_grid(sensor)
-    grid = (np.ascontiguousarray(k, dtype=np.float64), float(step), el_sorted, *_elevation_lookup(el_sorted), order,
-            int(sensor.columns), int(sensor.num_beams))
-    pads = (float(sensor.beam_origin_offset_m), float(np.abs(np.sin(sensor.azimuth_offset_rad)).max()),
+    order = np.argsort(grid.elevation_rad).astype(np.int64)
+    el_sorted = np.ascontiguousarray(grid.elevation_rad[order], dtype=np.float64)
+    tables = (np.ascontiguousarray(grid.k, dtype=np.float64), float(grid.step), el_sorted, *_elevation_lookup(el_sorted),
+              order, int(grid.columns), int(grid.num_beams))
+    pads = (float(grid.origin_offset_m), float(np.abs(np.sin(grid.azimuth_offset_rad)).max()),
             _EPS_RAD + _ATAN_ERR_RAD)  # the vertices' angles come from _atan_ratio
     if len(_TABLES) > 64:
         _TABLES.clear()
-    _TABLES[id(sensor)] = (sensor, (grid, pads))
-    return grid, pads
+    _TABLES[id(grid)] = (grid, (tables, pads))
+    return tables, pads
 
 
 def _elevation_lookup(el_sorted: np.ndarray, bins: int = 8192) -> tuple[np.ndarray, float, float]:

@@ -81,26 +81,22 @@ class EdgeHits:
         return cls(i, i, f, f, f, np.zeros(0, np.int32))
 
 
-def cast_edges(sensor, world_from_sensor: np.ndarray, origins: np.ndarray, directions: np.ndarray, verts: np.ndarray,
+def cast_edges(grid, world_from_sensor: np.ndarray, origins: np.ndarray, directions: np.ndarray, verts: np.ndarray,
                faces: np.ndarray, ray_key: np.ndarray, beam: BeamShape, t_max: float = np.inf,
                ray_alpha: np.ndarray | None = None, segments: list | None = None) -> EdgeHits:
     """The beams' parts on a mesh posed per ray (arguments as ``simlidar.raycast.angular.cast_angular``:
-    the rotating sensor's full ray grid in the frame of ``verts``, ``ray_key`` the key pose of each
-    ray, -1: not cast; ``ray_alpha`` only says whether rays see poses between keys), for ``beam``.
-    The rays near the person are found by inverting the grid. ``segments``: the thin cast's
-    ``segment_keys`` of these vertices, reused."""
-    from simlidar.raycast.angular import ray_grid
-
-    k, step = ray_grid(sensor)
-    el = np.ascontiguousarray(sensor.elevation_rad, dtype=np.float64)
-    grid = (np.ascontiguousarray(k, dtype=np.float64), float(step), el, int(sensor.columns))
+    a rotating sweep's full ray ``grid``, a ``simlidar.sensor.rays.RotatingGrid``, in the frame of
+    ``verts``; ``ray_key`` the key pose of each ray, -1: not cast; ``ray_alpha`` only says whether
+    rays see poses between keys), for ``beam``. The rays near the person are found by inverting
+    the grid. ``segments``: the thin cast's ``segment_keys`` of these vertices, reused."""
+    el = np.ascontiguousarray(grid.elevation_rad, dtype=np.float64)
+    tables = (np.ascontiguousarray(grid.k, dtype=np.float64), float(grid.step), el, int(grid.columns))
 
     def candidates(raster, first: int, last: int) -> np.ndarray:
-        return _grid_candidates(raster[9:13], raster[13], grid[0], grid[1], grid[2], grid[3],
-                                float(sensor.beam_origin_offset_m), *beam.half_width_rad, float(beam.reach), ray_key,
-                                first, last)
+        return _grid_candidates(raster[9:13], raster[13], *tables, float(grid.origin_offset_m), *beam.half_width_rad,
+                                float(beam.reach), ray_key, first, last)
 
-    return _cast(world_from_sensor, origins, directions, verts, faces, ray_key, beam, t_max, ray_alpha, sensor.columns,
+    return _cast(world_from_sensor, origins, directions, verts, faces, ray_key, beam, t_max, ray_alpha, grid.columns,
                  candidates, segments)
 
 

@@ -151,13 +151,14 @@ PEOPLE_CASTERS: Registry[PosedMeshCaster] = Registry("people caster")
 @dataclass
 class AngularPosedCaster:
     """The angular caster for a rotating pattern seen from a fixed pose: the rays must be the
-    sensor's full (column, laser) grid (index column * L + laser) from ``world_from_sensor``.
+    full (column, laser) ``grid`` (a ``simlidar.sensor.rays.RotatingGrid``; index column * L +
+    laser) from ``world_from_sensor``.
     ``compiled`` (default): the numba kernel (``simlidar.raycast.compiled``); False: the numpy
     reference (``simlidar.raycast.angular``) — the same hits, bit for bit. ``beam``: also measure
     each ray's Gaussian beam on the mesh (``simlidar.raycast.edge``; ``PosedHits.edges``), as
-    ``for_scan`` sets for a sensor whose ``beam.model`` is "edge"."""
+    ``for_scan`` sets from the scan (``scan.beam``: the edge model's beam)."""
 
-    sensor: object  # simlidar.sensor.Sensor
+    grid: object  # simlidar.sensor.rays.RotatingGrid
     world_from_sensor: np.ndarray
     compiled: bool = True
     beam: object | None = None  # simlidar.raycast.edge.BeamShape
@@ -168,7 +169,7 @@ class AngularPosedCaster:
 
     @classmethod
     def for_scan(cls, scan) -> AngularPosedCaster:
-        return cls(scan.sensor, scan.world_from_sensor, beam=beam_of(scan.sensor))
+        return cls(scan.grid, scan.world_from_sensor, beam=scan.beam)
 
     @property
     def name(self) -> str:
@@ -202,14 +203,14 @@ class AngularPosedCaster:
                 T = np.asarray(self.world_from_sensor, dtype=np.float64)
                 interp = alpha is not None and verts.shape[0] > 1
                 extra["segments"] = list(segment_keys(verts, np.ascontiguousarray(T[:3, :3]), np.ascontiguousarray(T[:3, 3]),
-                                                      self.sensor.columns, int(interp)))
-            bh = cast(self.sensor, self.world_from_sensor, origins, directions, mesh.key_vertices, mesh.faces,
+                                                      self.grid.columns, int(interp)))
+            bh = cast(self.grid, self.world_from_sensor, origins, directions, mesh.key_vertices, mesh.faces,
                       key, t_max=t_max, ray_alpha=alpha, **extra)
             hit_pose = pose[bh.ray]
             if self.beam is not None:
                 from simlidar.raycast.edge import cast_edges
 
-                edges = cast_edges(self.sensor, self.world_from_sensor, origins, directions, mesh.key_vertices, mesh.faces,
+                edges = cast_edges(self.grid, self.world_from_sensor, origins, directions, mesh.key_vertices, mesh.faces,
                                    key, self.beam, t_max=t_max, ray_alpha=alpha, **extra)
                 edges.pose = pose[edges.ray]
         finally:
@@ -227,16 +228,6 @@ class AngularPosedCaster:
         return thread_map(lambda item: self.cast_posed(*item), items)
 
 
-def beam_of(sensor):
-    """The ``simlidar.raycast.edge.BeamShape`` of a sensor whose beam model is "edge", else None."""
-    beam = getattr(sensor, "beam", None)
-    if beam is None or beam.model != "edge":
-        return None
-    from simlidar.raycast.edge import BeamShape
-
-    return BeamShape(tuple(sensor.beam.divergence_rad))
-
-
 @PEOPLE_CASTERS.register
 class AngularReferenceCaster(AngularPosedCaster):
     """The angular caster's numpy reference (``compiled=False``): the same hits, bit for bit."""
@@ -245,7 +236,7 @@ class AngularReferenceCaster(AngularPosedCaster):
 
     @classmethod
     def for_scan(cls, scan) -> AngularReferenceCaster:
-        return cls(scan.sensor, scan.world_from_sensor, compiled=False, beam=beam_of(scan.sensor))
+        return cls(scan.grid, scan.world_from_sensor, compiled=False, beam=scan.beam)
 
 
 @PEOPLE_CASTERS.register

@@ -36,6 +36,33 @@ def encoder_azimuth(sensor: Sensor, time_s: np.ndarray) -> np.ndarray:
     return sensor.start_azimuth_rad + sign * 2.0 * np.pi * sensor.rate_hz * np.asarray(time_s, dtype=np.float64)
 
 
+@dataclass(frozen=True, eq=False)
+class RotatingGrid:
+    """A rotating sweep's rays as the regular grid a caster inverts (sensor frame, radians,
+    metres): ray (column c, laser l), index c * L + l, has elevation ``elevation_rad[l]`` and
+    azimuth ``k[l] + step * c`` (mod 2 pi); its origin lies ``origin_offset_m`` from the axis along
+    the encoder azimuth (Ouster's beam origin), which is the ray's azimuth minus
+    ``azimuth_offset_rad[l]``. What the ray casters know of a rotating sensor (``rotating_grid``)."""
+
+    elevation_rad: np.ndarray
+    azimuth_offset_rad: np.ndarray
+    origin_offset_m: float
+    columns: int
+    k: np.ndarray
+    step: float
+
+    @property
+    def num_beams(self) -> int:
+        return int(self.elevation_rad.shape[0])
+
+
+def rotating_grid(sensor: Sensor) -> RotatingGrid:
+    """The ``RotatingGrid`` of a rotating sensor's sweep (``ray_grid``'s closed form)."""
+    k, step = ray_grid(sensor)
+    return RotatingGrid(np.asarray(sensor.elevation_rad, np.float64), np.asarray(sensor.azimuth_offset_rad, np.float64),
+                        float(sensor.beam_origin_offset_m), int(sensor.columns), k, float(step))
+
+
 def ray_grid(sensor: Sensor) -> tuple[np.ndarray, float]:
     """The grid of ``sweep_rays`` in closed form, (k (L,), step): ray (c, l) has azimuth
     k[l] + step * c modulo 2 pi (rad, sensor frame), with k[l] = encoder_azimuth(firing_offset[l])

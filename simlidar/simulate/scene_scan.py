@@ -12,6 +12,7 @@ plus the beam footprint's other sub-ray grids (``StaticScan.subrays``).
 from __future__ import annotations
 
 import dataclasses
+import functools
 import hashlib
 from collections import OrderedDict
 from dataclasses import dataclass, field
@@ -19,8 +20,10 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from simlidar.raycast import Hits, make_raycaster
+from simlidar.raycast.edge import BeamShape
 from simlidar.scene import Scene
 from simlidar.sensor import Sensor, world_from_sensor
+from simlidar.sensor.rays import RotatingGrid, rotating_grid
 from simlidar.sensor.footprint import subray_sensors
 from simlidar.sensor.patterns import RotatingPattern, make_pattern
 from simlidar.sensor.returns import return_intensity, weak_drop_probability
@@ -55,6 +58,17 @@ class StaticScan:
     def moving(self) -> bool:
         """True when every ray was posed by a moving platform at its own firing time (``cast_moving``)."""
         return self.platform is not None
+
+    @functools.cached_property
+    def grid(self) -> RotatingGrid:
+        """The rotating ray grid the angular people casters invert (``rotating_grid`` of the sensor)."""
+        return rotating_grid(self.sensor)
+
+    @functools.cached_property
+    def beam(self) -> BeamShape | None:
+        """The Gaussian beam the people casters measure (the edge model's), else None."""
+        b = self.sensor.beam
+        return BeamShape(tuple(b.divergence_rad)) if b.model == "edge" else None
 
 
 def cast_static(sensor: Sensor, scene: Scene, mount=None, backend: str = "default", frame_index: int = 0) -> StaticScan:

@@ -23,7 +23,7 @@ class SubrayCaster:
         self.scans = scans
         self.casters = [posed_caster_for(s, prefer) for s in scans]
         for c, s in zip(self.casters[1:], scans[1:]):
-            if isinstance(c, AngularPosedCaster) and c.sensor is not s.sensor:
+            if isinstance(c, AngularPosedCaster) and c.grid is not s.grid:
                 raise ValueError("an AngularPosedCaster inverts one grid; give a kind name ('auto', 'angular') for a beam footprint")
         self.rays_per_grid = len(scans[0].dirs_w)
 
