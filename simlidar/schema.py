@@ -18,10 +18,10 @@ from __future__ import annotations
 
 import difflib
 from pathlib import Path
-from typing import Any, ClassVar
+from typing import Annotated, Any, ClassVar
 
 import yaml
-from pydantic import BaseModel, ConfigDict, ValidationError, model_validator
+from pydantic import AfterValidator, BaseModel, ConfigDict, ValidationError, ValidationInfo, model_validator
 from pydantic_core import PydanticCustomError
 
 from simlidar.errors import SimlidarError, fail
@@ -54,6 +54,19 @@ class Schema(BaseModel):
                     hint = f"did you mean {' or '.join(close)}?" if close else f"expected one of {', '.join(names)}"
                     raise PydanticCustomError("unknown_key", "unknown field; {hint}", {"key": str(key), "hint": hint})
         return data
+
+
+def _against_config(path: str, info: ValidationInfo) -> str:
+    """A relative path resolved against the config file's folder (the validation context's
+    ``base_dir``, set by ``validate``); absolute paths, or no ``base_dir``, as they are."""
+    base = (info.context or {}).get("base_dir")
+    if base is not None and not Path(path).is_absolute():
+        return str((Path(base) / path).resolve())
+    return path
+
+
+# a path written in a config file: relative to that file's folder
+ConfigPath = Annotated[str, AfterValidator(_against_config)]
 
 
 def field_error(field: str, message: str) -> PydanticCustomError:

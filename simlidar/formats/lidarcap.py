@@ -25,6 +25,12 @@ converted into it as docs/CONVENTIONS.md says; points are the person's returns i
   preprocessing, loss and metrics use); ``fk`` = the forward-kinematics skeleton, beta = 0, no
   translation; ``posed`` = the FK skeleton with the person's betas plus ``trans``.
 
+- ``image_path`` (ours, not an official key; only when a sequence of the export has a camera,
+  docs/GENERATE.md "Cameras"): per frame, variable-length UTF-8, the RGB image of the sequence's
+  first camera whose mid-exposure time is nearest the frame's labels time (``people/time_s``),
+  relative to the folder of the LiDARCap file (``cameras/<sequence>/<camera>/rgb/000003.png``);
+  empty for a sequence without a camera. The official loader ignores it.
+
 The split puts no motion clip and no body in both files: a person-sequence goes to test when its
 motion is a test motion and its body a test body, to train when neither is, and is left out
 otherwise; ``lidarcap_split.json`` lists where every sequence went.
@@ -34,6 +40,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import os
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -49,6 +56,7 @@ WINDOW = 16  # the official loader's window length
 KEYS = {"pose": (72,), "shape": (10,), "trans": (3,), "point_clouds": (NUM_POINTS, 3), "points_num": (),
         "full_joints": (24, 3), "boundary_label": (NUM_POINTS,)}  # fmt: skip
 JOINT_CONVENTIONS = ("official", "fk", "posed")
+IMAGE_KEY = "image_path"  # ours, not an official key: the nearest camera image of each frame
 
 
 def fill_rows(n: int, rng: np.random.Generator, num: int = NUM_POINTS) -> np.ndarray:
@@ -96,10 +104,13 @@ class _NoFrames(Exception):
 class _Appender:
     """Streams padded person-sequences into one file's resizable datasets."""
 
-    def __init__(self, f: h5py.File):
+    def __init__(self, f: h5py.File, images: bool = False):
         shapes = {**KEYS, "is_padding": ()}
         self.ds = {k: f.create_dataset(k, shape=(0, *s), maxshape=(None, *s), dtype="uint8" if k == "is_padding" else "float64",
                                        chunks=(64, *s), track_times=False) for k, s in shapes.items()}  # fmt: skip
+        if images:  # ours: the nearest camera image of each frame (only when a sequence has a camera)
+            self.ds[IMAGE_KEY] = f.create_dataset(IMAGE_KEY, shape=(0,), maxshape=(None,), dtype=h5py.string_dtype("utf-8"),
+                                                  chunks=(64,), track_times=False)
         self.n = 0
         self.starts: list[int] = []
 
@@ -109,6 +120,8 @@ class _Appender:
         padded["is_padding"] = padding
         m = len(padding)
         self.starts.append(self.n)
+        if IMAGE_KEY in self.ds and IMAGE_KEY not in padded:  # a sequence without a camera
+            padded[IMAGE_KEY] = np.full(m, "", dtype=object)
         for k, ds in self.ds.items():
             ds.resize((self.n + m, *ds.shape[1:]))
             ds[self.n:] = padded[k]
@@ -130,8 +143,10 @@ def export_lidarcap(out_dir: str | Path, manifest: dict, body_model: str = "open
     # every (file, person) with its motion clip and body
     items = []
     rates = set()
+    images = False
     for e in manifest["shards"]:
         with SequenceFile(out / e["file"]) as seq:
+            images = images or "cameras" in seq.f
             people = json.loads(seq.attrs["people"])
             times = seq.f["frames/time_s"][()]
             rates.add(round(1.0 / float(np.median(np.diff(times))), 6) if len(times) > 1 else 10.0)
@@ -153,9 +168,10 @@ def export_lidarcap(out_dir: str | Path, manifest: dict, body_model: str = "open
         final = out / f"lidarcap_{name}.hdf5"
         try:
             with atomic_path(final) as tmp, h5py.File(tmp, "w", libver=("earliest", "v110")) as f:
-                app = _Appender(f)
+                app = _Appender(f, images)
                 for file, k in people:
-                    for arrays, (a, b) in _person_sequences(out / file, k, body, full_joints, min_points, rng, crop):
+                    for arrays, (a, b) in _person_sequences(out / file, k, body, full_joints, min_points, rng, crop,
+                                                            image_root=out if images else None):
                         start = app.n
                         length = app.add(arrays)
                         split_log.append({"file": file, "person": k + 1, "frames": [a, b], "split": name,
@@ -173,6 +189,10 @@ def export_lidarcap(out_dir: str | Path, manifest: dict, body_model: str = "open
                 f.attrs["boundary_label"] = "1.0 where the stored point lies on the person, 0.0 where not"
                 if crop is not None:  # exact crops keep the attributes (and bytes) of earlier exports
                     f.attrs["crop"] = json.dumps(crop.record())
+                if images:
+                    f.attrs[IMAGE_KEY] = ("ours, not an official LiDARCap key: per frame the RGB image of the sequence's first "
+                                          "camera nearest in time to the frame's labels (people/time_s), relative to this "
+                                          "file's folder; empty for a sequence without a camera")
         except _NoFrames:
             final.unlink(missing_ok=True)  # a stale file from an earlier export must not survive
     summary = {"train_frames": counts["train"], "test_frames": counts["test"], "test_motions": sorted(test_m),
@@ -216,10 +236,17 @@ class Crop:
 
 
 def _person_sequences(path: Path, k: int, body, full_joints: str, min_points: int, rng: np.random.Generator,
-                      crop: Crop | None = None):
+                      crop: Crop | None = None, image_root: Path | None = None):
     """Yield (arrays for the official keys, (first, end) frame) for each run of frames in which
     person ``k`` (0-based) has at least ``min_points`` points. ``crop`` None keeps the person's
-    points only (exact); a ``Crop`` keeps what a real pipeline's crop keeps."""
+    points only (exact); a ``Crop`` keeps what a real pipeline's crop keeps. With ``image_root``
+    and a camera in the sequence, also ``image_path``: each frame's nearest RGB image, relative
+    to ``image_root``."""
+    streams = []
+    if image_root is not None:
+        from simlidar.camera.sequence import camera_frames
+
+        streams = camera_frames(path)
     with SequenceFile(path) as seq:
         npts = seq.people("num_points")[:, k]
         ok = npts >= max(1, min_points)
@@ -262,5 +289,11 @@ def _person_sequences(path: Path, k: int, body, full_joints: str, min_points: in
                     joints = body.posed_joints(pose_s[a:b], np.broadcast_to(betas, (b - a, len(betas))), trans_s[a:b]).numpy()
             shape = np.zeros((b - a, 10))
             shape[:, : min(10, len(betas))] = betas[:10]
-            yield {"pose": pose_s[a:b], "shape": shape, "trans": trans_s[a:b], "point_clouds": clouds,
-                   "points_num": num.astype(np.float64), "full_joints": joints, "boundary_label": labels}, (int(a), int(b))
+            arrays = {"pose": pose_s[a:b], "shape": shape, "trans": trans_s[a:b], "point_clouds": clouds,
+                      "points_num": num.astype(np.float64), "full_joints": joints, "boundary_label": labels}
+            if streams:
+                cam, times = streams[0], seq.people("time_s")[a:b, k]
+                root = Path(image_root).resolve()
+                arrays[IMAGE_KEY] = np.array([Path(os.path.relpath(cam.images["rgb"][cam.nearest(t)], root)).as_posix()
+                                              for t in times], dtype=object)
+            yield arrays, (int(a), int(b))

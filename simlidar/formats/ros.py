@@ -18,6 +18,16 @@ the containers are written by the ``mcap`` library (``.mcap``, profile ``ros2``,
     /people/smpl   std_msgs/msg/String             JSON: per person id, betas, pose (72, axis-angle) and
                                                    trans in the sensor frame, num_points, time
 
+A sequence generated with cameras (``simlidar.camera.sequence``) adds, per camera NAME:
+
+    /camera/NAME/image_raw    sensor_msgs/msg/Image       the RGB image, rgb8, frame_id "NAME_optical"
+                                                          (OpenCV: x right, y down, z forward), stamp =
+                                                          the mid-exposure time
+    /camera/NAME/camera_info  sensor_msgs/msg/CameraInfo  intrinsics, "plumb_bob" distortion (k1 k2 p1 p2
+                                                          k3), R = identity, P = [K | 0]; same stamp
+    /tf_static                tf2_msgs/msg/TFMessage      once: "sensor" -> "NAME_optical" (the camera's
+                                                          camera_from_lidar, inverted)
+
 Times: the simulated clock, ``start_time_s`` + ``frames/time_s`` (log time = header stamp of the
 cloud), nanoseconds. Sensor frame x forward, y left, z up; world z-up; metres.
 """
@@ -151,8 +161,64 @@ def _sweep_period(attrs: dict, times: np.ndarray) -> float:
         return float(np.median(np.diff(times))) if len(times) > 1 else 0.1
 
 
+def sequence_topics(seq_path: str | Path) -> dict[str, str]:
+    """Topic -> message type of a sequence's recording: ``TOPICS`` plus its cameras' topics."""
+    from simlidar.camera.sequence import camera_frames
+
+    cams = camera_frames(seq_path)
+    out = dict(TOPICS)
+    if cams:
+        out["/tf_static"] = "tf2_msgs/msg/TFMessage"
+    for cam in cams:
+        out[f"/camera/{cam.name}/image_raw"] = "sensor_msgs/msg/Image"
+        out[f"/camera/{cam.name}/camera_info"] = "sensor_msgs/msg/CameraInfo"
+    return out
+
+
+def image_message(ts, rgb: np.ndarray, t_s: float, frame_id: str):
+    """A sensor_msgs/Image of an (H,W,3) uint8 RGB image (encoding rgb8)."""
+    h, w = rgb.shape[:2]
+    return ts.types["sensor_msgs/msg/Image"](header=_header(ts, t_s, frame_id), height=h, width=w, encoding="rgb8",
+                                             is_bigendian=0, step=3 * w, data=np.ascontiguousarray(rgb, np.uint8).reshape(-1))
+
+
+def camera_info(ts, camera, t_s: float, frame_id: str):
+    """A sensor_msgs/CameraInfo of a ``simlidar.camera.Camera``: K, plumb_bob D (OpenCV's k1 k2 p1 p2
+    k3), R = I, P = [K | 0] (images are not rectified)."""
+    t = ts.types
+    K = np.asarray(camera.K, dtype=np.float64)
+    P = np.hstack([K, np.zeros((3, 1))])
+    roi = t["sensor_msgs/msg/RegionOfInterest"](x_offset=0, y_offset=0, height=0, width=0, do_rectify=False)
+    return t["sensor_msgs/msg/CameraInfo"](
+        header=_header(ts, t_s, frame_id), height=int(camera.height), width=int(camera.width), distortion_model="plumb_bob",
+        d=np.asarray(camera.dist_coeffs, dtype=np.float64).reshape(-1), k=K.reshape(-1), r=np.eye(3).reshape(-1),
+        p=P.reshape(-1), binning_x=0, binning_y=0, roi=roi)  # fmt: skip
+
+
+def _camera_messages(ts, seq_path, times, opts: ExportOptions) -> dict[int, list[tuple[str, int, object]]]:
+    """The cameras' messages by the LiDAR frame whose sweep holds them (-1: the /tf_static, first)."""
+    from PIL import Image
+
+    from simlidar.camera.sequence import camera_frames
+
+    out: dict[int, list] = {}
+    for cam in camera_frames(seq_path):
+        frame_id = f"{cam.name}_optical"
+        out.setdefault(-1, []).append(("/tf_static", _ns(times[0] if len(times) else 0.0), tf_message(
+            ts, np.linalg.inv(cam.camera.camera_from_lidar), times[0] if len(times) else 0.0, opts.sensor_frame, frame_id)))
+        for k in range(len(cam)):
+            t_s = float(cam.time_s[k]) + opts.start_time_s
+            with Image.open(cam.images["rgb"][k]) as im:
+                rgb = np.asarray(im.convert("RGB"))
+            msgs = [(f"/camera/{cam.name}/image_raw", _ns(t_s), image_message(ts, rgb, t_s, frame_id)),
+                    (f"/camera/{cam.name}/camera_info", _ns(t_s), camera_info(ts, cam.camera, t_s, frame_id))]
+            out.setdefault(int(cam.lidar_frame[k]), []).extend(msgs)
+    return out
+
+
 def sequence_messages(seq_path: str | Path, opts: ExportOptions = ExportOptions()) -> Iterator[tuple[str, int, object]]:
-    """(topic, log time ns, message) of every frame of a sequence file, in time order."""
+    """(topic, log time ns, message) of every frame of a sequence file, in frame order (a camera's
+    messages after its LiDAR frame's)."""
     from simlidar.formats.sequence import SequenceFile
     from simlidar.formats.point_fields import POINT_FIELDS
 
@@ -166,6 +232,8 @@ def sequence_messages(seq_path: str | Path, opts: ExportOptions = ExportOptions(
         stored = list(seq.f["points"].keys())
         order = [k for k in POINT_FIELDS if k in stored] + sorted(set(stored) - set(POINT_FIELDS))  # x, y, z first
         ends = seq.f["frames/world_from_sensor_end"][()] if "world_from_sensor_end" in seq.f["frames"] else None
+        cameras = _camera_messages(ts, seq_path, times, opts)
+        yield from cameras.get(-1, [])
         for f in range(len(seq)):
             t_ns = _ns(times[f])
             yield "/tf", t_ns, tf_message(ts, poses[f], times[f], opts.world_frame, opts.sensor_frame)
@@ -178,6 +246,7 @@ def sequence_messages(seq_path: str | Path, opts: ExportOptions = ExportOptions(
                        "num_points": int(npts[f, k]), "time_s": float(ptime[f, k])} for k in range(joints.shape[1])]  # fmt: skip
             doc = {"frame": f, "frame_id": opts.sensor_frame, "convention": "SMPL, sensor frame, metres, radians", "people": people}
             yield "/people/smpl", t_ns, ts.types["std_msgs/msg/String"](data=json.dumps(doc))
+            yield from cameras.get(f, [])
 
 
 def write_mcap(seq_path: str | Path, out: str | Path, opts: ExportOptions = ExportOptions()) -> dict[str, int]:
@@ -188,17 +257,18 @@ def write_mcap(seq_path: str | Path, out: str | Path, opts: ExportOptions = Expo
     from simlidar.atomic import atomic_path
 
     ts = typestore()
-    counts = {t: 0 for t in TOPICS}
+    topics = sequence_topics(seq_path)
+    counts = {t: 0 for t in topics}
     with atomic_path(out, suffix=".mcap") as tmp, open(tmp, "wb") as fh:
         w = Writer(fh, compression=CompressionType.ZSTD)
         w.start(profile="ros2", library="simlidar")
         channels = {}
-        for topic, typename in TOPICS.items():
+        for topic, typename in topics.items():
             text, _ = ts.generate_msgdef(typename, ros_version=2)
             schema = w.register_schema(name=typename, encoding=SchemaEncoding.ROS2, data=text.encode())
             channels[topic] = w.register_channel(topic=topic, message_encoding=MessageEncoding.CDR, schema_id=schema)
         for topic, t_ns, msg in sequence_messages(seq_path, opts):
-            data = ts.serialize_cdr(msg, TOPICS[topic])
+            data = ts.serialize_cdr(msg, topics[topic])
             w.add_message(channel_id=channels[topic], log_time=t_ns, publish_time=t_ns, data=bytes(data), sequence=counts[topic])
             counts[topic] += 1
         w.finish()
@@ -224,12 +294,13 @@ def write_rosbag2(seq_path: str | Path, out: str | Path, opts: ExportOptions = E
     shutil.rmtree(partial, ignore_errors=True)
     partial.mkdir()
     tmp = partial / out.name
-    counts = {t: 0 for t in TOPICS}
+    topics = sequence_topics(seq_path)
+    counts = {t: 0 for t in topics}
     try:
         with Writer(tmp, version=8, storage_plugin=plugin) as w:
-            conns = {topic: w.add_connection(topic, typename, typestore=ts) for topic, typename in TOPICS.items()}
+            conns = {topic: w.add_connection(topic, typename, typestore=ts) for topic, typename in topics.items()}
             for topic, t_ns, msg in sequence_messages(seq_path, opts):
-                w.write(conns[topic], t_ns, ts.serialize_cdr(msg, TOPICS[topic]))
+                w.write(conns[topic], t_ns, ts.serialize_cdr(msg, topics[topic]))
                 counts[topic] += 1
         os.replace(tmp, out)  # the bag appears complete or not at all
     finally:

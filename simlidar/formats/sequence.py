@@ -8,6 +8,9 @@ Schema (``docs/FORMAT.md`` is the reference; bump ``FORMAT_VERSION`` when it cha
     /frames/world_from_sensor  (F,4,4)    float64 sensor pose
     /people/<field>            (F,K,...)  per-frame ground truth per person (see ``PEOPLE_FIELDS``)
     /people/betas              (K,B)      float64
+    /cameras/<name>/time_s     (N,)       float64 mid-exposure times (only with cameras; ``write_camera``)
+    /cameras/<name>/lidar_frame (N,)      int32 the LiDAR frame whose sweep contains that time
+    /cameras/<name>/world_from_camera (N,4,4) float64 (camera frame: OpenCV, x right, y down, z forward)
     attrs: format_version, config (JSON), sensor (YAML), scene, motions, body_model, seed, software
 
 Writes stream into chunked, resizable datasets, ``FLUSH_FRAMES`` frames at a time (memory stays
@@ -115,6 +118,21 @@ class SequenceWriter:
         for name, ds in self.people.items():
             ds.resize((f1, *ds.shape[1:]))
             ds[f0:] = np.stack([np.asarray(p[3][name], dtype=ds.dtype).reshape(ds.shape[1:]) for p in pending])
+
+    def write_camera(self, name: str, time_s: np.ndarray, lidar_frame: np.ndarray, world_from_camera: np.ndarray,
+                     attrs: dict) -> None:
+        """Record one camera's frames (group ``cameras/<name>``): mid-exposure times (N,) s, the
+        LiDAR frame of each (N,), the camera's world pose per frame (N,4,4) and ``attrs`` (JSON
+        for anything not a number or a string). The reader is ``simlidar.camera.sequence``."""
+        cams = self.f.require_group("cameras")
+        g = cams.create_group(name)
+        cams.attrs["order"] = json.dumps([*json.loads(cams.attrs.get("order", "[]")), name])  # the config's order
+        g.create_dataset("time_s", data=np.asarray(time_s, dtype=np.float64).reshape(-1), track_times=False)
+        g.create_dataset("lidar_frame", data=np.asarray(lidar_frame, dtype=np.int32).reshape(-1), track_times=False)
+        g.create_dataset("world_from_camera", data=np.asarray(world_from_camera, dtype=np.float64).reshape(-1, 4, 4),
+                         track_times=False)
+        for k, v in attrs.items():
+            g.attrs[k] = v if isinstance(v, (int, float, str)) else json.dumps(v, sort_keys=True)
 
     def close(self) -> None:
         if self.f:

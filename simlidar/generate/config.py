@@ -46,6 +46,7 @@ class ShardSpec:
     body_key: int = 0       # the primary person's body index (for the train/test split)
     platform: dict | None = None  # the sensor entry's platform ({type: linear, ...}; None = static on the mount)
     deskew: bool = False          # also store motion-compensated points (moving platforms)
+    cameras: tuple = ()           # the sensor entry's cameras: simlidar.camera.schema.CameraSetup (resolved)
 
     @property
     def n_frames(self) -> int:
@@ -133,13 +134,14 @@ def _resolve_world(cfg: GenerationConfig, src: str):
     raw = cfg.raw
     sensors = []
     for i, s in enumerate(raw["sensors"]):
-        over = {k: v for k, v in s.items() if k not in ("preset", "platform", "deskew")}
+        over = {k: v for k, v in s.items() if k not in ("preset", "platform", "deskew", "cameras")}
         try:
             sensors.append(load_sensor(s["preset"], yaml_overrides=over))
         except SimlidarError as e:
             raise SimlidarError(f"{src}: sensors[{i}]: {e}") from None
         _check_platform(s.get("platform"), sensors[-1], float(cfg.model.duration_s), src, f"sensors[{i}].platform",
                         cfg.model.people_per_scene)
+    cameras = [_resolve_cameras(entry, sensor, src, f"sensors[{i}]") for i, (entry, sensor) in enumerate(zip(cfg.model.sensors, sensors))]
     scenes = []
     for i, name in enumerate(raw["scenes"]):
         try:
@@ -157,7 +159,16 @@ def _resolve_world(cfg: GenerationConfig, src: str):
         arrays = read_body_arrays(raw["bodies"]["model"])
     except SimlidarError as e:
         raise SimlidarError(f"{src}: bodies.model: {e}") from None
-    return sensors, scenes, arrays
+    return sensors, scenes, arrays, cameras
+
+
+def _resolve_cameras(entry, sensor, src: str, where: str) -> tuple:
+    """The ``CameraSetup``s of a sensor entry's ``cameras`` (fps defaulting to the sensor's rate)."""
+    from simlidar.camera.schema import resolve_camera
+
+    if isinstance(entry, str) or not entry.cameras:
+        return ()
+    return tuple(resolve_camera(c, sensor.rate_hz, src, f"{where}.cameras[{j}]") for j, c in enumerate(entry.cameras))
 
 
 def _check_platform(platform: dict | None, sensor, duration_s: float, src: str, where: str, cfg_people: int = 1) -> None:
@@ -183,7 +194,7 @@ def _check_platform(platform: dict | None, sensor, duration_s: float, src: str, 
 
 def _expand(cfg: GenerationConfig, src: str) -> list[ShardSpec]:
     raw, model = cfg.raw, cfg.model
-    sensors, scenes, arrays = _resolve_world(cfg, src)
+    sensors, scenes, arrays, cameras = _resolve_world(cfg, src)
     betas = _betas_for(model, src, arrays.num_betas)
     for i, pl in enumerate(raw["placements"]):
         for key in ("distance", "from", "to", "min", "max"):
@@ -218,7 +229,7 @@ def _expand(cfg: GenerationConfig, src: str) -> list[ShardSpec]:
         shards.append(ShardSpec(index=index, name=sname, sensor=sensors[si], scene=scenes[ci], people=tuple(people),
                                 duration_s=duration, seed=seed, simulation=sim, body_model=raw["bodies"]["model"],
                                 motion_key=motion_key, body_key=bi, platform=raw["sensors"][si].get("platform"),
-                                deskew=bool(raw["sensors"][si].get("deskew", False))))  # fmt: skip
+                                deskew=bool(raw["sensors"][si].get("deskew", False)), cameras=cameras[si]))  # fmt: skip
     _check_placements(shards, src)
     return shards
 

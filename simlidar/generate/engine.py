@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import contextlib
 import json
+import shutil
 from pathlib import Path
 
 from tqdm import tqdm
@@ -18,7 +19,7 @@ from simlidar import __version__
 from simlidar.atomic import leftover_temporaries, write_text_atomic
 from simlidar.errors import fail
 from simlidar.generate.config import GenerationConfig, ShardSpec
-from simlidar.generate.shard import run_shard, sha256_file, shard_path
+from simlidar.generate.shard import camera_digest, run_shard, sha256_file, shard_path
 
 MANIFEST = "manifest.json"
 
@@ -62,10 +63,13 @@ def run_generation(cfg: GenerationConfig, out_dir: str | Path, workers: int = 1,
         raise fail("--workers", str(workers), "expected a positive number of workers")
     done = _done_shards(cfg, out, resume)
     todo = [s for s in cfg.shards if s.name not in done]
-    for s in todo:  # a file without a manifest entry (or with a wrong checksum) is redone
+    for s in todo:  # a file without a manifest entry (or with a wrong checksum) is redone, its images too
         p = shard_path(out, s)
         if p.exists():
             p.unlink()
+        images = out / "cameras" / p.stem
+        if images.is_dir():
+            shutil.rmtree(images)
     config_json = json.dumps(cfg.raw, sort_keys=True)
     write_manifest(out, cfg, done)
     frames_of = _frame_counts(todo)
@@ -109,9 +113,17 @@ def _done_shards(cfg: GenerationConfig, out: Path, resume: bool) -> dict[str, di
     done: dict[str, dict] = {}
     for e in (old or {}).get("shards", []):
         f = out / e["file"]
-        if f.is_file() and sha256_file(f) == e["sha256"]:
+        if f.is_file() and sha256_file(f) == e["sha256"] and all(_images_intact(out, c) for c in e.get("cameras", [])):
             done[e["name"]] = e
     return done
+
+
+def _images_intact(out: Path, entry: dict) -> bool:
+    """Whether a camera's images (a shard's manifest entry ``cameras[i]``) are all there, unchanged."""
+    try:
+        return camera_digest(out / entry["folder"], int(entry["frames"])) == entry["sha256"]
+    except (OSError, KeyError, ValueError):
+        return False
 
 
 def _run_pool(todo: list[ShardSpec], out: Path, config_json: str, workers: int, finished) -> None:

@@ -8,16 +8,16 @@ distances against each sensor's range, paths through obstacles) before anything 
 
 from __future__ import annotations
 
-from pathlib import Path
 from typing import Annotated, Any, ClassVar, Literal, Union
 
-from pydantic import AfterValidator, Discriminator, Field, Tag, ValidationInfo, create_model, field_validator, model_validator
+from pydantic import AfterValidator, Discriminator, Field, Tag, create_model, field_validator, model_validator
 
 from pydantic_core import PydanticCustomError
 
 from simlidar.body.clothing import check_clothing_name, clothing_names
+from simlidar.camera.schema import CameraEntry, check_names
 from simlidar.raycast.factory import BACKENDS, check_backend
-from simlidar.schema import UNION_FIELDS, UNION_TAGS, Schema, field_error
+from simlidar.schema import UNION_FIELDS, UNION_TAGS, ConfigPath, Schema, field_error
 from simlidar.placement import PLACEMENTS, ordered_band
 from simlidar.platform import PLATFORMS
 from simlidar.sensor.schema import SensorFile
@@ -36,15 +36,27 @@ UNION_TAGS.update(("name", "entry"))
 # a sensor entry: a preset or file plus any sensor-file field as an override, in YAML units
 _SENSOR_OVERRIDES = {n: ((Annotated[f.annotation, *f.metadata] if f.metadata else f.annotation) | None, None)
                      for n, f in SensorFile.model_fields.items() if n not in ("name", "source")}  # the file's types and bounds
-SensorEntry = create_model("SensorEntry", __base__=Schema, preset=(str, Field(min_length=1)),
+
+
+class _SensorEntryBase(Schema):
+    """A sensor entry's own checks: its cameras' names are unique (each names a folder and a group)."""
+
+    @model_validator(mode="after")
+    def _unique_camera_names(self):
+        check_names(self.cameras)
+        return self
+
+
+SensorEntry = create_model("SensorEntry", __base__=_SensorEntryBase, preset=(str, Field(min_length=1)),
                            platform=(PLATFORMS.field() | None, Field(None, description="what carries the sensor (default: static on the scene's mount)")),
                            deskew=(bool | None, Field(None, description="moving platform: also store points motion-compensated into the sweep-start sensor frame")),
+                           cameras=(list[CameraEntry] | None, Field(None, description="cameras on this sensor's rig, rendered with every sequence (docs/GENERATE.md, Cameras)")),
                            **_SENSOR_OVERRIDES)
 
 
 class MotionEntry(Schema):
     name: str | None = Field(None, min_length=1, description="a library action (simlidar motion list) or a motion file")
-    file: str | None = Field(None, min_length=1, description="AMASS .npz, BVH or native .npz, relative to the config file")
+    file: ConfigPath | None = Field(None, min_length=1, description="AMASS .npz, BVH or native .npz, relative to the config file")
     speed: float | None = Field(None, gt=0.0, le=10.0)
     amplitude: float | None = Field(None, gt=0.0, le=10.0)
     variation: float | None = Field(None, ge=0.0, le=10.0)
@@ -56,13 +68,6 @@ class MotionEntry(Schema):
             raise field_error("name", "exactly one of 'name' (a library action) or 'file'")
         return self
 
-    @field_validator("file")
-    @classmethod
-    def _relative_to_config(cls, v: str | None, info: ValidationInfo) -> str | None:
-        base = (info.context or {}).get("base_dir")
-        if v is not None and base is not None and not Path(v).is_absolute():
-            v = str((Path(base) / v).resolve())
-        return v
 
 
 def _no_clothing(v: str) -> str:

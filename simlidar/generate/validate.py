@@ -1,5 +1,6 @@
-"""Check a generated dataset: manifest, checksums, schema, shapes, NaNs, label ranges, and no
-temporary files left by an interrupted write."""
+"""Check a generated dataset: manifest, checksums, schema, shapes, NaNs, label ranges, every
+camera image a sequence records (and the manifest's digest of them), and no temporary files
+left by an interrupted write."""
 
 from __future__ import annotations
 
@@ -11,10 +12,10 @@ import numpy as np
 import yaml
 
 from simlidar.atomic import leftover_temporaries
-from simlidar.formats.lidarcap import KEYS as LIDARCAP_KEYS
+from simlidar.formats.lidarcap import IMAGE_KEY as LIDARCAP_IMAGE_KEY, KEYS as LIDARCAP_KEYS
 from simlidar.formats.sequence import PEOPLE_FIELDS
 from simlidar.generate.engine import MANIFEST
-from simlidar.generate.shard import sha256_file
+from simlidar.generate.shard import camera_digest, sha256_file
 from simlidar.scene import CLASS_NAMES
 from simlidar.formats.point_fields import POINT_FIELDS
 
@@ -42,6 +43,7 @@ def validate_dataset(out_dir: str | Path) -> list[str]:
         if sha256_file(f) != e["sha256"]:
             problems.append(f"{f}: checksum differs from the manifest")
         problems += _check_sequence(f)
+        problems += _check_cameras(out, f, e)
     for name in ("lidarcap_train.hdf5", "lidarcap_test.hdf5"):
         if (out / name).is_file():
             problems += _check_lidarcap(out / name)
@@ -100,6 +102,43 @@ def _check_open_sequence(path: Path, f: h5py.File) -> list[str]:
     return p
 
 
+def _check_cameras(out: Path, path: Path, entry: dict) -> list[str]:
+    """Every image a sequence's cameras record exists; the frames' arrays agree; the manifest's
+    cameras are the sequence's and their files match its digests."""
+    from simlidar.camera.sequence import camera_frames
+
+    try:
+        streams = camera_frames(path)
+        with h5py.File(path, "r") as f:
+            n_frames = len(f["frames/time_s"])
+    except (OSError, KeyError, ValueError) as e:
+        return [f"{path}: cameras unreadable ({e})"]
+    p: list[str] = []
+    for cam in streams:
+        n = len(cam.time_s)
+        if cam.lidar_frame.shape != (n,) or cam.world_from_camera.shape != (n, 4, 4):
+            p.append(f"{path}: cameras/{cam.name}: lidar_frame or world_from_camera does not have {n} frames")
+        elif not (np.all(np.isfinite(cam.time_s)) and np.all(np.isfinite(cam.world_from_camera))):
+            p.append(f"{path}: cameras/{cam.name}: time_s or world_from_camera holds NaN or inf")
+        elif n and (cam.lidar_frame.min() < 0 or cam.lidar_frame.max() >= n_frames):
+            p.append(f"{path}: cameras/{cam.name}: lidar_frame outside [0, {n_frames - 1}]")
+        missing = [q for paths in cam.images.values() for q in paths if not q.is_file()]
+        if missing:
+            p.append(f"{missing[0]}: recorded by {path.name} (camera {cam.name}) but missing"
+                     + (f" (and {len(missing) - 1} more)" if len(missing) > 1 else ""))
+    listed = {c["name"]: c for c in entry.get("cameras", [])}
+    if sorted(listed) != sorted(c.name for c in streams):
+        p.append(f"{path}: cameras {sorted(c.name for c in streams)} but the manifest lists {sorted(listed)}")
+    for name, c in listed.items():
+        try:
+            same = camera_digest(out / c["folder"], int(c["frames"])) == c["sha256"]
+        except (OSError, KeyError, ValueError):
+            same = False
+        if not same and not any(q.startswith(f"{path}: cameras") or "but missing" in q for q in p):
+            p.append(f"{out / c.get('folder', '?')}: camera images differ from the manifest's digest")
+    return p
+
+
 def _num_beams(f: h5py.File) -> int:
     """Beams of the sensor recorded in a sequence file's attributes (its resolved YAML)."""
     return len(yaml.safe_load(f.attrs["sensor"])["elevation_deg"])
@@ -125,4 +164,11 @@ def _check_lidarcap(path: Path) -> list[str]:
         num = f["points_num"][()]
         if n and (num.min() < 1 or num.max() > 512):
             p.append(f"{path}: points_num outside [1, 512]")
+        if LIDARCAP_IMAGE_KEY in f:  # ours: each frame's nearest camera image, relative to the file's folder
+            names = [v.decode() if isinstance(v, bytes) else str(v) for v in f[LIDARCAP_IMAGE_KEY][()]]
+            if len(names) != n:
+                p.append(f"{path}: {LIDARCAP_IMAGE_KEY} has {len(names)} rows, expected {n}")
+            gone = sorted({q for q in names if q and not (path.parent / q).is_file()})
+            if gone:
+                p.append(f"{path}: {LIDARCAP_IMAGE_KEY} names {len(gone)} missing image(s), e.g. {gone[0]}")
     return p

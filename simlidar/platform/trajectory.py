@@ -14,11 +14,11 @@ from pathlib import Path
 from typing import Literal
 
 import numpy as np
-from pydantic import Field, ValidationInfo, field_validator
+from pydantic import Field
 
 from simlidar.errors import fail
 from simlidar.platform.base import PLATFORMS, Platform, pose_matrices
-from simlidar.schema import Schema
+from simlidar.schema import ConfigPath, Schema
 
 COLUMNS = ("t", "x", "y", "z", "roll", "pitch", "yaw")
 
@@ -55,15 +55,8 @@ class TrajectorySection(Schema):
     """A recorded path: CSV rows t, x, y, z, roll, pitch, yaw (s, world m, deg), linear + slerp."""
 
     type: Literal["trajectory"]
-    file: str = Field(min_length=1, description="trajectory CSV, relative to the config file")
+    file: ConfigPath = Field(min_length=1, description="trajectory CSV, relative to the config file")
 
-    @field_validator("file")
-    @classmethod
-    def _relative_to_config(cls, v: str, info: ValidationInfo) -> str:
-        base = (info.context or {}).get("base_dir")
-        if base is not None and not Path(v).is_absolute():
-            v = str((Path(base) / v).resolve())
-        return v
 
 
 @PLATFORMS.register

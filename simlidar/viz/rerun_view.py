@@ -12,6 +12,11 @@ Entity tree (world frame z-up, metres; ``docs/TOOLS.md`` shows it too):
     /world/people/<k>/skeleton      LineStrips3D per frame: person k's 23 SMPL bones (SMPL_PARENTS), world frame
     /world/people/<k>/joints        Points3D per frame: the 24 SMPL joints (people/joints_world)
     /world/people/<k>/mesh          Mesh3D per frame (``mesh=True``): the posed body with the person's betas
+    /world/cameras/<name>           a generated camera (``simlidar.camera.sequence``): Transform3D
+                                    world_from_camera and Pinhole (K, RDF) per image; its ``image``
+                                    (the RGB) and ``points`` (Points2D: the LiDAR frame's points
+                                    projected through the lens, person points in their person's
+                                    colour, others by depth) show in a 2D view of their own
 
 Timelines: ``frame`` (sequence: frame index) and ``sim_time`` (duration: ``frames/time_s``, the
 simulated clock). A LiDARCap file has no world: its ``/world`` is the sensor frame (identity
@@ -59,9 +64,9 @@ def bone_strips(joints: np.ndarray) -> np.ndarray:
     return np.asarray(joints, np.float32)[BONES]
 
 
-def default_blueprint(target: np.ndarray, sensor: np.ndarray):
+def default_blueprint(target: np.ndarray, sensor: np.ndarray, cameras: tuple[str, ...] = ()):
     """One 3D view of ``/world`` whose camera starts 8 m from ``target`` (world, m) on the sensor's
-    side, 3 m higher, looking at it (z up)."""
+    side, 3 m higher, looking at it (z up); beside it a 2D view per camera name in ``cameras``."""
     import rerun.blueprint as rrb
 
     target, sensor = np.asarray(target, np.float64), np.asarray(sensor, np.float64)
@@ -70,7 +75,43 @@ def default_blueprint(target: np.ndarray, sensor: np.ndarray):
     eye = target + np.array([8.0 * away[0], 8.0 * away[1], 3.0])
     view = rrb.Spatial3DView(origin="/world", name="scene",
                              eye_controls=rrb.EyeControls3D(position=eye, look_target=target, eye_up=(0.0, 0.0, 1.0)))  # fmt: skip
+    if cameras:
+        view = rrb.Horizontal(view, rrb.Vertical(*[rrb.Spatial2DView(origin=f"/world/cameras/{c}", name=c) for c in cameras]))
     return rrb.Blueprint(view, collapse_panels=False)
+
+
+def _log_camera_frames(rec, seq_path, cam, frame_world, pts_of, opts: ViewOptions) -> None:
+    """Log every image of camera stream ``cam`` (``simlidar.camera.sequence.CameraStream``) at its
+    mid-exposure time, with the points of its LiDAR frame (``frame_world(f)``: (N,3) world points,
+    ``pts_of(f)``: the frame's point fields) projected into it."""
+    from PIL import Image
+
+    from simlidar.camera import in_image, invert_rigid, project
+    from simlidar.camera.io import depth_colors
+
+    rr = _rr()
+    entity, c = f"world/cameras/{cam.name}", cam.camera
+    for k in range(0, len(cam), max(opts.stride, 1)):
+        f = int(cam.lidar_frame[k])
+        _set_frame(rec, f, float(cam.time_s[k]))
+        T = cam.world_from_camera[k]
+        rec.log(entity, rr.Transform3D(translation=T[:3, 3], mat3x3=T[:3, :3]))
+        rec.log(entity, rr.Pinhole(image_from_camera=c.K, resolution=[c.width, c.height], camera_xyz=rr.ViewCoordinates.RDF))
+        with Image.open(cam.images["rgb"][k]) as im:
+            rec.log(f"{entity}/image", rr.Image(np.asarray(im.convert("RGB"))))
+        xyz = frame_world(f)
+        C = invert_rigid(T)
+        p_cam = xyz @ C[:3, :3].T + C[:3, 3]
+        uv, front = project(c, p_cam)
+        keep = front & in_image(c, uv)
+        if not keep.any():
+            rec.log(f"{entity}/points", rr.Clear(recursive=False))
+            continue
+        inst = np.asarray(pts_of(f)["instance"])[keep]
+        rgb = depth_colors(p_cam[keep, 2], near=0.0, far=float(np.percentile(p_cam[keep, 2], 95)) + 1e-6)
+        for k_id in np.unique(inst[inst > 0]):
+            rgb[inst == k_id] = person_color(int(k_id))
+        rec.log(f"{entity}/points", rr.Points2D(uv[keep].astype(np.float32), colors=rgb, radii=[1.5]))
 
 
 def new_recording(out: str | Path, recording_id: str, blueprint=None):
@@ -168,7 +209,11 @@ def write_sequence_recording(seq_path: str | Path, out: str | Path, opts: ViewOp
                 faces = body.faces_np.astype(np.uint32)
         people_w = joints[:, :, 0].reshape(-1, 3)
         target = np.nanmean(people_w, 0) if n_people else poses[0, :3, :3] @ [15.0, 0.0, 0.0] + poses[0, :3, 3]
-        rec = new_recording(tmp, str(attrs.get("shard", Path(seq_path).stem)), default_blueprint(target, poses[0, :3, 3]))
+        from simlidar.camera.sequence import camera_frames
+
+        cameras = camera_frames(seq_path)
+        rec = new_recording(tmp, str(attrs.get("shard", Path(seq_path).stem)),
+                            default_blueprint(target, poses[0, :3, 3], tuple(c.name for c in cameras)))
         rec.log("world/sensor_trajectory", rr.LineStrips3D([poses[:, :3, 3].astype(np.float32)], colors=[(230, 60, 60)],
                                                            radii=[0.03]), static=True)  # fmt: skip
         for k in range(n_people):
@@ -193,6 +238,18 @@ def write_sequence_recording(seq_path: str | Path, out: str | Path, opts: ViewOp
             if prediction is not None and f in prediction:
                 T = poses[f]
                 log_skeleton(rec, "world/prediction", prediction[f] @ T[:3, :3].T + T[:3, 3], PRED_RGB)
+        if cameras:
+            from simlidar.formats import points_in_world
+
+            def frame_world(f: int) -> np.ndarray:  # every point where it was in the world when it fired
+                if moving:
+                    return points_in_world(seq_path, f)
+                p = seq.frame(f, ["x", "y", "z"])
+                xyz = np.stack([p["x"], p["y"], p["z"]], 1).astype(np.float64)
+                return xyz @ poses[f, :3, :3].T + poses[f, :3, 3]
+
+            for cam in cameras:
+                _log_camera_frames(rec, seq_path, cam, frame_world, lambda f: seq.frame(f, ["instance"]), opts)
         rec.flush()
         rec.disconnect()
     return out
