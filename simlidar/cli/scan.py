@@ -1,4 +1,6 @@
-"""``simlidar scan``: one sweep of a sensor in a scene, written as .h5, .ply, .pcd or KITTI .bin."""
+"""``simlidar scan``: one sweep of a sensor in a scene, written as .h5, .ply, .pcd or KITTI .bin;
+with ``--camera`` also a camera frame at the sweep's mid time with the points drawn on it
+(``simlidar.camera.scan``)."""
 
 from __future__ import annotations
 
@@ -24,6 +26,14 @@ def register(sub: argparse._SubParsersAction) -> None:
                         "'{type: trajectory, file: path.csv}' (default: static on the scene's mount)")
     p.add_argument("--block-columns", type=int, default=1, metavar="N",
                    help="columns (rosette: shots) sharing one body pose (default 1; a rosette wants ~100)")
+    p.add_argument("--camera", default=None, metavar="PRESET_OR_FILE",
+                   help="also render this camera (a preset: kitti-cam2, tum-fr1-rgb; or an OpenCV/ROS calibration "
+                        ".yaml/.json) at the sweep's mid time, on the LiDAR through its camera_from_lidar: writes "
+                        "<out stem>_<camera>.png, <out stem>_<camera>_points.png (every point drawn, by depth; people "
+                        "magenta) and <out stem>_<camera>/ (depth EXR, instance, part, labels JSON; docs/CAMERA.md). "
+                        "Needs libLLVM >= 16")
+    p.add_argument("--camera-spp", type=int, default=None, metavar="N",
+                   help="samples per pixel of the camera render (default 16; with --camera)")
     p.set_defaults(func=run)
 
 
@@ -86,7 +96,22 @@ def run(args: argparse.Namespace) -> int:
         raise fail("--block-columns", str(args.block_columns), "a positive integer")
     if args.no_noise:
         sensor = sensor.noiseless()
+    if args.camera is None and args.camera_spp is not None:
+        raise fail("--camera-spp", str(args.camera_spp), "only with --camera")
+    spp = 16 if args.camera_spp is None else args.camera_spp
+    if spp < 1:
+        raise fail("--camera-spp", str(spp), "a positive integer (samples per pixel)")
+    camera = None
+    if args.camera is not None:
+        from simlidar.camera.presets import load_camera
+
+        camera = load_camera(args.camera)  # a bad preset or file fails before anything is simulated
     scene = load_scene(args.scene)
+    renderer = None
+    if camera is not None:
+        from simlidar.camera.render import CameraRenderer
+
+        renderer = CameraRenderer(camera, scene.meshes)  # refuses an LLVM < 16 with one line
     bodies = []
     if args.person_distance is not None:
         bodies.append(scan_person(scene, args.person_distance, args.population, args.seed))
@@ -112,4 +137,12 @@ def run(args: argparse.Namespace) -> int:
     labels, counts = np.unique(pts["label"], return_counts=True)
     per = ", ".join(f"{CLASS_NAMES.get(int(l), l)} {c}" for l, c in zip(labels, counts))
     print(f"{out}: {len(pts)} points from {sensor.name} in {scene.name} ({per})")
+    if renderer is not None:
+        from simlidar.camera.scan import write_camera_scan
+
+        # the sweep starts at t = 0: a point's time is its absolute firing time
+        pose_at = static.world_from_sensor if platform is None else platform.world_from_sensor
+        shot = write_camera_scan(renderer, out, bodies, pts.xyz, pts["time"].astype(np.float64),
+                                 pts["instance"], pose_at, 0.5 * sensor.sweep_period_s, spp=spp, seed=args.seed)
+        print(shot.summary())
     return 0
