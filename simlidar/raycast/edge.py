@@ -92,8 +92,8 @@ def cast_edges(grid, world_from_sensor: np.ndarray, origins: np.ndarray, directi
     el = np.ascontiguousarray(grid.elevation_rad, dtype=np.float64)
     tables = (np.ascontiguousarray(grid.k, dtype=np.float64), float(grid.step), el, int(grid.columns))
 
-    def candidates(raster, first: int, last: int) -> np.ndarray:
-        return _grid_candidates(raster[9:13], raster[13], *tables, float(grid.origin_offset_m), *beam.half_width_rad,
+    def candidates(raster, first: int, last: int) -> np.ndarray:  # raster: _raster_grid's
+        return _grid_candidates(raster[6:10], raster[10], *tables, float(grid.origin_offset_m), *beam.half_width_rad,
                                 float(beam.reach), ray_key, first, last)
 
     return _cast(world_from_sensor, origins, directions, verts, faces, ray_key, beam, t_max, ray_alpha, grid.columns,
@@ -126,8 +126,8 @@ def cast_edges_any(world_from_sensor: np.ndarray, origins: np.ndarray, direction
 
 def _cast(world_from_sensor, origins, directions, verts, faces, ray_key, beam: BeamShape, t_max, ray_alpha, n_columns,
           candidates, segments=None) -> EdgeHits:
-    """Per key segment: rasterise the person, then sum the beams of ``candidates(raster, first,
-    last)`` (ray indices) over it."""
+    """Per key segment: lay the person's raster grid, find the rays ``candidates(grid, first, last)``
+    (ray indices), rasterise the person where their beams read, then sum the beams over it."""
     verts = np.ascontiguousarray(verts, dtype=np.float64)
     faces = np.ascontiguousarray(faces)
     if faces.dtype.kind not in "iu":
@@ -140,10 +140,19 @@ def _cast(world_from_sensor, origins, directions, verts, faces, ray_key, beam: B
     o = np.ascontiguousarray(origins, dtype=np.float64)
     d = np.ascontiguousarray(directions, dtype=np.float64)
     parts = []
+    reach = float(beam.reach)
     for table, first, last in segments if segments is not None else segment_keys(verts, R, p, n_columns, int(interp)):
-        raster = _rasterise_segment(table, faces, h_h, h_v, float(beam.cell), float(beam.reach), MAX_CELLS)
-        cand = np.ascontiguousarray(candidates(raster, first, last), dtype=np.int64)
-        parts.append(_sum_beams(cand, *raster[:9], *raster[13:], o, d, R, p, h_h, h_v, float(beam.reach), float(t_max)))
+        grid = _raster_grid(table, h_h, h_v, float(beam.cell), reach, MAX_CELLS)
+        cand = np.ascontiguousarray(candidates(grid, first, last), dtype=np.int64)
+        if len(cand) == 0:
+            continue
+        # only the triangles near a cell some candidate's beam reads are rasterised (the cells read
+        # are filled exactly as a whole raster fills them: the same sums)
+        window = _needed_cells(cand, o, d, R, p, *grid[:6], *grid[10:], h_h, h_v, reach)
+        raster = _rasterise_segment(table, faces, *grid[:6], *window)
+        parts.append(_sum_beams(cand, *raster, *grid[:6], *grid[10:], o, d, R, p, h_h, h_v, reach, float(t_max)))
+    if not parts:
+        return EdgeHits.none()
     ray, cov, g, rng_m, tri = (np.concatenate(a) for a in zip(*parts))
     order = np.argsort(ray, kind="stable")
     ray = ray[order]
@@ -152,10 +161,10 @@ def _cast(world_from_sensor, origins, directions, verts, faces, ray_key, beam: B
 
 
 @njit(cache=True, nogil=True)
-def _rasterise_segment(table, faces, h_h, h_v, cell, reach, max_cells):  # pragma: no cover (compiled)
-    """The pose of ``table`` (``_vertex_table``) rasterised: (depth, triangle, cos, base elevation,
-    base azimuth, cell elevation, cell azimuth, rows, columns, azimuth and elevation extent of the
-    vertices (4), mean range, the azimuths' unwrapping centre)."""
+def _raster_grid(table, h_h, h_v, cell, reach, max_cells):  # pragma: no cover (compiled)
+    """The angular raster of the pose ``table`` (``_vertex_table``): (base elevation, base azimuth,
+    cell elevation, cell azimuth, rows, columns, azimuth and elevation extent of the vertices (4),
+    mean range, the azimuths' unwrapping centre)."""
     nv = table.shape[0]
     az_lo, az_hi, el_lo, el_hi, r_mean = np.inf, -np.inf, np.inf, -np.inf, 0.0
     sx = sy = 0.0
@@ -176,7 +185,62 @@ def _rasterise_segment(table, faces, h_h, h_v, cell, reach, max_cells):  # pragm
     while n_el * n_az > max_cells:  # a person very near: coarser cells
         d_el, d_az = 2.0 * d_el, 2.0 * d_az
         n_el, n_az = n_el // 2 + 1, n_az // 2 + 1
-    base_el, base_az = el_lo - pad_el, az_lo - pad_az
+    return el_lo - pad_el, az_lo - pad_az, d_el, d_az, n_el, n_az, az_lo, az_hi, el_lo, el_hi, r_mean, mid
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _ray_angles(r, origins, dirs, r_mean, p, R, mid, cm, sm):  # pragma: no cover (compiled)
+    """Ray ``r``'s azimuth and elevation where it reaches the person (sensor frame ``R``, ``p``;
+    azimuth unwrapped about ``mid`` as the vertex table's)."""
+    wx = origins[r, 0] + r_mean * dirs[r, 0] - p[0]
+    wy = origins[r, 1] + r_mean * dirs[r, 1] - p[1]
+    wz = origins[r, 2] + r_mean * dirs[r, 2] - p[2]
+    qx = wx * R[0, 0] + wy * R[1, 0] + wz * R[2, 0]
+    qy = wx * R[0, 1] + wy * R[1, 1] + wz * R[2, 1]
+    qz = wx * R[0, 2] + wy * R[1, 2] + wz * R[2, 2]
+    return mid + math.atan2(qy * cm - qx * sm, qx * cm + qy * sm), math.atan2(qz, math.sqrt(qx * qx + qy * qy))
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _beam_cells(a_r, e_r, base_el, base_az, d_el, d_az, h_az, h_v, reach):  # pragma: no cover (compiled)
+    """A beam's axis in cell-centre units (fx, fy), a cell's size in half widths (sx, sy) and the
+    cells within its reach: columns i_lo..i_hi, rows j_lo..j_hi (unclipped)."""
+    fx, fy = (a_r - base_az) / d_az - 0.5, (e_r - base_el) / d_el - 0.5
+    sx, sy = d_az / h_az, d_el / h_v
+    i_lo, i_hi = np.int64(math.ceil(fx - reach / sx)), np.int64(math.floor(fx + reach / sx))
+    j_lo, j_hi = np.int64(math.ceil(fy - reach / sy)), np.int64(math.floor(fy + reach / sy))
+    return fx, fy, sx, sy, i_lo, i_hi, j_lo, j_hi
+
+
+@njit(cache=True, nogil=True)
+def _needed_cells(cand, origins, dirs, R, p, base_el, base_az, d_el, d_az, n_el, n_az, r_mean, mid, h_h, h_v,
+                  reach):  # pragma: no cover (compiled)
+    """The raster cells the candidates' beams read: their column span (lo, hi) and, per row, how
+    many rows up to it are read (``rows[j + 1] - rows[j0]`` > 0: a row in j0..j is)."""
+    cm, sm = math.cos(mid), math.sin(mid)
+    read = np.zeros(n_el, np.int64)
+    lo, hi = n_az, -1
+    for q in range(cand.shape[0]):
+        a_r, e_r = _ray_angles(cand[q], origins, dirs, r_mean, p, R, mid, cm, sm)
+        _, _, _, _, i_lo, i_hi, j_lo, j_hi = _beam_cells(a_r, e_r, base_el, base_az, d_el, d_az, h_h / math.cos(e_r),
+                                                         h_v, reach)
+        if i_hi < 0 or j_hi < 0 or i_lo >= n_az or j_lo >= n_el:
+            continue
+        lo, hi = min(lo, max(i_lo, 0)), max(hi, min(i_hi, n_az - 1))
+        for j in range(max(j_lo, 0), min(j_hi, n_el - 1) + 1):
+            read[j] = 1
+    rows = np.zeros(n_el + 1, np.int64)
+    for j in range(n_el):
+        rows[j + 1] = rows[j] + read[j]
+    return lo, hi, rows
+
+
+@njit(cache=True, nogil=True)
+def _rasterise_segment(table, faces, base_el, base_az, d_el, d_az, n_el, n_az, col_lo, col_hi,
+                       rows):  # pragma: no cover (compiled)
+    """The pose of ``table`` rasterised on the grid (``_raster_grid``) where it is read (columns
+    ``col_lo..col_hi``, the rows ``rows`` counts; ``_needed_cells``): (depth, triangle, cos)."""
+    nv = table.shape[0]
     depth = np.full((n_el, n_az), np.inf)
     tri_of = np.full((n_el, n_az), -1, np.int64)
     cos_of = np.zeros((n_el, n_az))
@@ -188,8 +252,8 @@ def _rasterise_segment(table, faces, h_h, h_v, cell, reach, max_cells):  # pragm
     for i in range(nv):
         uv[i, 0] = (table[i, 0] - base_az) * inv_az
         uv[i, 1] = (table[i, 1] - base_el) * inv_el
-    _rasterise(table, uv, faces, depth, tri_of, cos_of, n_el, n_az, ca, sa, ce, se)
-    return depth, tri_of, cos_of, base_el, base_az, d_el, d_az, n_el, n_az, az_lo, az_hi, el_lo, el_hi, r_mean, mid
+    _rasterise(table, uv, faces, depth, tri_of, cos_of, n_el, n_az, ca, sa, ce, se, col_lo, col_hi, rows)
+    return depth, tri_of, cos_of
 
 
 @njit(cache=True, nogil=True)
@@ -235,15 +299,7 @@ def _sum_beams(cand, depth, tri_of, cos_of, base_el, base_az, d_el, d_az, n_el, 
     m = 0
     for q in range(m_max):
         r = cand[q]
-        # the ray's angles where it reaches the person (sensor frame, azimuth unwrapped as the table's)
-        wx = origins[r, 0] + r_mean * dirs[r, 0] - p[0]
-        wy = origins[r, 1] + r_mean * dirs[r, 1] - p[1]
-        wz = origins[r, 2] + r_mean * dirs[r, 2] - p[2]
-        qx = wx * R[0, 0] + wy * R[1, 0] + wz * R[2, 0]
-        qy = wx * R[0, 1] + wy * R[1, 1] + wz * R[2, 1]
-        qz = wx * R[0, 2] + wy * R[1, 2] + wz * R[2, 2]
-        a_r = mid + math.atan2(qy * cm - qx * sm, qx * cm + qy * sm)
-        e_r = math.atan2(qz, math.sqrt(qx * qx + qy * qy))
+        a_r, e_r = _ray_angles(r, origins, dirs, r_mean, p, R, mid, cm, sm)
         cov, g, rng, best = _beam_sum(depth, tri_of, cos_of, a_r, e_r, base_el, base_az, d_el, d_az, n_el, n_az,
                                       h_h / math.cos(e_r), h_v, reach, t_max)
         if cov > 0.0:
@@ -255,21 +311,24 @@ def _sum_beams(cand, depth, tri_of, cos_of, base_el, base_az, d_el, d_az, n_el, 
 
 
 @njit(cache=True, nogil=True)
-def _rasterise(table, uv, faces, depth, tri_of, cos_of, n_el, n_az, ca, sa, ce, se):  # pragma: no cover
+def _rasterise(table, uv, faces, depth, tri_of, cos_of, n_el, n_az, ca, sa, ce, se, col_lo, col_hi,
+               rows):  # pragma: no cover
     """Every triangle of the pose ``table`` (its vertices in raster units ``uv``) into the angular
     raster, where front-facing and nearer: the cell centres inside its three edge functions (each
-    stepped along the row by one addition), a cell's range where its centre's direction meets the
-    triangle's plane. (One loop here: a call per triangle costs more than its cells.)"""
+    stepped along the row by one addition, from the triangle's own first column), a cell's range
+    where its centre's direction meets the triangle's plane; a triangle or row that no read cell
+    (columns ``col_lo..col_hi``, rows counted by ``rows``) touches is skipped. (One loop here: a
+    call per triangle costs more than its cells.)"""
     for tri in range(faces.shape[0]):
         f0, f1, f2 = faces[tri, 0], faces[tri, 1], faces[tri, 2]
         u0, v0, u1, v1, u2, v2 = uv[f0, 0], uv[f0, 1], uv[f1, 0], uv[f1, 1], uv[f2, 0], uv[f2, 1]
         i_lo = max(np.int64(math.ceil(min(u0, u1, u2) - 0.5)), 0)  # cell centres at index + 0.5
         i_hi = min(np.int64(math.floor(max(u0, u1, u2) - 0.5)), n_az - 1)
-        if i_lo > i_hi:
+        if max(i_lo, col_lo) > min(i_hi, col_hi):
             continue
         j_lo = max(np.int64(math.ceil(min(v0, v1, v2) - 0.5)), 0)
         j_hi = min(np.int64(math.floor(max(v0, v1, v2) - 0.5)), n_el - 1)
-        if j_lo > j_hi:
+        if j_lo > j_hi or rows[j_hi + 1] == rows[j_lo]:
             continue
         x0, y0, z0 = table[f0, 4], table[f0, 5], table[f0, 6]
         ax, ay, az_ = table[f1, 4] - x0, table[f1, 5] - y0, table[f1, 6] - z0
@@ -291,6 +350,8 @@ def _rasterise(table, uv, faces, depth, tri_of, cos_of, n_el, n_az, ca, sa, ce, 
         c0, c1, c2 = -(a0 * u0 + b0 * v0), -(a1 * u1 + b1 * v1), -(a2 * u2 + b2 * v2)
         x_lo = i_lo + 0.5
         for j in range(j_lo, j_hi + 1):
+            if rows[j + 1] == rows[j]:
+                continue
             y = j + 0.5
             e0, e1, e2 = a0 * x_lo + b0 * y + c0, a1 * x_lo + b1 * y + c1, a2 * x_lo + b2 * y + c2
             rx, ry, rz = nx * ce[j], ny * ce[j], nz * se[j]
@@ -313,10 +374,7 @@ def _beam_sum(depth, tri_of, cos_of, a_r, e_r, base_el, base_az, d_el, d_az, n_e
               t_max):  # pragma: no cover
     """One beam (axis at azimuth ``a_r``, elevation ``e_r``; half widths ``h_az`` in azimuth,
     ``h_v``) over the raster: (coverage, G, energy-weighted range, most energetic triangle)."""
-    fx, fy = (a_r - base_az) / d_az - 0.5, (e_r - base_el) / d_el - 0.5  # the axis in cell-centre units
-    sx, sy = d_az / h_az, d_el / h_v  # a cell in half widths
-    i_lo, i_hi = np.int64(math.ceil(fx - reach / sx)), np.int64(math.floor(fx + reach / sx))
-    j_lo, j_hi = np.int64(math.ceil(fy - reach / sy)), np.int64(math.floor(fy + reach / sy))
+    fx, fy, sx, sy, i_lo, i_hi, j_lo, j_hi = _beam_cells(a_r, e_r, base_el, base_az, d_el, d_az, h_az, h_v, reach)
     if i_hi < 0 or j_hi < 0 or i_lo >= n_az or j_lo >= n_el:
         return 0.0, 0.0, np.inf, -1
     total = cov = g = rng = 0.0
