@@ -44,8 +44,12 @@ def write_manifest(out_dir: Path, cfg: GenerationConfig, done: dict[str, dict], 
 
 
 def _frame_counts(specs: list[ShardSpec]) -> dict[str, int]:
-    """Frames of each shard (duration x its resolved sensor's rate)."""
-    return {spec.name: spec.n_frames for spec in specs}
+    """What the progress bar counts per shard: its LiDAR frames (duration x its resolved sensor's
+    rate) and its cameras' images (``shard.camera_times``), each a step."""
+    from simlidar.generate.shard import camera_times
+
+    return {spec.name: spec.n_frames + sum(len(camera_times(c.camera.fps, c.camera.exposure_s, spec.n_frames / spec.sensor.rate_hz))
+                                           for c in spec.cameras) for spec in specs}
 
 
 def _pool_shard(args: tuple) -> dict:
@@ -73,7 +77,9 @@ def run_generation(cfg: GenerationConfig, out_dir: str | Path, workers: int = 1,
     config_json = json.dumps(cfg.raw, sort_keys=True)
     write_manifest(out, cfg, done)
     frames_of = _frame_counts(todo)
-    bar = tqdm(total=sum(frames_of.values()), unit="frame", desc=f"generate {len(todo)} shard(s)", disable=quiet, smoothing=0.1)
+    images = any(s.cameras for s in todo)  # then the bar counts the cameras' images too
+    bar = tqdm(total=sum(frames_of.values()), unit="step" if images else "frame", disable=quiet, smoothing=0.1,
+               desc=f"generate {len(todo)} shard(s){' (LiDAR frames + camera images)' if images else ''}")
 
     def finished(entry: dict, counted: bool) -> None:
         done[entry["name"]] = entry

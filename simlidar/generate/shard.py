@@ -309,7 +309,7 @@ def _run_shard(spec: ShardSpec, out_dir: str | Path, config_json: str, progress)
                 if progress:
                     progress(1)
             # the images before the sequence gets its final name: a complete sequence implies its images
-            cameras = [_render_camera(spec, ci, built, Path(out_dir), final.stem, w) for ci in range(len(spec.cameras))]
+            cameras = [_render_camera(spec, ci, built, Path(out_dir), final.stem, w, progress) for ci in range(len(spec.cameras))]
         sha = sha256_file(tmp)
     entry = {"name": spec.name, "file": f"sequences/{final.name}", "sha256": sha, "frames": frames, "points": points,
              "sensor": sensor.name, "scene": scene.name, "motion": spec.motion_key, "body": spec.body_key}
@@ -346,7 +346,7 @@ def camera_digest(folder: str | Path, frames: int) -> str:
 CAMERA_POSE_BATCH = 16  # camera frames whose people are posed in one call
 
 
-def _render_camera(spec: ShardSpec, ci: int, built, out_dir: Path, stem: str, writer: SequenceWriter) -> dict:
+def _render_camera(spec: ShardSpec, ci: int, built, out_dir: Path, stem: str, writer: SequenceWriter, progress=None) -> dict:
     """Render camera ``ci`` of the shard over the sequence (docs/GENERATE.md, Cameras): frame k's
     exposure starts at k / fps; people (the surfaces the LiDAR casts) and the camera (from the
     LiDAR's pose) are posed at mid-exposure; the images go to ``cameras/<stem>/<name>/``
@@ -383,6 +383,8 @@ def _render_camera(spec: ShardSpec, ci: int, built, out_dir: Path, stem: str, wr
                        for (pk, inst), (v, jo), a in zip(seen, posed, albedo)]
             frame = renderer.render(cams[k], persons, spp=setup.spp, seed=image_seed(spec.seed, spec.index, ci, k))
             write_frame(folder, k, frame, time_s=float(t))
+            if progress:
+                progress(1)
     writer.write_camera(cam.name, times, lidar_frame, cams, {
         "camera": cam.record(), "folder": f"../{rel}", "files": FILES, "spp": setup.spp,
         "exposure_start": "time_s is the middle of frame k's exposure, which starts at k / fps (s since the sequence start)"})
