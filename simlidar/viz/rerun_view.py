@@ -80,7 +80,17 @@ def default_blueprint(target: np.ndarray, sensor: np.ndarray, cameras: tuple[str
     return rrb.Blueprint(view, collapse_panels=False)
 
 
-def _log_camera_frames(rec, seq_path, cam, frame_world, pts_of, opts: ViewOptions) -> None:
+def _world_points(seq, seq_path, f: int, world_from_sensor: np.ndarray, moving: bool) -> np.ndarray:
+    """(N,3) float64: frame ``f``'s points in the world where each was when it fired."""
+    from simlidar.formats import points_in_world
+
+    if moving:
+        return points_in_world(seq_path, f)
+    p = seq.frame(f, ["x", "y", "z"])
+    return np.stack([p["x"], p["y"], p["z"]], 1).astype(np.float64) @ world_from_sensor[:3, :3].T + world_from_sensor[:3, 3]
+
+
+def _log_camera_frames(rec, cam, frame_world, pts_of, opts: ViewOptions) -> None:
     """Log every image of camera stream ``cam`` (``simlidar.camera.sequence.CameraStream``) at its
     mid-exposure time, with the points of its LiDAR frame (``frame_world(f)``: (N,3) world points,
     ``pts_of(f)``: the frame's point fields) projected into it."""
@@ -238,18 +248,9 @@ def write_sequence_recording(seq_path: str | Path, out: str | Path, opts: ViewOp
             if prediction is not None and f in prediction:
                 T = poses[f]
                 log_skeleton(rec, "world/prediction", prediction[f] @ T[:3, :3].T + T[:3, 3], PRED_RGB)
-        if cameras:
-            from simlidar.formats import points_in_world
-
-            def frame_world(f: int) -> np.ndarray:  # every point where it was in the world when it fired
-                if moving:
-                    return points_in_world(seq_path, f)
-                p = seq.frame(f, ["x", "y", "z"])
-                xyz = np.stack([p["x"], p["y"], p["z"]], 1).astype(np.float64)
-                return xyz @ poses[f, :3, :3].T + poses[f, :3, 3]
-
-            for cam in cameras:
-                _log_camera_frames(rec, seq_path, cam, frame_world, lambda f: seq.frame(f, ["instance"]), opts)
+        for cam in cameras:
+            _log_camera_frames(rec, cam, lambda f: _world_points(seq, seq_path, f, poses[f], moving),
+                               lambda f: seq.frame(f, ["instance"]), opts)
         rec.flush()
         rec.disconnect()
     return out
