@@ -403,3 +403,31 @@ def test_draw_points_overlays_lidar_points():
     assert out[8, 10].tolist() == depth_colors([10.0], 0, 20)[0].tolist()
     big = draw_points(rgb, uv[:1], (255, 0, 0), radius=2)
     assert (big[..., 0] == 255).sum() == 25
+
+
+@needs_render
+def test_a_person_with_per_triangle_albedo_shows_each_triangles_brightness(body):
+    """A clothed person's garments differ in reflectivity: ``face_albedo`` renders each triangle
+    with its own (the upper body bright, the lower dark); the whole-body ``albedo`` is ignored."""
+    from simlidar.camera.render import PosedPerson, render_frame
+
+    cam = Camera(fx=250.0, fy=250.0, cx=79.5, cy=59.5, width=160, height=120)
+    T = _camera_pose(0.9)
+    base = _standing(body, 5.0, 0.0, 0)
+    z = base.vertices[base.faces].mean(axis=1)[:, 2]
+    split = float(np.median(z))
+    two_tone = PosedPerson(base.vertices, base.faces, base.joints, 0, vertex_parts=base.vertex_parts, albedo=0.5,
+                           face_albedo=np.where(z > split, 0.9, 0.05))
+    one_tone = render_frame(cam, T, [], [base], spp=8, seed=0)
+    frame = render_frame(cam, T, [], [two_tone], spp=8, seed=0)
+    on = frame.instance == 1
+    luma = frame.rgb.astype(np.float64).mean(axis=2)
+    pc = (base.vertices - T[:3, 3]) @ T[:3, :3]
+    v_split = 250.0 * np.median(pc[:, 1][np.abs(base.vertices[:, 2] - split) < 0.02] / pc[:, 2][np.abs(base.vertices[:, 2] - split) < 0.02]) + 59.5
+    rows = np.arange(cam.height)[:, None] * np.ones((1, cam.width))
+    upper, lower = luma[on & (rows < v_split - 3)].mean(), luma[on & (rows > v_split + 3)].mean()
+    assert upper > 2.0 * lower
+    base_luma = one_tone.rgb.astype(np.float64).mean(axis=2)
+    assert lower < base_luma[on & (rows > v_split + 3)].mean() < upper  # albedo 0.5 lies between the two
+    with pytest.raises(SimlidarError, match="face_albedo"):
+        PosedPerson(base.vertices, base.faces, base.joints, 0, vertex_parts=base.vertex_parts, face_albedo=np.ones(3))

@@ -53,6 +53,11 @@ NUM_JOINTS = 24
 _MITSUBA_FROM_OPENCV = np.diag([-1.0, -1.0, 1.0, 1.0])
 
 
+def _face_colors(face_albedo: np.ndarray) -> np.ndarray:
+    """(3F,) float32 grey RGB per triangle of a per-triangle albedo (F,)."""
+    return np.repeat(np.asarray(face_albedo, dtype=np.float32), 3)
+
+
 @dataclass(frozen=True, eq=False)
 class PosedPerson:
     """One posed person for a camera frame, z-up world, metres.
@@ -61,7 +66,9 @@ class PosedPerson:
     exactly one of ``vertex_parts`` (V,) or ``face_parts`` (F,), the SMPL part (joint index 0..23)
     of each vertex or triangle (a pixel on a triangle takes the part of the triangle or of the
     triangle's vertex nearest the hit); ``instance_id`` k >= 0 (the instance image shows k + 1);
-    ``albedo`` in [0, 1], the diffuse albedo of the whole person (its LiDAR reflectivity).
+    ``albedo`` in [0, 1], the diffuse albedo of the whole person (its LiDAR reflectivity), or
+    ``face_albedo`` (F,) one per triangle (a clothed person: each garment's reflectivity, as the
+    LiDAR sees it; ``BodyInstance.face_reflectivity``).
     """
 
     vertices: np.ndarray
@@ -71,6 +78,7 @@ class PosedPerson:
     vertex_parts: np.ndarray | None = None
     face_parts: np.ndarray | None = None
     albedo: float = 0.5
+    face_albedo: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         src = f"person {self.instance_id!r}"
@@ -97,6 +105,11 @@ class PosedPerson:
             raise fail(src, name, f"({n},) integer SMPL part indices in [0, 23]")
         if not 0.0 <= float(self.albedo) <= 1.0:
             raise fail(src, "albedo", f"a number in [0, 1], got {self.albedo!r}")
+        if self.face_albedo is not None:
+            fa = np.asarray(self.face_albedo, dtype=np.float64)
+            if fa.shape != (len(f),) or not np.all((fa >= 0.0) & (fa <= 1.0)):
+                raise fail(src, "face_albedo", f"({len(f)},) numbers in [0, 1], one per triangle")
+            object.__setattr__(self, "face_albedo", fa)
         object.__setattr__(self, "vertices", v)
         object.__setattr__(self, "faces", f.astype(np.int32))
         object.__setattr__(self, "joints", j)
@@ -282,16 +295,21 @@ class CameraRenderer:
         self._owner = np.zeros(1, np.int32)
 
     # --- scene ---------------------------------------------------------------------------------
-    def _mesh(self, name: str, vertices: np.ndarray, faces: np.ndarray, albedo: float):
+    def _mesh(self, name: str, vertices: np.ndarray, faces: np.ndarray, albedo: float, face_albedo=None):
+        """A Mitsuba mesh with a two-sided diffuse BSDF of ``albedo``, or per triangle ``face_albedo``
+        (a ``face_color`` attribute read by a ``mesh_attribute`` texture)."""
         mi = self._mi
         props = mi.Properties()
-        props["bsdf"] = mi.load_dict({"type": "twosided", "bsdf": {
-            "type": "diffuse", "reflectance": {"type": "rgb", "value": [albedo] * 3}}})
+        reflectance = ({"type": "rgb", "value": [albedo] * 3} if face_albedo is None
+                       else {"type": "mesh_attribute", "name": "face_color"})
+        props["bsdf"] = mi.load_dict({"type": "twosided", "bsdf": {"type": "diffuse", "reflectance": reflectance}})
         m = mi.Mesh(name, len(vertices), len(faces), props=props, has_vertex_normals=False, has_vertex_texcoords=False)
         p = mi.traverse(m)
         p["vertex_positions"] = mi.Float(np.ascontiguousarray(vertices, dtype=np.float32).ravel())
         p["faces"] = mi.UInt32(np.ascontiguousarray(faces, dtype=np.uint32).ravel())
         p.update()
+        if face_albedo is not None:
+            m.add_attribute("face_color", 3, mi.Float(_face_colors(face_albedo)))
         return m
 
     def _sensor(self, world_from_camera: np.ndarray) -> dict:
@@ -312,7 +330,8 @@ class CameraRenderer:
         import drjit as dr
 
         mi = self._mi
-        persons = [(f"person_{k}", self._mesh(f"person_{k}", p.vertices, p.faces, p.albedo)) for k, p in enumerate(people)]
+        persons = [(f"person_{k}", self._mesh(f"person_{k}", p.vertices, p.faces, p.albedo, p.face_albedo))
+                   for k, p in enumerate(people)]
         scene = {"type": "scene", "integrator": {"type": "path", "max_depth": self._max_depth},
                  "sensor": self._sensor(world_from_camera), **self._lights, **dict(self._static), **dict(persons)}
         self._scene = mi.load_dict(scene)
@@ -325,7 +344,7 @@ class CameraRenderer:
 
     @staticmethod
     def _topology(people: Sequence[PosedPerson]) -> tuple:
-        return tuple((len(p.vertices), hash(p.faces.tobytes())) for p in people)
+        return tuple((len(p.vertices), hash(p.faces.tobytes()), p.face_albedo is None) for p in people)
 
     def _update(self, world_from_camera: np.ndarray, people: Sequence[PosedPerson]) -> None:
         mi = self._mi
@@ -338,7 +357,10 @@ class CameraRenderer:
         params["sensor.to_world"] = mi.ScalarTransform4f((world_from_camera @ _MITSUBA_FROM_OPENCV).tolist())
         for k, p in enumerate(people):
             params[f"person_{k}.vertex_positions"] = mi.Float(np.ascontiguousarray(p.vertices, dtype=np.float32).ravel())
-            params[f"person_{k}.bsdf.brdf_0.reflectance.value"] = mi.Color3f(p.albedo, p.albedo, p.albedo)
+            if p.face_albedo is None:
+                params[f"person_{k}.bsdf.brdf_0.reflectance.value"] = mi.Color3f(p.albedo, p.albedo, p.albedo)
+            else:
+                params[f"person_{k}.face_color"] = mi.Float(_face_colors(p.face_albedo))
         params.update()
 
     # --- rays ------------------------------------------------------------------------------------

@@ -57,7 +57,7 @@ def posed_people(bodies: Sequence, t: float) -> list:
     """``PosedPerson``s of ``bodies`` (``simlidar.simulate.bodies.BodyInstance``) at absolute time
     ``t`` (s): the surface the LiDAR sees (clothed when dressed), its SMPL parts, the 24 joints;
     person k (0-based) has ``instance_id`` k, so the camera's instance image shows k + 1 as the
-    LiDAR's ``instance`` field does. Albedo: the person's reflectivity."""
+    LiDAR's ``instance`` field does. Albedo: the person's reflectivity (per garment when dressed)."""
     from simlidar.camera.render import PosedPerson
     from simlidar.errors import fail
 
@@ -68,7 +68,7 @@ def posed_people(bodies: Sequence, t: float) -> list:
             raise fail(f"person {k}", "joints_fn", "a body with joints (simlidar.simulate.people.Person.instance())")
         vertices, joints = np.asarray(b.pose_fn(times)[0], np.float64), np.asarray(b.joints_fn(times)[0], np.float64)
         people.append(PosedPerson(vertices, b.faces, joints, k, vertex_parts=np.asarray(b.vertex_parts),
-                                  albedo=float(b.reflectivity)))
+                                  albedo=float(b.reflectivity), face_albedo=b.face_reflectivity))
     return people
 
 

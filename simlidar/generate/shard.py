@@ -370,7 +370,7 @@ def _render_camera(spec: ShardSpec, ci: int, built, out_dir: Path, stem: str, wr
     cams = np.stack([world_from_camera(cam, W) for W in poses])
     wearer = _wearer(spec)  # the wearer of an attached sensor is not seen by its rig (as by the LiDAR)
     seen = [(k, people[k].instance()) for k in range(len(people)) if k != wearer]
-    albedo = [float(np.mean(i.face_reflectivity)) if i.face_reflectivity is not None else float(i.reflectivity) for _, i in seen]
+
     renderer = CameraRenderer(cam, scene.meshes)
     rel = image_folder(stem, cam.name)
     folder = out_dir / rel
@@ -379,8 +379,9 @@ def _render_camera(spec: ShardSpec, ci: int, built, out_dir: Path, stem: str, wr
         posed = [(inst.pose_fn(ts), inst.joints_fn(ts)) for _, inst in seen]
         for j, t in enumerate(ts):
             k = first + j
-            persons = [PosedPerson(v[j], inst.faces, jo[j], instance_id=pk, vertex_parts=inst.vertex_parts, albedo=a)
-                       for (pk, inst), (v, jo), a in zip(seen, posed, albedo)]
+            persons = [PosedPerson(v[j], inst.faces, jo[j], instance_id=pk, vertex_parts=inst.vertex_parts,
+                                   albedo=float(inst.reflectivity), face_albedo=inst.face_reflectivity)
+                       for (pk, inst), (v, jo) in zip(seen, posed)]
             frame = renderer.render(cams[k], persons, spp=setup.spp, seed=image_seed(spec.seed, spec.index, ci, k))
             write_frame(folder, k, frame, time_s=float(t))
             if progress:
