@@ -22,6 +22,7 @@ bodies:
   sigma: 1.0                  # population mean: std of the drawn betas
   betas: null                 # or an explicit list of betas lists (then count and the population's shapes are ignored)
   clothing: null              # null: the population's outfits; none; or outfits/garments drawn per person, e.g. [tshirt_jeans, top_skirt] (docs/BODY.md)
+  carried: null               # things carried: null (none), or {probability: 0.3, items: [backpack, shoulder_bag]} (docs/BODY.md)
 
 people_per_scene: 1           # people per sequence; extra people draw motion, body and placement with the shard's seed
 

@@ -77,7 +77,7 @@ def test_clothed_generation_keeps_the_unclothed_ground_truth(tmp_path, body):
             np.testing.assert_allclose(f["people/joints_world"][:, k], naked.joints(t), atol=1e-5)
 
 
-@pytest.mark.parametrize("garment", sorted(GARMENTS))
+@pytest.mark.parametrize("garment", sorted(g for g in GARMENTS if GARMENTS[g].carried is None))
 def test_each_garment_raises_the_silhouette_and_stays_close(body, garment):
     """Every garment adds silhouette area from the front and the side; its surface stays within
     8 cm of the body (coat 6 cm, the skirt's hem bridges the legs: 25 cm)."""
@@ -184,3 +184,81 @@ def test_outfits_name_catalogue_garments():
     assert rec == draw_outfit(["tshirt_jeans", "coat"], 11)  # deterministic from the person's seed
     lo_hi = OUTFITS[rec["outfit"]].garments if rec["outfit"] in OUTFITS else {"coat": GARMENTS["coat"].reflectivity}
     assert all(lo_hi[g][0] <= r <= lo_hi[g][1] for g, r in rec["reflectivity"].items())
+
+
+def test_a_carried_box_is_rigid_on_its_joint_and_off_the_skin(body):
+    """A backpack and a shoulder bag: 8 corners skinned to one joint (spine3, pelvis), so in any
+    pose they keep their distances to that joint and to each other; at rest they sit outside the
+    body, within a few centimetres of the back or the right hip, and label their nearest body
+    vertex; the outfit drawn with ``carried`` is the outfit drawn without."""
+    from scipy.spatial import cKDTree
+
+    from simlidar.body.clothing import CARRIED
+    from simlidar.body.skeleton import JOINT_INDEX
+
+    assert set(CARRIED) == {"backpack", "shoulder_bag"}
+    plain = draw_outfit(["tshirt_jeans"], 3)
+    assert draw_outfit(["tshirt_jeans"], 3, (CARRIED, 0.0)) == plain
+    held = [draw_outfit(["tshirt_jeans"], s, (CARRIED, 1.0)) for s in range(20)]
+    assert all(len(set(h["reflectivity"]) & set(CARRIED)) == 1 for h in held)
+    assert {g for h in held for g in h["reflectivity"]} >= set(CARRIED)
+    assert all({k: v for k, v in h["reflectivity"].items() if k not in CARRIED} == draw_outfit(["tshirt_jeans"], s)["reflectivity"]
+               for s, h in enumerate(held))
+    betas = np.linspace(-1.0, 1.0, body.num_betas)
+    rng = np.random.default_rng(1)
+    pose = rng.normal(0.0, 0.3, (3, 72))
+    with torch.no_grad():
+        rest_joints = body.rest_joints(betas[None]).double().numpy()[0]
+        joints = body.posed_joints(pose, np.repeat(betas[None], 3, 0)).double().numpy()
+    for item, joint, side in (("backpack", "spine3", 2), ("shoulder_bag", "pelvis", 0)):
+        c = dress(body, betas, {"outfit": "none", "reflectivity": {item: 0.3}})
+        box = slice(body.num_vertices, None)
+        rest_box = c.rest_vertices[box]
+        assert rest_box.shape == (8, 3) and np.all(c.weights[box][:, JOINT_INDEX[joint]] == 1.0)
+        with torch.no_grad():
+            posed = body.skin_points(c.rest_vertices, c.weights, pose, np.repeat(betas[None], 3, 0)).double().numpy()[:, box]
+        j = JOINT_INDEX[joint]
+        for k in range(3):
+            np.testing.assert_allclose(np.linalg.norm(posed[k] - joints[k, j], axis=1),
+                                       np.linalg.norm(rest_box - rest_joints[j], axis=1), atol=1e-5)
+            np.testing.assert_allclose(np.linalg.norm(posed[k][:, None] - posed[k][None], axis=2),
+                                       np.linalg.norm(rest_box[:, None] - rest_box[None], axis=2), atol=1e-5)
+        skin = c.rest_vertices[: body.num_vertices]
+        inner = rest_box[np.argsort(np.abs(rest_box[:, side] - skin[:, side].mean()))[:4]]  # the face against the body
+        assert np.all(cKDTree(skin).query(rest_box)[0] > 0.005)  # every corner off the skin
+        assert cKDTree(skin).query(inner.mean(axis=0))[0] < 0.05, item  # the inner face's centre close to it
+        np.testing.assert_array_equal(c.vertex_body[box], cKDTree(skin).query(rest_box)[1])
+        assert np.all(c.face_garment[-12:] == c.garments.index(item))
+
+
+def test_a_backpack_seen_from_behind_returns_points_on_the_box(body):
+    """A standing person facing away carrying a backpack: the LiDAR's person points include hits
+    on the box's faces (within 1 mm of its planes), labelled with the person and the part of the
+    upper back, and there are more person points than without it."""
+    from simlidar.motion import make_action, place_motion
+    from simlidar.scene import load_scene
+    from simlidar.sensor import load_sensor
+    from simlidar.simulate.people import Person
+    from simlidar.simulate.scene_scan import cast_static
+    from simlidar.simulate.sweep import simulate_sweep
+
+    scene = load_scene("patio")
+    motion = place_motion(make_action("standing", duration_s=4.0, fps=30.0), {"type": "standing", "distance": 12.0,
+                          "azimuth_deg": 0.0, "facing_deg": 180.0}, sensor_xy=scene.sensor_mount[:2], ground_z=scene.ground_z)
+    betas = np.zeros(body.num_betas)
+    static = cast_static(load_sensor("lidarhuman26m").noiseless(), scene)
+    counts = {}
+    for name, outfit in (("plain", draw_outfit(["tshirt_jeans"], 4)), ("backpack", None)):
+        if outfit is None:
+            outfit = {"outfit": "tshirt_jeans", "reflectivity": {**counts["outfit"], "backpack": 0.4}}
+        c = dress(body, betas, outfit)
+        person = Person(body, motion, betas, 0.5, clothing=c)
+        pts = simulate_sweep(static, [person.instance()], 0.0, np.random.default_rng(0), scope="people")
+        on = pts["instance"] == 1
+        counts[name], counts["outfit"] = int(on.sum()), outfit["reflectivity"]
+        if name == "backpack":
+            box = np.flatnonzero(c.face_garment[np.maximum(pts["prim_id"], 0)] == c.garments.index("backpack"))
+            box = box[on[box]]
+            assert len(box) > 20
+            assert set(body.vertex_parts.numpy()[pts["body_vertex"][box]]) <= {0, 3, 6, 9, 13, 14}  # the torso: pelvis, spine, collars
+    assert counts["backpack"] > counts["plain"]

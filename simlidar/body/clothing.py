@@ -17,6 +17,12 @@ All geometry is in the body's model frame (y up, facing +z, left at +x), metres,
   8 nearest body vertices, restricted to the anchor joints (pelvis, spine1, hips: the hem follows
   the thighs, not the shins), and label their nearest body vertex.
 
+- **carried things** (backpack, shoulder bag): a proxy box held rigidly by one joint (its skin
+  weight 1 on that joint: it turns with the torso or the hips, it does not swing), placed from the
+  person's rest body (the backpack against the back, below the shoulders; the bag against the
+  right hip), its vertices labelled by their nearest body vertex. A person carries one with the
+  probability a config asks (``draw_outfit``'s ``carried``); none by default.
+
 An outfit is a set of garments, each with a near-infrared reflectivity band (the fraction of a
 905/865 nm beam a fabric returns: black denim and dark wool ~0.05, white cotton ~0.8); a person's
 reflectivity per garment is drawn from its band (``draw_outfit``). Uncovered skin keeps the
@@ -69,6 +75,19 @@ class Tube:
 
 
 @dataclass(frozen=True)
+class Carried:
+    """A box carried rigidly by ``joint``: ``size_m`` (x width, y height, z depth, model frame),
+    on the body's ``side`` ("back": behind the torso, its centre ``drop_m`` below the joint;
+    "right_hip": beside the right hip at the hip joints' height), ``gap_m`` off the skin."""
+
+    joint: str
+    size_m: tuple[float, float, float]
+    side: str
+    drop_m: float = 0.0
+    gap_m: float = 0.01
+
+
+@dataclass(frozen=True)
 class Garment:
     """One garment: an offset layer (``thickness_m`` over ``cover``) or a ``tube`` proxy.
     ``hairline``: below this fraction of the cover's bone the cover leaves the part more than
@@ -81,6 +100,7 @@ class Garment:
     cover: tuple[Cover, ...] = ()
     hairline: float | None = None
     tube: Tube | None = None
+    carried: Carried | None = None
 
 
 def _pair(joint: str, start: float | None = None, end: float | None = None) -> tuple[Cover, Cover]:
@@ -105,7 +125,12 @@ GARMENTS: dict[str, Garment] = {g.name: g for g in (
             (0.2, 0.6), tube=Tube()),
     Garment("hair", "short hair: 1.5 cm over the scalp from the nape up, the face left free",
             (0.05, 0.2), 0.015, (Cover("head", -0.2),), hairline=0.85),
+    Garment("backpack", "backpack (carried): a 30 x 42 x 16 cm box against the back, held by the upper spine",
+            (0.1, 0.5), carried=Carried("spine3", (0.30, 0.42, 0.16), "back", drop_m=0.12)),
+    Garment("shoulder_bag", "shoulder bag (carried): an 8 x 28 x 34 cm box against the right hip, held by the pelvis",
+            (0.05, 0.5), carried=Carried("pelvis", (0.08, 0.28, 0.34), "right_hip")),
 )}  # fmt: skip
+CARRIED = tuple(g.name for g in GARMENTS.values() if g.carried is not None)  # what a person may carry
 
 
 @dataclass(frozen=True)
@@ -153,14 +178,25 @@ def outfit_bands(name: str) -> dict[str, tuple[float, float]]:
     return {name: GARMENTS[check_clothing_name(name)].reflectivity}
 
 
-def draw_outfit(entries: list[str] | tuple[str, ...], seed: int | tuple[int, ...]) -> dict:
-    """One person's clothing: an entry drawn uniformly from ``entries`` (outfit or garment names)
-    and a reflectivity per garment from its band, with a generator of its own seeded by ``seed``
-    (the person's seed, or a tuple of seeds). JSON-able: ``{"outfit": name, "reflectivity": {garment: r}}``."""
+def draw_outfit(entries: list[str] | tuple[str, ...], seed: int | tuple[int, ...],
+                carried: tuple[tuple[str, ...], float] | None = None) -> dict:
+    """One person's clothing: an entry drawn uniformly from ``entries`` (outfit or garment names;
+    none: nothing worn) and a reflectivity per garment from its band, with a generator of its own
+    seeded by ``seed`` (the person's seed, or a tuple of seeds); with ``carried`` (items of
+    ``CARRIED``, probability), then with that probability one item, drawn uniformly, and its
+    reflectivity (drawn after the outfit's: the outfit is the same with or without).
+    JSON-able: ``{"outfit": name, "reflectivity": {garment: r}}``."""
     rng = np.random.default_rng([*(int(s) for s in np.atleast_1d(seed)), 0xC1071E])
-    name = entries[int(rng.integers(len(entries)))]
-    bands = outfit_bands(name)
-    refl = {g: float(np.round(rng.uniform(lo, hi), 4)) for g, (lo, hi) in bands.items()}
+    name, refl = "none", {}
+    if entries:
+        name = entries[int(rng.integers(len(entries)))]
+        refl = {g: float(np.round(rng.uniform(lo, hi), 4)) for g, (lo, hi) in outfit_bands(name).items()}
+    if carried is not None and carried[0]:
+        items, probability = carried
+        hold, pick, u = rng.uniform(), int(rng.integers(len(items))), rng.uniform()
+        if hold < probability:
+            lo, hi = GARMENTS[items[pick]].reflectivity
+            refl[items[pick]] = float(np.round(lo + u * (hi - lo), 4))
     return {"outfit": name, "reflectivity": refl}
 
 
@@ -240,6 +276,40 @@ def garment_cover(garment: Garment, rest: np.ndarray, weights: np.ndarray, joint
     return np.clip(cover, 0.0, 1.0)
 
 
+_BOX_FACES = np.array([[0, 2, 1], [0, 3, 2], [4, 5, 6], [4, 6, 7], [0, 1, 5], [0, 5, 4],
+                       [2, 3, 7], [2, 7, 6], [1, 2, 6], [1, 6, 5], [0, 4, 7], [0, 7, 3]], np.int32)  # outward
+
+
+def carried_mesh(item: Carried, rest: np.ndarray, joints: np.ndarray,
+                 skin: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The box of a carried ``item`` beside a rest body (model frame: y up, facing +z, left +x):
+    vertices (8, 3), faces (12, 3) (outward normals), skin weights (8, 24) (1 on its joint) and the
+    nearest skin vertex of each corner (8,)."""
+    from scipy.spatial import cKDTree
+
+    sx, sy, sz = (0.5 * v for v in item.size_m)
+    j = joints[JOINT_INDEX[item.joint]]
+    body = rest[skin]
+    if item.side == "back":  # behind the torso at the box's height: the back's surface there
+        cy = j[1] - item.drop_m
+        near = body[(np.abs(body[:, 1] - cy) < sy) & (np.abs(body[:, 0] - j[0]) < sx)]
+        centre = np.array([j[0], cy, near[:, 2].min() - item.gap_m - sz])
+    elif item.side == "right_hip":  # beside the right hip (the body's right is -x)
+        hip = joints[JOINT_INDEX["R_hip"]]
+        near = body[(np.abs(body[:, 1] - hip[1]) < sy) & (np.abs(body[:, 2] - hip[2]) < sz)]
+        centre = np.array([near[:, 0].min() - item.gap_m - sx, hip[1], hip[2]])
+    else:
+        raise ValueError(f"a side 'back' or 'right_hip', got {item.side!r}")
+    corners = np.array([[-1, -1, -1], [1, -1, -1], [1, 1, -1], [-1, 1, -1],
+                        [-1, -1, 1], [1, -1, 1], [1, 1, 1], [-1, 1, 1]], np.float64)
+    verts = centre + corners * np.array([sx, sy, sz])
+    w = np.zeros((8, NUM_JOINTS))
+    w[:, JOINT_INDEX[item.joint]] = 1.0
+    skin_idx = np.flatnonzero(skin)
+    nearest = skin_idx[cKDTree(rest[skin_idx]).query(verts)[1]]
+    return verts, _BOX_FACES.copy(), w, nearest.astype(np.int32)
+
+
 def tube_mesh(tube: Tube, rest: np.ndarray, weights: np.ndarray, joints: np.ndarray,
               skin: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """The proxy tube around a rest body: vertices (P, 3), faces (Fp, 3) (outward normals),
@@ -302,8 +372,8 @@ def dress(body, betas: np.ndarray, clothing: dict) -> ClothedBody:
     skin = main_surface(faces, len(rest))
     normals = vertex_normals(rest, faces)
     layers = [GARMENTS[g] for g in garments]
-    covers = np.stack([skin * garment_cover(g, rest, weights, joints) if g.tube is None else np.zeros(len(rest))
-                       for g in layers], axis=1)  # (V, G)
+    covers = np.stack([skin * garment_cover(g, rest, weights, joints) if g.tube is None and g.carried is None
+                       else np.zeros(len(rest)) for g in layers], axis=1)  # (V, G)
     thick = np.array([g.thickness_m for g in layers])
     offset = (covers * thick).max(1)
     # a triangle wears the outermost garment whose mean cover over its corners reaches one half
@@ -314,10 +384,11 @@ def dress(body, betas: np.ndarray, clothing: dict) -> ClothedBody:
     verts, all_faces, all_weights = [rest + offset[:, None] * normals], [faces], [weights]
     vertex_body, all_garments = [np.arange(len(rest), dtype=np.int32)], [face_garment]
     for gi, g in enumerate(layers):
-        if g.tube is None:
+        if g.tube is None and g.carried is None:
             continue
         n = sum(len(v) for v in verts)
-        tv, tf, tw, near = tube_mesh(g.tube, rest, weights, joints, skin)
+        proxy = tube_mesh(g.tube, rest, weights, joints, skin) if g.tube is not None else carried_mesh(g.carried, rest, joints, skin)
+        tv, tf, tw, near = proxy
         verts.append(tv); all_faces.append(tf + n); all_weights.append(tw); vertex_body.append(near)
         all_garments.append(np.full(len(tf), gi, dtype=np.int16))
     return ClothedBody(str(clothing["outfit"]), tuple(garments), tuple(float(clothing["reflectivity"][g]) for g in garments),

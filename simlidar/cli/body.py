@@ -119,7 +119,8 @@ def _clothing(args: argparse.Namespace) -> int:
 
     print("| garment | thickness (cm) | reflectivity | description |\n|---|---|---|---|")
     for g in GARMENTS.values():
-        print(f"| `{g.name}` | {'tube' if g.tube else f'{100 * g.thickness_m:.1f}'} | {g.reflectivity[0]:g}-{g.reflectivity[1]:g} | {g.description} |")
+        kind = "tube" if g.tube else "carried" if g.carried else f"{100 * g.thickness_m:.1f}"
+        print(f"| `{g.name}` | {kind} | {g.reflectivity[0]:g}-{g.reflectivity[1]:g} | {g.description} |")
     print("\n| outfit | garments (reflectivity) | description |\n|---|---|---|")
     for o in OUTFITS.values():
         print(f"| `{o.name}` | {', '.join(f'{g} ({lo:g}-{hi:g})' for g, (lo, hi) in o.garments.items())} | {o.description} |")

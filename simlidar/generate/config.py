@@ -210,6 +210,8 @@ def _expand(cfg: GenerationConfig, src: str) -> list[ShardSpec]:
                                range(len(betas)), range(len(raw["placements"])), range(model.repeats))
     refl = sim.reflectivity
     clothing = model.bodies.clothing_entries  # () = unclothed
+    carried = model.bodies.carried
+    carry = None if carried is None else (tuple(carried.items), float(carried.probability))
     for index, (si, ci, mi, bi, pi, ri) in enumerate(combos):
         # people depend on everything but the sensor: a config with several sensors scans the
         # same people doing the same motions with each (matched sets), and checks them once
@@ -222,8 +224,10 @@ def _expand(cfg: GenerationConfig, src: str) -> list[ShardSpec]:
             people.append({"motion": raw["motions"][m_i], "body": b_i, "betas": betas[b_i], "placement": pl,
                            "reflectivity": float(np.round(rng.uniform(refl[0], refl[1]), 4)),
                            "motion_seed": int(rng.integers(2**31))})
-            if clothing:  # its own generator, seeded by the person's seed: the shard's draws are untouched
-                people[-1]["clothing"] = draw_outfit(clothing, people[-1]["motion_seed"])
+            if clothing or carry:  # its own generator, seeded by the person's seed: the shard's draws are untouched
+                outfit = draw_outfit(clothing, people[-1]["motion_seed"], carry)
+                if outfit["reflectivity"]:
+                    people[-1]["clothing"] = outfit
         motion_key = json.dumps(raw["motions"][mi], sort_keys=True)
         sname = f"{index:05d}_{sensors[si].name}_{scenes[ci].name}_{_slug(raw['motions'][mi])}_b{bi}_p{pi}_r{ri}"
         shards.append(ShardSpec(index=index, name=sname, sensor=sensors[si], scene=scenes[ci], people=tuple(people),

@@ -14,7 +14,7 @@ from pydantic import AfterValidator, Discriminator, Field, Tag, create_model, fi
 
 from pydantic_core import PydanticCustomError
 
-from simlidar.body.clothing import check_clothing_name, clothing_names
+from simlidar.body.clothing import CARRIED, check_clothing_name, clothing_names
 from simlidar.camera.schema import CameraEntry, check_names
 from simlidar.raycast.factory import BACKENDS, check_backend
 from simlidar.schema import UNION_FIELDS, UNION_TAGS, ConfigPath, Schema, field_error
@@ -83,6 +83,14 @@ UNION_TAGS.update(("none", "outfits"))
 UNION_FIELDS.add("clothing")
 
 
+class CarriedSection(Schema):
+    """Things people carry (docs/BODY.md, Clothing): each person holds one of ``items``, drawn
+    with the person's seed, with ``probability``."""
+
+    items: list[Literal[CARRIED]] = Field(list(CARRIED), min_length=1, description="what may be carried (default: all)")
+    probability: float = Field(ge=0.0, le=1.0, description="the share of people carrying one")
+
+
 class Bodies(Schema):
     model: str = Field("open", min_length=1, description="open, or a path to an SMPL .pkl/.npz")
     population: Literal["realistic", "paper", "mean"] = Field(
@@ -99,8 +107,11 @@ class Bodies(Schema):
                                                         "(docs/BODY.md), one drawn per person with the person's seed "
                                                         "(default: the population's outfits; mean: none)")
 
+    carried: CarriedSection | None = Field(None, description="things carried (backpack, shoulder bag): "
+                                                           "{probability: 0.3, items: [backpack]} (default: none)")
+
     def canonical(self, out: dict) -> dict:
-        """``out`` (this section's dump) as configs record it: ``population`` only when not
+        """``out`` (this section's dump) as configs record it (``carried`` only when set): ``population`` only when not
         ``mean`` and ``clothing`` only when set and, for ``mean``, not ``none`` (fields added after
         the first release, as ``Export.late_fields``, but omitted at today's behaviour rather than
         at the schema default: a config asking for the bodies of before populations keeps its
@@ -109,6 +120,8 @@ class Bodies(Schema):
             del out["population"]
         if self.clothing is None or (self.clothing == "none" and self.population == "mean"):
             del out["clothing"]
+        if self.carried is None:
+            del out["carried"]
         return out
 
     @property
