@@ -431,6 +431,16 @@ class CameraRenderer:
         H, W = cam.height, cam.width
         instance, part, depth = instance.reshape(H, W), part.reshape(H, W), depth.reshape(H, W)
 
+        joints_uv, visible, boxes, vboxes = self._person_labels(T, people, instance)
+        return CameraFrame(rgb=rgb, depth=depth, instance=instance, part=part, joints_uv=joints_uv,
+                           joints_visible=visible, boxes=boxes, visible_boxes=vboxes,
+                           instance_ids=np.array(ids, np.int32), world_from_camera=T, camera=cam,
+                           spp=int(spp), seed=int(seed))
+
+    def _person_labels(self, T: np.ndarray, people: Sequence[PosedPerson], instance: np.ndarray):
+        """Per person: the 24 joints in pixels (NaN behind the camera) and their visibility (the
+        module docstring's rule), the amodal box and the box of its ``instance`` pixels."""
+        cam, c = self.camera, T[:3, 3]
         P = len(people)
         joints_uv = np.full((P, NUM_JOINTS, 2), np.nan, np.float32)
         visible = np.zeros((P, NUM_JOINTS), bool)
@@ -459,10 +469,7 @@ class CameraRenderer:
             rows, cols = np.nonzero(instance == p.instance_id + 1)
             if len(rows):
                 vboxes[k] = (cols.min() - 0.5, rows.min() - 0.5, cols.max() + 0.5, rows.max() + 0.5)
-        return CameraFrame(rgb=rgb, depth=depth, instance=instance, part=part, joints_uv=joints_uv,
-                           joints_visible=visible, boxes=boxes, visible_boxes=vboxes,
-                           instance_ids=np.array(ids, np.int32), world_from_camera=T, camera=cam,
-                           spp=int(spp), seed=int(seed))
+        return joints_uv, visible, boxes, vboxes
 
     def _amodal_box(self, pts_cam: np.ndarray) -> np.ndarray:
         """x0, y0, x1, y1 of the projected points in front of the camera, clipped to the image; NaN if none / out of view."""
