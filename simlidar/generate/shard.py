@@ -92,12 +92,12 @@ def people_caster(spec: ShardSpec, sim) -> tuple[object, bool]:
 
 @dataclass
 class Planned:
-    """One batch of sweeps, planned: frame indices, start times (s), the scene scan, the people's
-    plans per sweep and their labels per person."""
+    """One batch of sweeps, planned: frame indices, start times (s), each sweep's scene scan (one
+    shared by all for a static scan), the people's plans per sweep and their labels per person."""
 
     frames: range
     t0s: np.ndarray
-    scan: object
+    scans: list
     plans: list
     labels: list
 
@@ -107,7 +107,7 @@ class ShardFrames:
     sweep, the people's windows and key poses, the labels), ``cast`` (the batch's people in one
     call, when the caster batches) and ``simulate`` (each sweep's returns, in frame order: the
     random draws follow the frames) — batched by ``batch`` sweeps (``FRAME_BATCH`` for a static
-    scan; a moving scan changes every sweep, so 1)."""
+    scan; ``MOVING_BATCH`` when every sweep has its scan of its own)."""
 
     def __init__(self, spec: ShardSpec, built=None):
         self.spec = spec
@@ -119,7 +119,7 @@ class ShardFrames:
         if _wearer(spec) >= 0:  # the wearer of an attached sensor is not cast (docs/GENERATE.md)
             self.instances[_wearer(spec)].cast = False
         self.caster, self.aside_ok = people_caster(spec, self.sim)
-        self.batch = 1 if self.moving is not None else FRAME_BATCH
+        self.batch = MOVING_BATCH if self.moving is not None else FRAME_BATCH
         self.firsts = range(0, spec.n_frames, self.batch)
 
     def plan(self, first: int) -> Planned:
@@ -128,19 +128,27 @@ class ShardFrames:
         rate, sim = self.sensor.rate_hz, self.spec.simulation
         frames = range(first, min(first + self.batch, self.spec.n_frames))
         t0s = np.array([f / rate for f in frames])
-        scan = self.sim.scan(float(t0s[0]))  # a moving scan: this batch's one sweep
-        plans = plan_people(scan, self.instances, t0s, block_columns=sim.block_columns)
+        if self.moving is not None:  # each sweep its own scan (cast here, aside when prefetched)
+            scans = [self.sim.scan(float(t)) for t in t0s]
+            plans = plan_people(scans, self.instances, t0s, block_columns=sim.block_columns)
+        else:
+            scans = [self.sim.scan(float(t0s[0]))] * len(t0s)
+            plans = plan_people(scans[0], self.instances, t0s, block_columns=sim.block_columns)
         # the labels' time of each person in each sweep: when its window's middle column fired
         times = np.array([[t0 + 0.5 / rate if p is None else p.time_s for p in plan] for t0, plan in zip(t0s, plans)])
         labels = [_labels(person, times[:, k], sim.store_vertices, self.S if self.moving is None else None, self.moving)
                   for k, person in enumerate(self.people)]  # fmt: skip
-        return Planned(frames, t0s, scan, plans, labels)
+        return Planned(frames, t0s, scans, plans, labels)
 
     def cast(self, planned: Planned) -> None:
         if not isinstance(self.caster, str) and self.caster.batched:
             from simlidar.simulate.plan import cast_plans
 
-            cast_plans(planned.scan, self.instances, planned.plans, self.caster)
+            if all(s is planned.scans[0] for s in planned.scans):
+                cast_plans(planned.scans[0], self.instances, planned.plans, self.caster)
+            else:
+                for scan, plans in zip(planned.scans, planned.plans):
+                    cast_plans(scan, self.instances, [plans], self.caster)
 
     def planned_and_cast(self, first: int) -> Planned:
         planned = self.plan(first)
@@ -150,7 +158,7 @@ class ShardFrames:
     def simulate(self, planned: Planned):
         sim = self.spec.simulation
         for i, f in enumerate(planned.frames):
-            pts = self.sim.sweep(self.instances, float(planned.t0s[i]), self.rng, scan=planned.scan, block_columns=sim.block_columns,
+            pts = self.sim.sweep(self.instances, float(planned.t0s[i]), self.rng, scan=planned.scans[i], block_columns=sim.block_columns,
                                  scope=sim.scope, plans=planned.plans[i], body_caster=self.caster)  # fmt: skip
             labels = planned.labels
             gt = {key: np.asarray([lab[key][i] for lab in labels]) for key in labels[0]} if labels else {}
@@ -206,6 +214,7 @@ def _with_prefetch(src: ShardFrames):
 
 _ASIDE = ThreadPoolExecutor(1, thread_name_prefix="simlidar-aside")  # iter_frames' next batch, made ready aside
 FRAME_BATCH = 16  # sweeps planned together (a batch's results do not depend on its size)
+MOVING_BATCH = 4  # the same when each sweep has its own scan (its rays and hits: ~10-30 MB each)
 _GT_KEYS = ("pose", "trans", "pose_sensor", "trans_sensor", "joints_world", "joints_sensor", "num_points", "time_s")
 
 

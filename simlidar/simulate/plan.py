@@ -74,28 +74,33 @@ def cast_plans(static: StaticScan, bodies: list[BodyInstance], plans: list[list[
         plan.hits = h
 
 
-def plan_people(static: StaticScan, bodies: list[BodyInstance], t0s, block_columns: int = 1,
+def plan_people(static: StaticScan | list[StaticScan], bodies: list[BodyInstance], t0s, block_columns: int = 1,
                 margin_m: float = 0.3) -> list[list[PersonPlan | None]]:
-    """Plan the people of the sweeps starting at ``t0s`` (absolute s), all seen by ``static``
-    (one scan: a static platform's, or one moving sweep's): per sweep, per body, its
-    ``PersonPlan`` or None (not cast, or outside the field of view).
+    """Plan the people of the sweeps starting at ``t0s`` (absolute s), seen by ``static``: one
+    scan for all (a static platform's), or a list, each sweep's own (a moving platform's, a
+    pattern's that continues from frame to frame): per sweep, per body, its ``PersonPlan`` or
+    None (not cast, or outside the field of view).
 
     Every body function is called once for all the sweeps (its root at each sweep's start, middle
     and end; its joints at the middles; its key poses), so that planning a batch of sweeps costs
     hardly more than one; a sweep's plan does not depend on the batch it was planned in.
     """
-    sensor = static.sensor
+    t0s = np.asarray(t0s, dtype=np.float64).reshape(-1)
+    scans = list(static) if isinstance(static, (list, tuple)) else [static] * len(t0s)
+    if len(scans) != len(t0s):
+        raise ValueError(f"one scan per sweep: {len(scans)} scans for {len(t0s)} sweeps")
+    if any(s.moving for s in scans) and not isinstance(static, (list, tuple)) and len(t0s) != 1:
+        raise ValueError("a moving scan is one sweep's: plan a batch with a scan per sweep")
+    sensor = scans[0].sensor
     L = sensor.num_beams
     period = 1.0 / sensor.rate_hz
-    t0s = np.asarray(t0s, dtype=np.float64).reshape(-1)
     mids = t0s + 0.5 * period
-    turn = reach_rad(sensor)  # the windows widen by how far sub-rays reach beside their beam (0: thin rays)
-    if static.moving:  # the windows (centred on the mid-sweep pose) widen by the sensor's travel and turn
-        if len(t0s) != 1:
-            raise ValueError("a moving scan is planned one sweep at a time")
-        travel, spin = static.platform.max_travel(t0s[0], t0s[0] + period)
-        margin_m, turn = margin_m + travel, turn + spin
-    col_time = static.column_time
+    reach = reach_rad(sensor)  # the windows widen by how far sub-rays reach beside their beam (0: thin rays)
+    margins, turns = np.full(len(t0s), float(margin_m)), np.full(len(t0s), reach)
+    for f, scan in enumerate(scans):
+        if scan.moving:  # the windows (centred on the mid-sweep pose) widen by the sensor's travel and turn
+            travel, spin = scan.platform.max_travel(t0s[f], t0s[f] + period)
+            margins[f], turns[f] = margin_m + travel, reach + spin
     plans: list[list[PersonPlan | None]] = [[None] * len(bodies) for _ in t0s]
     for k, body in enumerate(bodies):
         if not body.cast:
@@ -104,12 +109,13 @@ def plan_people(static: StaticScan, bodies: list[BodyInstance], t0s, block_colum
         roots = body.root_fn(np.stack([t0s, mids, t0s + period], axis=1).ravel()).reshape(len(t0s), 3, 3)
         drift = np.linalg.norm(roots - roots[:, 1:2], axis=2).max(axis=1)
         if body.joints_fn is not None:  # bound the mesh by its joints: no skinning needed
-            bound, reach = body.joints_fn(mids), body.reach_m
+            bound, body_reach = body.joints_fn(mids), body.reach_m
         else:
-            bound, reach = body.pose_fn(mids), 0.0
+            bound, body_reach = body.pose_fn(mids), 0.0
         pending = []
         for f in range(len(t0s)):
-            cols = angular_window(static, bound[f : f + 1], margin_m + float(drift[f]) + reach, turn)
+            scan, col_time = scans[f], scans[f].column_time
+            cols = angular_window(scan, bound[f : f + 1], margins[f] + float(drift[f]) + body_reach, turns[f])
             if len(cols) == 0:
                 continue
             blocks, block_of, counts = np.unique(cols // block_columns, return_inverse=True, return_counts=True)
