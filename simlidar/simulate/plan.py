@@ -86,21 +86,12 @@ def plan_people(static: StaticScan | list[StaticScan], bodies: list[BodyInstance
     hardly more than one; a sweep's plan does not depend on the batch it was planned in.
     """
     t0s = np.asarray(t0s, dtype=np.float64).reshape(-1)
-    scans = list(static) if isinstance(static, (list, tuple)) else [static] * len(t0s)
-    if len(scans) != len(t0s):
-        raise ValueError(f"one scan per sweep: {len(scans)} scans for {len(t0s)} sweeps")
-    if any(s.moving for s in scans) and not isinstance(static, (list, tuple)) and len(t0s) != 1:
-        raise ValueError("a moving scan is one sweep's: plan a batch with a scan per sweep")
+    scans = _sweep_scans(static, len(t0s))
     sensor = scans[0].sensor
     L = sensor.num_beams
     period = 1.0 / sensor.rate_hz
     mids = t0s + 0.5 * period
-    reach = reach_rad(sensor)  # the windows widen by how far sub-rays reach beside their beam (0: thin rays)
-    margins, turns = np.full(len(t0s), float(margin_m)), np.full(len(t0s), reach)
-    for f, scan in enumerate(scans):
-        if scan.moving:  # the windows (centred on the mid-sweep pose) widen by the sensor's travel and turn
-            travel, spin = scan.platform.max_travel(t0s[f], t0s[f] + period)
-            margins[f], turns[f] = margin_m + travel, reach + spin
+    margins, turns = _window_pads(scans, t0s, period, margin_m)
     plans: list[list[PersonPlan | None]] = [[None] * len(bodies) for _ in t0s]
     for k, body in enumerate(bodies):
         if not body.cast:
@@ -137,6 +128,29 @@ def plan_people(static: StaticScan | list[StaticScan], bodies: list[BodyInstance
                 plan.key_verts = verts[a:b]
                 plans[f][k] = plan
     return plans
+
+
+def _sweep_scans(static: StaticScan | list[StaticScan], n: int) -> list[StaticScan]:
+    """The scan of each of ``n`` sweeps: ``static`` itself for all, or its list (one per sweep)."""
+    scans = list(static) if isinstance(static, (list, tuple)) else [static] * n
+    if len(scans) != n:
+        raise ValueError(f"one scan per sweep: {len(scans)} scans for {n} sweeps")
+    if any(s.moving for s in scans) and not isinstance(static, (list, tuple)) and n != 1:
+        raise ValueError("a moving scan is one sweep's: plan a batch with a scan per sweep")
+    return scans
+
+
+def _window_pads(scans: list[StaticScan], t0s: np.ndarray, period: float, margin_m: float) -> tuple[np.ndarray, np.ndarray]:
+    """Per sweep, the windows' margin (m) and turn (rad): ``margin_m`` and how far sub-rays reach
+    beside their beam (0 for thin rays), widened on a moving sweep (its windows centred on the
+    mid-sweep pose) by the sensor's travel and turn within it."""
+    reach = reach_rad(scans[0].sensor)
+    margins, turns = np.full(len(t0s), float(margin_m)), np.full(len(t0s), reach)
+    for f, scan in enumerate(scans):
+        if scan.moving:
+            travel, spin = scan.platform.max_travel(t0s[f], t0s[f] + period)
+            margins[f], turns[f] = margin_m + travel, reach + spin
+    return margins, turns
 
 
 def _key_times(t_blocks: np.ndarray, max_gap_s: float = 0.004) -> np.ndarray:
