@@ -85,7 +85,8 @@ def _cli(args: list[str]) -> subprocess.Popen:
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGKILL])
 def test_interrupted_run_resumes_to_the_same_manifest(tmp_path, sig):
     cfg_path = tmp_path / "cfg.yaml"
-    cfg = {**SMALL, "motions": ["walking", "waving", "jumping"], "duration_s": 3.0,  # 12 shards: still running after 2
+    # 12 shards of 60 frames: still running well after the second (the signal must not come after the end)
+    cfg = {**SMALL, "motions": ["walking", "waving", "jumping"], "duration_s": 6.0,
            "placements": [{"type": "line", "from": 12.0, "to": 14.0}, {"type": "standing", "distance": 13.0}]}
     cfg_path.write_text(yaml.safe_dump(cfg))
     ref = tmp_path / "ref"

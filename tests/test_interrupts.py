@@ -303,3 +303,36 @@ def test_ctrl_c_while_the_data_loader_workers_start_and_during_a_checkpoint_writ
     assert load_checkpoint(run / "last.pt")["epoch"] in (0, 1)  # complete: the old one or the new one
     assert lidarcap_main(_train_args(data, body, run, "--resume")) == 0
     _assert_complete_run(run, epochs=2)
+
+
+_IN_KERNEL = r"""
+import argparse, signal, sys
+import numba, numpy as np
+from simlidar.cli import run_command
+
+@numba.njit(nogil=True)
+def spin(n):
+    s = 0.0
+    for i in range(n):
+        s += np.sqrt(i + 1.0)
+    return s
+
+def command(args):
+    spin(10)  # compiled before the clock starts
+    signal.setitimer(signal.ITIMER_REAL, 0.3)
+    for _ in range(400):
+        spin(20_000_000)  # ~10 ms each: the Ctrl-C lands inside one
+    return 0
+
+signal.signal(signal.SIGALRM, lambda *a: signal.raise_signal(signal.SIGINT))
+sys.exit(run_command("simlidar", argparse.Namespace(func=command), "finished files are kept"))
+"""
+
+
+@pytest.mark.parametrize("attempt", range(3))
+def test_ctrl_c_inside_a_compiled_kernel_gives_130_and_one_line(attempt):
+    """A Ctrl-C that lands while a numba kernel runs (numba may report it as a SystemError caused
+    by the KeyboardInterrupt) is an interruption like any other: exit 130, one line, no traceback."""
+    out = subprocess.run([sys.executable, "-c", _IN_KERNEL], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 130, out.stderr[-2000:]
+    assert out.stderr.strip().splitlines() == ["simlidar: interrupted (finished files are kept)"]

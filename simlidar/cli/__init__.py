@@ -45,6 +45,11 @@ def run_command(prog: str, args: argparse.Namespace, interrupted: str) -> int:
     except KeyboardInterrupt:
         print(f"{prog}: interrupted ({interrupted})", file=sys.stderr)
         return 130
+    except SystemError as e:  # a Ctrl-C landing inside a compiled (numba) call surfaces as this
+        if not isinstance(e.__cause__, KeyboardInterrupt):
+            raise
+        print(f"{prog}: interrupted ({interrupted})", file=sys.stderr)
+        return 130
     return int(rc or 0)
 
 
