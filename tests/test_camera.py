@@ -16,6 +16,7 @@ import torch
 from simlidar.camera.model import (CAMERA_FROM_LIDAR_AXES, Camera, camera_from_world, distort_normalized, invert_rigid,
                                    pixel_grid, pixel_rays, project, project_lidar, undistort_pixels, world_from_camera)
 from simlidar.camera.presets import list_cameras, load_camera, read_calibration
+from simlidar.camera.render import renders_images
 from simlidar.errors import SimlidarError
 
 # the TUM fr1 RGB lens (strong: k1 0.26, k2 -0.95, k3 1.16) on a 160 x 120 sensor
@@ -26,15 +27,7 @@ BARREL = Camera(fx=400.0, fy=390.0, cx=321.0, cy=238.0, width=640, height=480, k
                 p2=-0.0008, k3=-0.005, name="barrel")
 
 
-def _render_ok() -> bool:
-    from simlidar.raycast.mitsuba_backend import choose_variant
-
-    import drjit as dr
-
-    return not choose_variant().startswith("llvm") or tuple(dr.detail.llvm_version()) >= (16,)
-
-
-needs_render = pytest.mark.skipif(not _render_ok(), reason="Mitsuba's renderer needs Dr.Jit on LLVM >= 16 "
+needs_render = pytest.mark.skipif(not renders_images(), reason="Mitsuba's renderer needs Dr.Jit on LLVM >= 16 "
                                   "(Debian: libllvm19, DRJIT_LIBLLVM_PATH); this LLVM aborts on fminimum")
 
 

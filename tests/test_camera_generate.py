@@ -18,18 +18,11 @@ import numpy as np
 import pytest
 import yaml
 
+from simlidar.camera.render import renders_images
 from simlidar.cli import main
 
 
-def _render_ok() -> bool:
-    from simlidar.raycast.mitsuba_backend import choose_variant
-
-    import drjit as dr
-
-    return not choose_variant().startswith("llvm") or tuple(dr.detail.llvm_version()) >= (16,)
-
-
-needs_render = pytest.mark.skipif(not _render_ok(), reason="Mitsuba's renderer needs Dr.Jit on LLVM >= 16 "
+needs_render = pytest.mark.skipif(not renders_images(), reason="Mitsuba's renderer needs Dr.Jit on LLVM >= 16 "
                                   "(Debian: libllvm19, DRJIT_LIBLLVM_PATH)")
 
 POSE = {"xyz_m": [0.05, 0.1, -0.1], "rpy_deg": [0.0, 3.0, 0.0]}  # a little beside and below the LiDAR, 3 deg down
@@ -49,7 +42,7 @@ CONFIG = {
 @pytest.fixture(scope="module")
 def dataset(tmp_path_factory) -> Path:
     """The dataset of CONFIG (``simlidar generate``, one worker, with the LiDARCap export)."""
-    if not _render_ok():
+    if not renders_images():
         pytest.skip("Mitsuba's renderer needs Dr.Jit on LLVM >= 16")
     root = tmp_path_factory.mktemp("camgen")
     (root / "cam.yaml").write_text(yaml.safe_dump(CONFIG))

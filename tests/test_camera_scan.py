@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 from PIL import Image
 
+from simlidar.camera.render import renders_images
 from simlidar.cli import main
 
 F, W, H, CX, CY, K1 = 300.0, 96, 112, 47.5, 55.5, -0.04
@@ -23,15 +24,7 @@ PITCH = math.radians(15.0)  # the camera looks 15 deg below the LiDAR's +x
 PERSON = (255, 0, 255)
 
 
-def _render_ok() -> bool:
-    from simlidar.raycast.mitsuba_backend import choose_variant
-
-    import drjit as dr
-
-    return not choose_variant().startswith("llvm") or tuple(dr.detail.llvm_version()) >= (16,)
-
-
-needs_render = pytest.mark.skipif(not _render_ok(), reason="Mitsuba's renderer needs Dr.Jit on LLVM >= 16 "
+needs_render = pytest.mark.skipif(not renders_images(), reason="Mitsuba's renderer needs Dr.Jit on LLVM >= 16 "
                                   "(Debian: libllvm19, DRJIT_LIBLLVM_PATH)")
 
 

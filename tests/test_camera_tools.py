@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 from PIL import Image
 
+from simlidar.camera.render import renders_images
 from simlidar.cli import main
 
 # 160 x 160 at f = 400 px, pitched 6 deg below the LiDAR's axis: a person standing 12 m away is
@@ -25,18 +26,7 @@ TINY = {
 }  # fmt: skip
 
 
-def _renders() -> bool:
-    try:
-        from simlidar.camera.render import _check_backend
-        from simlidar.raycast.mitsuba_backend import choose_variant
-
-        _check_backend(choose_variant())
-        return True
-    except Exception:  # noqa: BLE001 - LLVM 15: Mitsuba cannot compile render kernels (docs/CAMERA.md)
-        return False
-
-
-pytestmark = pytest.mark.skipif(not _renders(), reason="Mitsuba's renderer needs libLLVM >= 16 (docs/CAMERA.md)")
+pytestmark = pytest.mark.skipif(not renders_images(), reason="Mitsuba's renderer needs libLLVM >= 16 (docs/CAMERA.md)")
 
 
 @pytest.fixture(scope="module")

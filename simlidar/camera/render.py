@@ -178,15 +178,24 @@ def _ideal_image(camera: Camera, rays_xy: np.ndarray, max_scale: float = 4.0) ->
     return _IdealImage(f, cx, cy, width, height, sample.reshape(camera.height, camera.width, 2))
 
 
-def _check_backend(variant: str) -> None:
+def renders_images() -> bool:
+    """Whether Mitsuba can render here: a CUDA variant, or Dr.Jit's LLVM backend on LLVM >= 16
+    (LLVM 15 aborts the process compiling a render kernel, on fminimum)."""
     import drjit as dr
 
-    if variant.startswith("llvm"):
-        version = tuple(dr.detail.llvm_version())
-        if version < (16,):
-            raise fail("Dr.Jit LLVM backend", None,
-                       f"LLVM {'.'.join(map(str, version))} cannot compile Mitsuba's renderer (it aborts on fminimum); "
-                       "install libLLVM 16 or newer (Debian: libllvm19) and point DRJIT_LIBLLVM_PATH at it")
+    from simlidar.raycast.mitsuba_backend import choose_variant
+
+    return not choose_variant().startswith("llvm") or tuple(dr.detail.llvm_version()) >= (16,)
+
+
+def _check_backend() -> None:
+    if not renders_images():
+        import drjit as dr
+
+        version = ".".join(map(str, dr.detail.llvm_version()))
+        raise fail("Dr.Jit LLVM backend", None,
+                   f"LLVM {version} cannot compile Mitsuba's renderer (it aborts on fminimum); "
+                   "install libLLVM 16 or newer (Debian: libllvm19) and point DRJIT_LIBLLVM_PATH at it")
 
 
 def _srgb8(linear: np.ndarray) -> np.ndarray:
@@ -260,7 +269,7 @@ class CameraRenderer:
 
         self.camera = camera
         self.variant = choose_variant()
-        _check_backend(self.variant)
+        _check_backend()
         import mitsuba as mi
 
         self._mi = mi

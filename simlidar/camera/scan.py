@@ -5,7 +5,7 @@ start): the people are posed at ``t_mid``, and the camera's world pose is
 ``world_from_camera(camera, world_from_sensor(t_mid))``, the LiDAR's world pose at that instant
 (on a moving platform the platform's pose then) carried through the camera's
 ``camera_from_lidar``. Every LiDAR point of the sweep is moved into the world at its own firing
-instant (``points_at_firing``: as ``simlidar.formats.points_in_world``), then projected through
+instant (``simlidar.formats.world.points_at_firing``, as ``points_in_world``), then projected through
 the camera's world pose, which is right for a static and for a moving sensor alike.
 
 Files, next to ``out`` (the LiDAR point file) with ``name = <out stem>_<camera name>``::
@@ -28,7 +28,7 @@ from __future__ import annotations
 import re
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable, Sequence
+from typing import Sequence
 
 import numpy as np
 
@@ -70,20 +70,6 @@ def posed_people(bodies: Sequence, t: float) -> list:
         people.append(PosedPerson(vertices, b.faces, joints, k, vertex_parts=np.asarray(b.vertex_parts),
                                   albedo=float(b.reflectivity), face_albedo=b.face_reflectivity))
     return people
-
-
-def points_at_firing(xyz_sensor: np.ndarray, times_s: np.ndarray,
-                     world_from_sensor_at: Callable[[np.ndarray], np.ndarray] | np.ndarray) -> np.ndarray:
-    """(N,3) float64 world points (m) of sensor-frame points ``xyz_sensor`` (N,3) fired at absolute
-    times ``times_s`` (N,): ``world_from_sensor_at`` a (4,4) pose (a static sensor) or a function of
-    times (N,) -> poses (N,4,4) (a platform's ``world_from_sensor``)."""
-    xyz = np.asarray(xyz_sensor, dtype=np.float64).reshape(-1, 3)
-    if not callable(world_from_sensor_at):
-        T = np.asarray(world_from_sensor_at, dtype=np.float64)
-        return xyz @ T[:3, :3].T + T[:3, 3]
-    from simlidar.platform import transform_points
-
-    return transform_points(world_from_sensor_at(np.asarray(times_s, dtype=np.float64)), xyz)
 
 
 @dataclass
@@ -175,6 +161,8 @@ def write_camera_scan(renderer, out: str | Path, bodies: Sequence, xyz_sensor: n
         T_sensor = np.asarray(world_from_sensor_at, dtype=np.float64)
     T_cam = world_from_camera(camera, T_sensor)
     frame = renderer.render(T_cam, posed_people(bodies, t_mid), spp=spp, seed=seed)
+    from simlidar.formats.world import points_at_firing
+
     pts_w = points_at_firing(xyz_sensor, times_s, world_from_sensor_at)
     ov = overlay_points(frame.rgb, camera, T_cam, pts_w, instance)
     paths = camera_paths(out, camera.name)

@@ -43,12 +43,22 @@ def points_in_world(sequence_path: str | os.PathLike, frame: int) -> np.ndarray:
         xyz = np.stack([f["points"][k][a:b] for k in ("x", "y", "z")], axis=1).astype(np.float64)
         platform = sequence_platform(f)
         if platform is None:
-            T = f["frames/world_from_sensor"][frame]
-            return xyz @ T[:3, :3].T + T[:3, 3]
+            return points_at_firing(xyz, None, f["frames/world_from_sensor"][frame])
         t = float(f["frames/time_s"][frame]) + f["points/time"][a:b].astype(np.float64)
+    return points_at_firing(xyz, t, platform.world_from_sensor)
+
+
+def points_at_firing(xyz_sensor: np.ndarray, times_s: np.ndarray | None, world_from_sensor_at) -> np.ndarray:
+    """(N,3) float64 world points (m) of sensor-frame points ``xyz_sensor`` (N,3) fired at absolute
+    times ``times_s`` (N,): ``world_from_sensor_at`` a (4,4) pose (a static sensor; times unused)
+    or a function of times (N,) -> poses (N,4,4) (a platform's ``world_from_sensor``)."""
+    xyz = np.asarray(xyz_sensor, dtype=np.float64).reshape(-1, 3)
+    if not callable(world_from_sensor_at):
+        T = np.asarray(world_from_sensor_at, dtype=np.float64)
+        return xyz @ T[:3, :3].T + T[:3, 3]
     from simlidar.platform import transform_points
 
-    return transform_points(platform.world_from_sensor(t), xyz)
+    return transform_points(world_from_sensor_at(np.asarray(times_s, dtype=np.float64)), xyz)
 
 
 DESKEWED_FIELDS: dict[str, str] = {"x_deskewed": "float32", "y_deskewed": "float32", "z_deskewed": "float32"}
@@ -58,9 +68,7 @@ def deskew(xyz_sensor: np.ndarray, times_s: np.ndarray, platform, reference_s: f
     """(N,3) float64: points given in the sensor frame of their own absolute firing times
     ``times_s`` moved into the sensor frame at ``reference_s`` (the sweep's start):
     p_ref = T(ref)^-1 T(t) p."""
-    from simlidar.platform import transform_points
-
-    world = transform_points(platform.world_from_sensor(np.asarray(times_s, dtype=np.float64)), xyz_sensor)
+    world = points_at_firing(xyz_sensor, times_s, platform.world_from_sensor)
     ref = platform.pose(reference_s)
     return (world - ref[:3, 3]) @ ref[:3, :3]
 

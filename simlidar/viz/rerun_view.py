@@ -80,16 +80,6 @@ def default_blueprint(target: np.ndarray, sensor: np.ndarray, cameras: tuple[str
     return rrb.Blueprint(view, collapse_panels=False)
 
 
-def _world_points(seq, seq_path, f: int, world_from_sensor: np.ndarray, moving: bool) -> np.ndarray:
-    """(N,3) float64: frame ``f``'s points in the world where each was when it fired."""
-    from simlidar.formats import points_in_world
-
-    if moving:
-        return points_in_world(seq_path, f)
-    p = seq.frame(f, ["x", "y", "z"])
-    return np.stack([p["x"], p["y"], p["z"]], 1).astype(np.float64) @ world_from_sensor[:3, :3].T + world_from_sensor[:3, 3]
-
-
 def _log_camera_frames(rec, cam, frame_world, pts_of, opts: ViewOptions) -> None:
     """Log every image of camera stream ``cam`` (``simlidar.camera.sequence.CameraStream``) at its
     mid-exposure time, with the points of its LiDAR frame (``frame_world(f)``: (N,3) world points,
@@ -248,9 +238,10 @@ def write_sequence_recording(seq_path: str | Path, out: str | Path, opts: ViewOp
             if prediction is not None and f in prediction:
                 T = poses[f]
                 log_skeleton(rec, "world/prediction", prediction[f] @ T[:3, :3].T + T[:3, 3], PRED_RGB)
+        from simlidar.formats import points_in_world
+
         for cam in cameras:
-            _log_camera_frames(rec, cam, lambda f: _world_points(seq, seq_path, f, poses[f], moving),
-                               lambda f: seq.frame(f, ["instance"]), opts)
+            _log_camera_frames(rec, cam, lambda f: points_in_world(seq_path, f), lambda f: seq.frame(f, ["instance"]), opts)
         rec.flush()
         rec.disconnect()
     return out
