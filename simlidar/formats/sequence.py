@@ -14,19 +14,23 @@ Schema (``docs/FORMAT.md`` is the reference; bump ``FORMAT_VERSION`` when it cha
     attrs: format_version, config (JSON), sensor (YAML), scene, motions, body_model, seed, software
 
 Writes stream into chunked, resizable datasets, ``FLUSH_FRAMES`` frames at a time (memory stays
-flat), under a temporary name; the caller renames on success (``simlidar.atomic``). Files are byte-identical
-for identical input (no timestamps: ``track_times=False``, fixed chunking and compression).
+flat), under a temporary name; the caller renames on success (``simlidar.atomic``); the points'
+chunks are compressed on threads (``simlidar.formats.chunks``). Files are byte-identical for
+identical input, whatever the thread count (no timestamps: ``track_times=False``, fixed chunking
+and compression).
 """
 
 from __future__ import annotations
 
 import json
 import os
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import h5py
 import numpy as np
 
+from simlidar.formats.chunks import ChunkStream
 from simlidar.formats.point_fields import POINT_FIELDS
 
 FORMAT_VERSION = 1
@@ -56,10 +60,14 @@ class SequenceWriter:
         self.f = h5py.File(self.path, "w", libver=("earliest", "v110"), track_order=False)
         self.num_people = num_people
         kw = dict(compression="gzip", compression_opts=1, shuffle=True, track_times=False)
+        from simlidar.parallel import threads
+
+        self._pool = ThreadPoolExecutor(threads(), thread_name_prefix="simlidar-deflate")
         self.points = {}
         g = self.f.create_group("points", track_order=False)
         for name, dt in {**POINT_FIELDS, **(extra_point_fields or {})}.items():  # extras: e.g. the deskewed x, y, z
-            self.points[name] = g.create_dataset(name, shape=(0,), maxshape=(None,), dtype=dt, chunks=(POINT_CHUNK,), **kw)
+            ds = g.create_dataset(name, shape=(0,), maxshape=(None,), dtype=dt, chunks=(POINT_CHUNK,), **kw)
+            self.points[name] = ChunkStream(ds, self._pool)
         fr = self.f.create_group("frames")
         self.frames_time = fr.create_dataset("time_s", shape=(0,), maxshape=(None,), dtype="float64", chunks=(1024,), track_times=False)
         self.frames_pose = fr.create_dataset("world_from_sensor", shape=(0, 4, 4), maxshape=(None, 4, 4), dtype="float64",
@@ -102,11 +110,8 @@ class SequenceWriter:
             return
         pending, self._pending = self._pending, []
         f0 = len(self.offsets) - 1 - len(pending)  # the first pending frame
-        start, end = self.offsets[f0], self.offsets[-1]
-        for name, ds in self.points.items():
-            ds.resize((end,))
-            if end > start:
-                ds[start:] = np.concatenate([p[0][name] for p in pending])
+        for name, stream in self.points.items():
+            stream.append(np.concatenate([p[0][name] for p in pending]))
         f1 = f0 + len(pending)
         self.frames_time.resize((f1,))
         self.frames_time[f0:] = [p[1] for p in pending]
@@ -137,6 +142,9 @@ class SequenceWriter:
     def close(self) -> None:
         if self.f:
             self._flush()
+            for stream in self.points.values():
+                stream.close()
+            self._pool.shutdown()
             self.f["frames"].create_dataset("offsets", data=np.asarray(self.offsets, dtype=np.int64), track_times=False)
             self.f.close()
             self.f = None
@@ -148,6 +156,7 @@ class SequenceWriter:
         if exc_type is None:
             self.close()
         elif self.f:
+            self._pool.shutdown(cancel_futures=True)
             self.f.close()
             self.f = None
 

@@ -102,8 +102,17 @@ def subray_sensors(sensor: Sensor) -> list[Sensor]:
 def reach_rad(sensor: Sensor) -> float:
     """Largest azimuth offset from its axis at which a beam still returns (rad): the outer
     sub-ray's, the edge model's reach (``REACH`` half widths), 0 for a thin ray."""
+    return float(_reach_half_widths(sensor) * 0.5 * sensor.beam.divergence_rad[0] / np.cos(sensor.elevation_rad).min())
+
+
+def vertical_reach_rad(sensor: Sensor) -> float:
+    """Largest elevation offset from its axis at which a beam still returns (rad), as ``reach_rad``."""
+    return float(_reach_half_widths(sensor) * 0.5 * sensor.beam.divergence_rad[1])
+
+
+def _reach_half_widths(sensor: Sensor) -> float:
+    """How far from its axis a beam still returns, in half widths (0 for a thin ray)."""
     if sensor.beam.model == "thin":
         return 0.0
     k_rings = rings(sensor.beam.subrays)
-    outer = REACH if sensor.beam.model == "edge" else k_rings * REACH / (k_rings + 0.5)
-    return float(outer * 0.5 * sensor.beam.divergence_rad[0] / np.cos(sensor.elevation_rad).min())
+    return REACH if sensor.beam.model == "edge" else k_rings * REACH / (k_rings + 0.5)

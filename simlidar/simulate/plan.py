@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from simlidar.raycast import PosedMesh, RaySets
-from simlidar.sensor.footprint import reach_rad
+from simlidar.sensor.footprint import reach_rad, vertical_reach_rad
 from simlidar.simulate.bodies import BodyInstance
 from simlidar.simulate.scene_scan import StaticScan
 
@@ -37,6 +37,33 @@ def angular_window(static: StaticScan, verts_w: np.ndarray, margin_m: float, tur
     half = np.max(np.abs(np.angle(np.exp(1j * (az - centre))))) + pad
     diff = np.abs(np.angle(np.exp(1j * (col_az - centre))))
     return np.nonzero(diff <= half + 2 * np.pi / sensor.columns)[0]
+
+
+def reaching_rays(static: StaticScan, verts_w: np.ndarray, margin_m: float, turn_rad: tuple[float, float],
+                  rays: np.ndarray) -> np.ndarray:
+    """(len(rays),) bool: which of the sweep's rays ``rays`` (indices) can reach the body whose
+    vertices (any frames) are ``verts_w``, their distance widened by ``margin_m`` and their angles
+    by ``turn_rad`` (azimuth, elevation). ``angular_window``'s test ray by ray: each ray's own
+    azimuth and elevation (its laser's offsets and angle), where the window pads its columns by the
+    largest azimuth offset and keeps every laser. Displacements count as the angle they subtend
+    at the body's nearest horizontal distance (arcsin), the rays' origins off the axis included."""
+    T = static.world_from_sensor
+    pts = (verts_w.reshape(-1, 3) - T[:3, 3]) @ T[:3, :3]  # sensor frame
+    rho = np.maximum(np.hypot(pts[:, 0], pts[:, 1]), 1e-3)
+    d = static.rays.directions[rays]
+    off_axis = float(np.linalg.norm(static.rays.origins[rays], axis=1).max()) if len(rays) else 0.0
+    shift = (margin_m + off_axis) / rho.min()
+    if shift >= 1.0:  # the body reaches the sensor: every ray may
+        return np.ones(len(rays), dtype=bool)
+    pad = np.arcsin(shift) + 2 * np.pi / static.sensor.columns  # and the window's one-column slack
+    az = np.arctan2(pts[:, 1], pts[:, 0])
+    centre = np.angle(np.mean(np.exp(1j * az)))
+    half = np.max(np.abs(np.angle(np.exp(1j * (az - centre))))) + pad + turn_rad[0]
+    el = np.arctan2(pts[:, 2], rho)
+    el_lo, el_hi = el.min() - pad - turn_rad[1], el.max() + pad + turn_rad[1]
+    ray_el = np.arcsin(np.clip(d[:, 2] / np.linalg.norm(d, axis=1), -1.0, 1.0))
+    ray_az = np.arctan2(d[:, 1], d[:, 0])
+    return (np.abs(np.angle(np.exp(1j * (ray_az - centre)))) <= half) & (ray_el >= el_lo) & (ray_el <= el_hi)
 
 
 @dataclass
@@ -91,7 +118,8 @@ def plan_people(static: StaticScan | list[StaticScan], bodies: list[BodyInstance
     L = sensor.num_beams
     period = 1.0 / sensor.rate_hz
     mids = t0s + 0.5 * period
-    margins, turns = _window_pads(scans, t0s, period, margin_m)
+    margins, turns, spins = _window_pads(scans, t0s, period, margin_m)
+    reach_v = vertical_reach_rad(sensor)
     plans: list[list[PersonPlan | None]] = [[None] * len(bodies) for _ in t0s]
     for k, body in enumerate(bodies):
         if not body.cast:
@@ -106,7 +134,8 @@ def plan_people(static: StaticScan | list[StaticScan], bodies: list[BodyInstance
         pending = []
         for f in range(len(t0s)):
             scan, col_time = scans[f], scans[f].column_time
-            cols = angular_window(scan, bound[f : f + 1], margins[f] + float(drift[f]) + body_reach, turns[f])
+            pad_m = margins[f] + float(drift[f]) + body_reach
+            cols = angular_window(scan, bound[f : f + 1], pad_m, turns[f])
             if len(cols) == 0:
                 continue
             blocks, block_of, counts = np.unique(cols // block_columns, return_inverse=True, return_counts=True)
@@ -117,8 +146,12 @@ def plan_people(static: StaticScan | list[StaticScan], bodies: list[BodyInstance
             t_blocks = t0s[f] + 0.5 * (lo + hi)  # each block's mid firing time
             keys = _key_times(t_blocks)
             key_b, alpha_b = _key_weights(keys, t_blocks)
-            # block b's rays: every laser of its columns; its pose: interpolated between two key poses
-            block_rays = RaySets((cols_sorted[:, None] * L + np.arange(L)).ravel(), np.concatenate([[0], np.cumsum(counts) * L]))
+            # block b's rays: those of its columns that can reach the body; its pose: interpolated
+            # between two key poses
+            rays = (cols_sorted[:, None] * L + np.arange(L)).ravel()
+            keep = reaching_rays(scan, bound[f : f + 1], pad_m, (turns[f], reach_v + spins[f]), rays)
+            kept = np.bincount(np.repeat(np.arange(len(blocks)), counts * L), weights=keep, minlength=len(blocks))
+            block_rays = RaySets(rays[keep], np.concatenate([[0], np.cumsum(kept.astype(np.int64))]))
             pending.append((f, PersonPlan(cols, block_rays, keys, None, key_b, alpha_b,
                                           t0s[f] + _window_mid_time(col_time, cols, sensor.columns))))
         if pending:  # every key pose of every sweep in one call
@@ -140,17 +173,19 @@ def _sweep_scans(static: StaticScan | list[StaticScan], n: int) -> list[StaticSc
     return scans
 
 
-def _window_pads(scans: list[StaticScan], t0s: np.ndarray, period: float, margin_m: float) -> tuple[np.ndarray, np.ndarray]:
-    """Per sweep, the windows' margin (m) and turn (rad): ``margin_m`` and how far sub-rays reach
-    beside their beam (0 for thin rays), widened on a moving sweep (its windows centred on the
-    mid-sweep pose) by the sensor's travel and turn within it."""
+def _window_pads(scans: list[StaticScan], t0s: np.ndarray, period: float,
+                 margin_m: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per sweep, the windows' margin (m), azimuth turn (rad) and the sensor's own turn (rad):
+    ``margin_m`` and how far beams reach beside their axis in azimuth (0 for thin rays), widened on
+    a moving sweep (its windows centred on the mid-sweep pose) by the sensor's travel and turn
+    within it."""
     reach = reach_rad(scans[0].sensor)
-    margins, turns = np.full(len(t0s), float(margin_m)), np.full(len(t0s), reach)
+    margins, turns, spins = np.full(len(t0s), float(margin_m)), np.full(len(t0s), reach), np.zeros(len(t0s))
     for f, scan in enumerate(scans):
         if scan.moving:
             travel, spin = scan.platform.max_travel(t0s[f], t0s[f] + period)
-            margins[f], turns[f] = margin_m + travel, reach + spin
-    return margins, turns
+            margins[f], turns[f], spins[f] = margin_m + travel, reach + spin, spin
+    return margins, turns, spins
 
 
 def _key_times(t_blocks: np.ndarray, max_gap_s: float = 0.004) -> np.ndarray:
