@@ -259,8 +259,10 @@ class CountSweep:
             for di, d in enumerate(distances):
                 offset = (d - distances[0]) * track.direction
                 person = ref if di == 0 or captures is None else self.person(track, d)  # captures score its ground truth
-                inst = replace(ref.instance(), pose_fn=lambda t, o=offset: cache.vertices(t) + o,
-                               root_fn=lambda t, o=offset: ref.state_at(t)[1] + o)
+                base = ref.instance()
+                joints = None if base.joints_fn is None else lambda t, o=offset, j=base.joints_fn: j(t) + o
+                inst = replace(base, pose_fn=lambda t, o=offset: cache.vertices(t) + o,
+                               root_fn=lambda t, o=offset: ref.state_at(t)[1] + o, joints_fn=joints)
                 for f in range(frames):
                     i = ti * frames + f
                     pts = self.sim.sweep([inst], f * period, rng, scan=self.static, block_columns=self.setup.block_columns)
