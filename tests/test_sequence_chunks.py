@@ -1,9 +1,11 @@
 """The points' chunks compressed on threads (``simlidar.formats.chunks``) are what HDF5 itself
-stores: the same values read back, and chunk for chunk the bytes h5py's own filter pipeline
-writes for the same data (shuffle then deflate), whatever the pool's thread count."""
+stores: the same values read back, and chunk for chunk the same bytes once inflated as those
+h5py's own filter pipeline (shuffle then zlib's deflate) stores for the same appends — HDF5's
+shuffle, padding and chunking — at about the same size, whatever the pool's thread count."""
 
 from __future__ import annotations
 
+import zlib
 from concurrent.futures import ThreadPoolExecutor
 
 import h5py
@@ -51,7 +53,11 @@ def test_chunks_compressed_on_threads_are_what_hdf5_stores(tmp_path, dtype, work
             ds[n:] = p
     with h5py.File(ours, "r") as f:
         np.testing.assert_array_equal(f["v"][()], values)
-    assert _stored(ours, "v") == _stored(theirs, "v")
+    a, b = _stored(ours, "v"), _stored(theirs, "v")
+    assert [m for m, _ in a] == [m for m, _ in b] == [0] * len(b)
+    assert [zlib.decompress(x) for _, x in a] == [zlib.decompress(x) for _, x in b]
+    size_a, size_b = sum(len(x) for _, x in a), sum(len(x) for _, x in b)
+    assert size_a <= 1.1 * size_b, (size_a, size_b)
 
 
 def test_a_stream_refuses_a_dataset_without_the_filters(tmp_path):

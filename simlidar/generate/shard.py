@@ -77,15 +77,19 @@ def people_caster(spec: ShardSpec, sim) -> tuple[object, bool]:
     (``simlidar.raycast.posed_caster_for``): a caster object for a static scan of one grid (a
     batched one casts a whole batch of person-frames in one call), else the kind's name, resolved
     per sweep (a moving scan changes every sweep) and per sub-ray grid (a footprint). Returns
-    (caster, whether the next batch may be made ready aside: the compiled angular caster's CPU
-    threads)."""
+    (caster, whether the next batch may be made ready aside: the compiled angular or any-ray
+    caster's CPU threads)."""
     from simlidar.raycast import AngularPosedCaster, posed_caster_for
+
+    from simlidar.raycast.clustered import ClusteredPosedCaster
 
     kind = spec.simulation.people_caster
     if sim.moving is not None or sim.static.subrays:
         if kind == "warp":  # one object serves every sweep and grid: it takes any rays
             return posed_caster_for(sim.scene_scan, kind), False
-        return kind, False
+        # a moving scan's people are cast by the compiled any-ray caster of each sweep's scan
+        compiled = sim.moving is not None and kind in ("auto", ClusteredPosedCaster.type)
+        return kind, compiled
     caster = posed_caster_for(sim.static, kind)
     return caster, type(caster) is AngularPosedCaster
 
@@ -141,14 +145,17 @@ class ShardFrames:
         return Planned(frames, t0s, scans, plans, labels)
 
     def cast(self, planned: Planned) -> None:
-        if not isinstance(self.caster, str) and self.caster.batched:
-            from simlidar.simulate.plan import cast_plans
+        from simlidar.simulate.plan import cast_plans
 
-            if all(s is planned.scans[0] for s in planned.scans):
+        from simlidar.raycast import posed_caster_for
+
+        if self.moving is None:  # one static scan
+            if not isinstance(self.caster, str) and self.caster.batched:
                 cast_plans(planned.scans[0], self.instances, planned.plans, self.caster)
-            else:
-                for scan, plans in zip(planned.scans, planned.plans):
-                    cast_plans(scan, self.instances, [plans], self.caster)
+            return
+        if self.aside_ok or (not isinstance(self.caster, str) and self.caster.batched):  # each sweep through its scan's caster
+            for scan, plans in zip(planned.scans, planned.plans):
+                cast_plans(scan, self.instances, [plans], posed_caster_for(scan, self.caster))
 
     def planned_and_cast(self, first: int) -> Planned:
         planned = self.plan(first)
