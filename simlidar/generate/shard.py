@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import hashlib
+from collections import deque
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
@@ -201,11 +202,12 @@ def _with_prefetch(src: ShardFrames):
     Measured on 2 cores (docs/GENERATE.md)."""
     firsts = src.firsts
     if src.spec.simulation.scope == "all":
-        pending = _aside(src.planned_and_cast, firsts[0])
+        ahead = MOVING_AHEAD if src.moving is not None else 1
+        pending = deque(_aside(src.planned_and_cast, first) for first in firsts[:ahead])
         for b in range(len(firsts)):
-            planned = pending.result()
-            if b + 1 < len(firsts):
-                pending = _aside(src.planned_and_cast, firsts[b + 1])
+            planned = pending.popleft().result()
+            if b + ahead < len(firsts):
+                pending.append(_aside(src.planned_and_cast, firsts[b + ahead]))
             yield from src.simulate(planned)
         return
     planned = src.plan(firsts[0])
@@ -219,9 +221,10 @@ def _with_prefetch(src: ShardFrames):
         planned = following
 
 
-_ASIDE = ThreadPoolExecutor(1, thread_name_prefix="simlidar-aside")  # iter_frames' next batch, made ready aside
+_ASIDE = ThreadPoolExecutor(2, thread_name_prefix="simlidar-aside")  # iter_frames' next batch, made ready aside
 FRAME_BATCH = 16  # sweeps planned together (a batch's results do not depend on its size)
 MOVING_BATCH = 4  # the same when each sweep has its own scan (its rays and hits: ~10-30 MB each)
+MOVING_AHEAD = 2  # moving batches made ready aside at once (this thread's part of a moving sweep is light)
 _GT_KEYS = ("pose", "trans", "pose_sensor", "trans_sensor", "joints_world", "joints_sensor", "num_points", "time_s")
 
 

@@ -150,7 +150,7 @@ def _cast(world_from_sensor, origins, directions, verts, faces, ray_key, beam: B
         # are filled exactly as a whole raster fills them: the same sums)
         window = _needed_cells(cand, o, d, R, p, *grid[:6], *grid[10:], h_h, h_v, reach)
         raster = _rasterise_segment(table, faces, *grid[:6], *window)
-        parts.append(_sum_beams(cand, *raster, *grid[:6], *grid[10:], o, d, R, p, h_h, h_v, reach, float(t_max)))
+        parts.append(_sum_beams(cand, *raster, *grid[:4], *grid[10:], o, d, R, p, h_h, h_v, reach, float(t_max)))
     if not parts:
         return EdgeHits.none()
     ray, cov, g, rng_m, tri = (np.concatenate(a) for a in zip(*parts))
@@ -239,21 +239,32 @@ def _needed_cells(cand, origins, dirs, R, p, base_el, base_az, d_el, d_az, n_el,
 def _rasterise_segment(table, faces, base_el, base_az, d_el, d_az, n_el, n_az, col_lo, col_hi,
                        rows):  # pragma: no cover (compiled)
     """The pose of ``table`` rasterised on the grid (``_raster_grid``) where it is read (columns
-    ``col_lo..col_hi``, the rows ``rows`` counts; ``_needed_cells``): (depth, triangle, cos)."""
+    ``col_lo..col_hi``, the rows ``rows`` counts; ``_needed_cells``): (depth, triangle, cos) over
+    the window of rows ``j0..`` and columns ``col_lo..`` that holds every read cell, j0, col_lo.
+    Only the window is held (a person near the sensor has a raster of millions of cells, each
+    segment of it reading a few of its columns)."""
     nv = table.shape[0]
-    depth = np.full((n_el, n_az), np.inf)
-    tri_of = np.full((n_el, n_az), -1, np.int64)
-    cos_of = np.zeros((n_el, n_az))
+    j0, j1 = n_el, -1
+    for j in range(n_el):
+        if rows[j + 1] > rows[j]:
+            j0, j1 = min(j0, j), j
+    n_rows, n_cols = max(j1 - j0 + 1, 0), max(col_hi - col_lo + 1, 0)
+    depth = np.full((n_rows, n_cols), np.inf)
+    tri_of = np.full((n_rows, n_cols), -1, np.int64)
+    cos_of = np.zeros((n_rows, n_cols))
+    if n_rows == 0 or n_cols == 0:
+        return depth, tri_of, cos_of, j0, col_lo
     # the unit direction of each cell centre: (cos e cos a, cos e sin a, sin e), by rows and columns
-    ca, sa = np.cos(base_az + (np.arange(n_az) + 0.5) * d_az), np.sin(base_az + (np.arange(n_az) + 0.5) * d_az)
-    ce, se = np.cos(base_el + (np.arange(n_el) + 0.5) * d_el), np.sin(base_el + (np.arange(n_el) + 0.5) * d_el)
+    ca = np.cos(base_az + (np.arange(col_lo, col_hi + 1) + 0.5) * d_az)
+    sa = np.sin(base_az + (np.arange(col_lo, col_hi + 1) + 0.5) * d_az)
+    ce, se = np.cos(base_el + (np.arange(j0, j1 + 1) + 0.5) * d_el), np.sin(base_el + (np.arange(j0, j1 + 1) + 0.5) * d_el)
     uv = np.empty((nv, 2))  # each vertex in raster units (column, row), once
     inv_az, inv_el = 1.0 / d_az, 1.0 / d_el
     for i in range(nv):
         uv[i, 0] = (table[i, 0] - base_az) * inv_az
         uv[i, 1] = (table[i, 1] - base_el) * inv_el
-    _rasterise(table, uv, faces, depth, tri_of, cos_of, n_el, n_az, ca, sa, ce, se, col_lo, col_hi, rows)
-    return depth, tri_of, cos_of
+    _rasterise(table, uv, faces, depth, tri_of, cos_of, n_el, n_az, ca, sa, ce, se, j0, col_lo, col_hi, rows)
+    return depth, tri_of, cos_of, j0, col_lo
 
 
 @njit(cache=True, nogil=True)
@@ -290,9 +301,10 @@ def _grid_candidates(extent, r_mean, k, step, el_laser, n_cols, off, h_h, h_v, r
 
 
 @njit(cache=True, nogil=True)
-def _sum_beams(cand, depth, tri_of, cos_of, base_el, base_az, d_el, d_az, n_el, n_az, r_mean, mid, origins, dirs,
+def _sum_beams(cand, depth, tri_of, cos_of, j0, i0, base_el, base_az, d_el, d_az, r_mean, mid, origins, dirs,
                R, p, h_h, h_v, reach, t_max):  # pragma: no cover (compiled)
-    """Each candidate ray's beam over the raster: (ray, coverage, G, range, triangle) of those it reaches."""
+    """Each candidate ray's beam over the raster (``_rasterise_segment``'s window, from row ``j0``
+    and column ``i0``): (ray, coverage, G, range, triangle) of those it reaches."""
     m_max = cand.shape[0]
     ray, cov_a, g_a, r_a, t_a = np.empty(m_max, np.int64), np.empty(m_max), np.empty(m_max), np.empty(m_max), np.empty(m_max, np.int64)
     cm, sm = math.cos(mid), math.sin(mid)
@@ -300,7 +312,7 @@ def _sum_beams(cand, depth, tri_of, cos_of, base_el, base_az, d_el, d_az, n_el, 
     for q in range(m_max):
         r = cand[q]
         a_r, e_r = _ray_angles(r, origins, dirs, r_mean, p, R, mid, cm, sm)
-        cov, g, rng, best = _beam_sum(depth, tri_of, cos_of, a_r, e_r, base_el, base_az, d_el, d_az, n_el, n_az,
+        cov, g, rng, best = _beam_sum(depth, tri_of, cos_of, j0, i0, a_r, e_r, base_el, base_az, d_el, d_az,
                                       h_h / math.cos(e_r), h_v, reach, t_max)
         if cov > 0.0:
             # ranges from the ray's own origin (an Ouster beam origin sits off the axis; a moving sensor's moved)
@@ -311,14 +323,16 @@ def _sum_beams(cand, depth, tri_of, cos_of, base_el, base_az, d_el, d_az, n_el, 
 
 
 @njit(cache=True, nogil=True)
-def _rasterise(table, uv, faces, depth, tri_of, cos_of, n_el, n_az, ca, sa, ce, se, col_lo, col_hi,
+def _rasterise(table, uv, faces, depth, tri_of, cos_of, n_el, n_az, ca, sa, ce, se, j0, col_lo, col_hi,
                rows):  # pragma: no cover
     """Every triangle of the pose ``table`` (its vertices in raster units ``uv``) into the angular
-    raster, where front-facing and nearer: the cell centres inside its three edge functions (each
-    stepped along the row by one addition, from the triangle's own first column), a cell's range
-    where its centre's direction meets the triangle's plane; a triangle or row that no read cell
-    (columns ``col_lo..col_hi``, rows counted by ``rows``) touches is skipped. (One loop here: a
-    call per triangle costs more than its cells.)"""
+    raster's window (rows from ``j0``, columns ``col_lo..col_hi``; the cell directions ``ca``,
+    ``sa`` by window column, ``ce``, ``se`` by window row), where front-facing and nearer: the cell
+    centres inside its three edge functions (each stepped along the row by one addition, from the
+    triangle's own first column of the whole raster: the same sums whatever the window), a cell's
+    range where its centre's direction meets the triangle's plane; a triangle or row that no read
+    cell (rows counted by ``rows``) touches is skipped. (One loop here: a call per triangle costs
+    more than its cells.)"""
     for tri in range(faces.shape[0]):
         f0, f1, f2 = faces[tri, 0], faces[tri, 1], faces[tri, 2]
         u0, v0, u1, v1, u2, v2 = uv[f0, 0], uv[f0, 1], uv[f1, 0], uv[f1, 1], uv[f2, 0], uv[f2, 1]
@@ -354,27 +368,31 @@ def _rasterise(table, uv, faces, depth, tri_of, cos_of, n_el, n_az, ca, sa, ce, 
                 continue
             y = j + 0.5
             e0, e1, e2 = a0 * x_lo + b0 * y + c0, a1 * x_lo + b1 * y + c1, a2 * x_lo + b2 * y + c2
-            rx, ry, rz = nx * ce[j], ny * ce[j], nz * se[j]
+            jw = j - j0
+            rx, ry, rz = nx * ce[jw], ny * ce[jw], nz * se[jw]
             for i in range(i_lo, i_hi + 1):
-                if e0 >= 0.0 and e1 >= 0.0 and e2 >= 0.0:
-                    dn = rx * ca[i] + ry * sa[i] + rz
+                if e0 >= 0.0 and e1 >= 0.0 and e2 >= 0.0 and col_lo <= i <= col_hi:
+                    iw = i - col_lo
+                    dn = rx * ca[iw] + ry * sa[iw] + rz
                     if dn < 0.0:
                         rng = plane / dn
-                        if rng < depth[j, i]:
-                            depth[j, i] = rng
-                            tri_of[j, i] = tri
-                            cos_of[j, i] = cos_i
+                        if rng < depth[jw, iw]:
+                            depth[jw, iw] = rng
+                            tri_of[jw, iw] = tri
+                            cos_of[jw, iw] = cos_i
                 e0 += a0
                 e1 += a1
                 e2 += a2
 
 
 @njit(cache=True, nogil=True, inline="always")
-def _beam_sum(depth, tri_of, cos_of, a_r, e_r, base_el, base_az, d_el, d_az, n_el, n_az, h_az, h_v, reach,
+def _beam_sum(depth, tri_of, cos_of, j0, i0, a_r, e_r, base_el, base_az, d_el, d_az, h_az, h_v, reach,
               t_max):  # pragma: no cover
     """One beam (axis at azimuth ``a_r``, elevation ``e_r``; half widths ``h_az`` in azimuth,
-    ``h_v``) over the raster: (coverage, G, energy-weighted range, most energetic triangle)."""
+    ``h_v``) over the raster window (from row ``j0``, column ``i0``; it holds every cell of the grid
+    a candidate reads): (coverage, G, energy-weighted range, most energetic triangle)."""
     fx, fy, sx, sy, i_lo, i_hi, j_lo, j_hi = _beam_cells(a_r, e_r, base_el, base_az, d_el, d_az, h_az, h_v, reach)
+    n_el, n_az = j0 + depth.shape[0], i0 + depth.shape[1]
     if i_hi < 0 or j_hi < 0 or i_lo >= n_az or j_lo >= n_el:
         return 0.0, 0.0, np.inf, -1
     total = cov = g = rng = 0.0
@@ -387,24 +405,24 @@ def _beam_sum(depth, tri_of, cos_of, a_r, e_r, base_el, base_az, d_el, d_az, n_e
     for j in range(j_lo, j_hi + 1):
         y = (j - fy) * sy
         wy = math.exp(-0.6931471805599453 * y * y)
-        inside = 0 <= j < n_el
+        inside = j0 <= j < n_el
         for i in range(i_lo, i_hi + 1):
             x = (i - fx) * sx
             if x * x + y * y > r2:
                 continue
             w = wx[i - i_lo] * wy  # normalised over the beam below
             total += w
-            if not (inside and 0 <= i < n_az):
+            if not (inside and i0 <= i < n_az):
                 continue
-            d = depth[j, i]
+            d = depth[j - j0, i - i0]
             if d == np.inf or d > t_max:
                 continue
-            e = w * cos_of[j, i]
+            e = w * cos_of[j - j0, i - i0]
             cov += w
             g += e
             rng += e * d
             if e > best_e:
-                best_e, best = e, tri_of[j, i]
+                best_e, best = e, tri_of[j - j0, i - i0]
     if cov == 0.0:
         return 0.0, 0.0, np.inf, -1
     rng = rng / g if g > 0.0 else np.inf

@@ -144,7 +144,7 @@ def plan_people(static: StaticScan | list[StaticScan], bodies: list[BodyInstance
             np.minimum.at(lo, block_of, col_time[cols])
             np.maximum.at(hi, block_of, col_time[cols])
             t_blocks = t0s[f] + 0.5 * (lo + hi)  # each block's mid firing time
-            keys = _key_times(t_blocks)
+            keys = _key_times(t_blocks, block_columns * period / sensor.columns)
             key_b, alpha_b = _key_weights(keys, t_blocks)
             # block b's rays: those of its columns that can reach the body; its pose: interpolated
             # between two key poses
@@ -188,12 +188,19 @@ def _window_pads(scans: list[StaticScan], t0s: np.ndarray, period: float,
     return margins, turns, spins
 
 
-def _key_times(t_blocks: np.ndarray, max_gap_s: float = 0.004) -> np.ndarray:
-    """Key times (K,) spanning the blocks' times, no more than ``max_gap_s`` apart, at which the
-    body is skinned. Between keys a vertex moves on a line to well under a millimetre
+def _key_times(t_blocks: np.ndarray, block_s: float, max_gap_s: float = 0.004) -> np.ndarray:
+    """Key times (K,) ascending, spanning the blocks' times, no more than ``max_gap_s`` apart, at
+    which the body is skinned. Between keys a vertex moves on a line to well under a millimetre
     (acceleration a: error a h^2 / 8, 0.04 mm for a = 20 m/s^2, h = 4 ms), so the pose at any
-    time inside is the linear interpolation of its two keys."""
-    t_lo, t_hi = float(t_blocks.min()), float(t_blocks.max())
+    time inside is the linear interpolation of its two keys. Blocks (``block_s`` long) further
+    apart than two blocks and ``max_gap_s`` — a window across the sweep's seam, seen at its start
+    and at its end — get keys of their own runs, none in the gap between them."""
+    t = np.sort(np.asarray(t_blocks, dtype=np.float64))
+    runs = np.split(t, np.flatnonzero(np.diff(t) > max(max_gap_s, 2.0 * block_s)) + 1)
+    return np.concatenate([_run_keys(float(r[0]), float(r[-1]), max_gap_s) for r in runs])
+
+
+def _run_keys(t_lo: float, t_hi: float, max_gap_s: float) -> np.ndarray:
     n_keys = 1 if t_hi - t_lo < 1e-9 else int(np.ceil((t_hi - t_lo) / max_gap_s)) + 1
     return np.linspace(t_lo, t_hi, n_keys)
 
