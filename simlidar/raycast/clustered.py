@@ -80,7 +80,13 @@ class ClusteredPosedCaster:
         n_groups = -(-n_leaves // GROUP)
         leaf_box = np.empty((len(segments), n_leaves, 6))
         group_box = np.empty((len(segments), n_groups + 1, 6))  # the last: the whole mesh
-        thread_map(lambda s: _segment_boxes(pts, nv, faces, order, segments, interp, s.start, s.stop, leaf_box, group_box),
+        # each key's leaf boxes once (a key ends one segment and starts the next), then per segment their union
+        keys = np.unique(np.concatenate([segments, segments[segments + 1 < n_keys] + 1] if interp else [segments]))
+        key_box = np.empty((len(keys), n_leaves, 6))
+        thread_map(lambda s: _key_leaf_boxes(pts, nv, faces, order, keys, s.start, s.stop, key_box), runs(len(keys)))
+        row_of = np.searchsorted(keys, segments)
+        next_row = np.where(interp & (segments + 1 < n_keys), np.searchsorted(keys, segments + 1), -1)
+        thread_map(lambda s: _segment_boxes(key_box, row_of, next_row, s.start, s.stop, leaf_box, group_box),
                    runs(len(segments)))  # fmt: skip
         o = np.ascontiguousarray(origins, dtype=np.float64)
         d = np.ascontiguousarray(directions, dtype=np.float64)
@@ -150,29 +156,40 @@ def morton_order(verts: np.ndarray, faces: np.ndarray) -> np.ndarray:
 
 
 @njit(cache=True, nogil=True)
-def _segment_boxes(pts, nv, faces, order, segments, interp, first, stop, leaf_box, group_box):  # pragma: no cover
-    """The padded boxes of every leaf and group, and of the whole mesh (the last group entry), for
-    rows ``first:stop`` of ``segments`` (key indices; written in place): the triangles at that key
-    and, with ``interp``, at the next one too (every pose interpolated between them lies inside)."""
+def _key_leaf_boxes(pts, nv, faces, order, keys, first, stop, key_box):  # pragma: no cover
+    """The (unpadded) box of every leaf's triangles at the keys ``keys[first:stop]`` (in place)."""
     n_tri = order.shape[0]
-    n_keys = pts.shape[0] // nv
     for row in range(first, stop):
-        base = segments[row] * nv
-        bases = 2 if interp and segments[row] + 1 < n_keys else 1
-        for leaf in range(leaf_box.shape[1]):
+        base = keys[row] * nv
+        for leaf in range(key_box.shape[1]):
             lo0 = lo1 = lo2 = np.inf
             hi0 = hi1 = hi2 = -np.inf
             for i in range(leaf * LEAF, min((leaf + 1) * LEAF, n_tri)):
                 tri = order[i]
                 for k in range(3):
-                    for step in range(bases):
-                        v = base + step * nv + faces[tri, k]
-                        x, y, z = pts[v, 0], pts[v, 1], pts[v, 2]
-                        lo0, lo1, lo2 = min(lo0, x), min(lo1, y), min(lo2, z)
-                        hi0, hi1, hi2 = max(hi0, x), max(hi1, y), max(hi2, z)
+                    v = base + faces[tri, k]
+                    x, y, z = pts[v, 0], pts[v, 1], pts[v, 2]
+                    lo0, lo1, lo2 = min(lo0, x), min(lo1, y), min(lo2, z)
+                    hi0, hi1, hi2 = max(hi0, x), max(hi1, y), max(hi2, z)
+            b = key_box[row, leaf]
+            b[0], b[1], b[2], b[3], b[4], b[5] = lo0, lo1, lo2, hi0, hi1, hi2
+
+
+@njit(cache=True, nogil=True)
+def _segment_boxes(key_box, row_of, next_row, first, stop, leaf_box, group_box):  # pragma: no cover
+    """The padded boxes of every leaf and group, and of the whole mesh (the last group entry), for
+    segments ``first:stop`` (written in place): the leaves' boxes at the segment's key (row
+    ``row_of`` of ``key_box``) and, when it interpolates (``next_row`` >= 0), at the next one too
+    (every pose interpolated between them lies inside)."""
+    for row in range(first, stop):
+        a, b_row = row_of[row], next_row[row]
+        for leaf in range(leaf_box.shape[1]):
             b = leaf_box[row, leaf]
-            b[0], b[1], b[2] = lo0 - PAD_M, lo1 - PAD_M, lo2 - PAD_M
-            b[3], b[4], b[5] = hi0 + PAD_M, hi1 + PAD_M, hi2 + PAD_M
+            for c in range(3):
+                lo, hi = key_box[a, leaf, c], key_box[a, leaf, 3 + c]
+                if b_row >= 0:
+                    lo, hi = min(lo, key_box[b_row, leaf, c]), max(hi, key_box[b_row, leaf, 3 + c])
+                b[c], b[3 + c] = lo - PAD_M, hi + PAD_M
         whole = group_box[row, group_box.shape[1] - 1]
         for c in range(3):
             whole[c], whole[3 + c] = np.inf, -np.inf

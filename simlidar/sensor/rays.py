@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -28,6 +29,17 @@ class SweepRays:
 
     def __len__(self) -> int:
         return int(self.time_s.shape[0])
+
+    @cached_property
+    def direction_angles(self) -> tuple[np.ndarray, np.ndarray]:
+        """(azimuth, elevation) (N,) of each ray's direction, rad (computed once per ray table)."""
+        d = self.directions
+        return np.arctan2(d[:, 1], d[:, 0]), np.arcsin(np.clip(d[:, 2] / np.linalg.norm(d, axis=1), -1.0, 1.0))
+
+    @cached_property
+    def origin_offset_m(self) -> np.ndarray:
+        """(N,) each ray's origin's distance from the sensor's origin, m."""
+        return np.linalg.norm(self.origins, axis=1)
 
 
 def encoder_azimuth(sensor: Sensor, time_s: np.ndarray) -> np.ndarray:

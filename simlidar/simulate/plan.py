@@ -50,20 +50,23 @@ def reaching_rays(static: StaticScan, verts_w: np.ndarray, margin_m: float, turn
     T = static.world_from_sensor
     pts = (verts_w.reshape(-1, 3) - T[:3, 3]) @ T[:3, :3]  # sensor frame
     rho = np.maximum(np.hypot(pts[:, 0], pts[:, 1]), 1e-3)
-    d = static.rays.directions[rays]
-    off_axis = float(np.linalg.norm(static.rays.origins[rays], axis=1).max()) if len(rays) else 0.0
+    off_axis = float(static.rays.origin_offset_m[rays].max()) if len(rays) else 0.0
     shift = (margin_m + off_axis) / rho.min()
     if shift >= 1.0:  # the body reaches the sensor: every ray may
         return np.ones(len(rays), dtype=bool)
     pad = np.arcsin(shift) + 2 * np.pi / static.sensor.columns  # and the window's one-column slack
     az = np.arctan2(pts[:, 1], pts[:, 0])
     centre = np.angle(np.mean(np.exp(1j * az)))
-    half = np.max(np.abs(np.angle(np.exp(1j * (az - centre))))) + pad + turn_rad[0]
+    half = np.max(np.abs(_wrapped(az - centre))) + pad + turn_rad[0]
     el = np.arctan2(pts[:, 2], rho)
     el_lo, el_hi = el.min() - pad - turn_rad[1], el.max() + pad + turn_rad[1]
-    ray_el = np.arcsin(np.clip(d[:, 2] / np.linalg.norm(d, axis=1), -1.0, 1.0))
-    ray_az = np.arctan2(d[:, 1], d[:, 0])
-    return (np.abs(np.angle(np.exp(1j * (ray_az - centre)))) <= half) & (ray_el >= el_lo) & (ray_el <= el_hi)
+    ray_az, ray_el = (a[rays] for a in static.rays.direction_angles)
+    return (np.abs(_wrapped(ray_az - centre)) <= half) & (ray_el >= el_lo) & (ray_el <= el_hi)
+
+
+def _wrapped(angle: np.ndarray) -> np.ndarray:
+    """Angles (rad) wrapped to [-pi, pi)."""
+    return np.mod(angle + np.pi, 2.0 * np.pi) - np.pi
 
 
 @dataclass
@@ -115,7 +118,6 @@ def plan_people(static: StaticScan | list[StaticScan], bodies: list[BodyInstance
     t0s = np.asarray(t0s, dtype=np.float64).reshape(-1)
     scans = _sweep_scans(static, len(t0s))
     sensor = scans[0].sensor
-    L = sensor.num_beams
     period = 1.0 / sensor.rate_hz
     mids = t0s + 0.5 * period
     margins, turns, spins = _window_pads(scans, t0s, period, margin_m)
@@ -133,27 +135,11 @@ def plan_people(static: StaticScan | list[StaticScan], bodies: list[BodyInstance
             bound, body_reach = body.pose_fn(mids), 0.0
         pending = []
         for f in range(len(t0s)):
-            scan, col_time = scans[f], scans[f].column_time
             pad_m = margins[f] + float(drift[f]) + body_reach
-            cols = angular_window(scan, bound[f : f + 1], pad_m, turns[f])
-            if len(cols) == 0:
-                continue
-            blocks, block_of, counts = np.unique(cols // block_columns, return_inverse=True, return_counts=True)
-            cols_sorted = cols[np.argsort(block_of, kind="stable")]
-            lo, hi = np.full(len(blocks), np.inf), np.full(len(blocks), -np.inf)
-            np.minimum.at(lo, block_of, col_time[cols])
-            np.maximum.at(hi, block_of, col_time[cols])
-            t_blocks = t0s[f] + 0.5 * (lo + hi)  # each block's mid firing time
-            keys = _key_times(t_blocks, block_columns * period / sensor.columns)
-            key_b, alpha_b = _key_weights(keys, t_blocks)
-            # block b's rays: those of its columns that can reach the body; its pose: interpolated
-            # between two key poses
-            rays = (cols_sorted[:, None] * L + np.arange(L)).ravel()
-            keep = reaching_rays(scan, bound[f : f + 1], pad_m, (turns[f], reach_v + spins[f]), rays)
-            kept = np.bincount(np.repeat(np.arange(len(blocks)), counts * L), weights=keep, minlength=len(blocks))
-            block_rays = RaySets(rays[keep], np.concatenate([[0], np.cumsum(kept.astype(np.int64))]))
-            pending.append((f, PersonPlan(cols, block_rays, keys, None, key_b, alpha_b,
-                                          t0s[f] + _window_mid_time(col_time, cols, sensor.columns))))
+            plan = _person_plan(scans[f], float(t0s[f]), bound[f : f + 1], pad_m, (turns[f], reach_v + spins[f]),
+                                block_columns)
+            if plan is not None:
+                pending.append((f, plan))
         if pending:  # every key pose of every sweep in one call
             verts = body.pose_fn(np.concatenate([p.key_times for _, p in pending]))
             ends = np.cumsum([len(p.key_times) for _, p in pending])
@@ -161,6 +147,34 @@ def plan_people(static: StaticScan | list[StaticScan], bodies: list[BodyInstance
                 plan.key_verts = verts[a:b]
                 plans[f][k] = plan
     return plans
+
+
+def _person_plan(scan: StaticScan, t0: float, bound: np.ndarray, pad_m: float, turn_rad: tuple[float, float],
+                 block_columns: int) -> PersonPlan | None:
+    """One person's plan in the sweep of ``scan`` starting at ``t0`` (absolute s), the body bounded
+    by ``bound`` (any points, world) widened by ``pad_m`` and ``turn_rad`` (azimuth, elevation):
+    its window's columns in blocks, each block's rays that can reach it (``reaching_rays``), and key
+    times spanning the blocks (without key poses: ``plan_people`` skins them for the whole batch).
+    None when no column can see it."""
+    sensor, col_time = scan.sensor, scan.column_time
+    L = sensor.num_beams
+    cols = angular_window(scan, bound, pad_m, turn_rad[0])
+    if len(cols) == 0:
+        return None
+    blocks, block_of, counts = np.unique(cols // block_columns, return_inverse=True, return_counts=True)
+    cols_sorted = cols[np.argsort(block_of, kind="stable")]
+    lo, hi = np.full(len(blocks), np.inf), np.full(len(blocks), -np.inf)
+    np.minimum.at(lo, block_of, col_time[cols])
+    np.maximum.at(hi, block_of, col_time[cols])
+    t_blocks = t0 + 0.5 * (lo + hi)  # each block's mid firing time
+    rays = (cols_sorted[:, None] * L + np.arange(L)).ravel()
+    keep = reaching_rays(scan, bound, pad_m, turn_rad, rays)
+    kept = np.bincount(np.repeat(np.arange(len(blocks)), counts * L), weights=keep, minlength=len(blocks)).astype(np.int64)
+    keys = _key_times(t_blocks, block_columns / (sensor.columns * sensor.rate_hz))
+    key_b, alpha_b = _key_weights(keys, t_blocks)
+    # block b's rays: those of its columns that can reach the body; its pose: interpolated between two key poses
+    block_rays = RaySets(rays[keep], np.concatenate([[0], np.cumsum(kept)]))
+    return PersonPlan(cols, block_rays, keys, None, key_b, alpha_b, t0 + _window_mid_time(col_time, cols, sensor.columns))
 
 
 def _sweep_scans(static: StaticScan | list[StaticScan], n: int) -> list[StaticScan]:
