@@ -14,7 +14,7 @@ placements:
   - {type: line, from: 14.0, to: 22.0, azimuth_deg: 8.0}
   - {type: standing, distance: [14.0, 28.0], azimuth_deg: -6.0}
 simulation:
-  block_columns: 8            # one BVH build per 8 columns for the people (moving sensors cast them in the world)
+  block_columns: 8            # rolling-shutter blocks of 8 columns: each block sees the people in one pose
   store: all
 export:
   lidarcap: false
