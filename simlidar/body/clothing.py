@@ -327,7 +327,8 @@ def tube_mesh(tube: Tube, rest: np.ndarray, weights: np.ndarray, joints: np.ndar
     p = rest[lower][:, [0, 2]] - centre                        # (C, 2) horizontal offsets from the pelvis axis
     slab = np.abs(rest[lower][None, :, 1] - ys[:, None]) < 0.02  # (R, C) the cross-section of each ring
     phi = np.linspace(0.0, 2 * np.pi, 4 * tube.segments, endpoint=False)
-    support = np.where(slab[:, :, None], (p @ np.stack([np.cos(phi), np.sin(phi)]))[None], -np.inf).max(1)  # (R, Phi)
+    proj = p @ np.stack([np.cos(phi), np.sin(phi)])  # (C, Phi) each point's extent along each direction
+    support = np.stack([proj[ring].max(0) if ring.any() else np.full(len(phi), -np.inf) for ring in slab])  # (R, Phi)
     support = np.maximum.accumulate(support, axis=0)  # never narrower than the rings above: it hangs from the hips
     theta = np.linspace(0.0, 2 * np.pi, tube.segments, endpoint=False)
     cosd = np.cos(theta[:, None] - phi[None])  # (K, Phi)
