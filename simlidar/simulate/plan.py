@@ -14,6 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from simlidar.raycast import PosedMesh, RaySets
+from simlidar.raycast.posed import fixed_grid
 from simlidar.sensor.footprint import reach_rad, vertical_reach_rad
 from simlidar.simulate.bodies import BodyInstance
 from simlidar.simulate.scene_scan import StaticScan
@@ -153,7 +154,8 @@ def _person_plan(scan: StaticScan, t0: float, bound: np.ndarray, pad_m: float, t
                  block_columns: int) -> PersonPlan | None:
     """One person's plan in the sweep of ``scan`` starting at ``t0`` (absolute s), the body bounded
     by ``bound`` (any points, world) widened by ``pad_m`` and ``turn_rad`` (azimuth, elevation):
-    its window's columns in blocks, each block's rays that can reach it (``reaching_rays``), and key
+    its window's columns in blocks, each block's rays that can reach it (``reaching_rays``; every
+    ray of the window's columns for a fixed rotating grid, which the angular caster inverts), and key
     times spanning the blocks (without key poses: ``plan_people`` skins them for the whole batch).
     None when no column can see it."""
     sensor, col_time = scan.sensor, scan.column_time
@@ -168,7 +170,9 @@ def _person_plan(scan: StaticScan, t0: float, bound: np.ndarray, pad_m: float, t
     np.maximum.at(hi, block_of, col_time[cols])
     t_blocks = t0 + 0.5 * (lo + hi)  # each block's mid firing time
     rays = (cols_sorted[:, None] * L + np.arange(L)).ravel()
-    keep = reaching_rays(scan, bound, pad_m, turn_rad, rays)
+    # the any-ray casters cast every ray they are given; the angular caster of a fixed rotating
+    # grid finds each triangle's rays itself (filtering them first would only cost)
+    keep = np.ones(len(rays), dtype=bool) if fixed_grid(scan) else reaching_rays(scan, bound, pad_m, turn_rad, rays)
     kept = np.bincount(np.repeat(np.arange(len(blocks)), counts * L), weights=keep, minlength=len(blocks)).astype(np.int64)
     keys = _key_times(t_blocks, block_columns / (sensor.columns * sensor.rate_hz))
     key_b, alpha_b = _key_weights(keys, t_blocks)
