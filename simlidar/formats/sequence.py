@@ -32,6 +32,7 @@ import numpy as np
 
 from simlidar.formats.chunks import ChunkStream
 from simlidar.formats.point_fields import POINT_FIELDS
+from simlidar.parallel import threads
 
 FORMAT_VERSION = 1
 POINT_CHUNK = 65536
@@ -60,8 +61,6 @@ class SequenceWriter:
         self.f = h5py.File(self.path, "w", libver=("earliest", "v110"), track_order=False)
         self.num_people = num_people
         kw = dict(compression="gzip", compression_opts=1, shuffle=True, track_times=False)
-        from simlidar.parallel import threads
-
         self._pool = ThreadPoolExecutor(threads(), thread_name_prefix="simlidar-deflate")
         self.points = {}
         g = self.f.create_group("points", track_order=False)

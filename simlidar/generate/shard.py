@@ -81,7 +81,6 @@ def people_caster(spec: ShardSpec, sim) -> tuple[object, bool]:
     (caster, whether the next batch may be made ready aside: the compiled angular or any-ray
     caster's CPU threads)."""
     from simlidar.raycast import AngularPosedCaster, posed_caster_for
-
     from simlidar.raycast.clustered import ClusteredPosedCaster
 
     kind = spec.simulation.people_caster
@@ -146,9 +145,8 @@ class ShardFrames:
         return Planned(frames, t0s, scans, plans, labels)
 
     def cast(self, planned: Planned) -> None:
-        from simlidar.simulate.plan import cast_plans
-
         from simlidar.raycast import posed_caster_for
+        from simlidar.simulate.plan import cast_plans
 
         if self.moving is None:  # one static scan
             if not isinstance(self.caster, str) and self.caster.batched:

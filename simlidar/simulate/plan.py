@@ -24,18 +24,14 @@ def angular_window(static: StaticScan, verts_w: np.ndarray, margin_m: float, tur
     """Column indices whose rays can reach the body whose vertices (any frames) are ``verts_w``;
     ``turn_rad`` widens the window by how far a moving sensor turns within the sweep."""
     sensor = static.sensor
-    T = static.world_from_sensor
-    pts = (verts_w.reshape(-1, 3) - T[:3, 3]) @ T[:3, :3]  # sensor frame
-    az = np.arctan2(pts[:, 1], pts[:, 0])
-    dist = np.maximum(np.hypot(pts[:, 0], pts[:, 1]), 1e-3)
+    _, dist, centre, extent = _body_angles(static, verts_w)
     pad = margin_m / dist.min() + np.abs(sensor.azimuth_offset_rad).max() + sensor.beam_origin_offset_m / dist.min()
     if turn_rad:
         pad = pad + turn_rad
     # azimuth of every column's encoder angle (beam 0 offset removed) — from the ray table
     L = sensor.num_beams
     col_az = static.rays.azimuth_rad.reshape(-1, L)[:, 0] - sensor.azimuth_offset_rad[0]
-    centre = np.angle(np.mean(np.exp(1j * az)))
-    half = np.max(np.abs(np.angle(np.exp(1j * (az - centre))))) + pad
+    half = extent + pad
     diff = np.abs(np.angle(np.exp(1j * (col_az - centre))))
     return np.nonzero(diff <= half + 2 * np.pi / sensor.columns)[0]
 
@@ -48,21 +44,29 @@ def reaching_rays(static: StaticScan, verts_w: np.ndarray, margin_m: float, turn
     azimuth and elevation (its laser's offsets and angle), where the window pads its columns by the
     largest azimuth offset and keeps every laser. Displacements count as the angle they subtend
     at the body's nearest horizontal distance (arcsin), the rays' origins off the axis included."""
-    T = static.world_from_sensor
-    pts = (verts_w.reshape(-1, 3) - T[:3, 3]) @ T[:3, :3]  # sensor frame
-    rho = np.maximum(np.hypot(pts[:, 0], pts[:, 1]), 1e-3)
+    pts, rho, centre, extent = _body_angles(static, verts_w)
     off_axis = float(static.rays.origin_offset_m[rays].max()) if len(rays) else 0.0
     shift = (margin_m + off_axis) / rho.min()
     if shift >= 1.0:  # the body reaches the sensor: every ray may
         return np.ones(len(rays), dtype=bool)
     pad = np.arcsin(shift) + 2 * np.pi / static.sensor.columns  # and the window's one-column slack
-    az = np.arctan2(pts[:, 1], pts[:, 0])
-    centre = np.angle(np.mean(np.exp(1j * az)))
-    half = np.max(np.abs(_wrapped(az - centre))) + pad + turn_rad[0]
+    half = extent + pad + turn_rad[0]
     el = np.arctan2(pts[:, 2], rho)
     el_lo, el_hi = el.min() - pad - turn_rad[1], el.max() + pad + turn_rad[1]
     ray_az, ray_el = (a[rays] for a in static.rays.direction_angles)
     return (np.abs(_wrapped(ray_az - centre)) <= half) & (ray_el >= el_lo) & (ray_el <= el_hi)
+
+
+def _body_angles(static: StaticScan, verts_w: np.ndarray) -> tuple[np.ndarray, np.ndarray, float, float]:
+    """The body's points ``verts_w`` (world) in the scan's sensor frame: the points (N,3), their
+    horizontal distances (N,) (at least 1 mm), their mean azimuth and their largest azimuth from
+    it (rad)."""
+    T = static.world_from_sensor
+    pts = (verts_w.reshape(-1, 3) - T[:3, 3]) @ T[:3, :3]
+    az = np.arctan2(pts[:, 1], pts[:, 0])
+    centre = np.angle(np.mean(np.exp(1j * az)))
+    extent = np.max(np.abs(np.angle(np.exp(1j * (az - centre)))))
+    return pts, np.maximum(np.hypot(pts[:, 0], pts[:, 1]), 1e-3), centre, extent
 
 
 def _wrapped(angle: np.ndarray) -> np.ndarray:
@@ -121,8 +125,8 @@ def plan_people(static: StaticScan | list[StaticScan], bodies: list[BodyInstance
     sensor = scans[0].sensor
     period = 1.0 / sensor.rate_hz
     mids = t0s + 0.5 * period
-    margins, turns, spins = _window_pads(scans, t0s, period, margin_m)
-    reach_v = vertical_reach_rad(sensor)
+    margins, spins = _window_pads(scans, t0s, period, margin_m)
+    reach = (reach_rad(sensor), vertical_reach_rad(sensor))
     plans: list[list[PersonPlan | None]] = [[None] * len(bodies) for _ in t0s]
     for k, body in enumerate(bodies):
         if not body.cast:
@@ -137,8 +141,8 @@ def plan_people(static: StaticScan | list[StaticScan], bodies: list[BodyInstance
         pending = []
         for f in range(len(t0s)):
             pad_m = margins[f] + float(drift[f]) + body_reach
-            plan = _person_plan(scans[f], float(t0s[f]), bound[f : f + 1], pad_m, (turns[f], reach_v + spins[f]),
-                                block_columns)
+            plan = _person_plan(scans[f], float(t0s[f]), bound[f : f + 1], pad_m,
+                                (reach[0] + spins[f], reach[1] + spins[f]), block_columns)
             if plan is not None:
                 pending.append((f, plan))
         if pending:  # every key pose of every sweep in one call
@@ -191,19 +195,16 @@ def _sweep_scans(static: StaticScan | list[StaticScan], n: int) -> list[StaticSc
     return scans
 
 
-def _window_pads(scans: list[StaticScan], t0s: np.ndarray, period: float,
-                 margin_m: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Per sweep, the windows' margin (m), azimuth turn (rad) and the sensor's own turn (rad):
-    ``margin_m`` and how far beams reach beside their axis in azimuth (0 for thin rays), widened on
-    a moving sweep (its windows centred on the mid-sweep pose) by the sensor's travel and turn
-    within it."""
-    reach = reach_rad(scans[0].sensor)
-    margins, turns, spins = np.full(len(t0s), float(margin_m)), np.full(len(t0s), reach), np.zeros(len(t0s))
+def _window_pads(scans: list[StaticScan], t0s: np.ndarray, period: float, margin_m: float) -> tuple[np.ndarray, np.ndarray]:
+    """Per sweep, the windows' margin (m) and the sensor's turn (rad): ``margin_m`` and nothing,
+    widened on a moving sweep (its windows centred on the mid-sweep pose) by the sensor's travel
+    and turn within it."""
+    margins, spins = np.full(len(t0s), float(margin_m)), np.zeros(len(t0s))
     for f, scan in enumerate(scans):
         if scan.moving:
-            travel, spin = scan.platform.max_travel(t0s[f], t0s[f] + period)
-            margins[f], turns[f], spins[f] = margin_m + travel, reach + spin, spin
-    return margins, turns, spins
+            travel, spins[f] = scan.platform.max_travel(t0s[f], t0s[f] + period)
+            margins[f] = margin_m + travel
+    return margins, spins
 
 
 def _key_times(t_blocks: np.ndarray, block_s: float, max_gap_s: float = 0.004) -> np.ndarray:
