@@ -1,7 +1,7 @@
 """Read pickles from outside safely: nothing in the file is executed.
 
 A pickle is a program: every global it names is called. ``RestrictedUnpickler.find_class`` lets a
-file name only numpy's array, dtype and scalar reconstructors, inert builtin containers and
+file name only numpy's array (``_reconstruct``, protocol 5's ``_frombuffer``), dtype and scalar reconstructors, inert builtin containers and
 ``_codecs.encode`` limited to latin-1 (how protocol-0/1 pickles spell bytes); a subclass may allow
 more through ``extra_global`` (SMPL files: placeholders for chumpy and scipy.sparse objects,
 ``simlidar.body.smpl_pickle``). Any other global (``os.system``, ``builtins.eval``, ...) is refused.
@@ -17,13 +17,16 @@ import numpy as np
 
 try:  # numpy >= 2 (numpy.core is a deprecated alias of the same objects)
     from numpy._core import multiarray as _multiarray
+    from numpy._core.numeric import _frombuffer
 except ImportError:  # numpy 1.x
     from numpy.core import multiarray as _multiarray
+    from numpy.core.numeric import _frombuffer
 
 from simlidar.errors import fail
 
 _NUMPY_MODULES = ("numpy.core.multiarray", "numpy._core.multiarray")
 _NUMPY_GLOBALS = {"_reconstruct", "scalar"}
+_NUMERIC_MODULES = ("numpy.core.numeric", "numpy._core.numeric")  # _frombuffer: protocol-5 arrays (bytes -> array)
 _SAFE_BUILTINS = {t.__name__: t for t in (set, frozenset, object, list, dict, tuple, slice, complex, bytearray)}
 MAX_PICKLE_BYTES = 512 * 1024 * 1024  # an info or model pickle is far smaller; a bigger file is refused before reading
 
@@ -73,6 +76,8 @@ class RestrictedUnpickler(pickle.Unpickler):
     def find_class(self, module: str, name: str):
         if module in _NUMPY_MODULES and name in _NUMPY_GLOBALS:
             return getattr(_multiarray, name)
+        if module in _NUMERIC_MODULES and name == "_frombuffer":
+            return _frombuffer
         if module == "numpy" and name in ("ndarray", "dtype"):
             return getattr(np, name)
         if module in ("builtins", "__builtin__") and name in _SAFE_BUILTINS:
