@@ -63,3 +63,36 @@ def test_rebuild_matches_shipped_open_body(tmp_path):
     twice = build_open_body(samples=200, seed=1)
     np.testing.assert_allclose(twice.v_template, small.v_template, atol=1e-9)
     np.testing.assert_allclose(twice.j_regressor, small.j_regressor, atol=1e-9)
+
+
+def _anny_pair(quad, along_ac):
+    """A quad's two triangles as anny emits them (``_split_quad1`` / ``_split_quad2``)."""
+    a, b, c, d = quad
+    return [[a, b, c], [c, d, a]] if along_ac else [[a, b, d], [d, b, c]]
+
+
+def test_quads_are_split_the_same_way_whichever_way_anny_split_them():
+    """The rebuild's faces cannot depend on the CPU: a quad whose diagonals tie (a square, and one
+    whose diagonals differ by a few ulp, as on anny's symmetric mesh) comes out split along b-d
+    whichever split the input had; a clear winner is split along its shorter diagonal."""
+    from simlidar.body.build_open import canonical_triangles
+
+    v = np.array([
+        [0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0],  # a unit square: an exact tie
+        [0, 0, 1], [1, 0, 1], [1, 1 - 1e-15, 1], [0, 1, 1],  # a-c shorter by rounding only: a tie
+        [0, 0, 2], [3, 0, 2], [3.2, 1, 2], [0, 1, 2],  # a-c (0-10) longer than b-d (9-11)
+        [0, 0, 3], [1, 0, 3], [0.2, 1, 3], [0, 1, 3],  # a-c (12-14) shorter than b-d (13-15)
+    ], dtype=np.float64)
+    quads = [(0, 1, 2, 3), (4, 5, 6, 7), (8, 9, 10, 11), (12, 13, 14, 15)]
+    want = np.array(sum((_anny_pair(q, along_ac=i == 3) for i, q in enumerate(quads)), []))
+    for splits in ([True] * 4, [False] * 4, [True, False, True, False]):
+        faces = np.array(sum((_anny_pair(q, s) for q, s in zip(quads, splits)), []))
+        np.testing.assert_array_equal(canonical_triangles(faces, v), want)
+
+
+def test_shipped_bodies_share_one_triangulation():
+    """Both shipped bodies were re-split by the same rule from the same quads."""
+    from simlidar.body.arrays import read_smpl_npz
+    from simlidar.body.loader import builtin_path
+
+    np.testing.assert_array_equal(read_smpl_npz(builtin_path("open")).faces, read_smpl_npz(builtin_path("open-child")).faces)

@@ -1,7 +1,20 @@
-"""Golden bytes: four tiny generations (a static sensor, a moving one, a beam footprint with dual
-returns, a LiDARCap export; configs in ``tests/data/golden/``) must reproduce the shipped outputs
-dataset by dataset: every HDF5 dataset's dtype, shape and bytes, every file's attributes and the
-manifest (but for the software version and the files' sha256, which hold HDF5's own bytes).
+"""Golden bytes: five tiny generations (a static sensor, a moving one, a beam footprint with dual
+returns, a LiDARCap export, the default beam-edge model; configs in ``tests/data/golden/``) must
+reproduce the shipped outputs dataset by dataset: every HDF5 dataset's dtype, shape and values,
+every file's attributes and the manifest (but for the software version and the files' sha256,
+which hold HDF5's own bytes).
+
+The comparison is the cross-machine contract of docs/FORMAT.md ("Determinism"): on one machine a
+run is byte-identical to another, but these references were written on some x86-64 CPU and are
+checked on others, so
+- every integer, boolean and text dataset, every attribute and the manifest: identical;
+- float32 datasets (the points): within ``FLOAT32_ULP`` units in the last place;
+- float64 datasets (the motion: pose, trans, joints, the sensor's pose; times): within
+  ``FLOAT64_TOL`` relative to max(1, |value|). numpy sends float64 sin/cos/arctan2/... to SVML
+  on AVX-512 CPUs, which rounds differently in the last bits; the motion differs there by up to
+  ~50 ulp (5e-16 rad, 5e-16 m), nowhere near the tolerance, which is still a picometre.
+``.ci/run`` runs this file a second time with numpy, numba and torch held to an older CPU's
+instructions (``NPY_DISABLE_CPU_FEATURES``, ``NUMBA_CPU_NAME=generic``, ``ATEN_CPU_CAPABILITY=default``).
 
 A change that is meant to change output bytes regenerates the references and says so in its
 commit message:
@@ -23,6 +36,8 @@ GOLDEN = Path(__file__).parent / "data" / "golden"
 CONFIGS = ("static", "moving", "footprint", "lidarcap", "edge")
 VOLATILE_ATTRS = ("software",)  # the package version: not an output of the simulation
 VOLATILE_MANIFEST = ("simlidar", "sha256")
+FLOAT32_ULP = 1  # a float64 difference in the last bits flips a float32 rounding about once in 1e8 values
+FLOAT64_TOL = 1e-12
 
 
 def _clean_manifest(value):
@@ -78,8 +93,25 @@ def reference(name: str) -> dict[str, np.ndarray]:
         return {k: z[k] for k in z.files}
 
 
+def _beyond_contract(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Flat mask of the elements of ``a`` that differ from ``b`` by more than the contract allows
+    (NaN only where the reference has NaN)."""
+    a, b = a.reshape(-1), b.reshape(-1)
+    if a.dtype.kind != "f":
+        return a != b
+    nan = np.isnan(a) != np.isnan(b)
+    both = ~(np.isnan(a) | np.isnan(b))
+    if a.dtype == np.float32:
+        ulp = np.spacing(np.maximum(np.abs(a), np.abs(b)).astype(np.float32))
+        far = np.abs(a.astype(np.float64) - b.astype(np.float64)) > FLOAT32_ULP * ulp.astype(np.float64)
+    else:
+        far = np.abs(a - b) > FLOAT64_TOL * np.maximum(1.0, np.abs(b))
+    return nan | (both & far)
+
+
 def differences(got: dict[str, np.ndarray], want: dict[str, np.ndarray]) -> list[str]:
-    """One line per dataset that differs: missing, extra, dtype, shape, or the first differing element."""
+    """One line per dataset that breaks the contract: missing, extra, dtype, shape, or the first
+    element beyond the tolerance of its dtype (module docstring)."""
     lines = [f"{k}: missing" for k in sorted(set(want) - set(got))]
     lines += [f"{k}: not in the reference" for k in sorted(set(got) - set(want))]
     for k in sorted(set(got) & set(want)):
@@ -89,9 +121,12 @@ def differences(got: dict[str, np.ndarray], want: dict[str, np.ndarray]) -> list
         elif a.tobytes() != b.tobytes():
             if a.ndim == 0:
                 lines.append(f"{k}: {str(a)[:200]!r} vs reference {str(b)[:200]!r}")
-            else:
-                i = int(np.flatnonzero((a != b).reshape(-1) | ((a != a) != (b != b)).reshape(-1))[0])
-                lines.append(f"{k}: element {i} is {a.reshape(-1)[i]!r}, reference {b.reshape(-1)[i]!r}")
+                continue
+            far = np.flatnonzero(_beyond_contract(a, b))
+            if len(far):
+                i = int(far[0])
+                lines.append(f"{k}: element {i} is {a.reshape(-1)[i]!r}, reference {b.reshape(-1)[i]!r} "
+                             f"({len(far)} element(s) beyond the contract)")
     return lines
 
 
@@ -121,15 +156,35 @@ def test_the_clustered_caster_gives_the_static_golden_bytes(tmp_path):
     assert not differences({k: got[k] for k in data}, {k: want[k] for k in data})
 
 
-def test_a_changed_byte_is_named():
-    """The comparison is not blind: one flipped bit in one dataset is reported as that dataset."""
+def test_a_changed_value_is_named():
+    """The comparison is not blind: a float32 range off by 8 ulp, a label off by one and a pose off
+    by 1e-9 rad are each reported as their dataset, with the first such element."""
     want = reference("static")
-    key = next(k for k in sorted(want) if k.endswith("points/range"))
-    got = dict(want)
-    flipped = want[key].copy()
-    flipped.view(np.uint32)[3] ^= 1
-    got[key] = flipped
-    assert differences(got, want) == [f"{key}: element 3 is {flipped[3]!r}, reference {want[key][3]!r}"]
+    for suffix, index, change in (
+        ("points/range", 3, lambda x: x.view(np.uint32).__setitem__(3, x.view(np.uint32)[3] ^ 8)),
+        ("points/ring", 5, lambda x: x.__setitem__(5, x[5] + 1)),
+        ("people/pose", 7, lambda x: x.reshape(-1).__setitem__(7, x.reshape(-1)[7] + 1e-9)),
+    ):
+        key = next(k for k in sorted(want) if k.endswith(suffix))
+        changed = want[key].copy()
+        change(changed)
+        got = {**want, key: changed}
+        flat, ref = changed.reshape(-1), want[key].reshape(-1)
+        assert differences(got, want) == [
+            f"{key}: element {index} is {flat[index]!r}, reference {ref[index]!r} (1 element(s) beyond the contract)"
+        ]
+
+
+def test_last_bit_differences_are_within_the_contract():
+    """What another CPU may change: one ulp in a float32 point, a few dozen ulp in a float64 pose."""
+    want = reference("static")
+    rng_key = next(k for k in sorted(want) if k.endswith("points/range"))
+    pose_key = next(k for k in sorted(want) if k.endswith("people/pose"))
+    ranges = want[rng_key].copy()
+    ranges.view(np.uint32)[3] ^= 1
+    pose = want[pose_key].copy()
+    pose.reshape(-1)[7] = pose.reshape(-1)[7] + 64 * np.spacing(pose.reshape(-1)[7])
+    assert differences({**want, rng_key: ranges, pose_key: pose}, want) == []
 
 
 def regenerate(names: list[str]) -> None:

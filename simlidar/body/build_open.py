@@ -6,7 +6,9 @@ shipped file and needs neither anny nor its dependencies.
 Recipe (all geometry in metres, SMPL model frame: y-up, facing +z, left at +x):
 1. Sample phenotypes with anny's WHO-calibrated ``SimpleShapeDistribution`` over a morphological
    age range (adults 18-65 years; children 4-12 for ``open-child``), seeded.
-2. Anny's rest mesh (z-up, facing -y, A-pose) -> SMPL frame by -90 deg about x.
+2. Anny's rest mesh (z-up, facing -y, A-pose) -> SMPL frame by -90 deg about x. Its quads are
+   split along the shorter diagonal by ``canonical_triangles`` (anny's own split breaks ties of the
+   symmetric mesh by float rounding, which differs between CPUs).
 3. Anny's 104 bones are grouped into the 24 SMPL joints (weights summed per group); SMPL joints
    sit at the heads of the anny bones listed in ``JOINT_BONES``.
 4. Each sample is re-posed from the A-pose into a T-pose with our own LBS (the upper arm,
@@ -186,7 +188,46 @@ def sample_tposed(samples: int, seed: int, ages: tuple[float, float], batch: int
         posed_j, tr = forward_kinematics(rot, torch.from_numpy(j), list(SMPL_PARENTS))
         verts.append(skin(torch.from_numpy(v), tr, wt).numpy())
         joints.append(posed_j.numpy())
-    return np.concatenate(verts), np.concatenate(joints), weights, model.faces.numpy().astype(np.int64)
+    faces = canonical_triangles(model.faces.numpy().astype(np.int64), model.template_vertices.numpy())
+    return np.concatenate(verts), np.concatenate(joints), weights, faces
+
+
+QUAD_TIE = 1e-9  # relative gap in squared diagonal length under which a quad's two diagonals are a tie
+
+
+def canonical_triangles(faces: np.ndarray, vertices: np.ndarray) -> np.ndarray:
+    """Anny's triangles with every quad split the same way on every machine.
+
+    Anny splits each quad (a, b, c, d) into ``[a, b, c], [c, d, a]`` when the a-c diagonal is the
+    shorter (``torch.linalg.norm(a - c) < norm(b - d)``), else into ``[a, b, d], [d, b, c]``, and
+    emits the two triangles side by side. On its mirror-symmetric mesh 56 quads have diagonals equal
+    to within a few ulp (the next gap is over 1e-6), so the vectorised norm's rounding decides them,
+    and it differs between CPUs (AVX2 and AVX-512 split 6 quads differently). Here each quad is
+    recovered from its pair and split again from squared lengths in float64 (elementwise IEEE
+    arithmetic, identical everywhere): along a-c only when that diagonal is shorter by more than
+    ``QUAD_TIE`` (relative), along b-d otherwise. ``faces`` (F, 3), ``vertices`` (V, 3) any frame.
+    """
+    if len(faces) % 2:
+        raise fail("simlidar body build", "anny faces", f"triangles in quad pairs (an odd count: {len(faces)})")
+    t1, t2 = faces[0::2], faces[1::2]
+    split_ac = (t2[:, 0] == t1[:, 2]) & (t2[:, 2] == t1[:, 0])
+    split_bd = (t2[:, 0] == t1[:, 2]) & (t2[:, 1] == t1[:, 1])
+    if not np.all(split_ac ^ split_bd):
+        raise fail("simlidar body build", "anny faces", "triangles emitted as quad pairs (this anny release orders them otherwise)")
+    a, b = t1[:, 0], t1[:, 1]
+    c = np.where(split_ac, t1[:, 2], t2[:, 2])
+    d = np.where(split_ac, t2[:, 1], t1[:, 2])
+    v = np.asarray(vertices, dtype=np.float64)
+
+    def length2(i: np.ndarray, j: np.ndarray) -> np.ndarray:
+        e = v[i] - v[j]
+        return e[:, 0] * e[:, 0] + e[:, 1] * e[:, 1] + e[:, 2] * e[:, 2]  # no reduction: the same order everywhere
+
+    ac, bd = length2(a, c), length2(b, d)
+    along_ac = ac < bd * (1.0 - QUAD_TIE)
+    first = np.where(along_ac[:, None], np.stack([a, b, c], 1), np.stack([a, b, d], 1))
+    second = np.where(along_ac[:, None], np.stack([c, d, a], 1), np.stack([d, b, c], 1))
+    return np.stack([first, second], 1).reshape(-1, 3)
 
 
 def pca_shape_space(verts: np.ndarray, k: int = NUM_BETAS) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
