@@ -288,3 +288,25 @@ def test_a_person_crop_keeps_the_person_drops_the_ground_and_finds_the_rings(sca
     (crop,) = crop_people(read_frames(scans / name, boxes=boxes)[0], sensor=None)
     assert crop.ring_source == "file"
     np.testing.assert_array_equal(crop.ring, ref["ring"][keep])
+
+
+def test_realscan_info_prints_and_writes_the_people(tmp_path, capsys):
+    root = tmp_path / "kitti"
+    root.mkdir()
+    _write_kitti(root, [PEDESTRIAN, CAR])
+    ped = read_frames(root)[0].boxes[0]
+    rng = np.random.default_rng(1)
+    local = rng.uniform(-0.25, 0.25, (50, 3)) * [1, 1, 3]  # 50 points inside the pedestrian's box
+    pts = np.c_[local + ped.centre, rng.uniform(0, 1, 50)].astype(np.float32)
+    _write_kitti(root, [PEDESTRIAN, CAR], points=pts)
+    assert main(["realscan", "info", str(root), "--out", str(tmp_path / "crops.json")]) == 0
+    out = capsys.readouterr().out
+    assert "000001: 50 points, 1 of 2 boxes people (rings from hdl-64e's beam table)" in out
+    (doc,) = json.loads((tmp_path / "crops.json").read_text())
+    assert (doc["frame"], doc["box"], doc["points"], doc["occluded"], doc["ring_source"]) == ("000001", 0, 50, 0, "beam table")
+    assert sum(doc["points_per_ring"].values()) == 50 and doc["distance_xy_m"] == pytest.approx(np.hypot(*ped.centre[:2]), abs=1e-3)
+    assert main(["realscan", "info", str(root), "--out", str(tmp_path / "crops.npz")]) == 0
+    with np.load(tmp_path / "crops.npz") as z:
+        np.testing.assert_array_equal(np.sort(z["crop0_points"], axis=0), np.sort(pts[:, :3], axis=0))
+    assert main(["realscan", "info", str(root), "--boxes", str(tmp_path / "b.json")]) == 2
+    assert "label_2 holds the boxes" in capsys.readouterr().err
