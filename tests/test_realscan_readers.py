@@ -310,3 +310,23 @@ def test_realscan_info_prints_and_writes_the_people(tmp_path, capsys):
         np.testing.assert_array_equal(np.sort(z["crop0_points"], axis=0), np.sort(pts[:, :3], axis=0))
     assert main(["realscan", "info", str(root), "--boxes", str(tmp_path / "b.json")]) == 2
     assert "label_2 holds the boxes" in capsys.readouterr().err
+
+
+def test_only_the_command_line_imports_realscan():
+    """Imports go one way: realscan reads sensor, formats, errors; nothing else imports realscan but the CLI."""
+    import ast
+    from pathlib import Path
+
+    import simlidar
+
+    root = Path(simlidar.__file__).parent
+    offenders = []
+    for path in sorted(root.rglob("*.py")):
+        rel = path.relative_to(root).as_posix()
+        if rel.startswith(("realscan/", "cli/")):
+            continue
+        for node in ast.walk(ast.parse(path.read_text(), str(path))):
+            names = [a.name for a in node.names] if isinstance(node, ast.Import) else \
+                [node.module or ""] if isinstance(node, ast.ImportFrom) else []  # fmt: skip
+            offenders += [f"{rel}:{node.lineno}" for n in names if n.startswith("simlidar.realscan")]
+    assert offenders == []
