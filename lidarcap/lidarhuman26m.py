@@ -12,7 +12,6 @@ plus ``seq_id`` and ``is_padding``.
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import h5py
@@ -23,6 +22,7 @@ import trimesh
 from simlidar.atomic import atomic_path
 from simlidar.errors import fail
 from simlidar.formats.lidarcap import NUM_POINTS, fix_points_num, pad_to_window
+from simlidar.limits import read_json
 
 TRAIN_SEQUENCES = (5, 6, 8, 25, 26, 27, 28, *range(30, 41), 42)
 TEST_SEQUENCES = (7, 24, 29, 41)
@@ -39,7 +39,7 @@ def read_frame_points(path: Path) -> np.ndarray:
 
 def read_frame_pose(path: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     try:
-        d = json.loads(path.read_text())
+        d = read_json(path, "LiDARHuman26M pose")
         pose, beta, trans = (np.asarray(d[k], dtype=np.float64).reshape(-1) for k in ("pose", "beta", "trans"))
     except (OSError, ValueError, KeyError, TypeError) as e:
         raise fail(str(path), None, f"JSON with numeric 'pose' (72), 'beta' (10), 'trans' (3) ({e})") from None

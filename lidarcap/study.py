@@ -29,6 +29,7 @@ from pydantic import Field, model_validator
 
 from simlidar.atomic import leftover_temporaries, write_figure_atomic, write_text_atomic
 from simlidar.generate.schema import Clothing
+from simlidar.limits import read_json
 from simlidar.schema import Schema, field_error, read_yaml, validate
 from lidarcap.recipes import RECIPES, Recipe, resolve
 
@@ -166,7 +167,7 @@ def run_study(study: StudyFile, out_dir: str | Path) -> list[dict]:
         key = f"{name}_s{seed}"
         done = out / "results" / f"{key}.json"
         if done.is_file():
-            rows += json.loads(done.read_text())
+            rows += read_json(done, "study result")
             continue
         bar.set_postfix(model=key, step="generate")
         data = _generate(data_config(study, name, seed), out / "data" / key, study.workers)

@@ -31,6 +31,7 @@ from simlidar.atomic import leftover_temporaries, write_text_atomic
 from simlidar.body import load_body
 from simlidar.errors import fail
 from simlidar.interrupts import sigint_deferred, worker_context
+from simlidar.limits import read_json
 from lidarcap.checkpoint import load_checkpoint, save_checkpoint
 from lidarcap.curves import plot_runs
 from lidarcap.data import LiDARCapWindows, find_split, read_labels
@@ -131,7 +132,7 @@ def data_record(data_dir: str | Path) -> dict:
                 frames = int(f["pose"].shape[0])
             files[path.name] = {"bytes": path.stat().st_size, "sha256": sha256_file(path), "frames": frames}
     man_path = data / "manifest.json"
-    manifest = json.loads(man_path.read_text()) if man_path.is_file() else None
+    manifest = read_json(man_path, "manifest") if man_path.is_file() else None
     return {
         "data": str(data), "files": files, "manifest_path": str(man_path) if manifest else None,
         "dataset": (manifest or {}).get("config", {}).get("name"), "config_hash": (manifest or {}).get("config_hash"),

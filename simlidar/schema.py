@@ -20,11 +20,11 @@ import difflib
 from pathlib import Path
 from typing import Annotated, Any, ClassVar
 
-import yaml
 from pydantic import AfterValidator, BaseModel, ConfigDict, ValidationError, ValidationInfo, model_validator
 from pydantic_core import PydanticCustomError
 
 from simlidar.errors import SimlidarError, fail
+from simlidar.limits import read_yaml  # noqa: F401 (the one YAML file reader; bounded)
 
 # tags of discriminated unions (placement and scene-object types): pydantic puts the tag into an
 # error's location; a user thinks of ``placements[0].from``, not ``placements[0].line.from``
@@ -145,19 +145,3 @@ def validate(model: type[Schema], data: Any, source: str, **context: Any) -> Sch
         return model.model_validate(data, context=context or None)
     except ValidationError as e:
         raise schema_error(source, e) from None
-
-
-def read_yaml(path: str | Path, what: str = "YAML") -> Any:
-    """Parse a YAML file; a missing, unreadable or malformed file is a one-line error naming it."""
-    path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise fail(str(path), None, f"no such {what} file") from None
-    except (OSError, UnicodeDecodeError) as e:
-        raise fail(str(path), None, f"cannot read {what} file ({e.__class__.__name__})") from None
-    try:
-        return yaml.safe_load(text)
-    except yaml.YAMLError as e:
-        mark = getattr(e, "problem_mark", None)
-        raise fail(str(path), f"line {mark.line + 1}" if mark else None, f"malformed YAML ({getattr(e, 'problem', e)})") from None

@@ -16,7 +16,6 @@ optional ``camera_from_lidar`` 4x4 matrix (any of those matrix forms) sets the e
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 from typing import Any
 
@@ -103,11 +102,11 @@ def load_camera(name_or_path: str | Path, **kwargs: Any) -> Camera:
 
 
 # --- calibration files ------------------------------------------------------------------------------
-def _yaml_loader():
-    import yaml
+def _yaml_loader() -> type:
+    from simlidar.limits import BoundedLoader
 
-    class _Loader(yaml.SafeLoader):
-        """SafeLoader that reads OpenCV's ``!!opencv-matrix`` tag as a plain mapping."""
+    class _Loader(BoundedLoader):
+        """The bounded SafeLoader (``simlidar.limits``) reading OpenCV's ``!!opencv-matrix`` tag as a plain mapping."""
 
     def matrix(loader, node):
         return dict(loader.construct_mapping(node, deep=True), type_id="opencv-matrix")
@@ -118,29 +117,17 @@ def _yaml_loader():
 
 
 def _read_mapping(path: Path) -> dict:
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise fail(str(path), None, "no such calibration file") from None
-    except (OSError, UnicodeDecodeError) as e:
-        raise fail(str(path), None, f"cannot read calibration file ({e.__class__.__name__})") from None
-    if path.suffix.lower() == ".json":
-        try:
-            data = json.loads(text)
-        except json.JSONDecodeError as e:
-            raise fail(str(path), f"line {e.lineno}", f"malformed JSON ({e.msg})") from None
-    else:
-        import yaml
+    """A calibration file's mapping (JSON or YAML; OpenCV's ``%YAML:1.0`` header dropped), read
+    within the limits of every input (``simlidar.limits``)."""
+    from simlidar.limits import parse_json, parse_yaml, read_text_bounded
 
+    text = read_text_bounded(path, "calibration")
+    if path.suffix.lower() == ".json":
+        data = parse_json(text, str(path))
+    else:
         lines = text.splitlines()
-        if lines and lines[0].startswith("%YAML"):  # OpenCV writes "%YAML:1.0", which PyYAML refuses
-            lines = lines[1:]
-        try:
-            data = yaml.load("\n".join(lines), Loader=_yaml_loader())  # noqa: S506 (a SafeLoader subclass)
-        except yaml.YAMLError as e:
-            mark = getattr(e, "problem_mark", None)
-            line = mark.line + 1 + (len(text.splitlines()) - len(lines)) if mark else None
-            raise fail(str(path), f"line {line}" if line else None, f"malformed YAML ({getattr(e, 'problem', e)})") from None
+        header = 1 if lines and lines[0].startswith("%YAML") else 0  # OpenCV writes "%YAML:1.0", which PyYAML refuses
+        data = parse_yaml("\n".join(lines[header:]), str(path), loader=_yaml_loader(), line_offset=header)
     if not isinstance(data, dict):
         raise fail(str(path), None, "a mapping of calibration fields (image_width, camera_matrix, ...)")
     return data

@@ -27,6 +27,7 @@ import h5py
 import numpy as np
 
 from simlidar.camera.model import Camera
+from simlidar.limits import parse_json
 
 # the per-frame files of simlidar.camera.io.write_frame, by kind (frame k -> pattern.format(k))
 FILES = {"rgb": "rgb/{:06d}.png", "depth": "depth/{:06d}.exr", "instance": "instance/{:06d}.png",
@@ -81,10 +82,10 @@ def camera_frames(sequence_path: str | os.PathLike) -> list[CameraStream]:
     with h5py.File(path, "r") as f:
         if GROUP not in f:
             return []
-        order = json.loads(f[GROUP].attrs.get("order", "[]")) or sorted(f[GROUP].keys())
+        order = parse_json(f[GROUP].attrs.get("order", "[]"), f"{path}: cameras.order") or sorted(f[GROUP].keys())
         for name in order:
             g = f[GROUP][name]
-            camera = camera_from_record(json.loads(g.attrs["camera"]))
+            camera = camera_from_record(parse_json(g.attrs["camera"], f"{path}: {name}.camera"))
             folder = (path.parent / str(g.attrs["folder"])).resolve()
             files = json.loads(g.attrs["files"])
             n = len(g["time_s"])

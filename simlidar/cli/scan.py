@@ -45,10 +45,11 @@ def parse_platform(text: str | None) -> dict | None:
 
     from simlidar.errors import fail
     from simlidar.generate.schema import SensorEntry
+    from simlidar.limits import BoundedLoader
     from simlidar.schema import validate
 
     try:
-        data = yaml.safe_load(text)
+        data = yaml.load(text, Loader=BoundedLoader)  # noqa: S506 (a SafeLoader subclass)
     except yaml.YAMLError:
         raise fail("--platform", None, f"a YAML mapping such as '{{type: linear, speed_mps: 10}}', found {text!r}") from None
     entry = validate(SensorEntry, {"preset": "-", "platform": data}, "--platform", base_dir=".")

@@ -50,6 +50,7 @@ import torch
 
 from simlidar.atomic import atomic_path, write_text_atomic
 from simlidar.formats.sequence import SequenceFile
+from simlidar.limits import parse_json
 
 NUM_POINTS = 512
 WINDOW = 16  # the official loader's window length
@@ -147,7 +148,7 @@ def export_lidarcap(out_dir: str | Path, manifest: dict, body_model: str = "open
     for e in manifest["shards"]:
         with SequenceFile(out / e["file"]) as seq:
             images = images or "cameras" in seq.f
-            people = json.loads(seq.attrs["people"])
+            people = parse_json(seq.attrs["people"], f"{seq.path}: people")
             times = seq.f["frames/time_s"][()]
             rates.add(round(1.0 / float(np.median(np.diff(times))), 6) if len(times) > 1 else 10.0)
         for k, p in enumerate(people):

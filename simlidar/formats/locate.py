@@ -8,12 +8,12 @@ names when there is no manifest).
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import h5py
 
 from simlidar.errors import fail
+from simlidar.limits import read_json
 
 # the keys that make an HDF5 file a LiDARCap-format file (docs/LIDARCAP.md, the file contract)
 LIDARCAP_KEYS = ("pose", "shape", "trans", "point_clouds", "points_num")
@@ -42,7 +42,7 @@ def dataset_sequences(folder: str | Path) -> list[Path]:
     manifest = folder / "manifest.json"
     if manifest.is_file():
         try:
-            shards = json.loads(manifest.read_text())["shards"]
+            shards = read_json(manifest, "manifest")["shards"]
         except (ValueError, KeyError) as e:
             raise fail(str(manifest), "shards", f"a simlidar manifest ({e})") from None
         paths = [folder / s["file"] for s in shards]

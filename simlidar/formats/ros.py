@@ -153,11 +153,11 @@ def skeleton_markers(ts, joints: np.ndarray, times_s: np.ndarray, frame_id: str,
 
 def _sweep_period(attrs: dict, times: np.ndarray) -> float:
     """One sweep, s: 1 / the sensor's rate_hz (resolved sensor YAML), else the frame interval."""
-    import yaml
+    from simlidar.limits import parse_yaml
 
     try:
-        return 1.0 / float((yaml.safe_load(attrs.get("sensor", "")) or {})["rate_hz"])
-    except (KeyError, TypeError, ValueError, ZeroDivisionError, yaml.YAMLError):
+        return 1.0 / float((parse_yaml(attrs.get("sensor", ""), "sensor") or {})["rate_hz"])
+    except (KeyError, TypeError, ValueError, ZeroDivisionError):  # a SimlidarError is a ValueError
         return float(np.median(np.diff(times))) if len(times) > 1 else 0.1
 
 

@@ -14,12 +14,12 @@ sensor entry) also stores the result as ``points/x_deskewed, y_deskewed, z_deske
 
 from __future__ import annotations
 
-import json
 import os
 
 import h5py
 import numpy as np
 
+from simlidar.limits import parse_json
 
 def sequence_platform(f: h5py.File):
     """The file's moving platform (``simlidar.platform.Platform``), or None for a static sensor."""
@@ -27,7 +27,7 @@ def sequence_platform(f: h5py.File):
         return None
     from simlidar.platform import from_record
 
-    record = json.loads(f.attrs["platform"])
+    record = parse_json(f.attrs["platform"], f"{f.filename}: platform")
     if "platform/samples" in f:  # a path's samples are stored as a dataset, not in the attribute
         record["samples"] = f["platform/samples"][()]
     return from_record(record)

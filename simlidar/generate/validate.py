@@ -4,12 +4,10 @@ left by an interrupted write."""
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import h5py
 import numpy as np
-import yaml
 
 from simlidar.atomic import leftover_temporaries
 from simlidar.formats.lidarcap import IMAGE_KEY as LIDARCAP_IMAGE_KEY, KEYS as LIDARCAP_KEYS
@@ -18,6 +16,8 @@ from simlidar.generate.engine import MANIFEST
 from simlidar.generate.shard import camera_digest, sha256_file
 from simlidar.scene import CLASS_NAMES
 from simlidar.formats.point_fields import POINT_FIELDS
+from simlidar.errors import SimlidarError
+from simlidar.limits import parse_yaml, read_json
 
 
 def validate_dataset(out_dir: str | Path) -> list[str]:
@@ -28,9 +28,9 @@ def validate_dataset(out_dir: str | Path) -> list[str]:
     if not mpath.is_file():
         return [f"{mpath}: missing manifest"]
     try:
-        manifest = json.loads(mpath.read_text())
-    except json.JSONDecodeError as e:
-        return [f"{mpath}: not JSON ({e})"]
+        manifest = read_json(mpath, "manifest")
+    except SimlidarError as e:
+        return [str(e)]
     for tmp in leftover_temporaries(out):
         problems.append(f"{tmp}: temporary file left by an interrupted write; re-run with --resume (it removes them)")
     if not manifest.get("complete"):
@@ -141,7 +141,7 @@ def _check_cameras(out: Path, path: Path, entry: dict) -> list[str]:
 
 def _num_beams(f: h5py.File) -> int:
     """Beams of the sensor recorded in a sequence file's attributes (its resolved YAML)."""
-    return len(yaml.safe_load(f.attrs["sensor"])["elevation_deg"])
+    return len(parse_yaml(f.attrs["sensor"], f"{f.filename}: sensor")["elevation_deg"])
 
 
 def _check_lidarcap(path: Path) -> list[str]:

@@ -10,7 +10,6 @@ tables. Distance = horizontal distance from the sensor to the person's pelvis jo
 
 from __future__ import annotations
 
-import json
 from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -21,6 +20,7 @@ from simlidar.atomic import write_figure_atomic, write_text_atomic
 from simlidar.body import SMPL_JOINT_NAMES
 from simlidar.formats.locate import dataset_sequences
 from simlidar.formats.sequence import SequenceFile
+from simlidar.limits import parse_json
 
 
 @dataclass
@@ -72,8 +72,8 @@ def collect_stats(folder: str | Path) -> DatasetStats:
             attrs = seq.attrs
             joints = seq.people("joints_sensor")
             counts = seq.people("num_points")
-            motions = json.loads(attrs.get("motions", "[]"))
-            people = json.loads(attrs.get("people", "[]"))
+            motions = parse_json(attrs.get("motions", "[]"), f"{path}: motions")
+            people = parse_json(attrs.get("people", "[]"), f"{path}: people")
             parts = sequence_part_counts(seq)
             st.sequences += 1
             st.frames += len(seq)

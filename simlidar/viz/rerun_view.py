@@ -140,12 +140,12 @@ def _set_frame(rec, f: int, t: float) -> None:
 
 def _sensor_info(attrs: dict) -> tuple[int, float]:
     """(beams, sweep period s) from a sequence file's resolved sensor YAML (128, 0.1 if unreadable)."""
-    import yaml
+    from simlidar.limits import parse_yaml
 
     try:
-        s = yaml.safe_load(attrs.get("sensor", "")) or {}
+        s = parse_yaml(attrs.get("sensor", ""), "sensor") or {}
         return len(s["elevation_deg"]), 1.0 / float(s["rate_hz"])
-    except (KeyError, TypeError, ValueError, ZeroDivisionError, yaml.YAMLError):
+    except (KeyError, TypeError, ValueError, ZeroDivisionError):  # a SimlidarError is a ValueError
         return 128, 0.1
 
 
