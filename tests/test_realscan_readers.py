@@ -312,8 +312,9 @@ def test_realscan_info_prints_and_writes_the_people(tmp_path, capsys):
     assert "label_2 holds the boxes" in capsys.readouterr().err
 
 
-def test_only_the_command_line_imports_realscan():
-    """Imports go one way: realscan reads sensor, formats, errors; nothing else imports realscan but the CLI."""
+def test_only_the_command_line_and_fidelity_import_realscan():
+    """Imports go one way: realscan reads sensor, formats, errors; nothing imports realscan but the
+    CLI and the fidelity comparison built on it."""
     import ast
     from pathlib import Path
 
@@ -323,7 +324,7 @@ def test_only_the_command_line_imports_realscan():
     offenders = []
     for path in sorted(root.rglob("*.py")):
         rel = path.relative_to(root).as_posix()
-        if rel.startswith(("realscan/", "cli/")):
+        if rel.startswith(("realscan/", "cli/", "fidelity/")):
             continue
         for node in ast.walk(ast.parse(path.read_text(), str(path))):
             names = [a.name for a in node.names] if isinstance(node, ast.Import) else \

@@ -1,0 +1,52 @@
+"""``simlidar fidelity``: real people against their matched simulation (``simlidar.fidelity``)."""
+
+from __future__ import annotations
+
+import argparse
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "fidelity",
+        help="compare the sensor model with real scans of annotated people (fidelity.md/.png/.json)",
+        description="Every annotated person of REAL (a KITTI object folder, a point file or recording with --boxes, a "
+        "nuScenes .pcd.bin with its info .pkl) simulated where it stood (same sensor, mount height, range, azimuth, "
+        "heading, body height; DRAWS bodies, outfits and poses), cropped the same way, and compared: counts, "
+        "rings, points per ring, intensity, range spread; the geometric-mean ratio and fall-off exponents with "
+        "bootstrap intervals. docs/VALIDATION.md, 'Against real scans'.",
+    )
+    p.add_argument("real", help="real scan: KITTI root or velodyne .bin, point file, .mcap or rosbag2 folder")
+    p.add_argument("--sensor", required=True, help="preset name or sensor .yaml of the real device (e.g. hdl-64e)")
+    p.add_argument("--out", required=True, help="folder for fidelity.md, fidelity.png, fidelity.json")
+    p.add_argument("--boxes", help="box file (JSON/CSV, or an mmdetection3d info .pkl) for a point file or recording")
+    p.add_argument("--draws", type=int, default=16, help="simulated sweeps per real person (default 16)")
+    p.add_argument("--population", default="realistic", help="body builds and outfits (default realistic)")
+    p.add_argument("--motions", default="walking,standing", help="comma-separated library actions (default walking,standing)")
+    p.add_argument("--carried-probability", type=float, default=0.0, help="chance a draw carries a bag (default 0)")
+    p.add_argument("--min-points", type=int, default=5, help="leave out real people with fewer points (default 5)")
+    p.add_argument("--max-occlusion", type=int, default=0, help="KITTI occluded at most this (default 0: fully visible)")
+    p.add_argument("--seed", type=int, default=0)
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from simlidar.fidelity.match import MatchSetup
+    from simlidar.fidelity.run import run_fidelity
+    from simlidar.schema import validate
+
+    setup = validate(MatchSetup, {
+        "draws": args.draws, "population": args.population, "motions": [m for m in args.motions.split(",") if m],
+        "carried_probability": args.carried_probability, "min_points": args.min_points,
+        "max_occlusion": args.max_occlusion, "seed": args.seed}, "simlidar fidelity")  # fmt: skip
+    report = run_fidelity(args.real, args.sensor, args.out, setup, boxes=args.boxes)
+    a = report["aggregate"]
+
+    def fig(key):
+        e = a[key]
+        iv = e["interval"]["68"]
+        return f"{e['value']:.2f} [{iv[0]:.2f}, {iv[1]:.2f}]" if iv else f"{e['value']:.2f}"
+
+    print(f"{a['people']} people: geomean real/sim {fig('geomean_real_over_sim')}, fall-off real {fig('falloff_real')} "
+          f"sim {fig('falloff_sim')}, points per ring real/sim {fig('points_per_ring_real_over_sim')}, "
+          f"intensity KS {a['intensity_ks'] if a['intensity_ks'] is None else round(a['intensity_ks'], 3)} -> {args.out}")
+    return 0
