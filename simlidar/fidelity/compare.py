@@ -98,7 +98,8 @@ def aggregate(records: list[dict], matched: list[MatchedPerson], seed: int = 0) 
     real = np.array([r["real_points"] for r in records], dtype=np.float64)
     sim = np.array([r["sim_points_median"] for r in records], dtype=np.float64)
     ppr = np.array([(r["real_points_per_ring"] or np.nan) / r["sim_points_per_ring_median"] for r in records])
-    rings = np.array([r["real_rings_hit"] / max(r["sim_rings_hit_median"], 1e-9) for r in records])
+    rings = np.array([r["real_rings_hit"] / r["sim_rings_hit_median"] if r["sim_rings_hit_median"] > 0 else np.nan
+                      for r in records])
     idx = np.random.default_rng([seed, 0xB007]).integers(0, len(records), (BOOTSTRAP, len(records)))
     stats = {
         "geomean_real_over_sim": lambda i: _geomean(real[i] / sim[i]),
