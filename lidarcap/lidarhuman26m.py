@@ -14,12 +14,11 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import h5py
 import numpy as np
 import torch
 import trimesh
 
-from simlidar.atomic import atomic_path
+from simlidar.formats.hdf5_out import hdf5_atomic
 from simlidar.errors import fail
 from simlidar.formats.lidarcap import NUM_POINTS, fix_points_num, pad_to_window
 from simlidar.limits import read_json
@@ -91,11 +90,10 @@ def convert(root: str | Path, out_path: str | Path, sequences: tuple[int, ...], 
     data = {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
     with torch.no_grad():
         data["full_joints"] = body.regressed_joints(torch.as_tensor(data["pose"], dtype=body.dtype)).numpy().astype(np.float64)
-    with atomic_path(out_path, suffix=".hdf5") as tmp:
-        with h5py.File(tmp, "w") as f:
-            for k, v in data.items():
-                f[k] = v
-            f.attrs["fps"] = FPS
-            f.attrs["full_joints_convention"] = "official"
-            f.attrs["source"] = f"LiDARHuman26M sequences {list(sequences)}"
+    with hdf5_atomic(out_path, suffix=".hdf5") as f:
+        for k, v in data.items():
+            f[k] = v
+        f.attrs["fps"] = FPS
+        f.attrs["full_joints_convention"] = "official"
+        f.attrs["source"] = f"LiDARHuman26M sequences {list(sequences)}"
     return Path(out_path)

@@ -34,7 +34,8 @@ import h5py
 import numpy as np
 from pydantic import Field
 
-from simlidar.atomic import atomic_path, leftover_temporaries, write_figure_atomic, write_text_atomic
+from simlidar.atomic import leftover_temporaries, write_figure_atomic, write_text_atomic
+from simlidar.formats.hdf5_out import hdf5_atomic
 from simlidar.errors import fail
 from simlidar.generate.schema import Clothing
 from simlidar.schema import Schema
@@ -170,12 +171,11 @@ def merge_lidarcap(paths: list[Path], out: Path) -> Path:
             starts.append(np.asarray(f.attrs["sequence_starts"], dtype=np.int64) + n)
             n += f["pose"].shape[0]
             attrs = {k: v for k, v in f.attrs.items() if k != "sequence_starts"}
-    with atomic_path(out, suffix=".hdf5") as tmp:
-        with h5py.File(tmp, "w") as f:
-            for k in keys:
-                f[k] = np.concatenate(arrays[k])
-            f.attrs.update(attrs)
-            f.attrs["sequence_starts"] = np.concatenate(starts) if starts else np.zeros(0, np.int64)
+    with hdf5_atomic(out, suffix=".hdf5") as f:
+        for k in keys:
+            f[k] = np.concatenate(arrays[k])
+        f.attrs.update(attrs)
+        f.attrs["sequence_starts"] = np.concatenate(starts) if starts else np.zeros(0, np.int64)
     return out
 
 

@@ -9,6 +9,7 @@ a leftover of a killed run is recognised anywhere by :func:`leftover_temporaries
 from __future__ import annotations
 
 import contextlib
+import errno
 import os
 import re
 import secrets
@@ -20,6 +21,23 @@ _SUFFIX = re.compile(r"(?:\.[A-Za-z0-9_-]+)*")
 # a suffix, ".{name}.{8 chars}{suffix}" where the suffix repeated the name's extension (LEGACY)
 TEMP_NAME = re.compile(r"\.(?P<final>.+)\.(?P<token>[a-z0-9_]{8})\.tmp(?P<suffix>" + _SUFFIX.pattern + r")")
 LEGACY_TEMP_NAME = re.compile(r"\.(?P<final>.+(?P<ext>\.[A-Za-z0-9_-]+))\.[a-z0-9_]{8}(?P=ext)")
+
+
+# a write that failed for lack of room or permission, or on a failing or read-only disk: the CLIs
+# print these as one line naming the file, exit 2 (simlidar.cli.run_command)
+WRITE_ERRNOS = frozenset({errno.ENOSPC, errno.EDQUOT, errno.EFBIG, errno.EIO, errno.EROFS, errno.EACCES, errno.EPERM})
+
+
+def _writing(e: OSError, final: Path, tmp: Path | None) -> bool:
+    """Whether ``e`` is a failed write of ``final`` or its temporary file ``tmp``: one of
+    ``WRITE_ERRNOS`` that names either (Python's errors) or, unnamed, mentions ``tmp`` or is a lack
+    of room (h5py's errors)."""
+    if e.errno not in WRITE_ERRNOS:
+        return False
+    if e.filename is not None:
+        named = Path(e.filename)
+        return named.parent == final.parent and (named.name == final.name or is_temporary(named.name))
+    return (tmp is not None and tmp.name in str(e)) or e.errno in (errno.ENOSPC, errno.EDQUOT, errno.EFBIG)
 
 
 def _create_temp(final: Path, suffix: str) -> Path:
@@ -43,14 +61,17 @@ def atomic_path(final: str | os.PathLike, suffix: str | None = None) -> Iterator
     ``".png"``: for writers that look at the extension). On any exception (KeyboardInterrupt
     included) the temporary file is removed, so nothing half-written ever appears under the final
     name; a kill (SIGKILL, power loss) may leave it, for :func:`leftover_temporaries` to remove.
+    A write that fails (a full disk, a read-only folder: ``WRITE_ERRNOS``) is raised as an
+    ``OSError`` of the same errno naming ``final``, not the temporary name.
     """
     final = Path(final)
     suffix = "" if suffix in (None, ".tmp") else suffix
     if not _SUFFIX.fullmatch(suffix):
         raise ValueError(f"atomic_path: suffix {suffix!r} is not an extension like '.npz'")
     final.parent.mkdir(parents=True, exist_ok=True)
-    tmp_path = _create_temp(final, suffix)
+    tmp_path: Path | None = None
     try:
+        tmp_path = _create_temp(final, suffix)
         yield tmp_path
         with open(tmp_path, "rb+") as f:
             os.fsync(f.fileno())
@@ -59,8 +80,12 @@ def atomic_path(final: str | os.PathLike, suffix: str | None = None) -> Iterator
             dfd = os.open(final.parent, os.O_RDONLY)
             os.fsync(dfd)
             os.close(dfd)
+    except OSError as e:
+        if _writing(e, final, tmp_path):
+            raise OSError(e.errno, os.strerror(e.errno), str(final)) from e
+        raise
     finally:
-        if tmp_path.exists():
+        if tmp_path is not None and tmp_path.exists():
             tmp_path.unlink()
 
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
 
 # module name -> registers its sub-commands; imported lazily-cheap (heavy imports go inside handlers)
@@ -30,8 +31,11 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def run_command(prog: str, args: argparse.Namespace, interrupted: str) -> int:
-    """Run a parsed command: a user mistake (SimlidarError) prints one line and returns 2, Ctrl-C
-    prints ``interrupted`` and returns 130, a closed output pipe is not an error."""
+    """Run a parsed command: a user mistake (SimlidarError) prints one line and returns 2, so does
+    a failed write (a full disk, a read-only folder: ``simlidar.atomic.WRITE_ERRNOS``; the line
+    names the file, then ``interrupted``); Ctrl-C prints ``interrupted`` and returns 130, a
+    closed output pipe is not an error."""
+    from simlidar.atomic import WRITE_ERRNOS
     from simlidar.errors import SimlidarError
 
     try:
@@ -42,6 +46,12 @@ def run_command(prog: str, args: argparse.Namespace, interrupted: str) -> int:
     except BrokenPipeError:  # output piped into `head` and closed
         sys.stderr.close()
         return 0
+    except OSError as e:
+        if e.errno not in WRITE_ERRNOS:
+            raise
+        where = f"{e.filename}: " if e.filename else ""
+        print(f"{prog}: error: {where}{os.strerror(e.errno)} ({interrupted})", file=sys.stderr)
+        return 2
     except KeyboardInterrupt:
         print(f"{prog}: interrupted ({interrupted})", file=sys.stderr)
         return 130
@@ -55,7 +65,9 @@ def run_command(prog: str, args: argparse.Namespace, interrupted: str) -> int:
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
-    return run_command("simlidar", args, "finished files are kept; re-run with --resume")
+    resumable = args.command in ("generate", "demo")
+    return run_command("simlidar", args, "finished files are kept; re-run with --resume" if resumable
+                       else "finished files are kept; nothing half-written is left")  # fmt: skip
 
 
 if __name__ == "__main__":

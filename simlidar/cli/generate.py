@@ -14,6 +14,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--ray-address", default=None, help="address of an existing Ray cluster (default: start a local one)")
     p.add_argument("--resume", action="store_true", help="finish an interrupted run in --out (same config)")
     p.add_argument("--no-export", action="store_true", help="skip the LiDARCap export")
+    p.add_argument("--no-space-check", action="store_true",
+                   help="write even when the estimated output exceeds the free space (docs/GENERATE.md)")
     p.set_defaults(func=run)
 
 
@@ -23,10 +25,11 @@ def run(args: argparse.Namespace) -> int:
 
     cfg = load_generation_config(args.config)
     print(f"{cfg.source}: {len(cfg.shards)} shard(s), config {cfg.config_hash}")
-    manifest = run_generation(cfg, args.out, workers=args.workers, engine=args.engine,
-                              ray_address=args.ray_address, resume=args.resume)
+    exporting = cfg.model.export.lidarcap and not args.no_export
+    manifest = run_generation(cfg, args.out, workers=args.workers, engine=args.engine, ray_address=args.ray_address,
+                              resume=args.resume, space_check=not args.no_space_check, export=exporting)
     print(summarize(manifest))
-    if cfg.model.export.lidarcap and not args.no_export:
+    if exporting:
         print(export(cfg, args.out, manifest))
     return 0
 

@@ -78,6 +78,11 @@ class ChunkStream:
             self.tail = self.tail[:0]
         self._write(wait=True)
 
+    def drop(self) -> None:
+        """Forget the chunks handed over and not yet written (the file is being thrown away)."""
+        self.pending.clear()
+        self.tail = self.tail[:0]
+
     def _write(self, wait: bool) -> None:
         while self.pending and (wait or self.pending[0][1].done()):
             self._write_oldest()

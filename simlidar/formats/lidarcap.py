@@ -48,7 +48,8 @@ import h5py
 import numpy as np
 import torch
 
-from simlidar.atomic import atomic_path, write_text_atomic
+from simlidar.atomic import write_text_atomic
+from simlidar.formats.hdf5_out import hdf5_atomic
 from simlidar.formats.sequence import SequenceFile
 from simlidar.limits import parse_json
 
@@ -168,7 +169,7 @@ def export_lidarcap(out_dir: str | Path, manifest: dict, body_model: str = "open
     for name, people in plan.items():
         final = out / f"lidarcap_{name}.hdf5"
         try:
-            with atomic_path(final) as tmp, h5py.File(tmp, "w", libver=("earliest", "v110")) as f:
+            with hdf5_atomic(final, libver=("earliest", "v110")) as f:
                 app = _Appender(f, images)
                 for file, k in people:
                     for arrays, (a, b) in _person_sequences(out / file, k, body, full_joints, min_points, rng, crop,

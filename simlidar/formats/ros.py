@@ -34,7 +34,9 @@ cloud), nanoseconds. Sensor frame x forward, y left, z up; world z-up; metres.
 
 from __future__ import annotations
 
+import errno
 import json
+import os
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Iterator
@@ -277,8 +279,8 @@ def write_mcap(seq_path: str | Path, out: str | Path, opts: ExportOptions = Expo
 
 def write_rosbag2(seq_path: str | Path, out: str | Path, opts: ExportOptions = ExportOptions()) -> dict[str, int]:
     """Write a sequence as a rosbag2 folder ``out`` (which must not exist yet); returns messages per topic."""
-    import os
     import shutil
+    import sqlite3
 
     from rosbags.rosbag2 import StoragePlugin, Writer
 
@@ -303,9 +305,25 @@ def write_rosbag2(seq_path: str | Path, out: str | Path, opts: ExportOptions = E
                 w.write(conns[topic], t_ns, ts.serialize_cdr(msg, topics[topic]))
                 counts[topic] += 1
         os.replace(tmp, out)  # the bag appears complete or not at all
+    except (OSError, sqlite3.Error) as e:  # a failed write names the bag, not its partial folder
+        raise _bag_write_error(e, out) from e
     finally:
         shutil.rmtree(partial, ignore_errors=True)
     return counts
+
+
+def _bag_write_error(e: Exception, out: Path) -> Exception:
+    """The ``OSError`` naming the bag ``out`` for a failed write ``e``: an ``OSError`` of
+    ``simlidar.atomic.WRITE_ERRNOS``, or the SQLite error of a full, read-only or failing disk
+    ("database or disk is full"); ``e`` itself otherwise."""
+    from simlidar.atomic import WRITE_ERRNOS
+
+    code = e.errno if isinstance(e, OSError) and e.errno in WRITE_ERRNOS else None
+    if not isinstance(e, OSError):
+        text = str(e).lower()
+        marks = (("full", errno.ENOSPC), ("readonly", errno.EROFS), ("read-only", errno.EROFS), ("disk i/o", errno.EIO))
+        code = next((c for m, c in marks if m in text), None)
+    return e if code is None else OSError(code, os.strerror(code), str(out))
 
 
 def export_sequence(seq_path: str | Path, out: str | Path, fmt: str, opts: ExportOptions = ExportOptions()) -> dict[str, int]:

@@ -31,7 +31,9 @@ import h5py
 import numpy as np
 
 from simlidar.formats.chunks import ChunkStream
+from simlidar.formats.hdf5_out import discard
 from simlidar.formats.point_fields import POINT_FIELDS
+from simlidar.limits import parse_json
 from simlidar.parallel import threads
 
 FORMAT_VERSION = 1
@@ -139,14 +141,32 @@ class SequenceWriter:
             g.attrs[k] = v if isinstance(v, (int, float, str)) else json.dumps(v, sort_keys=True)
 
     def close(self) -> None:
-        if self.f:
+        """Write the frames still buffered and the offsets, and close the file. A failed write
+        (a full disk: h5py's OSError) aborts the file (``abort``) and is raised again."""
+        if not self.f:
+            return
+        try:
             self._flush()
             for stream in self.points.values():
                 stream.close()
             self._pool.shutdown()
             self.f["frames"].create_dataset("offsets", data=np.asarray(self.offsets, dtype=np.int64), track_times=False)
             self.f.close()
-            self.f = None
+        except BaseException:
+            self.abort()
+            raise
+        self.f = None
+
+    def abort(self) -> None:
+        """Stop without finishing the file: pending chunks dropped, the file closed (emptied first:
+        ``simlidar.formats.hdf5_out.discard``); the caller removes it."""
+        if not self.f:
+            return
+        self._pool.shutdown(cancel_futures=True)
+        for stream in self.points.values():
+            stream.drop()
+        f, self.f = self.f, None
+        discard(f, self.path)
 
     def __enter__(self) -> "SequenceWriter":
         return self
@@ -154,10 +174,8 @@ class SequenceWriter:
     def __exit__(self, exc_type, exc, tb) -> None:
         if exc_type is None:
             self.close()
-        elif self.f:
-            self._pool.shutdown(cancel_futures=True)
-            self.f.close()
-            self.f = None
+        else:
+            self.abort()
 
 
 class SequenceFile:
@@ -176,7 +194,7 @@ class SequenceFile:
         return dict(self.f.attrs)
 
     def config(self) -> dict:
-        return json.loads(self.f.attrs["config"])
+        return parse_json(self.f.attrs["config"], f"{self.path}: config")
 
     def frame(self, f: int, fields: list[str] | None = None) -> dict[str, np.ndarray]:
         a, b = int(self.offsets[f]), int(self.offsets[f + 1])

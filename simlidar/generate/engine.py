@@ -17,9 +17,11 @@ from tqdm import tqdm
 
 from simlidar import __version__
 from simlidar.atomic import leftover_temporaries, write_text_atomic
-from simlidar.errors import fail
+from simlidar.errors import SimlidarError, fail
 from simlidar.generate.config import GenerationConfig, ShardSpec
+from simlidar.generate.estimate import generation_bytes
 from simlidar.generate.shard import camera_digest, run_shard, sha256_file, shard_path
+from simlidar.limits import check_free_space, read_json
 
 MANIFEST = "manifest.json"
 
@@ -29,9 +31,9 @@ def read_manifest(out_dir: str | Path) -> dict | None:
     if not p.is_file():
         return None
     try:
-        return json.loads(p.read_text())
-    except json.JSONDecodeError:
-        raise fail(str(p), None, "corrupt manifest (not JSON); remove the directory or the file") from None
+        return read_json(p, "manifest")
+    except SimlidarError as e:
+        raise fail(str(p), None, f"a readable manifest; remove the directory or the file ({e})") from None
 
 
 def write_manifest(out_dir: Path, cfg: GenerationConfig, done: dict[str, dict], extra: dict | None = None) -> None:
@@ -58,8 +60,11 @@ def _pool_shard(args: tuple) -> dict:
 
 
 def run_generation(cfg: GenerationConfig, out_dir: str | Path, workers: int = 1, engine: str = "local",
-                   ray_address: str | None = None, resume: bool = False, quiet: bool = False) -> dict:
-    """Generate every shard of ``cfg`` into ``out_dir``; returns the final manifest."""
+                   ray_address: str | None = None, resume: bool = False, quiet: bool = False,
+                   space_check: bool = True, export: bool = False) -> dict:
+    """Generate every shard of ``cfg`` into ``out_dir``; returns the final manifest. With
+    ``space_check``, a run whose estimated bytes (the shards still to do, plus the LiDARCap export
+    when ``export``: ``simlidar.generate.estimate``) exceed the free space is refused first."""
     out = Path(out_dir)
     if engine not in ("local", "ray"):
         raise fail("--engine", engine, "expected 'local' or 'ray'")
@@ -74,6 +79,9 @@ def run_generation(cfg: GenerationConfig, out_dir: str | Path, workers: int = 1,
         images = out / "cameras" / p.stem
         if images.is_dir():
             shutil.rmtree(images)
+    if space_check:  # after the stale files above are gone, before anything is written
+        what = f"{len(todo)} shard(s){' and the LiDARCap export' if export else ''}"
+        check_free_space(out, generation_bytes(cfg, todo, export), what, "--no-space-check")
     config_json = json.dumps(cfg.raw, sort_keys=True)
     write_manifest(out, cfg, done)
     frames_of = _frame_counts(todo)
