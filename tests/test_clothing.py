@@ -144,9 +144,10 @@ def test_points_on_clothing_keep_body_labels(body):
 
 
 def test_dark_coat_drops_as_the_return_model_says(body):
-    """Points on a dark coat: the reflectivity reaching the return model is the coat's, and the
-    share that survives weak-return drop is the mean of 1 - weak_drop_probability(intensity)
-    over the same hits cast without weak drop (within 4 sigma), far below the light skin's."""
+    """Points on a dark coat: the reflectivity reaching the return model (what the preset's
+    reflectivity channel reports) is the coat's, and the share that survives weak-return drop is
+    the mean of 1 - weak_drop_probability(energy) over the same hits cast without weak drop
+    (within 4 sigma), far below the light skin's."""
     from simlidar.sensor import load_sensor, with_overrides
     from simlidar.sensor.returns import weak_drop_probability
     from simlidar.simulate.sweep import simulate_sweep
@@ -161,12 +162,14 @@ def test_dark_coat_drops_as_the_return_model_says(body):
         every = simulate_sweep(replace(static, sensor=with_overrides(sensor, return_model={"weak_drop_intensity": 0.0})), [inst], f * 0.1,
                                np.random.default_rng(f), scope="people")
         on_coat = (every["instance"] == 1) & (c.face_garment[np.maximum(every["prim_id"], 0)] == coat)
-        p = weak_drop_probability(sensor, every["intensity"][on_coat])
+        # the preset reports the calibrated reflectivity (= reflectivity x |cos incidence| x beam share);
+        # the weak drop acts on the raw energy, that times the range fall-off (noise off: the true range)
+        falloff = np.minimum(1.0, (sensor.return_model.intensity_ref_range_m / every["range"][on_coat]) ** 2)
+        p = weak_drop_probability(sensor, every["intensity"][on_coat] * falloff)
         expect += float((1.0 - p).sum())
         var += float((p * (1.0 - p)).sum())
         counts += int(((kept["instance"] == 1) & (c.face_garment[np.maximum(kept["prim_id"], 0)] == coat)).sum())
-        falloff = np.minimum(1.0, (sensor.return_model.intensity_ref_range_m / every["range"][on_coat]) ** 2)
-        refl.append(every["intensity"][on_coat] / falloff)  # = reflectivity x |cos incidence|
+        refl.append(every["intensity"][on_coat])
     refl = np.concatenate(refl)
     assert len(refl) > 500
     assert refl.max() <= c.reflectivity[coat] + 1e-6 and refl.max() > 0.8 * c.reflectivity[coat]

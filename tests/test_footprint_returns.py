@@ -165,7 +165,9 @@ def test_footprint_within_the_range_resolution_gives_the_mixed_pixel():
     with np.errstate(invalid="ignore"):
         expect_r = (energy * r_sub).sum(1) / energy.sum(1)
     np.testing.assert_allclose(pts["range"][clean], expect_r[i][clean], rtol=0, atol=2e-4)
-    np.testing.assert_allclose(pts["intensity"][clean], energy.sum(1)[i][clean], rtol=1e-5)
+    # the preset's calibrated reflectivity: the summed energy with the fall-off at the return's range undone
+    reflectivity = np.minimum(1.0, energy.sum(1) / np.minimum(1.0, (10.0 / expect_r) ** 2))
+    np.testing.assert_allclose(pts["intensity"][clean], reflectivity[i][clean], rtol=1e-5)
     mixed = pts["mixed"].astype(bool)
     r, ux = pts["range"].astype(np.float64), u[i, 0]
     assert mixed.sum() > 50

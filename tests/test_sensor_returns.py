@@ -62,14 +62,17 @@ def test_weak_return_drop_rises_as_intensity_falls():
     assert drop[0] == 1.0 and drop[3] == pytest.approx(0.5, abs=0.01)
 
 
-def test_intensity_formula_and_range_falloff():
-    s = _quiet(intensity_ref_range_m=10.0, intensity_falloff_exp=2.0)
+@pytest.mark.parametrize("channel", ["energy", "reflectivity"])
+def test_intensity_formula_and_range_falloff(channel):
+    """The raw energy reflectivity x |cos| x min(1, (r_ref / r)^2); the calibrated reflectivity
+    channel (the os1-128 preset's) reports it with the range fall-off undone."""
+    s = _quiet(intensity_ref_range_m=10.0, intensity_falloff_exp=2.0, intensity_channel=channel)
     r = np.array([2.0, 10.0, 20.0, 40.0])
     cos_i = np.array([1.0, -0.5, 0.8, 1.0])  # the sign of the cosine does not matter
     refl = np.array([0.9, 0.4, 0.5, 0.8])
     out = apply_returns(s, r, cos_i, refl, np.random.default_rng(4))
-    expect = refl * np.abs(cos_i) * np.minimum(1.0, (10.0 / r) ** 2)
-    np.testing.assert_allclose(out.intensity, expect, rtol=1e-6)
+    falloff = np.minimum(1.0, (10.0 / r) ** 2) if channel == "energy" else 1.0
+    np.testing.assert_allclose(out.intensity, refl * np.abs(cos_i) * falloff, rtol=1e-6)
 
 
 def test_misses_and_range_limits_are_never_valid():

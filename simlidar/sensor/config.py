@@ -35,7 +35,9 @@ _CONVERTED = {
 _DEVICE = ("name", "source", "beam_origin_offset_m", "columns", "rate_hz", "direction", *_CONVERTED)
 # the return model's fields at the top level of a sensor file (the rest are in its ``returns`` section)
 _RETURNS_TOP = ("min_range_m", "max_range_m", "noise_sigma_a_m", "noise_sigma_b", "drop_prob", "weak_drop_intensity",
-                "weak_drop_softness", "intensity_ref_range_m", "intensity_falloff_exp")
+                "weak_drop_softness", "intensity_ref_range_m", "intensity_falloff_exp", "intensity_channel",
+                "intensity_scale")
+_TEXT_RETURNS = ("intensity_channel",)  # the return model's top-level fields that are not numbers
 _SECTIONS = ("beam", "returns")  # nested mappings: a base or an override replaces only the keys it names
 YAML_KEYS = tuple(f.alias or n for n, f in SensorFile.model_fields.items())
 _PRESET_DIR = resources.files("simlidar.sensor") / "presets"
@@ -114,10 +116,11 @@ def _from_file(f: SensorFile, source: str) -> Sensor:
         if a.ndim:
             a.setflags(write=False)
         arrays[field] = a if a.ndim else float(a)
+    top = {k: getattr(f, k) if k in _TEXT_RETURNS else float(getattr(f, k)) for k in _RETURNS_TOP}
     return Sensor(
         name=f.name, source=f.source or source, beam_origin_offset_m=float(f.beam_origin_offset_m), columns=int(f.columns),
         rate_hz=float(f.rate_hz), direction=f.direction, **arrays,
-        return_model=ReturnModel(**{k: float(getattr(f, k)) for k in _RETURNS_TOP}, mode=returns.mode or "strongest",
+        return_model=ReturnModel(**top, mode=returns.mode or "strongest",
                                  range_resolution_m=float(returns.range_resolution_m or 1.0)),
         beam=BeamModel(divergence_rad=tuple(float(x) * 1e-3 for x in (beam.divergence_mrad or (0.0, 0.0))),
                        model="subrays" if subrays > 1 else (beam.model or "thin"), subrays=int(subrays)),

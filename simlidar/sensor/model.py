@@ -14,6 +14,9 @@ import numpy as np
 Mount = tuple[float, float, float, float, float, float]
 SUBRAY_COUNTS = (1, 7, 19, 37, 61)  # 1 + 3 K (K + 1): the footprint's centre and K rings of 6k sub-rays
 RETURN_MODES = ("strongest", "last", "dual", "dual_strongest")  # simlidar.sensor.waveform
+# what a point's intensity reports (simlidar.sensor.returns.reported_intensity): the driver's calibrated,
+# range-compensated reflectivity; its raw signal (photon counts, falling with range); the model's raw energy
+INTENSITY_CHANNELS = ("reflectivity", "signal", "energy")
 # the beam's model: a thin ray; the Gaussian beam's edges on people (simlidar.raycast.edge); the
 # sub-ray footprint, the reference (simlidar.sensor.footprint)
 BEAM_MODELS = ("thin", "edge", "subrays")
@@ -27,10 +30,16 @@ class ReturnModel:
     ``weak_drop_intensity`` dropped with a soft edge ``weak_drop_softness``; intensity falling
     off as (``intensity_ref_range_m`` / range) ^ ``intensity_falloff_exp``; returns closer than
     ``range_resolution_m`` merge into one, and ``mode`` ("strongest", "last", "dual",
-    "dual_strongest": ``RETURN_MODES``) picks what is reported."""
+    "dual_strongest": ``RETURN_MODES``) picks what is reported. The weak drop and the return
+    selection act on the raw energy; a point's intensity reports ``intensity_channel``
+    (``INTENSITY_CHANNELS``) in units of ``intensity_scale`` (reported per unit reflectivity or
+    energy; ``simlidar.sensor.returns.reported_intensity``). Their one default is the sensor
+    file's (``simlidar.sensor.schema.SensorFile``)."""
 
     min_range_m: float
     max_range_m: float
+    intensity_channel: str
+    intensity_scale: float
     noise_sigma_a_m: float = 0.0
     noise_sigma_b: float = 0.0
     drop_prob: float = 0.0

@@ -3,7 +3,24 @@ range limits). ``noisy_returns`` is the last step of every sweep: the simulator 
 sweep, through ``simlidar.sensor.waveform.pulse_returns`` (the beam footprint's sub-ray hits
 resolved into returns) after the scan pattern (``simlidar.sensor.patterns``) fired its rays and
 the platform (``simlidar.platform``) posed them. ``apply_returns`` is the same for one thin ray
-per pulse, from ranges, incidence and reflectivity."""
+per pulse, from ranges, incidence and reflectivity.
+
+Everything up to the reported intensity works on the raw return energy (``return_intensity``):
+the beam footprint's sums, the return selection, the weak-return drop. The point's intensity is
+the energy turned into the sensor's ``intensity_channel`` once, at the very end
+(``valid_returns``, for every path), from the return's true (pre-noise) range:
+
+- ``reflectivity``: what Velodyne's, Ouster's (REFLECTIVITY) and Livox's drivers report, the
+  calibrated, range-compensated reflectivity: E / min(1, (r_ref / r)^k) x ``intensity_scale``,
+  clipped to [0, ``intensity_scale``] (a 100 % diffuse target; simlidar's surfaces are diffuse,
+  reflectivity <= 1, so the drivers' retro-reflector codes never occur). What is left is the
+  surface's reflectivity x |cos incidence| x the share of the beam it caught (at edges), which a
+  driver cannot undo. From the true range: the fall-off the energy was computed with, undone
+  exactly; a driver divides by its measured range's, which differs by the range noise (2 cm at
+  10 m: 0.4 % for k = 2);
+- ``signal``: raw photon counts (Ouster SIGNAL), ``intensity_scale`` x E: falls as r^-k beyond r_ref;
+- ``energy``: E itself (``intensity_scale`` 1), the model's raw quantity.
+"""
 
 from __future__ import annotations
 
@@ -12,7 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from simlidar.sensor.model import Sensor
+from simlidar.sensor.model import INTENSITY_CHANNELS, Sensor
 
 
 @dataclass
@@ -20,12 +37,14 @@ class Returns:
     """Per-ray sensor output. Rays without a return have ``valid`` False, range NaN and intensity 0."""
 
     range_m: np.ndarray    # (N,) float32 noisy range along the ray from its beam origin, m
-    intensity: np.ndarray  # (N,) float32 normalised return strength in [0, ~1] (1 = white Lambertian, normal, near)
+    intensity: np.ndarray  # (N,) float32 the reported intensity: the sensor's intensity_channel (module docstring)
     valid: np.ndarray      # (N,) bool
 
 
 def return_intensity(sensor: Sensor, range_m: np.ndarray, cos_incidence: np.ndarray, reflectivity: np.ndarray) -> np.ndarray:
-    """I = reflectivity * |cos(incidence)| * min(1, (r_ref / r)^k)  (float64; 0 where r is not finite)."""
+    """The raw return energy I = reflectivity * |cos(incidence)| * min(1, (r_ref / r)^k) (float64, 1 =
+    a white Lambertian surface at normal incidence within r_ref; 0 where r is not finite): what the
+    footprint sums, the selection compares and the weak drop thresholds, before the channel."""
     r = np.asarray(range_m, dtype=np.float64)
     with np.errstate(divide="ignore", invalid="ignore"):
         falloff = np.minimum(1.0, (sensor.return_model.intensity_ref_range_m / r) ** sensor.return_model.intensity_falloff_exp)
@@ -66,9 +85,11 @@ def apply_returns(
 def noisy_returns(sensor: Sensor, range_m: np.ndarray, intensity: np.ndarray, rng: np.random.Generator) -> Returns:
     """True ranges (inf or NaN = no return) with their intensities into sensor returns, vectorised.
 
-    noisy r = r + N(0, 1) * (a + b r); valid = a return and not randomly dropped (probability
-    drop_prob) and not weak-dropped (``weak_drop_probability`` of the intensity) and
-    min_range <= noisy r <= max_range. Exactly three draws of N float32 values are taken from
+    ``intensity``: the raw energies (``return_intensity``). noisy r = r + N(0, 1) * (a + b r);
+    valid = a return and not randomly dropped (probability drop_prob) and not weak-dropped
+    (``weak_drop_probability`` of the energy) and min_range <= noisy r <= max_range; the reported
+    intensity is the sensor's channel of the energy at the true range (module docstring).
+    Exactly three draws of N float32 values are taken from
     ``rng`` (normal, uniform, uniform), whatever the inputs, so the result is deterministic for a
     given generator state.
     """
@@ -87,10 +108,11 @@ def valid_returns(sensor: Sensor, range_m: np.ndarray, intensity: np.ndarray, rn
                   p_weak: np.ndarray | None = None, rays: np.ndarray | None = None,
                   scale: float = 1.0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """``noisy_returns`` for the returns that survive only: (index (M,) int64 ascending, noisy
-    range (M,) float32 m, intensity (M,) float32), the same draws and values. The model's one
-    implementation: the draws and the weak-drop probability in numpy, the rest in one compiled
-    pass (``_noisy_valid``) in numpy's float order (float32 uniforms against float32 thresholds,
-    as numpy compares a float32 array with a Python float). ``p_weak``: the weak-drop
+    range (M,) float32 m, reported intensity (M,) float32), the same draws and values. The
+    model's one implementation: the draws and the weak-drop probability in numpy, the rest in one
+    compiled pass (``_noisy_valid``) in numpy's float order (float32 uniforms against float32
+    thresholds, as numpy compares a float32 array with a Python float), the reported intensity
+    last (``_reported``: the one place the channel applies). ``p_weak``: the weak-drop
     probabilities of ``intensity`` when already known (``weak_drop_probability``). ``rays``: the
     model applies to ``range_m[rays]`` with intensities ``scale * intensity[rays]`` (and
     ``p_weak[rays]``, then required), read in place; the index counts within ``rays``."""
@@ -108,14 +130,27 @@ def valid_returns(sensor: Sensor, range_m: np.ndarray, intensity: np.ndarray, rn
     z = rng.standard_normal(n, dtype=np.float32)
     u_drop = rng.random(n, dtype=np.float32)
     u_weak = rng.random(n, dtype=np.float32)
+    rm = sensor.return_model
     return _noisy_valid(np.asarray(range_m), np.asarray(intensity), z, u_drop, u_weak, np.asarray(p_weak),
-                        float(sensor.return_model.noise_sigma_a_m), float(sensor.return_model.noise_sigma_b), np.float32(sensor.return_model.drop_prob),
-                        float(sensor.return_model.min_range_m), float(sensor.return_model.max_range_m), rays, float(scale))
+                        float(rm.noise_sigma_a_m), float(rm.noise_sigma_b), np.float32(rm.drop_prob),
+                        float(rm.min_range_m), float(rm.max_range_m), rays, float(scale),
+                        INTENSITY_CHANNELS.index(rm.intensity_channel), float(rm.intensity_ref_range_m),
+                        float(rm.intensity_falloff_exp), float(rm.intensity_scale))
+
+
+@njit(cache=True, nogil=True)
+def _reported(energy, r, channel, r_ref, k, out_scale):  # pragma: no cover (compiled)
+    """The reported intensity of a return of raw ``energy`` at true range ``r`` (m) on ``channel``
+    (the index in ``INTENSITY_CHANNELS``): reflectivity E / min(1, (r_ref / r)^k) x out_scale, at
+    most out_scale (energies are >= 0); signal and energy out_scale x E (module docstring)."""
+    if channel == 0:
+        return min(out_scale, out_scale * energy / min(1.0, (r_ref / r) ** k))
+    return out_scale * energy
 
 
 @njit(cache=True, nogil=True)
 def _noisy_valid(r, intensity, z, u_drop, u_weak, p_weak, a, b, drop, r_min, r_max, rays,
-                 scale):  # pragma: no cover (compiled)
+                 scale, channel, r_ref, k, out_scale):  # pragma: no cover (compiled)
     n = rays.shape[0]
     keep = np.empty(n, dtype=np.int64)
     noisy_out = np.empty(n, dtype=np.float32)
@@ -130,6 +165,6 @@ def _noisy_valid(r, intensity, z, u_drop, u_weak, p_weak, a, b, drop, r_min, r_m
         if u_drop[i] >= drop and np.float64(u_weak[i]) >= p_weak[ray] and noisy >= r_min and noisy <= r_max:
             keep[m] = i
             noisy_out[m] = np.float32(noisy)
-            strength[m] = np.float32(scale * np.float64(intensity[ray]))
+            strength[m] = np.float32(_reported(scale * np.float64(intensity[ray]), x, channel, r_ref, k, out_scale))
             m += 1
     return keep[:m], noisy_out[:m], strength[:m]

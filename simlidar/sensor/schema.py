@@ -12,7 +12,7 @@ from typing import Annotated, ClassVar, Literal, Union
 from pydantic import Discriminator, Field, Tag, field_validator, model_validator
 
 from simlidar.schema import UNION_FIELDS, UNION_TAGS, Schema, field_error
-from simlidar.sensor.model import BEAM_MODELS, RETURN_MODES, SUBRAY_COUNTS
+from simlidar.sensor.model import BEAM_MODELS, INTENSITY_CHANNELS, RETURN_MODES, SUBRAY_COUNTS
 from simlidar.sensor.patterns import PATTERNS
 
 Degrees = Annotated[float, Field(ge=-360.0, le=360.0)]
@@ -72,10 +72,19 @@ class SensorFile(Schema):
     noise_sigma_a_m: float = Field(0.0, ge=0.0, le=10.0, description="range noise sigma = a + b * range: a, m")
     noise_sigma_b: float = Field(0.0, ge=0.0, le=1.0, description="range noise sigma = a + b * range: b")
     drop_prob: float = Field(0.0, ge=0.0, le=1.0, description="random ray drop probability")
-    weak_drop_intensity: float = Field(0.0, ge=0.0, description="returns weaker than this are dropped (soft threshold)")
+    weak_drop_intensity: float = Field(0.0, ge=0.0, description="returns whose raw energy is below this are dropped "
+                                                                "(soft threshold), whatever intensity_channel reports")
     weak_drop_softness: float = Field(0.25, ge=0.0)
     intensity_ref_range_m: float = Field(10.0, gt=0.0)
     intensity_falloff_exp: float = Field(2.0, ge=0.0, le=8.0)
+    intensity_channel: Literal[INTENSITY_CHANNELS] = Field(
+        "energy", description="what a point's intensity reports: reflectivity (the driver's calibrated, range-compensated "
+                              "reflectivity: Velodyne, Ouster REFLECTIVITY, Livox), signal (raw photon counts, falling "
+                              "with range: Ouster SIGNAL) or energy (the model's raw return energy)")
+    intensity_scale: float = Field(1.0, gt=0.0, le=1e6,
+                                   description="reported value per unit: of reflectivity (1.0: [0, 1] as KITTI stores "
+                                               "it; 100: Velodyne's 0-100 diffuse byte as nuScenes stores it), of "
+                                               "energy for signal (counts); 1 for energy")
     beam: Beam | None = Field(None, description="the beam: model, divergence, sub-rays (default: a thin ray); "
                                                        "'thin' or 'edge' for {model: ...}")
     returns: ReturnsSection | None = Field(None, description="return mode and range resolution (default: strongest, 1 m)")
@@ -98,6 +107,9 @@ class SensorFile(Schema):
         if self.firing_offset_us is not None and max(self.firing_offset_us) >= period_us:
             raise field_error("firing_offset_us", f"expected offsets below the column period {period_us:.4g} us, "
                                                   f"found {max(self.firing_offset_us)}")  # fmt: skip
+        if self.intensity_channel == "energy" and self.intensity_scale != 1.0:
+            raise field_error("intensity_scale", f"expected 1 with intensity_channel: energy (the model's own unit; "
+                                                 f"signal takes a counts scale), found {self.intensity_scale}")  # fmt: skip
         if self.max_range_m <= self.min_range_m:
             raise field_error("max_range_m", f"expected more than min_range_m ({self.min_range_m}), found {self.max_range_m}")
         pattern = self.pattern.model_dump() if self.pattern is not None else {"type": "rotating"}

@@ -19,7 +19,9 @@ fall-off). The waveform is resolved with the sensor's range resolution:
   strongest), or Ouster's dual (the strongest and the second strongest);
 - each reported return gets the range noise, random drop, weak-return drop (on its energy) and
   range limits of ``simlidar.sensor.returns.noisy_returns``, with a fixed number of draws per
-  pulse (three per reported-return slot: one slot, two for the dual modes).
+  pulse (three per reported-return slot: one slot, two for the dual modes), and its intensity
+  becomes the sensor's ``intensity_channel`` of its energy at its true range (the last step,
+  ``simlidar.sensor.returns``: a calibrated reflectivity keeps |cos| and the beam's share).
 
 With one sub-ray (the default) every hit is its own return, and the output is exactly the thin-ray
 model's: same ranges, intensities, draws and points.
@@ -59,6 +61,7 @@ class PulseReturns:
     source: np.ndarray        # (M,) int64 the sub-ray hit its labels come from (index into the sub-ray tables)
     range_m: np.ndarray       # (M,) float32 noisy range from the beam origin, m
     intensity: np.ndarray     # (M,) float32 its energy E (1 = white Lambertian filling the footprint, normal, near)
+    #                           as the sensor's intensity_channel reports it (simlidar.sensor.returns)
     return_index: np.ndarray  # (M,) uint8 0 = the nearer (or only) reported return of its pulse, 1 = the farther
     mixed: np.ndarray         # (M,) uint8 1 when more than one surface brought it energy
 

@@ -25,6 +25,12 @@ weak_drop_intensity: 0.008
 weak_drop_softness: 0.25
 intensity_ref_range_m: 10.0
 intensity_falloff_exp: 2.0
+# Intensity: calibrated reflectivity since firmware 2.0 ("measures the true reflectivity of a target independent
+# of laser power and distance": HDL-32E Software Version 2.0 Description, 2012; diffuse 0-100 for 0-100 %,
+# retro-reflectors 101-255; v1.0 reported a laser-power level instead). Reported on [0, 1] (100 % diffuse = 1.0),
+# clipped to 1 (simlidar's surfaces are diffuse). nuScenes (an HDL-32E) stores the 0-255 byte: intensity_scale: 100.
+intensity_channel: reflectivity
+intensity_scale: 1.0
 # Beam and returns: divergence about 2.79 mrad (approximate, both axes; Velodyne HDL-32E figure).
 # The sensor reports strongest, last or dual (last + strongest; the second strongest when the last is the strongest) (HDL-32E packet structure application note, dual-return blocks; approximate);
 # two returns are told apart when about 1 m apart (the VLS-128 manual's figure; approximate for this model). Default: the beam-edge model (beam: thin for one thin ray), strongest.

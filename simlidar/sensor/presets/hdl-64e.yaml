@@ -42,6 +42,12 @@ weak_drop_intensity: 0.004
 weak_drop_softness: 0.25
 intensity_ref_range_m: 10.0
 intensity_falloff_exp: 2.0
+# Intensity: the driver's range-compensated reflectivity (HDL-64E S3 user manual, appendix F "Intensity
+# Compensation vs Distance": the 0-255 intensity byte corrected for distance per laser). KITTI (an HDL-64E)
+# stores it as reflectance in [0, 1]: reported on [0, 1] (100 % diffuse = 1.0), clipped to 1. Real KITTI people
+# read 0.23-0.42 with no trend over 9-34 m.
+intensity_channel: reflectivity
+intensity_scale: 1.0
 # Beam and returns: divergence about 2.0 mrad (approximate, both axes; Velodyne HDL-64E figure). The HDL-64E S3 manual
 # documents strongest, last and dual returns; S2 units report one return (approximate);
 # two returns are told apart when about 1 m apart (the VLS-128 manual's figure; approximate for this model). Default: the beam-edge model (beam: thin for one thin ray), strongest.

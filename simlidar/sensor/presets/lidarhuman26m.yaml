@@ -14,3 +14,7 @@ base: os2-128
 name: lidarhuman26m
 source: assumed OS2-128 beam table (ouster-lidar/ouster_example tests/pcaps/OS-2-128-U1_v2.3.0_1024x10.json), 2048x10
 columns: 2048
+# Intensity: the os2-128 preset's Ouster REFLECTIVITY on [0, 1] (calibrated, range-compensated; the dataset's
+# LiDAR is assumed, see above), stated here as every preset states its channel.
+intensity_channel: reflectivity
+intensity_scale: 1.0

@@ -19,3 +19,8 @@ weak_drop_intensity: 0.0
 weak_drop_softness: 0.25
 intensity_ref_range_m: 10.0
 intensity_falloff_exp: 2.0
+# Intensity: designed. Automotive scanners' drivers report a calibrated reflectivity byte (RoboSense's and
+# Velodyne's manuals: 0-100 diffuse, 101-255 retro-reflectors); this one reports it on [0, 1] (100 % diffuse
+# = 1.0), clipped to 1, as the other presets do (approximate).
+intensity_channel: reflectivity
+intensity_scale: 1.0

@@ -44,6 +44,14 @@ weak_drop_intensity: 0.00625
 weak_drop_softness: 0.25
 intensity_ref_range_m: 10.0
 intensity_falloff_exp: 2.0
+# Intensity: Ouster's REFLECTIVITY channel, "calibrated reflectivity ... scales measured signal photons by range
+# and sensor sensitivity to estimate target reflectivity" (Ouster firmware user manual, Calibrated Reflectivity):
+# 8 bits, 0-100 for Lambertian targets of 0-100 %, 101-255 retro-reflectors. Reported on [0, 1] (100 %
+# Lambertian = 1.0; intensity_scale: 100 gives the native byte), clipped to 1 (simlidar's surfaces are diffuse).
+# The SIGNAL channel instead (photon counts, falling with range): a sensor file with base: os1-128,
+# intensity_channel: signal and intensity_scale: the counts of a white Lambertian target within 10 m (not published).
+intensity_channel: reflectivity
+intensity_scale: 1.0
 # Beam and returns: divergence 0.18 deg FWHM = 3.14 mrad (OS1 datasheet listing 16/64/128 channels: 0.18 deg for 128). Single return
 # (strongest) by default; firmware 2.2 and later add a dual-return profile (RNG19_RFL8_SIG16_NIR16_DUAL: the
 # strongest and second strongest = mode dual_strongest; firmware version approximate);

@@ -34,6 +34,15 @@ weak_drop_intensity: 0.00625
 weak_drop_softness: 0.25
 intensity_ref_range_m: 10.0
 intensity_falloff_exp: 2.0
+# Intensity: Ouster's REFLECTIVITY channel, "calibrated reflectivity ... scales measured signal photons by range
+# and sensor sensitivity to estimate target reflectivity" (Ouster firmware user manual, Calibrated Reflectivity):
+# 8 bits, 0-100 for Lambertian targets of 0-100 %, 101-255 retro-reflectors. (This gen-1 table's firmware 2.1 scales the 16-bit
+# reflectivity the same way, less rigorously calibrated: approximate.) Reported on [0, 1] (100 %
+# Lambertian = 1.0; intensity_scale: 100 gives the native byte), clipped to 1 (simlidar's surfaces are diffuse).
+# The SIGNAL channel instead (photon counts, falling with range): a sensor file with base: os1-64,
+# intensity_channel: signal and intensity_scale: the counts of a white Lambertian target within 10 m (not published).
+intensity_channel: reflectivity
+intensity_scale: 1.0
 # Beam and returns: divergence 0.13 deg FWHM = 2.27 mrad (OS1 datasheet, the revision listing 16/64/128 channels:
 # 0.13 deg for 64 and 16 channels). It reports one return, the strongest (same datasheet: "# of returns 1
 # (strongest)"; this table's firmware 2.1 has no dual-return profile);

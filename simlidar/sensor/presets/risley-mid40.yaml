@@ -20,3 +20,9 @@ weak_drop_intensity: 0.0
 weak_drop_softness: 0.25
 intensity_ref_range_m: 10.0
 intensity_falloff_exp: 2.0
+# Intensity: the Livox driver's point reflectivity, 0-255 (livox_ros_driver CustomPoint.msg "reflectivity,
+# 0~255"), range-compensated as the Velodyne and Ouster channels: reported as the calibrated reflectivity on
+# [0, 1] (100 % diffuse = 1.0), clipped to 1 (simlidar's surfaces are diffuse). Designed: Livox's byte mapping
+# of diffuse targets is not modelled (approximate).
+intensity_channel: reflectivity
+intensity_scale: 1.0

@@ -24,6 +24,12 @@ weak_drop_intensity: 0.008
 weak_drop_softness: 0.25
 intensity_ref_range_m: 10.0
 intensity_falloff_exp: 2.0
+# Intensity: Velodyne's calibrated reflectivity, which the sensor measures "independent of laser power and
+# distances involved" (VLP-16 user manual 63-9243, 6.1 Calibrated Reflectivity): a byte, 0-100 for diffuse
+# reflectors of 0-100 %, 101-255 retro-reflectors. Reported here on [0, 1] (100 % diffuse = 1.0; native byte =
+# 100 x value), clipped to 1 (simlidar's surfaces are diffuse); intensity_scale: 100 gives the native byte.
+intensity_channel: reflectivity
+intensity_scale: 1.0
 # Beam and returns: divergence 3.0 mrad horizontal x 1.5 mrad vertical (approximate: the VLS-128 user
 # manual 63-9483's table F-1 figure, taken as FWHM; no VLP-16 figure was found). The sensor reports strongest, last or dual (last + strongest; the second strongest when the last is the strongest) (manual ch. 9);
 # two returns are told apart when about 1 m apart (the VLS-128 manual's figure; approximate for this model). Default: the beam-edge model (beam: thin for one thin ray), strongest.

@@ -25,6 +25,12 @@ weak_drop_intensity: 0.002
 weak_drop_softness: 0.25
 intensity_ref_range_m: 10.0
 intensity_falloff_exp: 2.0
+# Intensity: Velodyne's calibrated reflectivity, range- and power-independent (VLP-32C user manual, Calibrated
+# Reflectivity, the VLP-16 manual's wording): 0-100 for diffuse reflectors of 0-100 %, 101-255 retro-reflectors.
+# Reported on [0, 1] (100 % diffuse = 1.0; native byte = 100 x value), clipped to 1 (simlidar's surfaces are
+# diffuse); intensity_scale: 100 gives the native byte.
+intensity_channel: reflectivity
+intensity_scale: 1.0
 # Beam and returns: divergence about 3 mrad horizontal x 1.5 mrad vertical (approximate: Velodyne's figure for the
 # VLP-16 / VLS-128 family). The sensor reports strongest, last or dual (last + strongest; the second strongest when the last is the strongest) (VLP-32C manual ch. 9);
 # two returns are told apart when about 1 m apart (the VLS-128 manual's figure; approximate for this model). Default: the beam-edge model (beam: thin for one thin ray), strongest.

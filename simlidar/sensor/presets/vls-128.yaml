@@ -48,6 +48,12 @@ weak_drop_intensity: 0.000167
 weak_drop_softness: 0.25
 intensity_ref_range_m: 10.0
 intensity_falloff_exp: 2.0
+# Intensity: Velodyne's calibrated reflectivity, "independent of laser power and distances involved" (VLS-128
+# user manual 63-9483, 6.1 Calibrated Reflectivity): 0-110 for diffuse reflectors of 0-100 %, 111-255
+# retro-reflectors. Reported on [0, 1] (100 % diffuse = 1.0; native byte = 110 x value), clipped to 1 (simlidar's
+# surfaces are diffuse); intensity_scale: 110 gives the native byte.
+intensity_channel: reflectivity
+intensity_scale: 1.0
 # Beam and returns: divergence 3.0 mrad horizontal x 1.5 mrad vertical (VLS-128 user manual 63-9483, table F-1;
 # taken as FWHM). The sensor reports strongest, last or dual (last + strongest; the second strongest when the last is the strongest); the manual records both returns only when the two
 # objects are 1 m or more apart (range_resolution_m: 1.0). Default: the beam-edge model (beam: thin for one thin ray), strongest.

@@ -36,6 +36,11 @@ weak_drop_intensity: 0.01422
 weak_drop_softness: 0.25
 intensity_ref_range_m: 10.0
 intensity_falloff_exp: 2.0
+# Intensity: the Waymo Open Dataset stores a raw "intensity" per return (range image channel 1) without a
+# published calibration or range compensation: kept as the model's raw return energy, falling with range
+# (approximate).
+intensity_channel: energy
+intensity_scale: 1.0
 # Beam and returns: the divergence is not public, so there is no footprint (beam.subrays must stay 1 unless you set a
 # divergence). The dataset stores two returns per pulse (the first two; simlidar's nearest mode is dual, approximate);
 # strongest by default, range resolution approximate (1 m).
