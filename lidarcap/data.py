@@ -34,6 +34,7 @@ import torch
 from torch.utils.data import Dataset
 
 from simlidar.errors import fail
+from simlidar.limits import check_dataset
 
 SEQLEN = 16
 DEFAULT_FPS = 10.0
@@ -79,6 +80,7 @@ def read_labels(path: str | Path) -> FrameLabels:
             want = "(" + ", ".join([str(n or "N"), *map(str, tail)]) + ")"
             if key not in f:
                 raise fail(str(path), key, f"a dataset of shape {want} (missing)")
+            check_dataset(str(path), f[key])
             shp = f[key].shape
             if shp[1:] != tail or (n is not None and shp[0] != n):
                 raise fail(str(path), key, f"shape {want}, got {shp}")

@@ -25,6 +25,7 @@ import shutil
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import yaml
 
 from simlidar.errors import SimlidarError, fail
@@ -193,6 +194,13 @@ def check_memory(source: str, field: str | None, need_bytes: float, what: str) -
     have = memory_bytes()
     if need_bytes > have:
         raise fail(source, field, f"{what} that fits in memory: it needs {_size(need_bytes)}, this machine has {_size(have)}")
+
+
+def check_dataset(source: str, ds) -> None:
+    """Refuse an HDF5 dataset (``h5py.Dataset``) whose declared shape could not be read into this
+    machine's memory: a crafted file may declare any shape over a few bytes of storage."""
+    check_memory(source, ds.name.lstrip("/"), float(np.prod(ds.shape, dtype=np.float64)) * ds.dtype.itemsize,
+                 f"a dataset of shape {ds.shape}")
 
 
 def free_bytes(folder: str | Path) -> int:

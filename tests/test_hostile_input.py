@@ -176,3 +176,41 @@ def test_calibration_files_and_json_have_the_same_limits(tmp_path):
     with pytest.raises(SimlidarError, match="aliases"):
         parse_yaml(_bomb(), "sensor attribute")
     assert parse_yaml(yaml.safe_dump({"a": [1, 2, {"b": "c"}]}), "ok") == {"a": [1, 2, {"b": "c"}]}
+
+
+# --- absurd sizes --------------------------------------------------------------------------------------
+SMALL = {"seed": 7, "duration_s": 0.2, "sensors": [{"preset": "os1-64", "columns": 512}], "scenes": ["patio"],
+         "motions": ["walking"], "bodies": {"count": 1}, "placements": [{"type": "line", "from": 12.0, "to": 14.0}]}
+
+
+@pytest.mark.parametrize("change, expected", [
+    ({"sensors": [{"preset": "os1-64", "columns": 100_000_000}]}, "columns: expected less than or equal to 16384"),
+    ({"duration_s": 1.0e9}, "duration_s: expected less than or equal to 3600"),
+    ({"bodies": {"count": 1_000_000}}, "bodies.count: 1,000,000 bodies .* that fits in memory"),
+    ({"bodies": {"count": 1_000_000, "population": "mean"}, "repeats": 1_000_000}, "a plan of 1,000,000,000,000 shards .* fits in memory"),
+])  # fmt: skip
+def test_absurd_sizes_are_refused_before_any_work(change, expected):
+    from simlidar.generate.config import load_generation_config
+    from simlidar.limits import memory_bytes
+
+    if "bodies.count" in expected and memory_bytes() > 300e9:  # a million bodies' templates: ~330 GB
+        pytest.skip("this machine could hold a million bodies' templates")
+
+    with pytest.raises(SimlidarError, match=expected):
+        load_generation_config({**SMALL, **change})
+
+
+def test_an_hdf5_input_declaring_a_huge_shape_is_refused(tmp_path):
+    """A few kB of file declaring 10^12 frames: refused before any allocation."""
+    import h5py
+
+    from lidarcap.data import read_labels
+
+    path = tmp_path / "lidarcap_test.hdf5"
+    n = 10**12
+    with h5py.File(path, "w") as f:
+        for key, tail in {"pose": (72,), "shape": (10,), "trans": (3,), "point_clouds": (512, 3), "points_num": ()}.items():
+            f.create_dataset(key, shape=(n, *tail), dtype="f4", chunks=(1, *tail) if tail else (1024,))
+    assert path.stat().st_size < 100_000
+    with pytest.raises(SimlidarError, match="that fits in memory"):
+        read_labels(path)

@@ -33,7 +33,7 @@ import numpy as np
 from simlidar.formats.chunks import ChunkStream
 from simlidar.formats.hdf5_out import discard
 from simlidar.formats.point_fields import POINT_FIELDS
-from simlidar.limits import parse_json
+from simlidar.limits import check_dataset, parse_json
 from simlidar.parallel import threads
 
 FORMAT_VERSION = 1
@@ -184,6 +184,8 @@ class SequenceFile:
     def __init__(self, path: str | os.PathLike):
         self.path = Path(path)
         self.f = h5py.File(self.path, "r")
+        for name in ("frames/offsets", *(f"people/{k}" for k in self.f.get("people", {}))):
+            check_dataset(str(self.path), self.f[name])  # what this class reads whole
         self.offsets = self.f["frames/offsets"][()]
 
     def __len__(self) -> int:

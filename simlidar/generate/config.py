@@ -23,6 +23,7 @@ from simlidar.body.clothing import draw_outfit
 from simlidar.errors import SimlidarError, fail
 from simlidar.generate.schema import PLACEMENT_TYPES, GenerationFile, Simulation
 from simlidar.placement import resolve_placement
+from simlidar.limits import check_memory
 from simlidar.schema import read_yaml, validate
 
 __all__ = ["GenerationConfig", "ShardSpec", "load_generation_config", "PLACEMENT_TYPES"]
@@ -109,18 +110,20 @@ def _betas_for(model: GenerationFile, src: str, num_betas: int) -> list[list[flo
         return arr.tolist()
     rng = np.random.default_rng([int(model.seed), 0xB0D1E5])
     if b.population != "mean":
-        return np.round(_population_betas(model, rng), 6).tolist()
+        return np.round(_population_betas(model, rng, src), 6).tolist()
     out = rng.normal(0.0, b.sigma, size=(b.count, num_betas))
     out[0] = 0.0  # body 0 is the mean shape
     return np.round(out, 6).tolist()
 
 
-def _population_betas(model: GenerationFile, rng: np.random.Generator) -> np.ndarray:
+def _population_betas(model: GenerationFile, rng: np.random.Generator, src: str) -> np.ndarray:
     """(count, K) betas of ``bodies.count`` bodies of ``bodies.population`` (heights need the body model)."""
     from simlidar.body import load_body
     from simlidar.sweep.population import POPULATIONS, draw_betas
 
     body = load_body(model.bodies.model)
+    check_memory(src, "bodies.count", 3.0 * model.bodies.count * body.num_vertices * 8,
+                 f"{model.bodies.count:,} bodies (each body's shaped template is computed to set its height)")
     return draw_betas(POPULATIONS[model.bodies.population], body, model.bodies.count, int(model.seed), rng)
 
 
@@ -206,8 +209,11 @@ def _expand(cfg: GenerationConfig, src: str) -> list[ShardSpec]:
     sim = model.simulation
     seed, duration, k_people = model.seed, model.duration_s, model.people_per_scene
     shards: list[ShardSpec] = []
-    combos = itertools.product(range(len(sensors)), range(len(scenes)), range(len(raw["motions"])),
-                               range(len(betas)), range(len(raw["placements"])), range(model.repeats))
+    sizes = (len(sensors), len(scenes), len(raw["motions"]), len(betas), len(raw["placements"]), model.repeats)
+    n_shards = int(np.prod(sizes, dtype=np.float64))
+    check_memory(src, None, float(n_shards) * k_people * SHARD_PLAN_BYTES,
+                 f"a plan of {n_shards:,} shards (sensors x scenes x motions x bodies x placements x repeats)")
+    combos = itertools.product(*map(range, sizes))
     refl = sim.reflectivity
     clothing = model.bodies.clothing_entries  # () = unclothed
     carried = model.bodies.carried
@@ -236,6 +242,9 @@ def _expand(cfg: GenerationConfig, src: str) -> list[ShardSpec]:
                                 deskew=bool(raw["sensors"][si].get("deskew", False)), cameras=cameras[si]))  # fmt: skip
     _check_placements(shards, src)
     return shards
+
+
+SHARD_PLAN_BYTES = 4096  # one person of one planned shard (ShardSpec: the person's motion, betas, placement, ...)
 
 
 def _slug(m: dict) -> str:
