@@ -20,7 +20,7 @@ def _train(args: argparse.Namespace) -> int:
     if _no_tensorboard():
         print("lidarcap: tensorboard is not installed: logging to log.csv only", file=sys.stderr)
     print(f"recipe {args.recipe}: " + ", ".join(f"{k} {v}" for k, v in r.to_dict().items()))
-    last = train(args.data, args.out, config, opts)
+    last = train(args.data, args.out, config, opts, space_check=not args.no_space_check)
     print(f"checkpoint: {last}")
     return 0
 
@@ -201,6 +201,8 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--joints", choices=["regressed", "fk"], default="regressed",
                    help="joints of the targets, losses and metrics: regressed (J_regressor x posed vertices, official) or fk")
     t.add_argument("--seed", type=int, default=0)
+    t.add_argument("--no-space-check", action="store_true",
+                   help="train even when the estimated checkpoints and logs exceed the free space (docs/LIDARCAP.md)")
     t.set_defaults(func=_train)
 
     e = sub.add_parser("eval", help="the six metrics of a checkpoint (and the mean-pose baseline)")

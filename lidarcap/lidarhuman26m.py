@@ -22,6 +22,7 @@ from simlidar.formats.hdf5_out import hdf5_atomic
 from simlidar.errors import fail
 from simlidar.formats.lidarcap import NUM_POINTS, fix_points_num, pad_to_window
 from simlidar.limits import read_json
+from simlidar.scene.mesh_file import check_mesh_header
 
 TRAIN_SEQUENCES = (5, 6, 8, 25, 26, 27, 28, *range(30, 41), 42)
 TEST_SEQUENCES = (7, 24, 29, 41)
@@ -29,6 +30,7 @@ FPS = 10.0
 
 
 def read_frame_points(path: Path) -> np.ndarray:
+    check_mesh_header(path)  # a declared point count the file cannot hold is refused before trimesh reads it
     try:
         geom = trimesh.load(path, process=False)
     except Exception as e:  # trimesh raises many types on a broken file

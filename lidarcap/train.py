@@ -9,6 +9,10 @@ epoch's training seconds, validation metrics and the mean pose's validation MPJP
 ``data_manifest.json`` (what data the run saw: the dataset's ``manifest.json`` path, name and
 config hash, a copy of that manifest, and the size and sha256 of each LiDARCap file; the same
 record without the copy is stored in every checkpoint under ``"data"``).
+
+Before anything is written, :func:`run_bytes` estimates the run's bytes (an upper bound) and a run
+the free space cannot hold is refused in one line (``simlidar.limits.check_free_space``; the CLI's
+``--no-space-check`` skips it).
 """
 
 from __future__ import annotations
@@ -31,7 +35,7 @@ from simlidar.atomic import leftover_temporaries, write_text_atomic
 from simlidar.body import load_body
 from simlidar.errors import fail
 from simlidar.interrupts import sigint_deferred, worker_context
-from simlidar.limits import read_json
+from simlidar.limits import check_free_space, read_json
 from lidarcap.checkpoint import load_checkpoint, save_checkpoint
 from lidarcap.curves import plot_runs
 from lidarcap.data import LiDARCapWindows, find_split, read_labels
@@ -72,6 +76,22 @@ class TrainOptions:
 
 
 SCHEDULES = ("plateau", "cosine")
+OPTIMISER_STATES = 2  # Adam(W) keeps two moments a parameter, saved with the weights
+CHECKPOINT_FILES = 3  # best.pt, last.pt, and a new last.pt beside the old one while it is replaced (simlidar.atomic)
+CHECKPOINT_EXTRA_BYTES = 1 << 20  # the mean pose, the data record, the options, the container's framing
+EPOCH_LOG_BYTES = 4096  # an epoch's log row: in log.csv, in every checkpoint's log, as TensorBoard scalars
+CURVES_BYTES = 1 << 20  # curves.png
+
+
+def run_bytes(model: torch.nn.Module, epochs: int, data_dir: str | Path) -> int:
+    """An upper bound of the bytes a run of ``epochs`` epochs of ``model`` on ``data_dir`` writes:
+    ``CHECKPOINT_FILES`` checkpoints of the weights and buffers with the optimiser's moments, the
+    logs, the curves and data_manifest.json (twice the dataset's manifest.json)."""
+    weights = sum(t.numel() * t.element_size() for t in model.state_dict().values())
+    checkpoint = weights * (1 + OPTIMISER_STATES) + CHECKPOINT_EXTRA_BYTES + epochs * EPOCH_LOG_BYTES
+    manifest = Path(data_dir) / "manifest.json"
+    data_manifest = 2 * manifest.stat().st_size + 4096 if manifest.is_file() else 4096
+    return CHECKPOINT_FILES * checkpoint + epochs * EPOCH_LOG_BYTES + CURVES_BYTES + data_manifest
 
 
 def tensorboard_writer(folder: Path):
@@ -181,8 +201,10 @@ def train_epoch(model, loss_fn, loader, opt, device, bar_desc: str, batch_sched=
     return {k: v / seen for k, v in sums.items()}, seen / (time.perf_counter() - t0)
 
 
-def train(data_dir: str | Path, out_dir: str | Path, config: ModelConfig, opts: TrainOptions) -> Path:
-    """Train (or resume) a run in ``out_dir`` on ``data_dir``/lidarcap_{train,test}.hdf5; returns last.pt."""
+def train(data_dir: str | Path, out_dir: str | Path, config: ModelConfig, opts: TrainOptions, space_check: bool = True) -> Path:
+    """Train (or resume) a run in ``out_dir`` on ``data_dir``/lidarcap_{train,test}.hdf5; returns last.pt.
+    With ``space_check``, a run whose estimated bytes (:func:`run_bytes`) exceed the free space is
+    refused before anything is written."""
     out = Path(out_dir)
     last, best = out / "last.pt", out / "best.pt"
     torch.manual_seed(opts.seed)
@@ -220,6 +242,9 @@ def train(data_dir: str | Path, out_dir: str | Path, config: ModelConfig, opts: 
         missing = model.load_state_dict(init["model"], strict=False)
         if missing.unexpected_keys or [k for k in missing.missing_keys if not k.startswith("trans_head")]:
             raise fail(opts.init, "model", f"weights of a {config.variant!r} model ({missing})")
+    if space_check:
+        check_free_space(out, run_bytes(model, opts.epochs, data_dir), f"a run of {opts.epochs} epoch(s) (checkpoints and logs)",
+                         "--no-space-check")  # fmt: skip
     body_dev = body.to(device)
     loss_fn = LiDARCapLoss(body_dev, config)
     loader = DataLoader(

@@ -14,14 +14,19 @@ camera calibrations, manifests, and the YAML/JSON records inside our HDF5 files)
   anchor used inside itself) is refused too.
 
 Planned work is checked against the machine (:func:`check_memory`, :func:`check_free_space`) and
-headers that declare counts against the bytes that could hold them (:func:`check_declared`).
+headers that declare counts against the bytes that could hold them (:func:`check_declared`); NumPy
+files (:func:`read_npy`, :func:`read_npz`, :func:`npz_members`) have each array's declared shape
+checked against its stored bytes, and all of them against memory, before any array is read.
 """
 
 from __future__ import annotations
 
 import json
+import math
 import os
 import shutil
+import zipfile
+import zlib
 from pathlib import Path
 from typing import Any
 
@@ -226,3 +231,75 @@ def check_declared(source: str, field: str, count: int, min_bytes_each: float, f
     if count < 0 or count * min_bytes_each > file_bytes:
         raise fail(source, field, f"a count the file can hold: it declares {count:,}, and {file_bytes:,} bytes "
                    f"hold at most {int(file_bytes // max(min_bytes_each, 1e-9)):,}")  # fmt: skip
+
+
+# --- NumPy files: declared shapes before any array is read -----------------------------------------
+def _npy_header(f: Any, source: str, field: str | None, stored_bytes: int) -> tuple[tuple[int, ...], np.dtype]:
+    """The declared shape and dtype of the ``.npy`` stream ``f`` from its header alone (NumPy bounds
+    the header's size), refused in one line when it is no array header, holds Python objects (a
+    pickle), or declares more bytes than the ``stored_bytes`` that hold it."""
+    try:
+        version = np.lib.format.read_magic(f)
+        read = np.lib.format.read_array_header_1_0 if version == (1, 0) else np.lib.format.read_array_header_2_0
+        shape, _, dtype = read(f)
+    except (ValueError, EOFError, OSError, zipfile.BadZipFile, zlib.error) as e:
+        raise fail(source, field, f"a NumPy array header ({e})") from None
+    if dtype.hasobject:
+        raise fail(source, field, "a plain numeric array (an array of pickled Python objects is refused)")
+    check_declared(source, f"{field or 'array'} of shape {shape}", math.prod(shape), dtype.itemsize, stored_bytes)
+    return shape, dtype
+
+
+def npz_members(path: str | Path, what: str) -> dict[str, tuple[tuple[int, ...], np.dtype]]:
+    """Each array of the ``.npz`` ``path`` (a ``what``) by name: its declared shape and dtype, read
+    from the members' headers only. A member declaring more than its stored size holds, an object
+    array, or arrays that together could not fit in memory (a zip member may compress a thousand
+    times) are refused in one line naming the file; so is an unreadable archive."""
+    source, members, total = str(path), {}, 0.0
+    try:
+        with zipfile.ZipFile(path) as zf:
+            for info in zf.infolist():
+                if not info.filename.endswith(".npy"):  # NumPy reads any other member as raw bytes
+                    total += info.file_size
+                    continue
+                name = info.filename[: -len(".npy")]
+                with zf.open(info) as f:
+                    shape, dtype = _npy_header(f, source, name, info.file_size)
+                members[name] = (shape, dtype)
+                total += float(math.prod(shape)) * dtype.itemsize
+    except FileNotFoundError:
+        raise fail(source, None, f"no such {what} file") from None
+    except (OSError, zipfile.BadZipFile, zlib.error, EOFError) as e:
+        raise fail(source, None, f"a readable .npz {what} ({e.__class__.__name__}: {e})") from None
+    check_memory(source, None, total, f"an .npz {what}")
+    return members
+
+
+def read_npz(path: str | Path, what: str) -> dict[str, np.ndarray]:
+    """Every array of the ``.npz`` ``path`` (a ``what``), once :func:`npz_members` has checked their
+    declared shapes; never a pickle. Any read failure is one line naming the file."""
+    npz_members(path, what)
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            return {k: z[k] for k in z.files}
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile, zlib.error) as e:
+        raise fail(str(path), None, f"a readable .npz {what} ({e})") from None
+
+
+def read_npy(path: str | Path, what: str) -> np.ndarray:
+    """The array of the ``.npy`` ``path`` (a ``what``), its declared shape checked against the file's
+    size and the machine's memory first; never a pickle. Any read failure is one line."""
+    source = str(path)
+    try:
+        f = open(path, "rb")
+    except FileNotFoundError:
+        raise fail(source, None, f"no such {what} file") from None
+    except OSError as e:
+        raise fail(source, None, f"cannot read {what} file ({e.__class__.__name__})") from None
+    with f:
+        shape, dtype = _npy_header(f, source, None, os.fstat(f.fileno()).st_size)
+    check_memory(source, None, float(math.prod(shape)) * dtype.itemsize, f"a {what} array of shape {shape}")
+    try:
+        return np.load(path, allow_pickle=False)
+    except (OSError, ValueError, EOFError) as e:
+        raise fail(source, None, f"a readable .npy {what} ({e})") from None

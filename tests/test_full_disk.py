@@ -1,7 +1,7 @@
 """Writing onto a full or read-only filesystem: one line naming the file, exit 2, no traceback, no
 crash, no temporary file left, and ``--resume`` completes once there is room. As root the test
 mounts a small tmpfs (and a read-only bind mount); where mounting is not allowed it is skipped.
-The space check before writing is tested without mounts."""
+The space checks before writing (generate, export, train) are tested without mounts."""
 
 from __future__ import annotations
 
@@ -143,7 +143,9 @@ def test_training_onto_a_full_disk_stops_in_one_line_and_runs_once_there_is_room
         run = disk / "run"
         argv = [sys.executable, "-c", "import sys; from lidarcap.cli import main; sys.exit(main())", "train", "--data", str(tmp_path / "data"), "--out", str(run),
                 "--body", str(body_path), "--width", "0.05", "--epochs", "1", "--batch-size", "1"]  # fmt: skip
-        r = subprocess.run(argv, capture_output=True, text=True, timeout=600)
+        r = subprocess.run(argv, capture_output=True, text=True, timeout=600)  # the estimate refuses before writing
+        assert r.returncode == 2 and "estimated" in r.stderr and "--no-space-check" in r.stderr and not run.exists(), r.stderr
+        r = subprocess.run([*argv, "--no-space-check"], capture_output=True, text=True, timeout=600)  # the write itself fails
         assert r.returncode == 2, r.stderr
         lines = [x for x in r.stderr.replace("\r", "\n").splitlines() if x.startswith("lidarcap:")]
         assert len(lines) == 1 and "Traceback" not in r.stderr
@@ -166,10 +168,76 @@ def test_export_onto_a_full_disk_stops_in_one_line(tmp_path, fmt):
     with tmpfs(tmp_path / "disk", "100k") as disk:
         target = disk / ("x.mcap" if fmt == "mcap" else "bag")
         argv = [sys.executable, "-m", "simlidar", "export", str(seq), "--format", fmt, "--out", str(target)]
-        r = subprocess.run(argv, capture_output=True, text=True, timeout=600)
+        r = subprocess.run(argv, capture_output=True, text=True, timeout=600)  # the estimate refuses before writing
+        assert r.returncode == 2 and "estimated" in r.stderr and "--no-space-check" in r.stderr, r.stderr
+        r = subprocess.run([*argv, "--no-space-check"], capture_output=True, text=True, timeout=600)  # the write itself fails
         assert r.returncode == 2 and "Traceback" not in r.stderr, r.stderr
         assert r.stderr.strip().splitlines() == [f"simlidar: error: {target}: No space left on device "
                                                  "(finished files are kept; nothing half-written is left)"]  # fmt: skip
         assert list(disk.iterdir()) == []  # no partial file or folder
         subprocess.run(["mount", "-o", "remount,size=64m", str(disk)], check=True)
         assert subprocess.run(argv, capture_output=True, timeout=600).returncode == 0 and target.exists()
+
+
+def _one_kb_free(monkeypatch) -> None:
+    """Every folder reports 1 kB free (``shutil.disk_usage`` is the machine's, not the project's)."""
+    import shutil
+
+    usage = shutil.disk_usage("/")
+    monkeypatch.setattr(shutil, "disk_usage", lambda p: usage._replace(free=1000))
+
+
+def _refusal(capsys, target) -> str:
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and str(target) in err[0], err
+    assert "estimated, 1.0 kB free" in err[0] and "--no-space-check" in err[0], err
+    return err[0]
+
+
+@pytest.mark.parametrize("fmt", ["mcap", "rosbag2"])
+def test_export_refuses_past_the_free_space_and_the_flag_overrides_it(tmp_path, capsys, monkeypatch, fmt):
+    from simlidar.cli import main
+    from simlidar.formats.ros import export_bytes
+
+    small = {**CONFIG, "duration_s": 0.1, "sensors": [{"preset": "os1-64", "columns": 512}], "simulation": {"store": "people"}}
+    cfg = tmp_path / "cfg.yaml"
+    cfg.write_text(yaml.safe_dump(small))
+    assert main(["generate", str(cfg), "--out", str(tmp_path / "data"), "--no-export"]) == 0
+    seq = next((tmp_path / "data" / "sequences").glob("*.h5"))
+    capsys.readouterr()
+    with monkeypatch.context() as m:
+        _one_kb_free(m)
+        target = tmp_path / "rec" / ("x.mcap" if fmt == "mcap" else "bag")
+        argv = ["export", str(seq), "--format", fmt, "--out", str(target)]
+        assert main(argv) == 2
+        assert "1 " + fmt + " recording(s): about " in _refusal(capsys, target)
+        assert not target.exists()
+        assert main([*argv, "--no-space-check"]) == 0
+    written = sum(p.stat().st_size for p in ([target] if target.is_file() else target.rglob("*")) if p.is_file())
+    assert written <= export_bytes(seq) < 50 * written + (1 << 20)  # an upper bound, not a wild one
+
+
+def test_training_refuses_past_the_free_space_and_the_flag_overrides_it(tmp_path, capsys, monkeypatch):
+    from lidarcap.cli import main
+    from lidarcap.model import LiDARCap, ModelConfig
+    from lidarcap.synthetic import write_stick_body, write_synthetic_lidarcap
+    from lidarcap.train import CHECKPOINT_FILES, run_bytes
+    from simlidar.body import load_body
+
+    body_path = write_stick_body(tmp_path / "stick.npz")
+    body = load_body(body_path)
+    for split, seed in (("train", 1), ("test", 2)):
+        write_synthetic_lidarcap(tmp_path / "data" / f"lidarcap_{split}.hdf5", body, frames_per_seq=(16,), seed=seed)
+    run = tmp_path / "run"
+    argv = ["train", "--data", str(tmp_path / "data"), "--out", str(run), "--body", str(body_path), "--width", "0.05",
+            "--epochs", "1", "--batch-size", "1"]  # fmt: skip
+    with monkeypatch.context() as m:
+        _one_kb_free(m)
+        assert main(argv) == 2
+        assert "a run of 1 epoch(s) (checkpoints and logs): about " in _refusal(capsys, run)
+        assert not run.exists()
+        assert main([*argv, "--no-space-check"]) == 0
+    last = (run / "last.pt").stat().st_size
+    written = sum(p.stat().st_size for p in run.rglob("*") if p.is_file())
+    estimate = run_bytes(LiDARCap(ModelConfig(body=str(body_path), width=0.05)), 1, tmp_path / "data")
+    assert written <= estimate and CHECKPOINT_FILES * last <= estimate < 50 * written  # an upper bound, not a wild one

@@ -18,7 +18,6 @@ the file name pattern of frame k, a Python format string), ``spp``, ``exposure_s
 
 from __future__ import annotations
 
-import json
 import os
 from dataclasses import dataclass
 from pathlib import Path
@@ -87,7 +86,7 @@ def camera_frames(sequence_path: str | os.PathLike) -> list[CameraStream]:
             g = f[GROUP][name]
             camera = camera_from_record(parse_json(g.attrs["camera"], f"{path}: {name}.camera"))
             folder = (path.parent / str(g.attrs["folder"])).resolve()
-            files = json.loads(g.attrs["files"])
+            files = parse_json(g.attrs["files"], f"{path}: {name}.files")
             n = len(g["time_s"])
             out.append(CameraStream(name=name, camera=camera, spp=int(g.attrs["spp"]), time_s=g["time_s"][()],
                                     lidar_frame=g["lidar_frame"][()], world_from_camera=g["world_from_camera"][()],

@@ -67,10 +67,9 @@ def _pose_from_arg(spec: str, frame: int):
     if spec == "zero":
         return np.zeros(72), np.zeros(3), None
     if spec.endswith(".npy"):
-        try:
-            a = np.load(spec, allow_pickle=False)
-        except (OSError, ValueError) as e:
-            raise fail(spec, None, f"a readable .npy array ({e})") from e
+        from simlidar.limits import read_npy
+
+        a = read_npy(spec, "pose")  # its declared shape checked against the file and memory first
         a = a.reshape(-1, 72) if a.size % 72 == 0 and a.size > 0 else None
         if a is None:
             raise fail(spec, None, "72 axis-angle values or an array of shape (T, 72)")

@@ -15,6 +15,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--start-time", type=float, default=0.0, metavar="S",
                    help="clock value of the first sweep, seconds (default 0: the simulated clock as it is)")
     p.add_argument("--storage", choices=["sqlite3", "mcap"], default="sqlite3", help="rosbag2 storage (default sqlite3)")
+    p.add_argument("--no-space-check", action="store_true",
+                   help="write even when the estimated recordings exceed the free space (docs/TOOLS.md)")
     p.set_defaults(func=run)
 
 
@@ -23,7 +25,8 @@ def run(args: argparse.Namespace) -> int:
 
     from simlidar.errors import fail
     from simlidar.formats.locate import resolve_input
-    from simlidar.formats.ros import ExportOptions, export_sequence
+    from simlidar.formats.ros import ExportOptions, export_bytes, export_sequence
+    from simlidar.limits import check_free_space
 
     kind, paths = resolve_input(args.path, args.sequence, all_sequences=True)
     if kind != "sequence":
@@ -38,6 +41,8 @@ def run(args: argparse.Namespace) -> int:
         if out.exists() and not out.is_dir():
             raise fail("--out", str(out), f"a folder for {len(paths)} sequences (it is a file)")
         targets = [out / f"{p.stem}{ext}" for p in paths]
+    if not args.no_space_check:  # before anything is written
+        check_free_space(out, sum(export_bytes(p) for p in paths), f"{len(paths)} {args.format} recording(s)", "--no-space-check")
     opts = ExportOptions(start_time_s=args.start_time, storage=args.storage)
     for src, dst in zip(paths, targets):
         counts = export_sequence(src, dst, args.format, opts)

@@ -30,6 +30,10 @@ A sequence generated with cameras (``simlidar.camera.sequence``) adds, per camer
 
 Times: the simulated clock, ``start_time_s`` + ``frames/time_s`` (log time = header stamp of the
 cloud), nanoseconds. Sensor frame x forward, y left, z up; world z-up; metres.
+
+:func:`export_bytes` bounds a recording's size before it is written (``simlidar export`` refuses
+one the free space cannot hold unless ``--no-space-check``): both formats carry the same CDR
+messages, counted uncompressed (MCAP's zstd chunks only make the file smaller).
 """
 
 from __future__ import annotations
@@ -56,6 +60,11 @@ TOPICS = {
 BONES = np.array([(p, c) for c, p in enumerate(SMPL_PARENTS) if p >= 0], np.int64)  # (23, 2)
 # numpy dtype -> sensor_msgs/PointField datatype
 POINTFIELD_TYPES = {"int8": 1, "uint8": 2, "int16": 3, "uint16": 4, "int32": 5, "uint32": 6, "float32": 7, "float64": 8}
+FRAME_BYTES = 2048  # a frame's /tf messages (two on a moving platform) and its cloud's header and field list
+PERSON_FRAME_BYTES = 6144  # a person's two skeleton markers (47 + 24 points and their fields) and SMPL JSON (85 numbers)
+MESSAGE_BYTES = 256  # a message's framing and index entries (MCAP record and chunk index; a SQLite row and its index)
+CAMERA_INFO_BYTES = 1024  # a camera_info message
+RECORDING_BYTES = 1 << 16  # schemas, metadata.yaml, the containers' headers and summaries
 _PEOPLE_RGB = [(0.12, 0.47, 0.71), (1.0, 0.5, 0.05), (0.17, 0.63, 0.17), (0.84, 0.15, 0.16), (0.58, 0.4, 0.74)]
 
 
@@ -324,6 +333,23 @@ def _bag_write_error(e: Exception, out: Path) -> Exception:
         marks = (("full", errno.ENOSPC), ("readonly", errno.EROFS), ("read-only", errno.EROFS), ("disk i/o", errno.EIO))
         code = next((c for m, c in marks if m in text), None)
     return e if code is None else OSError(code, os.strerror(code), str(out))
+
+
+def export_bytes(seq_path: str | Path) -> int:
+    """An upper bound of the bytes ``seq_path``'s recording takes, in either format: every stored
+    point at its PointCloud2 size (the stored fields' bytes), each frame's other messages, each
+    camera image as rgb8 (``FRAME_BYTES`` and the constants beside it)."""
+    from simlidar.camera.sequence import camera_frames
+    from simlidar.formats.sequence import SequenceFile
+
+    with SequenceFile(seq_path) as seq:
+        point_step = sum(ds.dtype.itemsize for ds in seq.f["points"].values())
+        points, frames = int(seq.offsets[-1]), len(seq)
+        people = seq.f["people/joints_sensor"].shape[1] if "people/joints_sensor" in seq.f else 0
+    total = points * point_step + frames * (FRAME_BYTES + people * PERSON_FRAME_BYTES + 5 * MESSAGE_BYTES)
+    for cam in camera_frames(seq_path):
+        total += len(cam) * (3 * cam.camera.width * cam.camera.height + CAMERA_INFO_BYTES + 2 * MESSAGE_BYTES)
+    return total + RECORDING_BYTES
 
 
 def export_sequence(seq_path: str | Path, out: str | Path, fmt: str, opts: ExportOptions = ExportOptions()) -> dict[str, int]:

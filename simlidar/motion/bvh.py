@@ -14,9 +14,13 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from simlidar.errors import fail
+from simlidar.limits import check_declared, check_memory
 from simlidar.motion import rot
 
 _CHANNELS = ("Xposition", "Yposition", "Zposition", "Xrotation", "Yrotation", "Zrotation")
+TEXT_BYTES_PER_BYTE = 4  # the file's text, its lines and their words, while parsing
+VALUE_BYTES = 40  # a channel value parsed: a Python float in a list, then its float64
+JOINT_FRAME_BYTES = 4 * 12 * 8  # forward kinematics: local and global rotations and translations
 
 
 @dataclass
@@ -85,9 +89,14 @@ def _floats(path: str, lineno: int, words: list[str], n: int, what: str) -> list
 
 
 def parse_bvh(path: str | os.PathLike) -> BvhData:
-    """Parse a BVH file strictly; any malformation raises SimlidarError naming the line."""
+    """Parse a BVH file strictly; any malformation raises SimlidarError naming the line. A
+    ``Frames:`` count the text after it could not hold (each channel value takes at least a digit
+    and a separator), or frames whose arrays could not fit in memory, are refused before reading
+    any frame."""
     path = str(path)
     try:
+        size = os.path.getsize(path)
+        check_memory(path, None, TEXT_BYTES_PER_BYTE * size, f"a BVH file of {size:,} bytes")
         with open(path, encoding="utf-8", errors="replace") as f:
             lines = f.read().splitlines()
     except OSError as e:
@@ -179,12 +188,17 @@ def parse_bvh(path: str | os.PathLike) -> BvhData:
 
     try:
         nframes = int(header("Frames:"))
+        frames_line = i
         frame_time = float(header("Frame Time:"))
     except ValueError as e:
         raise fail(path, f"line {i}", "a number after 'Frames:' / 'Frame Time:'") from e
     if nframes < 1 or not frame_time > 0:
         raise fail(path, f"line {i}", f"Frames >= 1 and Frame Time > 0, got {nframes}, {frame_time}")
     ncols = sum(len(c) for c in channels)
+    text_left = sum(map(len, lines[i:])) + (n - i)  # the characters after 'Frame Time:', line ends included
+    check_declared(path, f"line {frames_line}: Frames", nframes, 2 * max(ncols, 1), text_left)
+    check_memory(path, f"line {frames_line}: Frames", float(nframes) * (ncols * VALUE_BYTES + len(names) * JOINT_FRAME_BYTES),
+                 f"{nframes:,} frames of {ncols} channels and {len(names)} joints")
     rows: list[list[float]] = []
     while i < n and len(rows) < nframes:
         w = lines[i].split()

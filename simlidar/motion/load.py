@@ -3,12 +3,10 @@
 from __future__ import annotations
 
 import os
-import zipfile
 from pathlib import Path
 
-import numpy as np
-
 from simlidar.errors import fail
+from simlidar.limits import read_npz
 from simlidar.motion.motion import NATIVE_FORMAT, Motion, load_native
 
 
@@ -41,11 +39,7 @@ def load_motion(path_or_name: str | os.PathLike, fps: float | None = None, **par
     else:
         if params:
             raise fail(key, "options", f"no options for .npz motions, got {sorted(params)}")
-        try:
-            with np.load(path, allow_pickle=False) as z:
-                data = {k: z[k] for k in z.files}
-        except (OSError, ValueError, zipfile.BadZipFile, EOFError) as e:
-            raise fail(key, None, f"a readable .npz archive ({e})") from e
+        data = read_npz(path, "motion")  # declared shapes checked against the file and memory first
         if "format" in data:
             if str(data["format"]) != NATIVE_FORMAT:
                 raise fail(key, "format", f"{NATIVE_FORMAT!r}, got {str(data['format'])!r}")

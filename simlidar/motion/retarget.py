@@ -20,6 +20,7 @@ import numpy as np
 
 from simlidar.body import SMPL_JOINT_NAMES, SMPL_PARENTS
 from simlidar.errors import SimlidarError, fail
+from simlidar.limits import read_yaml
 from simlidar.motion import kinematics, rot
 from simlidar.motion.bvh import BvhData
 from simlidar.motion.motion import Motion
@@ -33,13 +34,7 @@ _IDX = {n: i for i, n in enumerate(SMPL_JOINT_NAMES)}
 def read_mapping(mapping, source: str) -> dict[str, str]:
     """A user mapping (dict or YAML path): source joint name -> SMPL joint name."""
     if isinstance(mapping, (str, os.PathLike)):
-        import yaml
-
-        try:
-            mapping = yaml.safe_load(Path(mapping).read_text())
-        except (OSError, yaml.YAMLError) as e:
-            raise fail(str(mapping), None, f"a readable YAML mapping (source joint: SMPL joint): {e}") from e
-        source = str(mapping) if not isinstance(mapping, dict) else source
+        source, mapping = str(mapping), read_yaml(mapping, "joint mapping")  # bounded: simlidar.limits
     if not isinstance(mapping, dict):
         raise fail(source, "mapping", "a YAML mapping of source joint name -> SMPL joint name")
     bad = [v for v in mapping.values() if v not in _IDX]

@@ -15,13 +15,13 @@ from __future__ import annotations
 
 import csv
 import io
-import json
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from simlidar.errors import fail
+from simlidar.limits import parse_json
 
 PERSON_CLASSES = frozenset({"pedestrian", "person", "person_sitting", "human", "people"})
 MAX_BOX_FILE_BYTES = 64 * 1024 * 1024
@@ -100,10 +100,7 @@ def _box(source: str, where: str, centre, size, yaw, label, meta: dict) -> Box3D
 
 
 def _json_boxes(text: str, source: str) -> list[tuple[str | None, Box3D]]:
-    try:
-        doc = json.loads(text)
-    except json.JSONDecodeError as e:
-        raise fail(source, f"line {e.lineno}", f"valid JSON ({e.msg})") from None
+    doc = parse_json(text, source)  # bounded: simlidar.limits
     if isinstance(doc, dict) and "boxes" in doc:
         doc = doc["boxes"]
     if not isinstance(doc, list):

@@ -19,6 +19,7 @@ import trimesh
 
 from simlidar.errors import fail
 from simlidar.scene.classes import SEMANTIC_CLASSES
+from simlidar.scene.mesh_file import check_mesh_header
 from simlidar.scene.schema import Box, Cylinder, Ground, SceneFile, SceneObject, Wall
 from simlidar.schema import read_yaml, validate
 
@@ -158,6 +159,7 @@ def _build_object(obj: SceneObject, src: str, where: str, base: Path) -> SceneMe
         mpath = (base / obj.file) if not Path(obj.file).is_absolute() else Path(obj.file)
         if not mpath.is_file():
             raise fail(src, f"{where}.file", f"an existing mesh file, found no file {mpath}")
+        check_mesh_header(mpath)  # a declared count the file cannot hold is refused before trimesh allocates it
         try:
             tm = trimesh.load(mpath, force="mesh", process=False)
         except Exception as e:  # trimesh raises many types for corrupt files
