@@ -8,7 +8,7 @@ import os
 import sys
 
 # module name -> registers its sub-commands; imported lazily-cheap (heavy imports go inside handlers)
-_COMMAND_MODULES = ["sensors", "scan", "body", "motion", "config", "generate", "validate", "demo", "sweep", "bench", "view", "export", "report", "realscan", "fidelity"]
+_COMMAND_MODULES = ["sensors", "scan", "body", "motion", "config", "generate", "validate", "demo", "sweep", "bench", "view", "export", "report", "realscan", "fidelity", "calibrate"]
 DESCRIPTION = ("Simulate a rotating LiDAR scanning SMPL-format people in a scene and write labelled datasets "
                "for human motion capture (LiDARCap); view, export and report on them.")
 

@@ -40,7 +40,7 @@ class MatchSetup(Schema):
     ``seed``: every draw follows from it.
     """
 
-    draws: int = Field(16, ge=2, le=1000)
+    draws: int = Field(16, ge=1, le=1000)
     population: str = "realistic"
     motions: list[str] = Field(list(STREET_MOTIONS), min_length=1)
     carried_probability: float = Field(0.0, ge=0.0, le=1.0)

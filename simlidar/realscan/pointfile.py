@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from simlidar.errors import fail
+from simlidar.limits import read_npy as read_bounded_npy
 from simlidar.realscan.frame import RealFrame, frame_from_fields
 
 EXTENSIONS = (".bin", ".pcd", ".ply", ".npy", ".h5")
@@ -57,10 +58,7 @@ def read_bin(path: Path, columns: int | None = None) -> dict[str, np.ndarray]:
 
 def read_npy(path: Path) -> dict[str, np.ndarray]:
     """An ``.npy`` of (N, 3|4|5) floats: x y z [intensity [ring]]; pickled arrays are refused."""
-    try:
-        a = np.load(path, allow_pickle=False)
-    except ValueError as e:
-        raise fail(str(path), None, f"a plain numeric .npy array ({e})") from None
+    a = read_bounded_npy(path, "point .npy")  # the declared shape checked against the file and memory first
     if a.ndim != 2 or a.shape[1] not in _COLUMNS or not np.issubdtype(a.dtype, np.number):
         raise fail(str(path), f"shape {a.shape} {a.dtype}", "(N, 3|4|5) numbers: x y z [intensity [ring]]")
     return {k: a[:, i] for i, k in enumerate(_COLUMNS[a.shape[1]])}

@@ -1,0 +1,61 @@
+"""``simlidar calibrate``: fit a sensor's free parameters to real people (``simlidar.fidelity.calibrate``)."""
+
+from __future__ import annotations
+
+import argparse
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "calibrate",
+        help="fit beam divergence, weak-return threshold, range noise and intensity scale to real people",
+        description="The matched simulation of REAL's annotated people (as simlidar fidelity) at factors on PRESET's "
+        "divergence (per axis), weak-return threshold and range noise, searched coordinate by coordinate; the "
+        "intensity scale in closed form; validated leaving one frame out. Writes OUT (a sensor file: base: PRESET "
+        "plus the fitted values) and OUT with .json (the fit, the held-out losses per frame).",
+    )
+    p.add_argument("real", help="real scan: KITTI root, point file or recording (with --boxes), nuScenes .pcd.bin + .pkl")
+    p.add_argument("--sensor", required=True, help="the preset (or sensor file) to start from, e.g. hdl-64e")
+    p.add_argument("--out", required=True, help="the fitted sensor file to write (.yaml)")
+    p.add_argument("--boxes", help="box file for a point file or recording (JSON/CSV, or an mmdetection3d info .pkl)")
+    p.add_argument("--draws", type=int, default=6, help="simulated sweeps per real person and setting (default 6)")
+    p.add_argument("--population", default="realistic")
+    p.add_argument("--motions", default="walking,standing")
+    p.add_argument("--min-points", type=int, default=5)
+    p.add_argument("--max-occlusion", type=int, default=0)
+    p.add_argument("--seed", type=int, default=0)
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    import json
+    from pathlib import Path
+
+    from simlidar.atomic import write_text_atomic
+    from simlidar.errors import fail
+    from simlidar.fidelity.calibrate import calibrate, sensor_yaml
+    from simlidar.fidelity.match import MatchSetup, real_people
+    from simlidar.realscan import read_frames
+    from simlidar.schema import validate
+    from simlidar.sensor import load_sensor
+
+    out = Path(args.out)
+    if out.suffix.lower() not in (".yaml", ".yml"):
+        raise fail("--out", str(out), "a sensor file name ending in .yaml")
+    setup = validate(MatchSetup, {
+        "draws": args.draws, "population": args.population, "motions": [m for m in args.motions.split(",") if m],
+        "min_points": args.min_points, "max_occlusion": args.max_occlusion, "seed": args.seed}, "simlidar calibrate")  # fmt: skip
+    sensor = load_sensor(args.sensor)
+    people = real_people(read_frames(args.real, boxes=args.boxes), sensor, setup)
+    if len(people) < 2:
+        raise fail(str(args.real), "boxes", f"at least two usable person boxes to calibrate on (found {len(people)})")
+    result = calibrate(people, sensor, setup, progress=True)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    write_text_atomic(out, sensor_yaml(result, args.sensor, str(args.real)))
+    write_text_atomic(out.with_suffix(".json"), json.dumps(result, indent=1, default=float) + "\n")
+    h = result["held_out"]
+    print(f"{result['people']} people, {len(result['frames'])} frames: factors "
+          + ", ".join(f"{k} x{v:.2f}" for k, v in result["factors"].items())
+          + f"; held-out loss {h['loss_default']} -> {h['loss_fitted']}; intensity KS held out {h['intensity_ks_default']}"
+          f" -> {h['intensity_ks_fitted']} -> {out}")
+    return 0

@@ -1,0 +1,216 @@
+"""``simlidar calibrate``: fit the sensor parameters a datasheet does not pin down to real people.
+
+The free parameters, each as a factor on the preset's own value (``PARAMETERS``): the beam's
+horizontal and vertical divergence (what widens a person by partly covered beams: points per
+ring, rings hit), the weak-return threshold (what loses far and grazing returns: the fall-off)
+and the range noise (the spread of range along the beam). The loss over a set of real people is
+the mean squared log ratio, real over the matched simulation's median (``simlidar.fidelity.match``),
+of four statistics: points, points per ring, rings hit, range spread; each parameter's step
+minimises it over the statistics that tell that parameter (``GOVERNS``: the range spread, noisy
+on a few points, tells only the noise). Every evaluation uses the same draws (common random
+numbers), so the loss is smooth in the parameters.
+
+The search: coordinate descent over each parameter's grid of factors (``FACTORS``, steps of
+sqrt 2), two passes; then each parameter is refined on half steps (``HALF_STEP``) about its best
+factor and a parabola (in log factor) through the best three. The intensity scale has a closed form: the real people's median intensity over
+the simulation's at the fitted parameters (reported intensities scale linearly with it). Not
+fitted, and said so in the output: the random drop probability (a uniform loss of points that
+the threshold and the divergence also explain on a few people) and the intensity fall-off (a
+calibrated-reflectivity channel is range-compensated).
+
+Validation: leave one frame out. For each real frame, the fit on the other frames' people is
+scored on its own people, beside the preset's defaults; the reported held-out loss is their mean.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from simlidar.fidelity.match import MatchSetup, MatchedPerson, match_people
+
+FACTORS = tuple(float(2.0 ** (k / 2)) for k in range(-2, 4))  # 0.5 ... 2.83
+PARAMETERS = ("divergence_h", "divergence_v", "weak_drop_intensity", "noise_sigma_a_m")
+STATISTICS = ("points", "points_per_ring", "rings_hit", "range_spread_m")
+PASSES = 2
+HALF_STEP = 2.0 ** 0.25  # the refinement's step between grid factors
+# the statistics that tell each parameter (the loss a coordinate step minimises); the fit's total loss uses all
+GOVERNS = {"divergence_h": ("points", "points_per_ring"), "divergence_v": ("points", "rings_hit"),
+           "weak_drop_intensity": ("points",), "noise_sigma_a_m": ("range_spread_m",)}
+
+
+def apply_factors(sensor, factors: dict[str, float]):
+    """``sensor`` with each parameter multiplied by its factor (``with_overrides``, validated)."""
+    from simlidar.sensor.config import with_overrides
+
+    h, v = sensor.beam.divergence_rad
+    rm = sensor.return_model
+    return with_overrides(
+        sensor, beam={"divergence_rad": (h * factors.get("divergence_h", 1.0), v * factors.get("divergence_v", 1.0))},
+        return_model={"weak_drop_intensity": rm.weak_drop_intensity * factors.get("weak_drop_intensity", 1.0),
+                      "noise_sigma_a_m": rm.noise_sigma_a_m * factors.get("noise_sigma_a_m", 1.0)})  # fmt: skip
+
+
+def _crop_stats(crop) -> dict[str, float]:
+    n = crop.num_points
+    r = np.asarray(crop.range_m, dtype=np.float64)
+    return {"points": float(n), "points_per_ring": n / crop.rings_hit if crop.rings_hit else np.nan,
+            "rings_hit": float(crop.rings_hit), "range_spread_m": float(1.4826 * np.median(np.abs(r - np.median(r)))) if n else np.nan}
+
+
+@dataclass
+class Evaluation:
+    """The matched simulation at one set of factors: per real person, the draws' median of each
+    statistic (``sim``, (people, statistics)) and the draws' pooled intensities."""
+
+    sim: np.ndarray
+    intensities: list[np.ndarray] = field(default_factory=list)
+
+
+def _median(values: list[float]) -> float:
+    v = np.asarray(values, dtype=np.float64)
+    v = v[np.isfinite(v)]
+    return float(np.median(v)) if len(v) else float("nan")
+
+
+def evaluate(matched: list[MatchedPerson]) -> Evaluation:
+    sim = np.array([[_median([_crop_stats(s)[k] for s in m.sims]) for k in STATISTICS] for m in matched])
+    pooled = [np.concatenate([s.intensity for s in m.sims if s.intensity is not None] or [np.zeros(0)]) for m in matched]
+    return Evaluation(sim, pooled)
+
+
+def real_statistics(people) -> np.ndarray:
+    """(people, statistics) of the real crops."""
+    return np.array([[_crop_stats(crop)[k] for k in STATISTICS] for _, crop in people])
+
+
+def loss(real: np.ndarray, sim: np.ndarray, rows: np.ndarray, statistics: tuple[str, ...] = STATISTICS) -> float:
+    """Mean over ``rows`` (people) and ``statistics`` of the squared log ratio real / simulated
+    (pairs with a zero or missing side left out)."""
+    cols = [STATISTICS.index(k) for k in statistics]
+    a, b = real[np.ix_(rows, cols)], sim[np.ix_(rows, cols)]
+    ok = (a > 0) & (b > 0) & np.isfinite(a) & np.isfinite(b)
+    return float(np.mean((np.log(a[ok]) - np.log(b[ok])) ** 2)) if ok.any() else float("inf")
+
+
+class Calibration:
+    """The search over factors for one set of real people, each evaluation simulated once and kept."""
+
+    def __init__(self, people, sensor, setup: MatchSetup, progress=None, free: tuple[str, ...] = PARAMETERS):
+        self.people, self.sensor, self.setup, self.progress = people, sensor, setup, progress
+        self.real = real_statistics(people)
+        self.free = [p for p in free if self._default(p) > 0]  # a parameter the preset sets to 0 stays 0
+        self._cache: dict[tuple, Evaluation] = {}
+
+    def _default(self, name: str) -> float:
+        if name.startswith("divergence"):
+            return float(self.sensor.beam.divergence_rad[0 if name.endswith("h") else 1])
+        return float(getattr(self.sensor.return_model, name))
+
+    def at(self, factors: dict[str, float]) -> Evaluation:
+        key = tuple(round(float(factors.get(p, 1.0)), 6) for p in PARAMETERS)
+        if key not in self._cache:
+            sensor = apply_factors(self.sensor, dict(zip(PARAMETERS, key)))
+            self._cache[key] = evaluate(match_people(self.people, sensor, self.setup))
+            if self.progress is not None:
+                self.progress.update(1)
+        return self._cache[key]
+
+    def fit(self, rows: np.ndarray) -> dict[str, float]:
+        """The factors minimising the loss over people ``rows`` (module docstring)."""
+        best = {p: 1.0 for p in PARAMETERS}
+        for _ in range(PASSES):
+            for p in self.free:
+                scores = [loss(self.real, self.at({**best, p: f}).sim, rows, GOVERNS[p]) for f in FACTORS]
+                best[p] = FACTORS[int(np.argmin(scores))]
+        for p in self.free:  # refined: half steps beside the best factor, then a parabola through the best three
+            grid = sorted({best[p] * HALF_STEP ** k for k in (-2, -1, 0, 1, 2)})
+            scores = [loss(self.real, self.at({**best, p: f}).sim, rows, GOVERNS[p]) for f in grid]
+            i = int(np.clip(np.argmin(scores), 1, len(grid) - 2))
+            x, y = np.log(grid[i - 1:i + 2]), scores[i - 1:i + 2]
+            if np.all(np.isfinite(y)):
+                a, b, _ = np.polyfit(x, y, 2)
+                best[p] = float(np.exp(np.clip(-b / (2 * a), x[0], x[2]))) if a > 0 else float(grid[int(np.argmin(scores))])
+        return best
+
+    def intensity_scale(self, factors: dict[str, float], rows: np.ndarray) -> float | None:
+        """The factor on the intensity scale that matches the people ``rows``' median intensities."""
+        real = [c.intensity for k, (_, c) in enumerate(self.people) if k in set(rows.tolist()) and c.intensity is not None]
+        sim = [self.at(factors).intensities[k] for k in rows]
+        ri, si = (np.concatenate(v) if v else np.zeros(0) for v in (real, sim))
+        if not len(ri) or not len(si) or np.median(si) <= 0:
+            return None
+        return float(np.median(ri) / np.median(si))
+
+
+def intensity_ks(people, evaluation: Evaluation, rows: np.ndarray, scale: float) -> float | None:
+    from scipy.stats import ks_2samp
+
+    real = [people[k][1].intensity for k in rows if people[k][1].intensity is not None]
+    sim = [evaluation.intensities[k] * scale for k in rows]
+    ri, si = (np.concatenate(v) if v else np.zeros(0) for v in (real, sim))
+    return float(ks_2samp(ri, si).statistic) if len(ri) and len(si) else None
+
+
+def calibrate(people, sensor, setup: MatchSetup, progress: bool = False) -> dict:
+    """Fit on every real person and validate leaving one frame out: the fitted factors and values,
+    the intensity scale, and the held-out losses (default and fitted) per frame."""
+    from tqdm import tqdm
+
+    frames = sorted({frame.frame_id for frame, _ in people})
+    with tqdm(desc="calibration simulations", unit="setting", disable=not progress) as bar:
+        cal = Calibration(people, sensor, setup, bar)
+        everyone = np.arange(len(people))
+        folds = []
+        for held in frames if len(frames) > 1 else []:
+            test = np.array([k for k, (f, _) in enumerate(people) if f.frame_id == held])
+            train = np.setdiff1d(everyone, test)
+            fitted = cal.fit(train)
+            scale = cal.intensity_scale(fitted, train)
+            defaults = cal.at({})
+            folds.append({
+                "held_out_frame": held, "people": len(test), "factors": fitted,
+                "loss_default": loss(cal.real, defaults.sim, test), "loss_fitted": loss(cal.real, cal.at(fitted).sim, test),
+                "intensity_scale_factor": scale,
+                "intensity_ks_default": intensity_ks(people, defaults, test, 1.0),
+                "intensity_ks_fitted": None if scale is None else intensity_ks(people, cal.at(fitted), test, scale),
+            })  # fmt: skip
+        fitted = cal.fit(everyone)
+        scale = cal.intensity_scale(fitted, everyone)
+        fitted_sensor = apply_factors(sensor, fitted)
+    held = {k: float(np.mean([f[k] for f in folds if f[k] is not None])) if any(f[k] is not None for f in folds) else None
+            for k in ("loss_default", "loss_fitted", "intensity_ks_default", "intensity_ks_fitted")}
+    return {
+        "sensor": sensor.name, "people": len(people), "frames": frames, "free": cal.free, "factors": fitted,
+        "values": {
+            "divergence_mrad": [round(1e3 * v, 4) for v in fitted_sensor.beam.divergence_rad],
+            "weak_drop_intensity": fitted_sensor.return_model.weak_drop_intensity,
+            "noise_sigma_a_m": fitted_sensor.return_model.noise_sigma_a_m,
+            "intensity_scale": None if scale is None else sensor.return_model.intensity_scale * scale,
+        },
+        "fit_loss_default": loss(cal.real, cal.at({}).sim, everyone), "fit_loss": loss(cal.real, cal.at(fitted).sim, everyone),
+        "held_out": held, "folds": folds, "simulations": len(cal._cache), "setup": setup.model_dump(mode="json"),
+        "not_fitted": {"drop_prob": "a uniform loss of points: not identifiable beside the threshold on a few people",
+                       "intensity_falloff_exp": "range-compensated by a calibrated-reflectivity channel"},
+    }  # fmt: skip
+
+
+def sensor_yaml(result: dict, base: str, real: str) -> str:
+    """The fitted sensor file: ``base`` plus the fitted values, with where they came from."""
+    v = result["values"]
+    held = result["held_out"]
+    lines = [
+        f"# Calibrated by simlidar calibrate on {real}: {result['people']} real people in {len(result['frames'])} frames.",
+        f"# Loss (mean squared log ratio of points, points per ring, rings hit, range spread): defaults "
+        f"{result['fit_loss_default']:.4f}, fitted {result['fit_loss']:.4f};",
+        f"# held out, leaving one frame out: defaults {held['loss_default']}, fitted {held['loss_fitted']}.",
+        f"base: {base}",
+        f"source: calibrated on {real} (simlidar calibrate; factors {', '.join(f'{k} x{f:.3g}' for k, f in result['factors'].items())})",
+        f"beam: {{divergence_mrad: [{v['divergence_mrad'][0]}, {v['divergence_mrad'][1]}]}}",
+        f"weak_drop_intensity: {v['weak_drop_intensity']:.6g}",
+        f"noise_sigma_a_m: {v['noise_sigma_a_m']:.6g}",
+    ]
+    if v["intensity_scale"] is not None:
+        lines.append(f"intensity_scale: {v['intensity_scale']:.6g}")
+    return "\n".join(lines) + "\n"

@@ -1,0 +1,83 @@
+"""simlidar calibrate: the search recovers known sensor parameters from "real" people simulated
+with them (the same population and poses, other draws of noise and drop), and writes a sensor
+file that loads."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from simlidar.fidelity.calibrate import Calibration, apply_factors, calibrate, sensor_yaml
+from simlidar.fidelity.match import MatchSetup, match_people
+from simlidar.realscan.boxes import Box3D
+from simlidar.realscan.crop import crop_box
+from simlidar.realscan.frame import RealFrame
+
+MOUNT_M = 1.73
+AZIMUTHS_HEADINGS = ((10.0, 30.0), (-20.0, 120.0), (35.0, 250.0), (-5.0, 0.0), (60.0, 80.0), (-40.0, 190.0),
+                     (15.0, 300.0), (-70.0, 45.0))  # deg
+NEAR = (6.0, 9.0, 12.0, 16.0, 19.0, 22.0, 25.0, 28.0)  # m: the width (divergence) shows
+FAR = (20.0, 24.0, 28.0, 32.0, 36.0, 40.0, 44.0, 48.0)  # m: the weak-return threshold bites
+
+
+def _boxes_people(distances):
+    """Empty frames with one person box each (the ground from the mount height), as (frame, crop)."""
+    out = []
+    for k, (d, (az, heading)) in enumerate(zip(distances, AZIMUTHS_HEADINGS)):
+        a = np.radians(az)
+        box = Box3D((d * np.cos(a), d * np.sin(a), 0.85 - MOUNT_M), (0.7, 0.7, 1.7), float(np.radians(heading)),
+                    "Pedestrian", {"occluded": 0})
+        frame = RealFrame(frame_id=f"f{k % 2}", index=k, source="boxes", points=np.zeros((0, 3), np.float32),
+                          mount_height_m=MOUNT_M, boxes=[box])
+        out.append((frame, crop_box(frame, 0)))
+    return out
+
+
+def _real_people(sensor, setup: MatchSetup, distances=NEAR):
+    """The "real" people: ``setup.draws`` sweeps of each place with ``sensor`` (frame j holds every
+    place's sweep j), cropped as a real one."""
+    boxes = _boxes_people(distances)
+    out = []
+    for (frame, _), m in zip(boxes, match_people(boxes, sensor, setup)):
+        out += [(RealFrame(frame_id=f"f{j}", index=frame.index, source="simulated", points=frame.points,
+                           mount_height_m=MOUNT_M, boxes=frame.boxes), s) for j, s in enumerate(m.sims)]
+    return out
+
+
+SETUP = MatchSetup(draws=6, population="mean", motions=["standing"], seed=11)
+REAL = MatchSetup(draws=3, population="mean", motions=["standing"], seed=5)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("parameter, truth, distances, tolerance", [
+    ("divergence_h", 1.7, NEAR, 0.10),
+    # the threshold moves the far counts by only ~12 % in log over a factor 2.8: identified to ~20 % here
+    ("weak_drop_intensity", 2.4, FAR, 0.25),
+])
+def test_calibration_recovers_a_known_parameter(parameter, truth, distances, tolerance):
+    from simlidar.fidelity.calibrate import loss
+    from simlidar.sensor import load_sensor
+
+    sensor = load_sensor("vlp-16")
+    real = _real_people(apply_factors(sensor, {parameter: truth}), REAL, distances)
+    cal = Calibration(real, sensor, SETUP, free=(parameter,))
+    rows = np.arange(len(real))
+    fitted = cal.fit(rows)
+    assert abs(fitted[parameter] / truth - 1.0) < tolerance, fitted
+    assert loss(cal.real, cal.at(fitted).sim, rows) < loss(cal.real, cal.at({}).sim, rows)
+
+
+def test_calibrated_sensor_file_loads_with_the_fitted_values(tmp_path):
+    from simlidar.sensor import load_sensor
+
+    sensor = load_sensor("vlp-16")
+    real = [p for p in _real_people(sensor, MatchSetup(draws=2, population="mean", motions=["standing"], seed=5))
+            if p[1].box.centre[0] < 10][:4]
+    result = calibrate(real, sensor, MatchSetup(draws=2, population="mean", motions=["standing"], seed=1))
+    assert len(result["folds"]) == 2 and result["people"] == 4 and result["held_out"]["loss_fitted"] is not None
+    path = tmp_path / "fitted.yaml"
+    path.write_text(sensor_yaml(result, "vlp-16", "test people"))
+    fitted = load_sensor(str(path))
+    np.testing.assert_allclose(np.array(fitted.beam.divergence_rad) * 1e3, result["values"]["divergence_mrad"], rtol=1e-3)
+    assert fitted.return_model.weak_drop_intensity == pytest.approx(result["values"]["weak_drop_intensity"], rel=1e-5)
+    assert fitted.columns == sensor.columns and fitted.beam.model == sensor.beam.model
