@@ -78,3 +78,29 @@ def test_ground_plane_is_removed_far_from_the_feet():
     assert keep[400:].all() and keep[:400].sum() == 0  # 1 cm noise: nothing within 5 cm survives
     loose = Crop(0.3, 0.015).select(np.concatenate([ground, body]), joints)
     assert 0 < loose[:400].sum() < 400  # a tight threshold lets noisy ground near the feet through
+
+
+def test_segmented_crop_drops_the_mixed_returns(crops, tmp_path):
+    """`segmented`: the person's points less its mixed returns, each exported point one of them."""
+    exact, _, manifest = crops
+    seg = tmp_path / "segmented"
+    shutil.copytree(exact, seg)
+    export(load_generation_config({**CONFIG, "export": {"crop": "segmented"}}), seg, manifest)
+    with h5py.File(exact / "lidarcap_train.hdf5") as fe, h5py.File(seg / "lidarcap_train.hdf5") as fs:
+        assert fs.attrs["crop"] == '{"mode": "segmented"}'
+        np.testing.assert_array_equal(fs["boundary_label"][()], 1.0)
+        real_frames = fs["is_padding"][()] == 0
+        num_s, num_e, clouds = fs["points_num"][()], fe["points_num"][()], fs["point_clouds"][()]
+    with SequenceFile(seg / manifest["shards"][0]["file"]) as seq:
+        mixed_total = 0
+        for f in np.flatnonzero(real_frames):
+            pts = seq.frame(f)
+            person = pts["instance"] == 1
+            pure = person & (pts["mixed"] == 0)
+            mixed_total += int((person & ~pure).sum())
+            assert num_s[f] == min(512, int(pure.sum())) and num_e[f] == min(512, int(person.sum()))
+            xyz = np.stack([pts["x"], pts["y"], pts["z"]], 1)[pure].astype(np.float64)
+            # every exported point is one of the frame's unmixed person points
+            d = np.abs(clouds[f][:, None, :] - xyz[None]).max(-1).min(1)
+            assert d.max() < 1e-6
+        assert mixed_total > 0  # the beam-edge default makes mixed returns on a person: the test sees some

@@ -43,10 +43,10 @@ def summarize(manifest: dict) -> str:
 def export(cfg, out_dir, manifest) -> str:
     from simlidar.formats.lidarcap import export_lidarcap
 
-    from simlidar.formats.lidarcap import Crop
+    from simlidar.formats.lidarcap import Crop, Segmented
 
     e = cfg.model.export
-    crop = Crop(e.crop_margin_m, e.ground_threshold_m) if e.crop == "realistic" else None
+    crop = {"realistic": Crop(e.crop_margin_m, e.ground_threshold_m), "segmented": Segmented()}.get(e.crop)
     s = export_lidarcap(out_dir, manifest, body_model=cfg.model.bodies.model, test_fraction=e.test_fraction,
                         full_joints=e.full_joints, min_points=e.min_points, seed=cfg.model.seed, crop=crop)
     msg = f"LiDARCap export: {s['train_frames']} train / {s['test_frames']} test frames"

@@ -132,7 +132,7 @@ class _Appender:
 
 
 def export_lidarcap(out_dir: str | Path, manifest: dict, body_model: str = "open", test_fraction: float = 0.25,
-                    full_joints: str = "official", min_points: int = 1, seed: int = 0, crop: Crop | None = None) -> dict:
+                    full_joints: str = "official", min_points: int = 1, seed: int = 0, crop: Crop | Segmented | None = None) -> dict:
     """Write ``lidarcap_{train,test}.hdf5`` and ``lidarcap_split.json`` into ``out_dir`` from the
     finished shards listed in ``manifest``. A split without frames is not written (and a stale
     file of that name is removed). Returns the split summary."""
@@ -209,6 +209,18 @@ def export_lidarcap(out_dir: str | Path, manifest: dict, body_model: str = "open
 
 
 @dataclass(frozen=True)
+class Segmented:
+    """What a background-erasing segmentation keeps (LiDARHuman26M's "we preprocessed the data by
+    erasing the background"): the person's points less its mixed returns, the beams whose energy
+    came from the person and another surface within the range resolution and whose range lies
+    between the two (field ``mixed``; a thin-ray dataset has none, and keeps every person point).
+    A frame whose every point is mixed keeps them all."""
+
+    def record(self) -> dict:
+        return {"mode": "segmented"}
+
+
+@dataclass(frozen=True)
 class Crop:
     """A realistic crop, as a real capture pipeline cuts a person out of a sweep: every point
     inside a box around the tracked person (the joints' horizontal extent plus ``margin_m``, from
@@ -238,10 +250,11 @@ class Crop:
 
 
 def _person_sequences(path: Path, k: int, body, full_joints: str, min_points: int, rng: np.random.Generator,
-                      crop: Crop | None = None, image_root: Path | None = None):
+                      crop: Crop | Segmented | None = None, image_root: Path | None = None):
     """Yield (arrays for the official keys, (first, end) frame) for each run of frames in which
     person ``k`` (0-based) has at least ``min_points`` points. ``crop`` None keeps the person's
-    points only (exact); a ``Crop`` keeps what a real pipeline's crop keeps. With ``image_root``
+    points only (exact); ``Segmented`` those less the mixed returns; a ``Crop`` keeps what a real
+    pipeline's crop keeps. With ``image_root``
     and a camera in the sequence, also ``image_path``: each frame's nearest RGB image, relative
     to ``image_root``."""
     streams = []
@@ -258,9 +271,10 @@ def _person_sequences(path: Path, k: int, body, full_joints: str, min_points: in
         betas = seq.people("betas")[k]
         pose_s = seq.people("pose_sensor")[:, k]
         trans_s = seq.people("trans_sensor")[:, k]
-        joints_w = seq.people("joints_world")[:, k] if crop is not None else None
-        poses_w = seq.f["frames/world_from_sensor"] if crop is not None else None
+        joints_w = seq.people("joints_world")[:, k] if isinstance(crop, Crop) else None
+        poses_w = seq.f["frames/world_from_sensor"] if isinstance(crop, Crop) else None
         inst = seq.f["points/instance"]
+        mixed = seq.f["points/mixed"] if isinstance(crop, Segmented) and "points/mixed" in seq.f else None
         xyz_ds = [seq.f["points/x"], seq.f["points/y"], seq.f["points/z"]]
         for a, b in zip(edges[::2], edges[1::2]):
             clouds = np.empty((b - a, NUM_POINTS, 3))
@@ -272,6 +286,10 @@ def _person_sequences(path: Path, k: int, body, full_joints: str, min_points: in
                 xyz = np.stack([d[lo:hi] for d in xyz_ds], axis=1).astype(np.float64)
                 if crop is None:
                     sel = on_person
+                elif isinstance(crop, Segmented):
+                    sel = on_person if mixed is None else on_person & (mixed[lo:hi] == 0)
+                    if not sel.any():
+                        sel = on_person
                 else:  # the crop does not know the labels: it may lose the soles of the feet, as real crops do
                     T = poses_w[f]
                     sel = crop.select(xyz @ T[:3, :3].T + T[:3, 3], joints_w[f].astype(np.float64))

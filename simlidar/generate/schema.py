@@ -163,8 +163,10 @@ class Export(Schema):
     test_fraction: float = Field(0.25, ge=0.0, le=1.0, description="fraction of motions and of bodies held out for test")
     full_joints: Literal["official", "fk", "posed"] = Field("official", description="official: J_regressor x posed vertices, beta = 0")
     min_points: int = Field(1, ge=1, le=100_000, description="frames with fewer person points end a LiDARCap sequence")
-    crop: Literal["exact", "realistic"] = Field("exact", description="exact: the person's points only; realistic: a "
-                                                "tracker's box around the person, ground removed by a plane fit")
+    crop: Literal["exact", "segmented", "realistic"] = Field(
+        "exact", description="exact: the person's points only; segmented: those less the mixed returns (what a "
+        "background-erasing segmentation keeps, as LiDARHuman26M's); realistic: a tracker's box around the person, "
+        "ground removed by a plane fit")
     crop_margin_m: float = Field(0.3, ge=0.0, le=2.0, description="realistic crop: margin of the box around the joints, m")
     ground_threshold_m: float = Field(0.1, ge=0.0, le=1.0, description="realistic crop: points this close to the fitted ground are removed, m")
 
