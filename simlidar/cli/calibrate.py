@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import argparse
 
+from simlidar.cli.fidelity import add_real_people_options, match_setup
+
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
@@ -14,16 +16,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         "intensity scale in closed form; validated leaving one frame out. Writes OUT (a sensor file: base: PRESET "
         "plus the fitted values) and OUT with .json (the fit, the held-out losses per frame).",
     )
-    p.add_argument("real", help="real scan: KITTI root, point file or recording (with --boxes), nuScenes .pcd.bin + .pkl")
-    p.add_argument("--sensor", required=True, help="the preset (or sensor file) to start from, e.g. hdl-64e")
+    add_real_people_options(p, draws=6)
     p.add_argument("--out", required=True, help="the fitted sensor file to write (.yaml)")
-    p.add_argument("--boxes", help="box file for a point file or recording (JSON/CSV, or an mmdetection3d info .pkl)")
-    p.add_argument("--draws", type=int, default=6, help="simulated sweeps per real person and setting (default 6)")
-    p.add_argument("--population", default="realistic")
-    p.add_argument("--motions", default="walking,standing")
-    p.add_argument("--min-points", type=int, default=5)
-    p.add_argument("--max-occlusion", type=int, default=0)
-    p.add_argument("--seed", type=int, default=0)
     p.set_defaults(func=run)
 
 
@@ -34,17 +28,14 @@ def run(args: argparse.Namespace) -> int:
     from simlidar.atomic import write_text_atomic
     from simlidar.errors import fail
     from simlidar.fidelity.calibrate import calibrate, sensor_yaml
-    from simlidar.fidelity.match import MatchSetup, real_people
+    from simlidar.fidelity.match import real_people
     from simlidar.realscan import read_frames
-    from simlidar.schema import validate
     from simlidar.sensor import load_sensor
 
     out = Path(args.out)
     if out.suffix.lower() not in (".yaml", ".yml"):
         raise fail("--out", str(out), "a sensor file name ending in .yaml")
-    setup = validate(MatchSetup, {
-        "draws": args.draws, "population": args.population, "motions": [m for m in args.motions.split(",") if m],
-        "min_points": args.min_points, "max_occlusion": args.max_occlusion, "seed": args.seed}, "simlidar calibrate")  # fmt: skip
+    setup = match_setup(args, "simlidar calibrate")
     sensor = load_sensor(args.sensor)
     people = real_people(read_frames(args.real, boxes=args.boxes), sensor, setup)
     if len(people) < 2:

@@ -15,29 +15,39 @@ def register(sub: argparse._SubParsersAction) -> None:
         "rings, points per ring, intensity, range spread; the geometric-mean ratio and fall-off exponents with "
         "bootstrap intervals. docs/VALIDATION.md, 'Against real scans'.",
     )
-    p.add_argument("real", help="real scan: KITTI root or velodyne .bin, point file, .mcap or rosbag2 folder")
-    p.add_argument("--sensor", required=True, help="preset name or sensor .yaml of the real device (e.g. hdl-64e)")
+    add_real_people_options(p, draws=16)
     p.add_argument("--out", required=True, help="folder for fidelity.md, fidelity.png, fidelity.json")
-    p.add_argument("--boxes", help="box file (JSON/CSV, or an mmdetection3d info .pkl) for a point file or recording")
-    p.add_argument("--draws", type=int, default=16, help="simulated sweeps per real person (default 16)")
-    p.add_argument("--population", default="realistic", help="body builds and outfits (default realistic)")
-    p.add_argument("--motions", default="walking,standing", help="comma-separated library actions (default walking,standing)")
     p.add_argument("--carried-probability", type=float, default=0.0, help="chance a draw carries a bag (default 0)")
-    p.add_argument("--min-points", type=int, default=5, help="leave out real people with fewer points (default 5)")
-    p.add_argument("--max-occlusion", type=int, default=0, help="KITTI occluded at most this (default 0: fully visible)")
-    p.add_argument("--seed", type=int, default=0)
     p.set_defaults(func=run)
 
 
-def run(args: argparse.Namespace) -> int:
+def add_real_people_options(p: argparse.ArgumentParser, draws: int) -> None:
+    """The real scan and how its people are matched: shared by ``fidelity`` and ``calibrate``."""
+    p.add_argument("real", help="real scan: KITTI root or velodyne .bin, point file, .mcap or rosbag2 folder")
+    p.add_argument("--sensor", required=True, help="preset name or sensor .yaml of the real device (e.g. hdl-64e)")
+    p.add_argument("--boxes", help="box file (JSON/CSV, or an mmdetection3d info .pkl) for a point file or recording")
+    p.add_argument("--draws", type=int, default=draws, help=f"simulated sweeps per real person (default {draws})")
+    p.add_argument("--population", default="realistic", help="body builds and outfits (default realistic)")
+    p.add_argument("--motions", default="walking,standing", help="comma-separated library actions (default walking,standing)")
+    p.add_argument("--min-points", type=int, default=5, help="leave out real people with fewer points (default 5)")
+    p.add_argument("--max-occlusion", type=int, default=0, help="KITTI occluded at most this (default 0: fully visible)")
+    p.add_argument("--seed", type=int, default=0)
+
+
+def match_setup(args: argparse.Namespace, where: str, **more):
+    """The validated ``MatchSetup`` of the shared options (and ``more`` fields)."""
     from simlidar.fidelity.match import MatchSetup
-    from simlidar.fidelity.run import run_fidelity
     from simlidar.schema import validate
 
-    setup = validate(MatchSetup, {
+    return validate(MatchSetup, {
         "draws": args.draws, "population": args.population, "motions": [m for m in args.motions.split(",") if m],
-        "carried_probability": args.carried_probability, "min_points": args.min_points,
-        "max_occlusion": args.max_occlusion, "seed": args.seed}, "simlidar fidelity")  # fmt: skip
+        "min_points": args.min_points, "max_occlusion": args.max_occlusion, "seed": args.seed, **more}, where)  # fmt: skip
+
+
+def run(args: argparse.Namespace) -> int:
+    from simlidar.fidelity.run import run_fidelity
+
+    setup = match_setup(args, "simlidar fidelity", carried_probability=args.carried_probability)
     report = run_fidelity(args.real, args.sensor, args.out, setup, boxes=args.boxes)
     a = report["aggregate"]
 

@@ -23,6 +23,7 @@ from pydantic import Field, field_validator
 from simlidar.realscan.crop import PersonCrop, crop_box, crop_people
 from simlidar.realscan.frame import RealFrame
 from simlidar.schema import Schema
+from simlidar.sweep.population import check_population
 
 SCENE = "open-field"
 STREET_MOTIONS = ("walking", "standing")
@@ -53,11 +54,7 @@ class MatchSetup(Schema):
     @field_validator("population")
     @classmethod
     def _known_population(cls, v: str) -> str:
-        from simlidar.sweep.population import POPULATIONS
-
-        if v not in POPULATIONS:
-            raise ValueError(f"one of {', '.join(POPULATIONS)}")
-        return v
+        return check_population(v)
 
     @field_validator("motions")
     @classmethod

@@ -53,11 +53,9 @@ class SweepSetup(Schema):
     @field_validator("population")
     @classmethod
     def _known_population(cls, v: str) -> str:
-        from simlidar.sweep.population import POPULATIONS
+        from simlidar.sweep.population import check_population
 
-        if v not in POPULATIONS:
-            raise ValueError(f"one of {', '.join(POPULATIONS)}")
-        return v
+        return check_population(v)
 
     @field_validator("clothing")
     @classmethod

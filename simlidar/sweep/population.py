@@ -77,6 +77,13 @@ DATASET_POPULATION = {"lidarhuman26m": "paper"}  # presets standing for a datase
 DEFAULT_POPULATION = "realistic"  # every other sensor's, and a generation config's (bodies.population)
 
 
+def check_population(name: str) -> str:
+    """``name`` when it names a population; else a ValueError listing them (for schema validators)."""
+    if name not in POPULATIONS:
+        raise ValueError(f"one of {', '.join(POPULATIONS)}")
+    return name
+
+
 def dataset_population(sensor: str) -> str:
     """The population a sweep of ``sensor`` (a preset name or a YAML path) uses by default."""
     return DATASET_POPULATION.get(sensor, DEFAULT_POPULATION)
