@@ -37,7 +37,11 @@ max_range_m: 120.0
 noise_sigma_a_m: 0.02
 noise_sigma_b: 0.0
 drop_prob: 0.01
-# detection threshold: 50 m at 10 % reflectivity (HDL-64E S2 specification, "50 m (~0.1 reflectivity), 120 m (~0.8)", as quoted in a scanner script; detection probability not stated, taken as 50 %): 0.1 (10 / 50)^2
+# detection threshold: the datasheet's 50 m at 10 % reflectivity (HDL-64E S2 specification, "50 m (~0.1 reflectivity),
+# 120 m (~0.8)"; detection probability not stated, taken as 50 %): 0.1 (10 / 50)^2 = 0.004. Calibrated on public KITTI
+# frames it comes out x0.35-0.50 in every held-out fold, but the weak edge returns it keeps would make people's
+# reflectivity fall with range (0.37 -> 0.22 from 9 to 34 m), which the real people's does not: not adopted
+# (docs/VALIDATION.md, "Against real scans")
 weak_drop_intensity: 0.004
 weak_drop_softness: 0.25
 intensity_ref_range_m: 10.0
@@ -48,8 +52,11 @@ intensity_falloff_exp: 2.0
 # read 0.23-0.42 with no trend over 9-34 m.
 intensity_channel: reflectivity
 intensity_scale: 1.0
-# Beam and returns: divergence about 2.0 mrad (approximate, both axes; Velodyne HDL-64E figure). The HDL-64E S3 manual
+# Beam and returns: divergence about 2.0 mrad (approximate, both axes; Velodyne HDL-64E figure); horizontally 2.85 mrad as
+# calibrated on public KITTI frames (simlidar calibrate on 10 unoccluded pedestrians, 5.7-24 m, in 3 frames: x1.36-1.43
+# in every leave-one-frame-out fold; the vertical fit was not consistent across folds, so the datasheet's 2.0 stays;
+# docs/VALIDATION.md, "Against real scans"). The HDL-64E S3 manual
 # documents strongest, last and dual returns; S2 units report one return (approximate);
 # two returns are told apart when about 1 m apart (the VLS-128 manual's figure; approximate for this model). Default: the beam-edge model (beam: thin for one thin ray), strongest.
-beam: {model: edge, divergence_mrad: [2.0, 2.0]}
+beam: {model: edge, divergence_mrad: [2.85, 2.0]}
 returns: {mode: strongest, range_resolution_m: 1.0}
