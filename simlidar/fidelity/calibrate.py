@@ -28,7 +28,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from scipy.stats import ks_2samp
+from tqdm import tqdm
+
+from simlidar.fidelity.compare import points_per_ring, range_spread_m
 from simlidar.fidelity.match import MatchSetup, MatchedPerson, match_people
+from simlidar.sensor.config import with_overrides
 
 FACTORS = tuple(float(2.0 ** (k / 2)) for k in range(-2, 4))  # 0.5 ... 2.83
 PARAMETERS = ("divergence_h", "divergence_v", "weak_drop_intensity", "noise_sigma_a_m")
@@ -42,8 +47,6 @@ GOVERNS = {"divergence_h": ("points", "points_per_ring"), "divergence_v": ("poin
 
 def apply_factors(sensor, factors: dict[str, float]):
     """``sensor`` with each parameter multiplied by its factor (``with_overrides``, validated)."""
-    from simlidar.sensor.config import with_overrides
-
     h, v = sensor.beam.divergence_rad
     rm = sensor.return_model
     return with_overrides(
@@ -53,10 +56,8 @@ def apply_factors(sensor, factors: dict[str, float]):
 
 
 def _crop_stats(crop) -> dict[str, float]:
-    n = crop.num_points
-    r = np.asarray(crop.range_m, dtype=np.float64)
-    return {"points": float(n), "points_per_ring": n / crop.rings_hit if crop.rings_hit else np.nan,
-            "rings_hit": float(crop.rings_hit), "range_spread_m": float(1.4826 * np.median(np.abs(r - np.median(r)))) if n else np.nan}
+    return {"points": float(crop.num_points), "points_per_ring": points_per_ring(crop), "rings_hit": float(crop.rings_hit),
+            "range_spread_m": range_spread_m(crop)}
 
 
 @dataclass
@@ -145,8 +146,6 @@ class Calibration:
 
 
 def intensity_ks(people, evaluation: Evaluation, rows: np.ndarray, scale: float) -> float | None:
-    from scipy.stats import ks_2samp
-
     real = [people[k][1].intensity for k in rows if people[k][1].intensity is not None]
     sim = [evaluation.intensities[k] * scale for k in rows]
     ri, si = (np.concatenate(v) if v else np.zeros(0) for v in (real, sim))
@@ -156,8 +155,6 @@ def intensity_ks(people, evaluation: Evaluation, rows: np.ndarray, scale: float)
 def calibrate(people, sensor, setup: MatchSetup, progress: bool = False) -> dict:
     """Fit on every real person and validate leaving one frame out: the fitted factors and values,
     the intensity scale, and the held-out losses (default and fitted) per frame."""
-    from tqdm import tqdm
-
     frames = sorted({frame.frame_id for frame, _ in people})
     with tqdm(desc="calibration simulations", unit="setting", disable=not progress) as bar:
         cal = Calibration(people, sensor, setup, bar)

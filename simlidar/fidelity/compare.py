@@ -17,6 +17,7 @@ simulated person intensities.
 from __future__ import annotations
 
 import numpy as np
+from scipy.stats import ks_2samp
 
 from simlidar.fidelity.match import MatchedPerson
 from simlidar.realscan.crop import PersonCrop
@@ -26,11 +27,14 @@ DISTANCE_BANDS_M = ((0.0, 15.0), (15.0, 25.0), (25.0, np.inf))
 INTERVALS = {"68": (16.0, 84.0), "95": (2.5, 97.5)}
 
 
-def _per_ring(crop: PersonCrop) -> float:
+def points_per_ring(crop: PersonCrop) -> float:
+    """Points per ring hit (the person's horizontal width in points); NaN without rings."""
     return crop.num_points / crop.rings_hit if crop.rings_hit else float("nan")
 
 
-def _thickness(crop: PersonCrop) -> float:
+def range_spread_m(crop: PersonCrop) -> float:
+    """The spread of range along the beam (surface thickness): 1.4826 x the median absolute
+    deviation of the crop's ranges, m; NaN without points."""
     r = np.asarray(crop.range_m, dtype=np.float64)
     return float(1.4826 * np.median(np.abs(r - np.median(r)))) if len(r) else float("nan")
 
@@ -57,9 +61,9 @@ def person_record(m: MatchedPerson) -> dict:
         "real_over_sim": n / med if med > 0 else None,
         "real_percentile": float(100.0 * (np.mean(counts < n) + 0.5 * np.mean(counts == n))),
         "real_rings_hit": real.rings_hit, "sim_rings_hit_median": float(np.median([s.rings_hit for s in sims])),
-        "real_points_per_ring": _per_ring(real), "sim_points_per_ring_median": float(np.nanmedian([_per_ring(s) for s in sims])),
+        "real_points_per_ring": points_per_ring(real), "sim_points_per_ring_median": float(np.nanmedian([points_per_ring(s) for s in sims])),
         "real_intensity_median": _median_intensity([real]), "sim_intensity_median": _median_intensity(sims),
-        "real_range_spread_m": _thickness(real), "sim_range_spread_m_median": float(np.nanmedian([_thickness(s) for s in sims])),
+        "real_range_spread_m": range_spread_m(real), "sim_range_spread_m_median": float(np.nanmedian([range_spread_m(s) for s in sims])),
         "sim_on_person": int(m.on_person[:, 0].sum()), "sim_on_person_inside_box": int(m.on_person[:, 1].sum()),
         "sim_mixed_on_person": int(m.on_person[:, 2].sum()),
     }  # fmt: skip
@@ -87,8 +91,6 @@ def _falloff(d: np.ndarray, n: np.ndarray) -> float:
 def _ks(a: np.ndarray, b: np.ndarray) -> float | None:
     if not len(a) or not len(b):
         return None
-    from scipy.stats import ks_2samp
-
     return float(ks_2samp(a, b).statistic)
 
 

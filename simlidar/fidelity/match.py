@@ -19,11 +19,19 @@ from dataclasses import dataclass
 
 import numpy as np
 from pydantic import Field, field_validator
+from tqdm import tqdm
 
+from simlidar.body import load_body
+from simlidar.body.clothing import CARRIED, dress, draw_outfit
+from simlidar.motion import list_actions, make_action, place_motion
 from simlidar.realscan.crop import PersonCrop, crop_box, crop_people
 from simlidar.realscan.frame import RealFrame
+from simlidar.scene import load_scene
 from simlidar.schema import Schema
-from simlidar.sweep.population import check_population
+from simlidar.simulate.people import Person
+from simlidar.simulate.simulator import Simulator
+from simlidar.sweep.counts import on_the_spot
+from simlidar.sweep.population import POPULATIONS, betas_for_heights, check_population, draw_betas
 
 SCENE = "open-field"
 STREET_MOTIONS = ("walking", "standing")
@@ -59,8 +67,6 @@ class MatchSetup(Schema):
     @field_validator("motions")
     @classmethod
     def _known_motions(cls, v: list[str]) -> list[str]:
-        from simlidar.motion import list_actions
-
         unknown = [m for m in v if m not in list_actions()]
         if unknown:
             raise ValueError(f"library actions ({', '.join(list_actions())}); unknown: {', '.join(unknown)}")
@@ -111,11 +117,6 @@ def mount_height(frame: RealFrame, crop: PersonCrop) -> tuple[float, str]:
 def match_people(people: list[tuple[RealFrame, PersonCrop]], sensor, setup: MatchSetup, progress: bool = False
                  ) -> list[MatchedPerson]:
     """The matched simulation of every real person (module docstring), deterministic from ``setup.seed``."""
-    from tqdm import tqdm
-
-    from simlidar.body import load_body
-    from simlidar.scene import load_scene
-
     body = load_body("open")
     scene = load_scene(SCENE)
     out = []
@@ -128,9 +129,6 @@ def match_people(people: list[tuple[RealFrame, PersonCrop]], sensor, setup: Matc
 def _draw_people(crop: PersonCrop, k: int, body, setup: MatchSetup) -> list[tuple[np.ndarray, dict | None]]:
     """The draws' bodies for real person ``k``: the population's builds and outfits, every rest
     height the box's."""
-    from simlidar.body.clothing import CARRIED, draw_outfit
-    from simlidar.sweep.population import POPULATIONS, betas_for_heights, draw_betas
-
     population = POPULATIONS[setup.population]
     seed = setup.seed * 100_003 + k
     betas = draw_betas(population, body, setup.draws, seed, np.random.default_rng([seed, 1]))
@@ -141,12 +139,6 @@ def _draw_people(crop: PersonCrop, k: int, body, setup: MatchSetup) -> list[tupl
 
 
 def _match_one(frame: RealFrame, crop: PersonCrop, k: int, sensor, scene, body, setup: MatchSetup, bar) -> MatchedPerson:
-    from simlidar.body.clothing import dress
-    from simlidar.motion import make_action, place_motion
-    from simlidar.simulate.people import Person
-    from simlidar.simulate.simulator import Simulator
-    from simlidar.sweep.counts import on_the_spot
-
     height, height_from = mount_height(frame, crop)
     mount = (0.0, 0.0, scene.ground_z + height, 0.0, 0.0, 0.0)
     sim = Simulator(sensor, scene, mount=mount)

@@ -9,6 +9,9 @@ import numpy as np
 from simlidar.errors import fail
 from simlidar.fidelity.compare import aggregate, person_record
 from simlidar.fidelity.match import MatchSetup, match_people, real_people
+from simlidar.fidelity.report import write_report
+from simlidar.realscan import read_frames
+from simlidar.sensor import load_sensor
 
 
 def fidelity(frames: list, sensor, setup: MatchSetup, real_name: str, progress: bool = False) -> dict:
@@ -33,10 +36,6 @@ def fidelity(frames: list, sensor, setup: MatchSetup, real_name: str, progress: 
 def run_fidelity(real: str | Path, sensor_spec: str, out: str | Path, setup: MatchSetup, boxes: str | None = None,
                  progress: bool = True) -> dict:
     """Read ``real`` (any layout of ``simlidar.realscan.read_frames``), compare, write the report to ``out``."""
-    from simlidar.fidelity.report import write_report
-    from simlidar.realscan import read_frames
-    from simlidar.sensor import load_sensor
-
     frames = read_frames(real, boxes=boxes)
     sensor = load_sensor(sensor_spec)
     report = fidelity(frames, sensor, setup, str(real), progress=progress)
