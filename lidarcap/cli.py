@@ -1,4 +1,4 @@
-"""The ``lidarcap`` command line: train, eval, predict, stress, sweep, bench, convert-lidarhuman26m."""
+"""The ``lidarcap`` command line: train, eval, predict, eval-real, stress, sweep, bench, convert-lidarhuman26m."""
 
 from __future__ import annotations
 
@@ -57,10 +57,12 @@ def _eval(args: argparse.Namespace) -> int:
 
 def _predict(args: argparse.Namespace) -> int:
     from lidarcap.checkpoint import load_checkpoint, model_from_checkpoint
-    from lidarcap.predict import predict_file
+    from lidarcap.predict import is_simlidar_input, predict_file
 
     state = load_checkpoint(args.ckpt)
     model = model_from_checkpoint(state, args.device)
+    if not is_simlidar_input(args.input):
+        return _predict_real(args, state, model)
     out = predict_file(model, args.input, args.out, args.person, args.batch_size, args.device)
     print(f"wrote {out}")
     if args.view is not None:
@@ -69,6 +71,54 @@ def _predict(args: argparse.Namespace) -> int:
         rrd = write_prediction_view(out, args.input, args.view or out.with_suffix(".rrd"), args.person,
                                   state["config"].get("body"), state["config"].get("joints", "regressed"))
         print(f"wrote {rrd} (prediction beside the ground truth); open it with: rerun {rrd}")
+    return 0
+
+
+def _predict_real(args: argparse.Namespace, state: dict, model) -> int:
+    import numpy as np
+
+    from lidarcap.predict import predict_real
+
+    out, frames, preds, skipped = predict_real(model, state["config"].get("body") or "open", state["config"].get("joints", "regressed"),
+                                               args.input, args.out, args.boxes, args.topic, args.sensor, args.batch_size, args.device)  # fmt: skip
+    for line in skipped:
+        print(line)
+    for k, p in enumerate(preds):
+        first = p.track.crops[0]
+        span = f"frame {first.frame_id}" if len(p.track.crops) == 1 else f"frames {first.frame_id}..{p.track.crops[-1].frame_id}"
+        where = ", ".join(f"{v:.2f}" for v in p.pelvis[-1])
+        print(f"person {k}: {span} box {first.box_index}, {len(p.track.crops)} frame(s)"
+              + (" (a single frame, repeated to a 16-frame window)" if len(p.track.crops) == 1 else
+                 " (the window repeats the last frame)" if p.repeated else "")
+              + f": facing {np.degrees(p.facing_rad[-1]):.1f} deg, height {p.height_m[-1]:.2f} m, pelvis ({where}) m")  # fmt: skip
+    print(f"wrote {out}")
+    if args.view is not None:
+        from simlidar.viz.rerun_view import write_real_prediction_recording
+
+        rows = [(c.frame_id, k, c.box.corners(), p.joints[i]) for k, p in enumerate(preds) for i, c in enumerate(p.track.crops)]
+        rrd = write_real_prediction_recording(frames, args.view or out.with_suffix(".rrd"), rows)
+        print(f"wrote {rrd} (the prediction over the real points); open it with: rerun {rrd}")
+    return 0
+
+
+def _eval_real(args: argparse.Namespace) -> int:
+    from simlidar.cli.fidelity import match_setup
+    from lidarcap.eval_real import run_eval_real
+
+    setup = match_setup(args, "lidarcap eval-real")
+    report = run_eval_real(args.real, args.ckpt, args.out, setup, args.sensor, args.boxes, None, args.batch_size, args.device)
+    a = report["aggregate"]
+
+    def fig(key, digits):
+        e = a[key]
+        iv = e["interval"]["68"]
+        return f"{e['value']:.{digits}f} [{iv[0]:.{digits}f}, {iv[1]:.{digits}f}]" if iv else f"{e['value']:.{digits}f}"
+
+    for line in report["skipped"]:
+        print(line)
+    print(f"{a['people']} people: heading error {fig('heading_error_deg_median', 1)} deg (simulated {fig('heading_error_deg_median_sim', 1)}, "
+          f"chance {a['heading_chance_deg']:.0f}), height error {fig('height_error_m_median', 3)} m (constant "
+          f"{fig('height_error_m_constant', 3)}), pelvis {fig('pelvis_distance_m_median', 3)} m -> {args.out}")  # fmt: skip
     return 0
 
 
@@ -214,15 +264,32 @@ def build_parser() -> argparse.ArgumentParser:
     e.add_argument("--body", help="SMPL layer for scoring (default: the checkpoint's)")
     e.set_defaults(func=_eval)
 
-    r = sub.add_parser("predict", help="poses of every frame of a sequence file -> .npz")
+    r = sub.add_parser("predict", help="poses of every frame of a sequence file or of the people of a real scan -> .npz")
     r.add_argument("--ckpt", required=True)
-    r.add_argument("--input", required=True, help="a LiDARCap-format HDF5 or a simlidar sequence file")
+    r.add_argument("--input", required=True,
+                   help="a LiDARCap-format HDF5 or a simlidar sequence file; or a real scan with its people's boxes (a KITTI "
+                        "root or velodyne .bin, a point file or .mcap / rosbag2 recording with --boxes, a nuScenes .pcd.bin "
+                        "with --boxes INFO.pkl); or a ready crop (.pcd, .ply, .bin, .npy: the person's points alone)")  # fmt: skip
     r.add_argument("--out", required=True, help="output .npz")
     r.add_argument("--person", type=int, default=1, help="instance id of the person in a simlidar sequence")
+    r.add_argument("--boxes", help="a real scan's box file (JSON/CSV, or an mmdetection3d info .pkl)")
+    r.add_argument("--topic", help="a recording's PointCloud2 topic (default /points or the only one)")
+    r.add_argument("--sensor", help="a real scan's device (preset or sensor .yaml) for its rings (default: the one the scan names)")
     r.add_argument("--view", nargs="?", const="", metavar="FILE.rrd",
-                   help="also write a Rerun recording: the predicted skeleton beside the ground truth (default: OUT with .rrd)")
+                   help="also write a Rerun recording: the predicted skeleton beside the ground truth, or over the real "
+                        "points (default: OUT with .rrd)")  # fmt: skip
     _device_options(r)
     r.set_defaults(func=_predict)
+
+    from simlidar.cli.fidelity import add_real_people_options
+
+    er = sub.add_parser("eval-real", help="the sim-to-real report: heading, height and pelvis errors on real people's boxes "
+                        "beside their matched simulation (eval_real.md/.png/.json)")  # fmt: skip
+    add_real_people_options(er, draws=4, sensor_required=False)
+    er.add_argument("--ckpt", required=True)
+    er.add_argument("--out", required=True, help="folder for eval_real.md, eval_real.png, eval_real.json")
+    _device_options(er)
+    er.set_defaults(func=_eval_real)
 
     s = sub.add_parser("stress", help="score a checkpoint on matched simulated test sets per sensor and distance")
     s.add_argument("--ckpt", required=True)

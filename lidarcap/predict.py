@@ -83,3 +83,79 @@ def predict_file(model: LiDARCap, input_path: str | Path, out_path: str | Path, 
         with open(tmp, "wb") as f:
             np.savez(f, **arrays)
     return out_path
+
+
+HDF5_SUFFIXES = (".h5", ".hdf5")
+
+
+def is_simlidar_input(path: str | Path) -> bool:
+    """True for the simulator's own inputs (a LiDARCap-format HDF5 or a sequence file); False for
+    a real scan (``lidarcap.real``)."""
+    path = Path(path)
+    if path.suffix.lower() not in HDF5_SUFFIXES or not path.is_file():
+        return False
+    try:
+        with h5py.File(path, "r") as f:
+            return all(k in f for k in REQUIRED_KEYS) or ("frames/offsets" in f and "points" in f)
+    except OSError:
+        return False
+
+
+def real_tracks(input_path: str | Path, boxes: str | None, topic: str | None, sensor: str | None, margin_m: float = 0.2,
+                min_points: int = 1) -> tuple[list, list, list[str]]:
+    """(frames, tracks, lines about boxes left out) of a real scan with boxes (any layout of
+    ``simlidar.realscan.read_frames``), or of a ready crop (a point file without --boxes)."""
+    from simlidar.realscan import read_frames
+    from simlidar.realscan.kitti import is_kitti_root
+    from simlidar.sensor import load_sensor
+    from lidarcap.real import crop_track, is_recording, person_crops, read_crop_file, track_people
+
+    path = Path(input_path)
+    kitti = is_kitti_root(path) or (path.suffix.lower() == ".bin" and path.parent.name == "velodyne" and is_kitti_root(path.parent.parent))
+    if boxes is None and not kitti and not is_recording(path) and path.is_file():
+        frame = read_crop_file(path)
+        return [frame], [crop_track(frame)], []
+    if boxes is None and not kitti:
+        raise fail(str(path), "--boxes", "a box file (JSON/CSV, or an mmdetection3d info .pkl) for the people in this scan")
+    frames = read_frames(path, boxes=boxes, topic=topic)
+    spec = sensor or frames[0].sensor
+    per_frame, skipped = person_crops(frames, sensor=load_sensor(spec) if spec else None, margin_m=margin_m, min_points=min_points)
+    tracks = track_people(per_frame, is_recording(path))
+    if not tracks:
+        raise fail(str(path), "boxes", f"at least one person box with {min_points}+ points (none in {len(frames)} frame(s))"
+                   + (f"; {skipped[0]}" if skipped else ""))  # fmt: skip
+    return frames, tracks, skipped
+
+
+def predict_real(model: LiDARCap, body_name: str, convention: str, input_path: str | Path, out_path: str | Path,
+                 boxes: str | None = None, topic: str | None = None, sensor: str | None = None, batch_size: int = 8,
+                 device: str = "cpu") -> tuple[Path, list, list, list[str]]:
+    """``lidarcap predict`` on a real scan (``lidarcap.real``): writes ``out_path`` (.npz) with one
+    row per predicted person-frame: ``frame_id`` (str), ``box_index``, ``track``, ``track_frames``
+    (frames the track holds), ``repeated`` (the window repeated frames), ``joints`` (24, 3) and
+    ``pelvis`` (3,) sensor frame m, ``facing_rad``, ``height_m``, ``box_centre`` (3,), ``box_yaw_rad``,
+    ``box_height_m`` and ``pose`` (72,) when the model predicts rotations. Returns (path, frames,
+    predictions, lines about boxes left out)."""
+    from simlidar.body import load_body
+    from lidarcap.real import crown_offset_m, predict_tracks
+
+    frames, tracks, skipped = real_tracks(input_path, boxes, topic, sensor)
+    preds = predict_tracks(model, tracks, crown_offset_m(load_body(body_name), convention), batch_size, device)
+    rows = [(k, i, p) for k, p in enumerate(preds) for i in range(len(p.track.crops))]
+    crops = [p.track.crops[i] for _, i, p in rows]
+    arrays = {
+        "frame_id": np.array([c.frame_id for c in crops]), "box_index": np.array([c.box_index for c in crops], dtype=np.int64),
+        "track": np.array([k for k, _, _ in rows], dtype=np.int64),
+        "track_frames": np.array([len(p.track.crops) for _, _, p in rows], dtype=np.int64),
+        "repeated": np.array([p.repeated for _, _, p in rows]), "joints": np.stack([p.joints[i] for _, i, p in rows]),
+        "pelvis": np.stack([p.pelvis[i] for _, i, p in rows]), "facing_rad": np.array([p.facing_rad[i] for _, i, p in rows]),
+        "height_m": np.array([p.height_m[i] for _, i, p in rows]), "box_centre": np.array([c.box.centre for c in crops], dtype=np.float64),
+        "box_yaw_rad": np.array([c.box.yaw for c in crops]), "box_height_m": np.array([c.box.size[2] for c in crops], dtype=np.float64),
+    }  # fmt: skip
+    if preds[0].pose is not None:
+        arrays["pose"] = np.stack([p.pose[i] for _, i, p in rows])
+    out_path = Path(out_path)
+    with atomic_path(out_path, suffix=".npz") as tmp:
+        with open(tmp, "wb") as f:
+            np.savez(f, **arrays)
+    return out_path, frames, preds, skipped

@@ -241,3 +241,21 @@ def test_training_refuses_past_the_free_space_and_the_flag_overrides_it(tmp_path
     written = sum(p.stat().st_size for p in run.rglob("*") if p.is_file())
     estimate = run_bytes(LiDARCap(ModelConfig(body=str(body_path), width=0.05)), 1, tmp_path / "data")
     assert written <= estimate and CHECKPOINT_FILES * last <= estimate < 50 * written  # an upper bound, not a wild one
+
+
+def test_the_estimate_of_a_people_scope_run_bounds_what_it_writes(tmp_path):
+    """``store: all`` with ``scope: people`` casts only the people's columns: the estimate counts
+    those (several times below whole sweeps) and still bounds the bytes written."""
+    from simlidar.generate.config import load_generation_config
+    from simlidar.generate.estimate import generation_bytes
+
+    people = {**CONFIG, "duration_s": 0.3, "simulation": {"store": "all", "scope": "people"}}
+    cfg = tmp_path / "cfg.yaml"
+    cfg.write_text(yaml.safe_dump(people))
+    estimate = generation_bytes(load_generation_config(cfg), load_generation_config(cfg).shards, export=False)
+    whole = load_generation_config({**people, "simulation": {"store": "all"}})
+    assert estimate * 4 < generation_bytes(whole, whole.shards, export=False)
+    r = _generate(cfg, tmp_path / "out", "--no-export")
+    assert r.returncode == 0, r.stderr
+    written = sum(p.stat().st_size for p in (tmp_path / "out").rglob("*") if p.is_file())
+    assert 0 < written <= estimate

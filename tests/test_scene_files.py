@@ -66,3 +66,30 @@ def test_bad_scene_files(tmp_path, capsys, body, field):
     assert main(["scan", "--scene", str(p), "--out", str(out)]) == 2
     assert len(capsys.readouterr().err.strip().splitlines()) == 1
     assert not out.exists()
+
+
+def test_a_generation_config_moves_a_scenes_sensor(tmp_path, capsys):
+    """``scenes: [{scene: street, mount: {z: 1.73}}]``: the shards' scene is the street with the
+    given mount fields replaced and the rest its own, under the entry's name; a config naming only
+    scenes by name keeps its hash; a bad mount field is one line naming it."""
+    import math
+
+    import yaml
+
+    from simlidar.cli import main
+    from simlidar.generate.config import load_generation_config
+
+    base = {"duration_s": 0.1, "sensors": ["hdl-64e"], "motions": ["walking"], "placements": [{"type": "standing", "distance": 12.0, "azimuth_deg": 0.0}]}
+    street = load_scene("street")
+    moved = load_generation_config({**base, "scenes": [{"scene": "street", "mount": {"z": 1.73, "pitch_deg": 1.0}, "name": "low"}]})
+    scene = moved.shards[0].scene
+    assert scene.name == "low" and [m.name for m in scene.meshes] == [m.name for m in street.meshes]
+    assert scene.sensor_mount[2] == 1.73 and math.isclose(scene.sensor_mount[4], math.radians(1.0))
+    assert scene.sensor_mount[:2] == street.sensor_mount[:2] and scene.sensor_mount[5] == street.sensor_mount[5]
+    assert "low" in moved.shards[0].name
+    assert moved.config_hash != load_generation_config({**base, "scenes": ["street"]}).config_hash
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(yaml.safe_dump({**base, "scenes": [{"scene": "street", "mount": {"pitch_deg": 120.0}}]}))
+    assert main(["config", "show", str(bad)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "scenes[0]" in err[0] and "pitch_deg" in err[0]

@@ -213,3 +213,34 @@ def test_moving_sensor_points_are_motion_compensated(tmp_path):
             np.testing.assert_allclose(world, points_in_world(seq_path, f), atol=1e-4)
             raw = np.stack([seq.frame(f, ["x", "y", "z"])[k] for k in "xyz"], 1) @ poses[f, :3, :3].T + poses[f, :3, 3]
             assert np.abs(raw - points_in_world(seq_path, f)).max() > 0.5  # what mapping with one pose would do
+
+
+def test_rrd_of_a_prediction_on_a_real_scan(tmp_path):
+    """``lidarcap predict --view`` on a real scan (KITTI layout): every point of the sweep, and the
+    predicted skeleton of each person at the joints the .npz holds, box edges around it."""
+    import torch
+
+    from lidarcap.checkpoint import save_checkpoint
+    from lidarcap.cli import main as lidarcap_main
+    from lidarcap.model import LiDARCap, ModelConfig
+    from simlidar.realscan import Box3D
+    from simlidar.realscan.kitti import write_kitti_frame
+
+    rng = np.random.default_rng(0)
+    box = Box3D((9.0, 1.0, -0.88), (0.8, 0.7, 1.7), 0.4, "Pedestrian", {})
+    person = rng.uniform(-0.3, 0.3, (300, 3)) * (1, 1, 2.6) + box.centre
+    ground = np.c_[rng.uniform(0, 20, (500, 2)), np.full(500, -1.73)]
+    points = np.concatenate([person, ground]).astype(np.float32)
+    write_kitti_frame(tmp_path / "kitti", "000000", points, np.full(len(points), 0.3), [box], np.eye(4))
+    torch.manual_seed(0)
+    cfg = ModelConfig(variant="pgru", width=0.25, dropout=0.0, predict_trans=True)
+    save_checkpoint(tmp_path / "m.pt", {"model": LiDARCap(cfg).state_dict(), "config": cfg.to_dict(), "epoch": 0})
+    out = tmp_path / "pred.npz"
+    assert lidarcap_main(["predict", "--ckpt", str(tmp_path / "m.pt"), "--input", str(tmp_path / "kitti"), "--out", str(out), "--view"]) == 0
+    table = read_rrd(out.with_suffix(".rrd"))
+    with np.load(out) as z:
+        joints = z["joints"]
+    assert [len(p) for p in column(table, "/world/sensor/points:Points3D:positions")] == [len(points)]
+    np.testing.assert_allclose(np.asarray(column(table, "/world/prediction/0/joints:Points3D:positions")), joints, atol=1e-5)
+    (edges,) = column(table, "/world/prediction/0/box:LineStrips3D:strips")
+    assert len(edges) == 12

@@ -21,10 +21,13 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=run)
 
 
-def add_real_people_options(p: argparse.ArgumentParser, draws: int) -> None:
-    """The real scan and how its people are matched: shared by ``fidelity`` and ``calibrate``."""
+def add_real_people_options(p: argparse.ArgumentParser, draws: int, sensor_required: bool = True) -> None:
+    """The real scan and how its people are matched: shared by ``fidelity``, ``calibrate`` and
+    ``lidarcap eval-real`` (whose sensor defaults to the one the scan names, KITTI's hdl-64e)."""
     p.add_argument("real", help="real scan: KITTI root or velodyne .bin, point file, .mcap or rosbag2 folder")
-    p.add_argument("--sensor", required=True, help="preset name or sensor .yaml of the real device (e.g. hdl-64e)")
+    p.add_argument("--sensor", required=sensor_required,
+                   help="preset name or sensor .yaml of the real device (e.g. hdl-64e)" + ("" if sensor_required else
+                        "; default: the device the scan names (KITTI: hdl-64e)"))
     p.add_argument("--boxes", help="box file (JSON/CSV, or an mmdetection3d info .pkl) for a point file or recording")
     p.add_argument("--draws", type=int, default=draws, help=f"simulated sweeps per real person (default {draws})")
     p.add_argument("--population", default="realistic", help="body builds and outfits (default realistic)")

@@ -69,7 +69,18 @@ def person_record(m: MatchedPerson) -> dict:
     }  # fmt: skip
 
 
-def _interval(samples: np.ndarray) -> dict:
+def bootstrap(stats: dict, n: int, seed: int) -> dict:
+    """``{name: {"value", "interval"}}`` of each statistic ``stats[name](indices)`` over ``n``
+    people: its value on everyone and its 68 % / 95 % percentile intervals over ``BOOTSTRAP``
+    resamples of the people (seeded)."""
+    idx = np.random.default_rng([seed, 0xB007]).integers(0, n, (BOOTSTRAP, n))
+    everyone = np.arange(n)
+    return {name: {"value": f(everyone), "interval": percentile_interval(np.array([f(i) for i in idx]))}
+            for name, f in stats.items()}  # fmt: skip
+
+
+def percentile_interval(samples: np.ndarray) -> dict:
+    """``{"68": [lo, hi], "95": [lo, hi]}`` percentiles of the finite ``samples`` (None without any)."""
     s = samples[np.isfinite(samples)]
     if not len(s):
         return {k: None for k in INTERVALS}
@@ -102,7 +113,6 @@ def aggregate(records: list[dict], matched: list[MatchedPerson], seed: int = 0) 
     ppr = np.array([(r["real_points_per_ring"] or np.nan) / r["sim_points_per_ring_median"] for r in records])
     rings = np.array([r["real_rings_hit"] / r["sim_rings_hit_median"] if r["sim_rings_hit_median"] > 0 else np.nan
                       for r in records])
-    idx = np.random.default_rng([seed, 0xB007]).integers(0, len(records), (BOOTSTRAP, len(records)))
     stats = {
         "geomean_real_over_sim": lambda i: _geomean(real[i] / sim[i]),
         "falloff_real": lambda i: _falloff(d[i], real[i]),
@@ -112,11 +122,8 @@ def aggregate(records: list[dict], matched: list[MatchedPerson], seed: int = 0) 
     }
     out: dict = {"people": len(records), "frames": len({r["frame"] for r in records}),
                  "distance_m": [float(d.min()), float(d.max())] if len(d) else None, "bootstrap": BOOTSTRAP}
-    everyone = np.arange(len(records))
-    for name, f in stats.items():
-        out[name] = {"value": f(everyone), "interval": _interval(np.array([f(i) for i in idx]))}
-    out["falloff_difference"] = {"value": out["falloff_real"]["value"] - out["falloff_sim"]["value"],
-                                 "interval": _interval(np.array([stats["falloff_real"](i) - stats["falloff_sim"](i) for i in idx]))}
+    stats["falloff_difference"] = lambda i: stats["falloff_real"](i) - stats["falloff_sim"](i)
+    out.update(bootstrap(stats, len(records), seed))
     real_i = [m.real.intensity for m in matched if m.real.intensity is not None]
     sim_i = [s.intensity for m in matched for s in m.sims if s.intensity is not None]
     ri = np.concatenate(real_i) if real_i else np.zeros(0)

@@ -200,7 +200,9 @@ def export_lidarcap(out_dir: str | Path, manifest: dict, body_model: str = "open
     summary = {"train_frames": counts["train"], "test_frames": counts["test"], "test_motions": sorted(test_m),
                "test_bodies": sorted(test_b), "full_joints_convention": full_joints, "window": WINDOW,
                "files": [f"lidarcap_{n}.hdf5" for n in ("train", "test") if counts[n] > 0], "sequences": split_log}  # fmt: skip
-    if not test_m or not test_b:
+    if test_fraction <= 0:
+        summary["note"] = "test_fraction 0: everything went to train; no test file written"
+    elif not test_m or not test_b:
         summary["note"] = "fewer than two motions or two bodies: no disjoint split possible, everything went to train; no test file written"
     elif counts["test"] == 0:
         summary["note"] = "the test split has no frames: no test file written"

@@ -14,15 +14,17 @@ import hashlib
 import itertools
 import json
 import os
-from dataclasses import dataclass, field
+import math
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
 
 from simlidar.body.clothing import draw_outfit
 from simlidar.errors import SimlidarError, fail
-from simlidar.generate.schema import PLACEMENT_TYPES, GenerationFile, Simulation
+from simlidar.generate.schema import PLACEMENT_TYPES, GenerationFile, SceneEntry, Simulation
 from simlidar.placement import resolve_placement
+from simlidar.scene import Scene, load_scene
 from simlidar.limits import check_memory
 from simlidar.schema import read_yaml, validate
 
@@ -127,11 +129,20 @@ def _population_betas(model: GenerationFile, rng: np.random.Generator, src: str)
     return draw_betas(POPULATIONS[model.bodies.population], body, model.bodies.count, int(model.seed), rng)
 
 
+def _moved_scene(entry: SceneEntry) -> Scene:
+    """The entry's scene with the mount fields it gives in place of the scene's own."""
+    scene = load_scene(entry.scene)
+    x, y, z, roll, pitch, yaw = scene.sensor_mount
+    m = {"x": x, "y": y, "z": z, "roll_deg": math.degrees(roll), "pitch_deg": math.degrees(pitch), "yaw_deg": math.degrees(yaw),
+         **entry.mount_overrides()}
+    mount = (m["x"], m["y"], m["z"], math.radians(m["roll_deg"]), math.radians(m["pitch_deg"]), math.radians(m["yaw_deg"]))
+    return replace(scene, sensor_mount=mount, name=entry.name or scene.name)
+
+
 def _resolve_world(cfg: GenerationConfig, src: str):
     """Sensors (each entry read once), scenes and the body model; errors name the config field."""
     from simlidar.body import read_body_arrays
     from simlidar.motion import list_actions
-    from simlidar.scene import load_scene
     from simlidar.sensor import load_sensor
 
     raw = cfg.raw
@@ -146,9 +157,9 @@ def _resolve_world(cfg: GenerationConfig, src: str):
                         cfg.model.people_per_scene)
     cameras = [_resolve_cameras(entry, sensor, src, f"sensors[{i}]") for i, (entry, sensor) in enumerate(zip(cfg.model.sensors, sensors))]
     scenes = []
-    for i, name in enumerate(raw["scenes"]):
+    for i, entry in enumerate(cfg.model.scenes):
         try:
-            scenes.append(load_scene(name))
+            scenes.append(load_scene(entry) if isinstance(entry, str) else _moved_scene(entry))
         except SimlidarError as e:
             raise SimlidarError(f"{src}: scenes[{i}]: {e}") from None
     actions = set(list_actions())
@@ -260,7 +271,7 @@ def _check_placements(shards: list[ShardSpec], src: str) -> None:
     for spec in shards:
         scene = spec.scene
         for k, person in enumerate(spec.people):
-            key = json.dumps([scene.source, person["placement"], person["motion"], person["motion_seed"]], sort_keys=True)
+            key = json.dumps([scene.source, scene.sensor_mount, person["placement"], person["motion"], person["motion_seed"]], sort_keys=True)
             if key in seen:
                 continue
             seen.add(key)

@@ -9,6 +9,8 @@ The estimate errs high (``simlidar generate`` refuses a run the free space canno
 * with ``store: people``, each person's rays: the columns and beams of a box of
   ``PERSON_WIDTH_M`` x ``PERSON_HEIGHT_M`` at the person's nearest placement distance
   (``PERSON_NEAREST_M`` on a moving platform, which may come close), capped at every ray;
+* with ``store: all`` and ``scope: people`` (only the people's columns are cast), every beam of
+  the columns of that box, capped likewise;
 * the per-frame labels, posed vertices when stored, camera images (``IMAGE_BYTES_PER_PIXEL``,
   uncompressed) and the LiDARCap export (``EXPORT_BYTES_PER_PERSON_FRAME``).
 """
@@ -39,6 +41,11 @@ def nearest_distance(placement: dict, moving: bool) -> float:
     return PERSON_NEAREST_M if moving or not values else max(PERSON_NEAREST_M, min(values))
 
 
+def person_columns(sensor, distance_m: float) -> int:
+    """Columns of one sweep of a rotating ``sensor`` within a person box's width at ``distance_m``."""
+    return math.ceil(sensor.columns * 2 * math.atan2(PERSON_WIDTH_M / 2, distance_m) / (2 * math.pi)) + 1
+
+
 def person_rays(sensor, distance_m: float) -> int:
     """Rays of one sweep of ``sensor`` that can fall on a person box at ``distance_m`` (a rotating
     sensor: its columns within the box's width, times its beams within the box's height; a scan
@@ -46,7 +53,7 @@ def person_rays(sensor, distance_m: float) -> int:
     rays = sensor.num_beams * sensor.columns
     if sensor.pattern_type != "rotating":
         return rays
-    columns = math.ceil(sensor.columns * 2 * math.atan2(PERSON_WIDTH_M / 2, distance_m) / (2 * math.pi)) + 1
+    columns = person_columns(sensor, distance_m)
     span = 2 * math.atan2(PERSON_HEIGHT_M / 2, distance_m)
     elev = np.sort(np.asarray(sensor.elevation_rad, dtype=np.float64))
     beams = int((np.searchsorted(elev, elev + span, side="right") - np.arange(len(elev))).max())
@@ -60,9 +67,12 @@ def shard_bytes(spec: ShardSpec) -> int:
     point = sum(np.dtype(t).itemsize for t in fields.values()) + (12 if spec.deskew else 0)
     returns = 2 if reports_return_fields(sensor) else 1
     rays = sensor.num_beams * sensor.columns
+    moving = bool(spec.platform) and spec.platform.get("type", "static") != "static"
     if sim.store == "people":
-        moving = bool(spec.platform) and spec.platform.get("type", "static") != "static"
         rays = min(rays, sum(person_rays(sensor, nearest_distance(p["placement"], moving)) for p in spec.people))
+    elif sim.scope == "people" and sensor.pattern_type == "rotating":
+        columns = sum(person_columns(sensor, nearest_distance(p["placement"], moving)) for p in spec.people)
+        rays = min(rays, columns * sensor.num_beams)
     label = sum(np.dtype(t).itemsize * math.prod(shape) for shape, t in PEOPLE_FIELDS.values())
     per_frame = rays * returns * point + len(spec.people) * label + 200  # + the frame's time and poses
     if sim.store_vertices:

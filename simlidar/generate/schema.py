@@ -20,6 +20,7 @@ from simlidar.raycast.factory import BACKENDS, check_backend
 from simlidar.schema import UNION_FIELDS, UNION_TAGS, ConfigPath, Schema, field_error
 from simlidar.placement import PLACEMENTS, ordered_band
 from simlidar.platform import PLATFORMS
+from simlidar.scene.schema import Mount
 from simlidar.sensor.schema import SensorFile
 
 _ordered_band = ordered_band
@@ -68,6 +69,18 @@ class MotionEntry(Schema):
             raise field_error("name", "exactly one of 'name' (a library action) or 'file'")
         return self
 
+
+class SceneEntry(Schema):
+    """A shipped or user scene with its sensor mount changed: ``{scene: street, mount: {z: 1.73}}``
+    (the mount fields given replace the scene's own; the others stay the scene's)."""
+
+    scene: str = Field(min_length=1, description="a scene name (scenes/*.yaml) or a scene YAML path")
+    mount: Mount = Field(description="the sensor's pose in the world, fields given replace the scene's (m, deg)")
+    name: str | None = Field(None, min_length=1, description="the scene's name in shard names and labels (default: the scene's)")
+
+    def mount_overrides(self) -> dict[str, float]:
+        """The mount fields the entry sets (m, deg)."""
+        return self.mount.model_dump(exclude_unset=True)
 
 
 def _no_clothing(v: str) -> str:
@@ -183,7 +196,8 @@ class GenerationFile(Schema):
     duration_s: float = Field(10.0, ge=0.05, le=3600.0, description="length of each sequence, s")
     sensors: list[Annotated[Union[Annotated[str, Tag("name")], Annotated[SensorEntry, Tag("entry")]], Discriminator(_kind)]] = Field(
         ["lidarhuman26m"], min_length=1, description="preset names, sensor YAML paths, or {preset: ..., <sensor field>: value}")
-    scenes: list[Annotated[str, Field(min_length=1)]] = Field(["patio"], min_length=1, description="scene names or YAML paths")
+    scenes: list[Annotated[Union[Annotated[Annotated[str, Field(min_length=1)], Tag("name")], Annotated[SceneEntry, Tag("entry")]], Discriminator(_kind)]] = Field(
+        ["patio"], min_length=1, description="scene names or YAML paths, or {scene: ..., mount: {...}} to move the sensor")
     motions: list[Annotated[Union[Annotated[str, Tag("name")], Annotated[MotionEntry, Tag("entry")]], Discriminator(_kind)]] = Field(
         ["walking"], min_length=1, description="library actions, motion files, or {name|file: ..., speed: ...}")
     bodies: Bodies = Bodies()
@@ -209,7 +223,8 @@ class GenerationFile(Schema):
         """The config as the manifest and the sequence files record it (and its hash is taken
         of): every section's defaults filled, list entries as written (motions and sensors as
         mappings, motion files absolute)."""
-        out = self.model_dump(by_alias=True, exclude={"sensors", "motions", "placements"})
+        out = self.model_dump(by_alias=True, exclude={"sensors", "motions", "placements", "scenes"})
+        out["scenes"] = [s if isinstance(s, str) else s.model_dump(exclude_unset=True) for s in self.scenes]
         out["bodies"] = self.bodies.canonical(out["bodies"])
         for section in ("simulation", "export"):
             model = getattr(self, section)

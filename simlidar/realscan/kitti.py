@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
+from simlidar.atomic import atomic_path, write_text_atomic
 from simlidar.errors import fail
 from simlidar.realscan.boxes import Box3D
 from simlidar.realscan.frame import RealFrame
@@ -127,3 +128,42 @@ def read_kitti(path: str | Path) -> list[RealFrame]:
     if not ids:
         raise fail(str(path / "velodyne"), None, "KITTI velodyne .bin files")
     return [read_kitti_frame(path, f, i) for i, f in enumerate(ids)]
+
+
+def label_line(box: Box3D, rect_from_velo: np.ndarray, kind: str = "Pedestrian") -> str:
+    """The KITTI label line of a Velodyne-frame ``box`` (the inverse of ``label_box``): bottom
+    centre and ``rotation_y`` in camera-0 rectified coordinates, full float precision (KITTI's own
+    files round to 2 decimals), truncation, occlusion, alpha and the 2-D box zero."""
+    l, w, h = (float(v) for v in box.size)
+    c = rect_from_velo @ np.array([*box.centre, 1.0])
+    d = rect_from_velo[:3, :3] @ np.array([np.cos(box.yaw), np.sin(box.yaw), 0.0])
+    ry = float(np.arctan2(-d[2], d[0]))
+    values = [0.0, 0, 0.0, 0.0, 0.0, 0.0, 0.0, h, w, l, c[0], c[1] + 0.5 * h, c[2], ry]
+    return " ".join([kind] + [repr(float(v)) if isinstance(v, float) else str(v) for v in values])
+
+
+def _numbers(a: np.ndarray) -> str:
+    return " ".join(repr(float(v)) for v in np.ravel(a))
+
+
+def write_kitti_frame(root: str | Path, frame_id: str, points: np.ndarray, intensity: np.ndarray, boxes: list[Box3D],
+                      rect_from_velo: np.ndarray, kind: str = "Pedestrian") -> None:
+    """Write one frame in KITTI's object layout under ``root``: ``velodyne/<id>.bin`` (float32 x y
+    z reflectance), ``calib/<id>.txt`` (``R0_rect`` the identity, ``Tr_velo_to_cam`` =
+    ``rect_from_velo``'s top 3x4 rows; P0-P3 and Tr_imu_to_velo as placeholders) and
+    ``label_2/<id>.txt`` (``label_line`` per box, class ``kind``). For simulated sweeps read back
+    by ``read_kitti`` (tests; KITTI-layout exports)."""
+    root = Path(root)
+    for d in ("velodyne", "calib", "label_2"):
+        (root / d).mkdir(parents=True, exist_ok=True)
+    rows = np.c_[np.asarray(points, np.float32), np.asarray(intensity, np.float32)].astype(np.float32)
+    with atomic_path(root / "velodyne" / f"{frame_id}.bin", suffix=".bin") as tmp:
+        tmp.write_bytes(rows.tobytes())
+    m = np.asarray(rect_from_velo, dtype=np.float64)
+    if not np.allclose(m[3], (0, 0, 0, 1)):
+        raise ValueError("rect_from_velo must be a rigid 4x4 transform")
+    placeholder = _numbers(np.c_[np.eye(3), np.zeros(3)])
+    calib = [f"P{i}: {placeholder}" for i in range(4)]
+    calib += [f"R0_rect: {_numbers(np.eye(3))}", f"Tr_velo_to_cam: {_numbers(m[:3])}", f"Tr_imu_to_velo: {placeholder}"]
+    write_text_atomic(root / "calib" / f"{frame_id}.txt", "\n".join(calib) + "\n")
+    write_text_atomic(root / "label_2" / f"{frame_id}.txt", "".join(label_line(b, m, kind) + "\n" for b in boxes))

@@ -295,3 +295,37 @@ def write_prediction_recording(input_path: str | Path, out: str | Path, frames: 
     if file_kind(input_path) == "lidarcap":
         return write_lidarcap_recording(input_path, out, opts, prediction=pred)
     return write_sequence_recording(input_path, out, opts, prediction=pred)
+
+
+def write_real_prediction_recording(frames: list, out: str | Path, predictions: list[tuple[str, int, np.ndarray, np.ndarray]],
+                                    opts: ViewOptions = ViewOptions()) -> Path:
+    """A recording of real sweeps (``simlidar.realscan.RealFrame``, sensor frame) with predicted
+    skeletons over them: ``predictions`` holds (frame id, track, box corners (8, 3), joints (24, 3))
+    per predicted person-frame; each frame's points grey, its people's box edges and skeletons in
+    the prediction's colour, one entity per track (``/world/prediction/<track>``)."""
+    rr = _rr()
+    out = Path(out)
+    by_frame: dict[str, list] = {}
+    for fid, track, corners, joints in predictions:
+        by_frame.setdefault(fid, []).append((track, corners, joints))
+    first = predictions[0][3][0] if predictions else np.zeros(3)
+    edges = np.array([(0, 1), (1, 2), (2, 3), (3, 0), (4, 5), (5, 6), (6, 7), (7, 4), (0, 4), (1, 5), (2, 6), (3, 7)])
+    with atomic_path(out, suffix=".rrd") as tmp:
+        rec = new_recording(tmp, "real-scan-prediction", default_blueprint(first, np.zeros(3)))
+        rec.log("world/sensor", rr.Transform3D(translation=[0.0, 0.0, 0.0]), static=True)
+        tracks = sorted({p[1] for p in predictions})
+        for i, frame in enumerate(frames[:: max(opts.stride, 1)]):
+            _set_frame(rec, i, i / 10.0 if frame.stamp_ns is None else (frame.stamp_ns - (frames[0].stamp_ns or 0)) * 1e-9)
+            rec.log("world/sensor/points", rr.Points3D(np.asarray(frame.points, np.float32), colors=[BACKGROUND_RGB],
+                                                       radii=[opts.point_radius_m]))  # fmt: skip
+            here = {t: (c, j) for t, c, j in by_frame.get(frame.frame_id, [])}
+            for t in tracks:
+                if t in here:
+                    corners, joints = here[t]
+                    rec.log(f"world/prediction/{t}/box", rr.LineStrips3D(np.asarray(corners, np.float32)[edges], colors=[PRED_RGB]))
+                    log_skeleton(rec, f"world/prediction/{t}", joints, PRED_RGB)
+                else:
+                    rec.log(f"world/prediction/{t}", rr.Clear(recursive=True))
+        rec.flush()
+        rec.disconnect()
+    return out
