@@ -12,7 +12,7 @@ from scipy.spatial.transform import Rotation
 from simlidar.cli import main
 from simlidar.formats.ros import POINTFIELD_TYPES, TOPICS
 from simlidar.formats.sequence import SequenceFile
-from simlidar.formats.point_fields import POINT_FIELDS, RETURN_FIELDS
+from simlidar.point_fields import POINT_FIELDS, RETURN_FIELDS
 
 pytest.importorskip("rosbags")
 pytest.importorskip("mcap_ros2")

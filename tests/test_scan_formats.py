@@ -9,7 +9,7 @@ import trimesh
 
 from simlidar.cli import main
 from simlidar.formats.points import read_points
-from simlidar.formats.point_fields import POINT_FIELDS, RETURN_FIELDS
+from simlidar.point_fields import POINT_FIELDS, RETURN_FIELDS
 
 FIELDS = {**POINT_FIELDS, **RETURN_FIELDS}  # the vlp-16's default beam-edge model adds return_index and mixed
 

@@ -2,7 +2,7 @@
 
 ``points_in_world(sequence_path, frame)`` maps a frame's points into the world exactly, each at
 its own firing instant, ``deskewed_points`` into the sensor frame at the sweep's start
-(``simlidar.formats.world``); the point schema is ``point_fields.POINT_FIELDS``.
+(``simlidar.formats.world``); the point schema is ``simlidar.point_fields.POINT_FIELDS``.
 """
 
 from __future__ import annotations

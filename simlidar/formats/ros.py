@@ -231,7 +231,7 @@ def sequence_messages(seq_path: str | Path, opts: ExportOptions = ExportOptions(
     """(topic, log time ns, message) of every frame of a sequence file, in frame order (a camera's
     messages after its LiDAR frame's)."""
     from simlidar.formats.sequence import SequenceFile
-    from simlidar.formats.point_fields import POINT_FIELDS
+    from simlidar.point_fields import POINT_FIELDS
 
     ts = typestore()
     with SequenceFile(seq_path) as seq:

@@ -2,7 +2,7 @@
 
 Schema (``docs/FORMAT.md`` is the reference; bump ``FORMAT_VERSION`` when it changes):
 
-    /points/<field>            (P,)       every per-point field of ``simlidar.formats.point_fields.POINT_FIELDS``
+    /points/<field>            (P,)       every per-point field of ``simlidar.point_fields.POINT_FIELDS``
     /frames/offsets            (F+1,)     int64; frame f's points are rows offsets[f]:offsets[f+1]
     /frames/time_s             (F,)       float64 sweep start time (s since sequence start)
     /frames/world_from_sensor  (F,4,4)    float64 sensor pose
@@ -32,9 +32,9 @@ import numpy as np
 
 from simlidar.formats.chunks import ChunkStream
 from simlidar.formats.hdf5_out import discard
-from simlidar.formats.point_fields import POINT_FIELDS
 from simlidar.limits import check_dataset, parse_json
 from simlidar.parallel import threads
+from simlidar.point_fields import POINT_FIELDS
 
 FORMAT_VERSION = 1
 POINT_CHUNK = 65536

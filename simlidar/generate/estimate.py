@@ -21,9 +21,9 @@ import math
 
 import numpy as np
 
-from simlidar.formats.point_fields import POINT_FIELDS, RETURN_FIELDS
 from simlidar.formats.sequence import PEOPLE_FIELDS
 from simlidar.generate.config import GenerationConfig, ShardSpec
+from simlidar.point_fields import POINT_FIELDS, RETURN_FIELDS
 from simlidar.sensor.waveform import reports_return_fields
 
 PERSON_WIDTH_M = 2.0  # arms spread

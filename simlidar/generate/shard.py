@@ -15,10 +15,10 @@ import torch
 
 from simlidar import __version__
 from simlidar.atomic import atomic_path
-from simlidar.formats.point_fields import RETURN_FIELDS
 from simlidar.formats.sequence import SequenceWriter
 from simlidar.generate.config import ShardSpec
 from simlidar.parallel import limited, threads
+from simlidar.point_fields import RETURN_FIELDS
 from simlidar.sensor import sensor_to_yaml
 from simlidar.sensor.waveform import reports_return_fields
 

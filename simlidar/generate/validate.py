@@ -15,7 +15,7 @@ from simlidar.formats.sequence import PEOPLE_FIELDS
 from simlidar.generate.engine import MANIFEST
 from simlidar.generate.shard import camera_digest, sha256_file
 from simlidar.scene import CLASS_NAMES
-from simlidar.formats.point_fields import POINT_FIELDS
+from simlidar.point_fields import POINT_FIELDS
 from simlidar.errors import SimlidarError
 from simlidar.limits import parse_yaml, read_json
 

@@ -1,4 +1,4 @@
-"""The point assembler: a sweep's returns as the point schema (``simlidar.formats.point_fields``).
+"""The point assembler: a sweep's returns as the point schema (``simlidar.point_fields``).
 
 Each return becomes a sensor-frame point (beam origin + range x direction, float32) with its
 ray's timing and ring and its labelling hit's class, instance, mesh, triangle, nearest body
@@ -24,7 +24,7 @@ class SweepPoints:
     over the hit triangle's vertex ring; -1 off bodies), ``body_part`` that vertex's dominant SMPL
     skin weight (joint 0..23; -1 off bodies), ``geom_id`` the mesh id (scene meshes first, then
     people). A sensor with a beam footprint or a dual mode adds ``return_index`` and ``mixed``
-    (``simlidar.formats.point_fields.RETURN_FIELDS``).
+    (``simlidar.point_fields.RETURN_FIELDS``).
     """
 
     fields: dict[str, np.ndarray]

@@ -22,7 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from simlidar.formats.point_fields import POINT_FIELDS, RETURN_FIELDS
+from simlidar.point_fields import POINT_FIELDS, RETURN_FIELDS
 from simlidar.raycast import PosedMeshCaster
 from simlidar.raycast.scratch import copied
 from simlidar.scene import PERSON_CLASS
@@ -68,7 +68,7 @@ def simulate_sweep(
     With a beam footprint (``static.subrays``) each person is cast over every sub-ray grid (one
     caster per grid, ``SubrayCaster``) and each pulse's sub-ray hits become its returns
     (``simlidar.sensor.waveform.pulse_returns``); points then also carry ``return_index`` and
-    ``mixed`` (``simlidar.formats.point_fields.RETURN_FIELDS``).
+    ``mixed`` (``simlidar.point_fields.RETURN_FIELDS``).
     Returns the valid returns only (misses, out-of-range and dropped rays are removed).
     """
     if scope not in ("all", "people"):
