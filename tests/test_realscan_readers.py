@@ -212,7 +212,7 @@ class _Evil:
 
 
 def test_pickles_are_read_only_through_the_restricted_unpickler(tmp_path):
-    from simlidar.formats.safe_pickle import load_pickle
+    from simlidar.safe_pickle import load_pickle
 
     marker = tmp_path / "ran"
     evil = tmp_path / "evil.pkl"

@@ -1,6 +1,6 @@
 """Read official SMPL / SMPL-H ``.pkl`` model files safely: no chumpy, nothing from the file executed.
 
-A pickle is a program. ``SmplUnpickler`` (``simlidar.formats.safe_pickle``'s restricted
+A pickle is a program. ``SmplUnpickler`` (``simlidar.safe_pickle``'s restricted
 unpickler) lets it name only numpy's array, dtype and scalar reconstructors, a few inert builtins,
 and placeholders for chumpy objects and scipy sparse matrices; the placeholders just keep their
 pickled state, from which plain arrays are extracted afterwards. Any other global (``os.system``, ``builtins.eval``, ...) is refused
@@ -15,7 +15,7 @@ import numpy as np
 import scipy.sparse
 
 from simlidar.errors import fail
-from simlidar.formats.safe_pickle import PickledObject, RestrictedUnpickler, load_pickle, placeholder
+from simlidar.safe_pickle import PickledObject, RestrictedUnpickler, load_pickle, placeholder
 
 _SPARSE_NAMES = {"csc_matrix", "csr_matrix", "coo_matrix"}
 
