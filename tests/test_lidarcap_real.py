@@ -18,7 +18,7 @@ from simlidar.sensor import load_sensor
 from simlidar.simulate.people import Person
 from simlidar.simulate.simulator import Simulator
 from simlidar.sweep.counts import on_the_spot
-from simlidar.sweep.population import rest_height
+from simlidar.body.population import rest_height
 from lidarcap.checkpoint import save_checkpoint
 from lidarcap.eval_real import evaluate_real
 from lidarcap.model import LiDARCap, ModelConfig

@@ -13,7 +13,7 @@ from simlidar.body import load_body
 from simlidar.body.clothing import OUTFITS
 from simlidar.errors import SimlidarError
 from simlidar.generate.config import load_generation_config
-from simlidar.sweep.population import (
+from simlidar.body.population import (
     PAPER_CLOTHING, POPULATIONS, betas_for_heights, dataset_population, draw_bodies, draw_heights, rest_height,
     shape_generator,
 )

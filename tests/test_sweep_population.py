@@ -1,4 +1,4 @@
-"""Sweep populations (simlidar.sweep.population): the paper's body heights, the preset's default
+"""Sweep populations (simlidar.body.population): the paper's body heights, the preset's default
 population, and `lidarhuman26m` under the paper's Table 2 distance mix: 143.5 points per frame
 +- 10 % (analytic here; simulated in the slow test)."""
 
@@ -14,7 +14,7 @@ from simlidar.body import load_body
 from simlidar.body.clothing import OUTFITS
 from simlidar.cli import main
 from simlidar.sweep.paper import PAPER_FRAMES, PAPER_POINTS, TABLE2_BINS, summary, table2_mean
-from simlidar.sweep.population import PAPER_CLOTHING, POPULATIONS, betas_for_heights, draw_bodies
+from simlidar.body.population import PAPER_CLOTHING, POPULATIONS, betas_for_heights, draw_bodies
 
 PAPER_MEAN = PAPER_POINTS / PAPER_FRAMES  # 143.5 points per frame
 

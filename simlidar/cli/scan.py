@@ -57,7 +57,7 @@ def parse_platform(text: str | None) -> dict | None:
 
 
 def scan_person(scene, distance_m: float, population: str, seed: int):
-    """The ``BodyInstance`` of one body of ``population`` (``simlidar.sweep.population``, drawn
+    """The ``BodyInstance`` of one body of ``population`` (``simlidar.body.population``, drawn
     with ``seed``; ``mean``: the mean shape, unclothed) standing still ``distance_m`` metres in
     front of the scene's sensor, facing it."""
     import numpy as np
@@ -66,7 +66,7 @@ def scan_person(scene, distance_m: float, population: str, seed: int):
     from simlidar.body.clothing import dress
     from simlidar.motion import make_action, place_motion
     from simlidar.simulate.people import Person, standing_person
-    from simlidar.sweep.population import POPULATIONS, draw_bodies
+    from simlidar.body.population import POPULATIONS, draw_bodies
 
     if population == "mean":
         return standing_person(scene, distance_m)

@@ -115,7 +115,7 @@ def _print(results, out: str) -> None:
 
 def _distance(args, capture_factory=None) -> int:
     from simlidar.sweep import distance_sweep
-    from simlidar.sweep.population import dataset_population
+    from simlidar.body.population import dataset_population
 
     distances = parse_numbers(args.distances, "--distances")
     results = distance_sweep(args.sensor, distances, _setup(args, dataset_population(args.sensor)), args.out, columns=args.columns,

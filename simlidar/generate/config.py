@@ -102,7 +102,7 @@ def load_generation_config(path_or_dict: str | os.PathLike | dict, source: str |
 def _betas_for(model: GenerationFile, src: str, num_betas: int) -> list[list[float]]:
     """The bodies' betas (``bodies.count`` rows, or ``bodies.betas`` padded with zeros to
     ``num_betas``): population ``mean``: N(0, sigma) with body 0 the mean shape; ``realistic`` and
-    ``paper``: drawn from the population (``simlidar.sweep.population.draw_betas``). Seeded by the
+    ``paper``: drawn from the population (``simlidar.body.population.draw_betas``). Seeded by the
     master seed; rounded to 1e-6."""
     b = model.bodies
     if b.betas is not None:
@@ -121,7 +121,7 @@ def _betas_for(model: GenerationFile, src: str, num_betas: int) -> list[list[flo
 def _population_betas(model: GenerationFile, rng: np.random.Generator, src: str) -> np.ndarray:
     """(count, K) betas of ``bodies.count`` bodies of ``bodies.population`` (heights need the body model)."""
     from simlidar.body import load_body
-    from simlidar.sweep.population import POPULATIONS, draw_betas
+    from simlidar.body.population import POPULATIONS, draw_betas
 
     body = load_body(model.bodies.model)
     check_memory(src, "bodies.count", 3.0 * model.bodies.count * body.num_vertices * 8,

@@ -140,7 +140,7 @@ class Bodies(Schema):
     @property
     def clothing_entries(self) -> tuple[str, ...]:
         """The outfits or garments drawn per person: ``clothing``, else the population's (() = unclothed)."""
-        from simlidar.sweep.population import POPULATIONS
+        from simlidar.body.population import POPULATIONS
 
         if self.clothing is None:
             return POPULATIONS[self.population].clothing

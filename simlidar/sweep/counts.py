@@ -29,7 +29,7 @@ class SweepSetup(Schema):
     head to foot. ``motion`` is a library action for every track (None: the population's
     actions, one per track in turn; ``mean``: standing); travelling actions are played on the spot
     (their travel removed, a treadmill) so the distance stays fixed. The bodies are drawn from
-    ``population`` (``simlidar.sweep.population``: ``mean`` = body 1 the mean shape, bodies 2..K
+    ``population`` (``simlidar.body.population``: ``mean`` = body 1 the mean shape, bodies 2..K
     betas ~ N(0, 1), unclothed; ``paper`` = LiDARHuman26M's volunteers, clothed; ``realistic`` =
     NHANES 2015-2018 adults, half men, half women, in outfits of the catalogue) from ``seed``;
     ``bodies`` None is the population's own count; ``clothing`` (outfit or garment names, [] =
@@ -53,7 +53,7 @@ class SweepSetup(Schema):
     @field_validator("population")
     @classmethod
     def _known_population(cls, v: str) -> str:
-        from simlidar.sweep.population import check_population
+        from simlidar.body.population import check_population
 
         return check_population(v)
 
@@ -67,21 +67,21 @@ class SweepSetup(Schema):
     @property
     def motions(self) -> tuple[str, ...]:
         """The tracks' actions, given in turn: ``motion``, or the population's (standing if none)."""
-        from simlidar.sweep.population import POPULATIONS
+        from simlidar.body.population import POPULATIONS
 
         return (self.motion,) if self.motion is not None else (POPULATIONS[self.population].motions or ("standing",))
 
     @property
     def body_count(self) -> int:
         """Bodies per setting: ``bodies``, or the population's own count."""
-        from simlidar.sweep.population import POPULATIONS
+        from simlidar.body.population import POPULATIONS
 
         return self.bodies if self.bodies is not None else POPULATIONS[self.population].bodies
 
     @property
     def clothing_label(self) -> str:
         """The clothing drawn per body, as the CSV records it: comma-joined names or ``none``."""
-        from simlidar.sweep.population import POPULATIONS
+        from simlidar.body.population import POPULATIONS
 
         c = POPULATIONS[self.population].clothing if self.clothing is None else self.clothing
         return ",".join(c) if c else "none"
@@ -166,7 +166,7 @@ def make_tracks(setup: SweepSetup, body, duration_s: float, column_step_deg: flo
     from simlidar.body.clothing import dress
     from simlidar.errors import fail
     from simlidar.motion import list_actions, make_action
-    from simlidar.sweep.population import POPULATIONS, draw_bodies
+    from simlidar.body.population import POPULATIONS, draw_bodies
 
     for m in setup.motions:
         if m not in list_actions():
