@@ -5,7 +5,7 @@ start): the people are posed at ``t_mid``, and the camera's world pose is
 ``world_from_camera(camera, world_from_sensor(t_mid))``, the LiDAR's world pose at that instant
 (on a moving platform the platform's pose then) carried through the camera's
 ``camera_from_lidar``. Every LiDAR point of the sweep is moved into the world at its own firing
-instant (``simlidar.formats.world.points_at_firing``, as ``points_in_world``), then projected through
+instant (``simlidar.platform.points_at_firing``, as ``points_in_world``), then projected through
 the camera's world pose, which is right for a static and for a moving sensor alike.
 
 Files, next to ``out`` (the LiDAR point file) with ``name = <out stem>_<camera name>``::
@@ -31,6 +31,8 @@ from pathlib import Path
 from typing import Sequence
 
 import numpy as np
+
+from simlidar.platform import points_at_firing
 
 PERSON_COLOR = (255, 0, 255)  # magenta: no depth colour (red, yellow, green, cyan, blue) is magenta
 BACKGROUND_RADIUS = 0         # background points: one pixel each (the image stays visible between them)
@@ -161,8 +163,6 @@ def write_camera_scan(renderer, out: str | Path, bodies: Sequence, xyz_sensor: n
         T_sensor = np.asarray(world_from_sensor_at, dtype=np.float64)
     T_cam = world_from_camera(camera, T_sensor)
     frame = renderer.render(T_cam, posed_people(bodies, t_mid), spp=spp, seed=seed)
-    from simlidar.formats.world import points_at_firing
-
     pts_w = points_at_firing(xyz_sensor, times_s, world_from_sensor_at)
     ov = overlay_points(frame.rgb, camera, T_cam, pts_w, instance)
     paths = camera_paths(out, camera.name)

@@ -20,13 +20,13 @@ import h5py
 import numpy as np
 
 from simlidar.limits import parse_json
+from simlidar.platform import from_record, points_at_firing
+
 
 def sequence_platform(f: h5py.File):
     """The file's moving platform (``simlidar.platform.Platform``), or None for a static sensor."""
     if "platform" not in f.attrs:
         return None
-    from simlidar.platform import from_record
-
     record = parse_json(f.attrs["platform"], f"{f.filename}: platform")
     if "platform/samples" in f:  # a path's samples are stored as a dataset, not in the attribute
         record["samples"] = f["platform/samples"][()]
@@ -46,19 +46,6 @@ def points_in_world(sequence_path: str | os.PathLike, frame: int) -> np.ndarray:
             return points_at_firing(xyz, None, f["frames/world_from_sensor"][frame])
         t = float(f["frames/time_s"][frame]) + f["points/time"][a:b].astype(np.float64)
     return points_at_firing(xyz, t, platform.world_from_sensor)
-
-
-def points_at_firing(xyz_sensor: np.ndarray, times_s: np.ndarray | None, world_from_sensor_at) -> np.ndarray:
-    """(N,3) float64 world points (m) of sensor-frame points ``xyz_sensor`` (N,3) fired at absolute
-    times ``times_s`` (N,): ``world_from_sensor_at`` a (4,4) pose (a static sensor; times unused)
-    or a function of times (N,) -> poses (N,4,4) (a platform's ``world_from_sensor``)."""
-    xyz = np.asarray(xyz_sensor, dtype=np.float64).reshape(-1, 3)
-    if not callable(world_from_sensor_at):
-        T = np.asarray(world_from_sensor_at, dtype=np.float64)
-        return xyz @ T[:3, :3].T + T[:3, 3]
-    from simlidar.platform import transform_points
-
-    return transform_points(world_from_sensor_at(np.asarray(times_s, dtype=np.float64)), xyz)
 
 
 DESKEWED_FIELDS: dict[str, str] = {"x_deskewed": "float32", "y_deskewed": "float32", "z_deskewed": "float32"}

@@ -17,13 +17,13 @@ from __future__ import annotations
 import numpy as np
 
 from simlidar.platform.attached import AttachedPlatform
-from simlidar.platform.base import PLATFORMS, Platform, pose_matrices, rotate_vectors, transform_points
+from simlidar.platform.base import PLATFORMS, Platform, points_at_firing, pose_matrices, rotate_vectors, transform_points
 from simlidar.platform.linear import LinearPlatform
 from simlidar.platform.static import StaticPlatform
 from simlidar.platform.trajectory import TrajectoryPlatform, read_trajectory
 
 __all__ = ["PLATFORMS", "AttachedPlatform", "LinearPlatform", "Platform", "StaticPlatform", "TrajectoryPlatform", "from_record", "make_platform",
-           "pose_matrices", "read_trajectory", "rotate_vectors", "transform_points"]
+           "points_at_firing", "pose_matrices", "read_trajectory", "rotate_vectors", "transform_points"]
 
 
 def make_platform(spec: dict | None, mount: np.ndarray, people: list | None = None,

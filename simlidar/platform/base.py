@@ -34,6 +34,17 @@ def transform_points(poses: np.ndarray, points: np.ndarray) -> np.ndarray:
     return out
 
 
+def points_at_firing(xyz_sensor: np.ndarray, times_s: np.ndarray | None, world_from_sensor_at) -> np.ndarray:
+    """(N,3) float64 world points (m) of sensor-frame points ``xyz_sensor`` (N,3) fired at absolute
+    times ``times_s`` (N,): ``world_from_sensor_at`` a (4,4) pose (a static sensor; times unused)
+    or a function of times (N,) -> poses (N,4,4) (a platform's ``world_from_sensor``)."""
+    xyz = np.asarray(xyz_sensor, dtype=np.float64).reshape(-1, 3)
+    if not callable(world_from_sensor_at):
+        T = np.asarray(world_from_sensor_at, dtype=np.float64)
+        return xyz @ T[:3, :3].T + T[:3, 3]
+    return transform_points(world_from_sensor_at(np.asarray(times_s, dtype=np.float64)), xyz)
+
+
 def rotate_vectors(poses: np.ndarray, vectors: np.ndarray) -> np.ndarray:
     """(N,3) float64: vector i rotated by pose i (no translation)."""
     poses, vec = _rigid_inputs(poses, vectors)
