@@ -8,7 +8,7 @@ import sys
 
 
 def _train(args: argparse.Namespace) -> int:
-    from lidarcap import recipes
+    from lidarcap import distributed, recipes
     from lidarcap.model import ModelConfig
     from lidarcap.train import TrainOptions, train
 
@@ -17,11 +17,14 @@ def _train(args: argparse.Namespace) -> int:
                          body=args.body, width=r.width, dropout=r.dropout, joints=args.joints)  # fmt: skip
     opts = TrainOptions.from_recipe(args.recipe, r, device=args.device, workers=args.workers, resume=args.resume,
                                     init=args.init, seed=args.seed, max_windows=args.windows)  # fmt: skip
-    if _no_tensorboard():
+    say = distributed.context().main  # under torchrun, rank 0 alone speaks (and writes the run folder)
+    if say and _no_tensorboard():
         print("lidarcap: tensorboard is not installed: logging to log.csv only", file=sys.stderr)
-    print(f"recipe {args.recipe}: " + ", ".join(f"{k} {v}" for k, v in r.to_dict().items()))
+    if say:
+        print(f"recipe {args.recipe}: " + ", ".join(f"{k} {v}" for k, v in r.to_dict().items()))
     last = train(args.data, args.out, config, opts, space_check=not args.no_space_check)
-    print(f"checkpoint: {last}")
+    if say:
+        print(f"checkpoint: {last}")
     return 0
 
 

@@ -10,6 +10,11 @@ epoch's training seconds, validation metrics and the mean pose's validation MPJP
 config hash, a copy of that manifest, and the size and sha256 of each LiDARCap file; the same
 record without the copy is stored in every checkpoint under ``"data"``).
 
+Under ``torchrun`` (``lidarcap.distributed``) one process per device trains one model with
+DistributedDataParallel: each rank takes its shard of the training windows (the batch size is per
+process), the epoch's losses and windows/s in the log are those of all ranks together, and rank 0
+alone validates (the others wait at a barrier) and writes the run folder.
+
 Before anything is written, :func:`run_bytes` estimates the run's bytes (an upper bound) and a run
 the free space cannot hold is refused in one line (``simlidar.limits.check_free_space``; the CLI's
 ``--no-space-check`` skips it).
@@ -23,7 +28,7 @@ import io
 import json
 import time
 import math
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -36,6 +41,7 @@ from simlidar.body import load_body
 from simlidar.errors import fail
 from simlidar.interrupts import sigint_deferred, worker_context
 from simlidar.limits import check_free_space, read_json
+from lidarcap import distributed
 from lidarcap.checkpoint import load_checkpoint, save_checkpoint
 from lidarcap.curves import plot_runs
 from lidarcap.data import LiDARCapWindows, find_split, read_labels
@@ -62,6 +68,7 @@ class TrainOptions:
     warmup_steps: int = 0  # cosine: linear warm-up over this many batches
     recipe: str | None = None  # the lidarcap.recipes name these options came from (recorded)
     max_windows: int | None = None  # train on a random subset of this many windows (seeded; data-size studies)
+    world_size: int = 1  # processes that trained (torchrun's WORLD_SIZE; set by train, recorded)
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -172,15 +179,17 @@ def record_data(out: Path, data_dir: str | Path, previous: dict | None) -> dict:
     return small
 
 
-def train_epoch(model, loss_fn, loader, opt, device, bar_desc: str, batch_sched=None) -> tuple[dict[str, float], float]:
+def train_epoch(model, loss_fn, loader, opt, device, bar_desc: str, batch_sched=None,
+                show_bar: bool = True) -> tuple[dict[str, float], float]:
     """One pass over ``loader`` (``batch_sched`` stepped after every batch); returns (mean loss
-    parts, samples/s) where a sample is one window."""
+    parts, samples/s) where a sample is one window, over all ranks under torchrun
+    (``distributed.reduce_epoch``). ``show_bar``: the progress bar (rank 0's only)."""
     model.train()
     sums: dict[str, float] = {}
     seen, t0 = 0, time.perf_counter()
     with sigint_deferred():  # a Ctrl-C while the loader starts its workers is raised once they run
         batches = iter(loader)
-    bar = tqdm(batches, total=len(loader), desc=bar_desc, leave=False, dynamic_ncols=True)
+    bar = tqdm(batches, total=len(loader), desc=bar_desc, leave=False, dynamic_ncols=True, disable=not show_bar)
     for batch in bar:
         batch = {k: v.to(device) for k, v in batch.items()}
         pred = model(batch["points"], {k: batch[k] for k in GROUP_KEYS} if GROUP_KEYS[0] in batch else None)
@@ -196,19 +205,29 @@ def train_epoch(model, loss_fn, loader, opt, device, bar_desc: str, batch_sched=
             sums[k] = sums.get(k, 0.0) + v * b
         rate = seen / (time.perf_counter() - t0)
         bar.set_postfix(loss=f"{loss.item():.4f}", samples_s=f"{rate:.1f}")
+    sums, seen, seconds = distributed.reduce_epoch(sums, seen, time.perf_counter() - t0, device)
     if seen == 0:
         raise fail("training data", None, "at least one full window of 16 frames inside one sequence")
-    return {k: v / seen for k, v in sums.items()}, seen / (time.perf_counter() - t0)
+    return {k: v / seen for k, v in sums.items()}, seen / seconds
 
 
 def train(data_dir: str | Path, out_dir: str | Path, config: ModelConfig, opts: TrainOptions, space_check: bool = True) -> Path:
     """Train (or resume) a run in ``out_dir`` on ``data_dir``/lidarcap_{train,test}.hdf5; returns last.pt.
     With ``space_check``, a run whose estimated bytes (:func:`run_bytes`) exceed the free space is
-    refused before anything is written."""
+    refused before anything is written. Launched by torchrun, this process is one rank of a
+    DistributedDataParallel training (the process group is joined here and left at the end)."""
+    ctx, device = distributed.setup(opts.device)
+    try:
+        return _train(data_dir, out_dir, config, opts, space_check, ctx, device)
+    finally:
+        distributed.teardown()
+
+
+def _train(data_dir: str | Path, out_dir: str | Path, config: ModelConfig, opts: TrainOptions, space_check: bool,
+           ctx: distributed.Context, device: torch.device) -> Path:
     out = Path(out_dir)
     last, best = out / "last.pt", out / "best.pt"
-    torch.manual_seed(opts.seed)
-    device = torch.device(opts.device)
+    torch.manual_seed(opts.seed)  # the same on every rank: the same initial model (DDP also broadcasts rank 0's)
     state = None
     if opts.resume:
         if not last.is_file():
@@ -216,7 +235,8 @@ def train(data_dir: str | Path, out_dir: str | Path, config: ModelConfig, opts: 
         state = load_checkpoint(last)
         config = ModelConfig(**state["config"])
         if "train_options" in state:  # the run's own settings; only where it runs and how long may change
-            saved = {k: v for k, v in state["train_options"].items() if k not in ("device", "workers", "resume", "epochs")}
+            keep = ("device", "workers", "resume", "epochs", "world_size")
+            saved = {k: v for k, v in state["train_options"].items() if k not in keep}
             opts = TrainOptions(**{**opts.to_dict(), **saved})
     body = load_body(config.body, device="cpu")
     train_set = LiDARCapWindows(find_split(data_dir, "train"), body, augment=opts.augment, convention=config.joints,
@@ -226,8 +246,10 @@ def train(data_dir: str | Path, out_dir: str | Path, config: ModelConfig, opts: 
         train_set.starts = np.sort(train_set.starts[pick])
     test_path = Path(data_dir) / "lidarcap_test.hdf5"
     validate = test_path.is_file() and len(read_labels(test_path)) > 0
+    opts = replace(opts, world_size=ctx.world_size)
     model = LiDARCap(config).to(device)
-    per_epoch = -(-len(train_set) // opts.batch_size)
+    sampler = distributed.sampler(train_set, opts.seed)  # this rank's windows (None: one process)
+    per_epoch = -(-len(train_set if sampler is None else sampler) // opts.batch_size)
     opt, sched = make_optimiser(model, opts, steps=opts.epochs * per_epoch)
     mean_rot = mean_rotations(train_set.labels.pose)
     rows: list[dict] = []
@@ -242,29 +264,39 @@ def train(data_dir: str | Path, out_dir: str | Path, config: ModelConfig, opts: 
         missing = model.load_state_dict(init["model"], strict=False)
         if missing.unexpected_keys or [k for k in missing.missing_keys if not k.startswith("trans_head")]:
             raise fail(opts.init, "model", f"weights of a {config.variant!r} model ({missing})")
-    if space_check:
+    net = distributed.wrap(model, device)  # what trains; ``model`` (the bare module) is saved and validated
+    if ctx.launched:
+        torch.manual_seed(opts.seed + ctx.rank)  # per rank from here on: dropout, augmentation, loader workers
+    if space_check and ctx.main:
         check_free_space(out, run_bytes(model, opts.epochs, data_dir), f"a run of {opts.epochs} epoch(s) (checkpoints and logs)",
                          "--no-space-check")  # fmt: skip
     body_dev = body.to(device)
     loss_fn = LiDARCapLoss(body_dev, config)
     loader = DataLoader(
-        train_set, batch_size=opts.batch_size, shuffle=True, num_workers=opts.workers, drop_last=False,
+        train_set, batch_size=opts.batch_size, shuffle=sampler is None, sampler=sampler, num_workers=opts.workers, drop_last=False,
         persistent_workers=opts.workers > 0,
         multiprocessing_context=worker_context() if opts.workers > 0 else None,  # workers never see Ctrl-C
     )  # fmt: skip
-    writer = tensorboard_writer(out / "tb")
-    out.mkdir(parents=True, exist_ok=True)
-    leftover_temporaries(out, remove=True)  # temporary files of a killed run (simlidar.atomic)
-    data_info = record_data(out, data_dir, state.get("data") if state is not None else None)
+    writer, data_info = None, None
+    if ctx.main:  # rank 0 alone writes the run folder
+        writer = tensorboard_writer(out / "tb")
+        out.mkdir(parents=True, exist_ok=True)
+        leftover_temporaries(out, remove=True)  # temporary files of a killed run (simlidar.atomic)
+        data_info = record_data(out, data_dir, state.get("data") if state is not None else None)
     baseline = None  # the mean pose's validation metrics (they do not change with the model)
     for epoch in range(start_epoch, opts.epochs):
         per_batch = sched if opts.schedule == "cosine" else None
+        if sampler is not None:
+            sampler.set_epoch(epoch)  # a new shuffle each epoch, the same on every rank
         t_epoch = time.perf_counter()
-        parts, rate = train_epoch(model, loss_fn, loader, opt, device, f"epoch {epoch + 1}/{opts.epochs}", per_batch)
+        parts, rate = train_epoch(net, loss_fn, loader, opt, device, f"epoch {epoch + 1}/{opts.epochs}", per_batch, ctx.main)
         t_epoch = time.perf_counter() - t_epoch
         if per_batch is None:
             sched.step(parts["loss"])  # the official train.py steps on the total training loss
         row = {"epoch": epoch + 1, "lr": opt.param_groups[0]["lr"], **parts, "train_samples_per_s": rate, "epoch_s": t_epoch}
+        if not ctx.main:
+            distributed.barrier()  # while rank 0 validates and writes
+            continue
         if validate:
             res = evaluate_file(model, body_dev, test_path, mean_rot if baseline is None else None, opts.batch_size, str(device))
             baseline = baseline or res["mean_pose"]
@@ -292,6 +324,7 @@ def train(data_dir: str | Path, out_dir: str | Path, config: ModelConfig, opts: 
         write_log(out / "log.csv", rows)
         plot_runs({out.name: rows}, out / "curves.png")
         tqdm.write(" ".join(f"{k}={v:.4g}" if isinstance(v, float) else f"{k}={v}" for k, v in row.items()))
+        distributed.barrier()
     if writer is not None:
         writer.close()
     return last
