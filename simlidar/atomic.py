@@ -124,6 +124,7 @@ def write_text_atomic(final: str | os.PathLike, text: str) -> None:
 
 def write_figure_atomic(fig, final: str | os.PathLike, dpi: float | None = None) -> Path:
     """Save a matplotlib figure atomically (format from the suffix, PNG by default) and close it."""
+    # lazy: matplotlib draws figures only
     import matplotlib.pyplot as plt
 
     final = Path(final)

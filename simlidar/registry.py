@@ -21,6 +21,8 @@ from typing import Annotated, Any, Generic, TypeVar, Union
 from pydantic import PlainValidator, ValidationError, ValidationInfo
 from pydantic_core import PydanticCustomError
 
+from simlidar.schema import describe
+
 T = TypeVar("T")
 
 
@@ -73,8 +75,6 @@ class Registry(Generic[T]):
         try:
             section = self._kinds[name].Section.model_validate(data, context=context)
         except ValidationError as e:
-            from simlidar.schema import describe
-
             loc, text = describe(e)  # the section's first error, named by its own key
             raise PydanticCustomError("field", "{text}", {"key": ".".join(map(str, loc)), "text": text}) from None
         return section

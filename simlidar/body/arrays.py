@@ -19,6 +19,7 @@ from pathlib import Path
 import numpy as np
 import scipy.sparse
 
+from simlidar.atomic import atomic_path
 from simlidar.body.skeleton import NUM_JOINTS, SMPL_PARENTS
 from simlidar.errors import fail
 from simlidar.limits import check_memory, npz_members, parse_json, read_npz
@@ -170,8 +171,6 @@ def read_smpl_npz(path: Path) -> BodyArrays:
 
 def write_open_npz(path: Path, a: BodyArrays) -> None:
     """Write BodyArrays compactly: float32 geometry, sparse skin weights and regressor, uint16 faces."""
-    from simlidar.atomic import atomic_path
-
     k = int((a.weights > 0).sum(1).max())
     order = np.argsort(-a.weights, axis=1, kind="stable")[:, :k]
     w_val = np.take_along_axis(a.weights, order, axis=1)

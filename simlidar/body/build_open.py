@@ -136,10 +136,12 @@ def tpose_rotations(joints: np.ndarray) -> np.ndarray:
 
 def _anny_model():
     try:
+        # lazy: anny is optional (the build-body extra)
         import anny
         from anny.shape_distribution import SimpleShapeDistribution
     except ImportError as e:
         raise fail("simlidar body build", "anny", "the optional extra: pip install 'simlidar[build-body]'") from e
+    # lazy: anny is optional (the build-body extra)
     from anny.paths import DEFAULT_CACHE_PATH, set_anny_cache_path
 
     base = Path(os.environ.get("ANNY_CACHE_DIR", str(DEFAULT_CACHE_PATH)))

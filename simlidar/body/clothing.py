@@ -35,7 +35,12 @@ import difflib
 from dataclasses import dataclass
 
 import numpy as np
+import torch
+from scipy import sparse
+from scipy.sparse.csgraph import connected_components
+from scipy.spatial import cKDTree
 
+from simlidar.body.lbs import shape_vertices
 from simlidar.body.skeleton import JOINT_INDEX, NUM_JOINTS
 
 EDGE_M = 0.03  # width of the smooth border of a garment's cover along a bone, m
@@ -246,9 +251,6 @@ def vertex_normals(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
 
 def main_surface(faces: np.ndarray, n_vertices: int) -> np.ndarray:
     """(V,) bool: the vertices of the mesh's largest connected component (the skin)."""
-    from scipy import sparse
-    from scipy.sparse.csgraph import connected_components
-
     e = np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]]])
     graph = sparse.coo_matrix((np.ones(len(e)), (e[:, 0], e[:, 1])), shape=(n_vertices, n_vertices))
     _, label = connected_components(graph, directed=False)
@@ -285,8 +287,6 @@ def carried_mesh(item: Carried, rest: np.ndarray, joints: np.ndarray,
     """The box of a carried ``item`` beside a rest body (model frame: y up, facing +z, left +x):
     vertices (8, 3), faces (12, 3) (outward normals), skin weights (8, 24) (1 on its joint) and the
     nearest skin vertex of each corner (8,)."""
-    from scipy.spatial import cKDTree
-
     sx, sy, sz = (0.5 * v for v in item.size_m)
     j = joints[JOINT_INDEX[item.joint]]
     body = rest[skin]
@@ -314,8 +314,6 @@ def tube_mesh(tube: Tube, rest: np.ndarray, weights: np.ndarray, joints: np.ndar
               skin: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """The proxy tube around a rest body: vertices (P, 3), faces (Fp, 3) (outward normals),
     skin weights (P, 24) and the nearest skin vertex of each proxy vertex (P,)."""
-    from scipy.spatial import cKDTree
-
     anchors = [JOINT_INDEX[a] for a in tube.anchors]
     hip, knee = joints[[1, 2]].mean(0), joints[[4, 5]].mean(0)
     y_top = joints[0, 1] + tube.top_m
@@ -356,10 +354,6 @@ def dress(body, betas: np.ndarray, clothing: dict) -> ClothedBody:
     """Dress ``body`` (a ``simlidar.body.BodyModel``) of shape ``betas`` (K,) at rest in
     ``clothing`` (``draw_outfit``'s record: ``{"outfit": name, "reflectivity": {garment: r}}``;
     garments in catalogue order, whatever the record's): see the module docstring."""
-    import torch
-
-    from simlidar.body.lbs import shape_vertices
-
     garments = [g for g in GARMENTS if g in clothing["reflectivity"]]
     unknown = sorted(set(clothing["reflectivity"]) - set(garments))
     if not garments or unknown:

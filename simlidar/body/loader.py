@@ -10,6 +10,7 @@ import torch
 
 from simlidar.body.arrays import BodyArrays, from_smpl_dict, read_smpl_npz
 from simlidar.body.model import BodyModel
+from simlidar.body.smpl_pickle import read_smpl_pickle
 from simlidar.errors import fail
 
 DATA_DIR = Path(__file__).parent / "data"
@@ -26,7 +27,6 @@ def _read_cached(path: str, mtime_ns: int) -> BodyArrays:
     p = Path(path)
     if p.suffix == ".npz":
         return read_smpl_npz(p)
-    from simlidar.body.smpl_pickle import read_smpl_pickle
 
     return from_smpl_dict(read_smpl_pickle(p), str(p))
 

@@ -12,24 +12,13 @@ instance and SMPL-part images with 2-D joint and box labels (``render``), and th
 The renderer imports Mitsuba lazily: the model, presets and io need only numpy.
 """
 
+from simlidar.camera.io import draw_points, write_frame
 from simlidar.camera.model import (CAMERA_FROM_LIDAR_AXES, Camera, camera_from_world, distort_normalized, in_image,
                                    invert_rigid, pixel_grid, pixel_rays, project, undistort_pixels, world_from_camera)
 from simlidar.camera.presets import PRESETS, list_cameras, load_camera, read_calibration
+from simlidar.camera.render import CameraFrame, CameraRenderer, PosedPerson, render_frame
 
 __all__ = ["CAMERA_FROM_LIDAR_AXES", "PRESETS", "Camera", "CameraFrame", "CameraRenderer", "PosedPerson",
            "camera_from_world", "distort_normalized", "draw_points", "in_image", "invert_rigid", "list_cameras",
            "load_camera", "pixel_grid", "pixel_rays", "project", "read_calibration", "render_frame",
            "undistort_pixels", "world_from_camera", "write_frame"]
-
-
-def __getattr__(name: str):
-    """The renderer and io names, imported on first use (Mitsuba and PIL only when needed)."""
-    if name in ("CameraFrame", "CameraRenderer", "PosedPerson", "render_frame"):
-        from simlidar.camera import render
-
-        return getattr(render, name)
-    if name in ("draw_points", "write_frame"):
-        from simlidar.camera import io
-
-        return getattr(io, name)
-    raise AttributeError(f"module 'simlidar.camera' has no attribute {name!r}")

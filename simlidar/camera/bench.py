@@ -13,19 +13,18 @@ import argparse
 import time
 
 import numpy as np
+import torch
+from scipy.spatial.transform import Rotation
+
+from simlidar.body import load_body
+from simlidar.camera.model import world_from_camera
+from simlidar.camera.presets import load_camera
+from simlidar.camera.render import CameraRenderer, PosedPerson
+from simlidar.scene.model import SceneMesh
 
 
 def measure(camera_name: str = "tum-fr1-rgb", spp: int = 16, frames: int = 10) -> float:
     """Seconds per frame (mean over ``frames`` after one warm-up)."""
-    import torch
-    from scipy.spatial.transform import Rotation
-
-    from simlidar.body import load_body
-    from simlidar.camera.model import world_from_camera
-    from simlidar.camera.presets import load_camera
-    from simlidar.camera.render import CameraRenderer, PosedPerson
-    from simlidar.scene.model import SceneMesh
-
     body = load_body("open")
     pose = np.zeros(72)
     pose[:3] = (Rotation.from_euler("z", -90, degrees=True) * Rotation.from_euler("x", 90, degrees=True)).as_rotvec()
@@ -59,7 +58,6 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--spp", type=int, default=16, help="samples per pixel (default 16)")
     ap.add_argument("--frames", type=int, default=10, help="frames timed after the warm-up (default 10)")
     args = ap.parse_args(argv)
-    from simlidar.camera.presets import load_camera
 
     cam = load_camera(args.camera)
     dt = measure(args.camera, args.spp, args.frames)

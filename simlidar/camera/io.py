@@ -21,15 +21,15 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from PIL import Image
 
 from simlidar.atomic import atomic_path, write_text_atomic
+from simlidar.raycast.mitsuba_backend import choose_variant
 
 LABELS_FORMAT = "simlidar-camera-frame/1"
 
 
 def _png(path: Path, array: np.ndarray) -> None:
-    from PIL import Image
-
     a = np.ascontiguousarray(array)
     if a.dtype == np.uint16 and a.ndim != 2:
         raise ValueError(f"{path}: a 16-bit image must be single-channel")
@@ -40,9 +40,8 @@ def _png(path: Path, array: np.ndarray) -> None:
 
 def write_depth(path: str | Path, depth: np.ndarray) -> Path:
     """Write a (H,W) float32 depth image (metres, inf allowed) as a one-channel OpenEXR file, atomically."""
+    # lazy: Mitsuba loads only when it renders or casts
     import mitsuba as mi
-
-    from simlidar.raycast.mitsuba_backend import choose_variant
 
     choose_variant()
     path = Path(path)
@@ -54,9 +53,8 @@ def write_depth(path: str | Path, depth: np.ndarray) -> Path:
 
 def read_depth(path: str | Path) -> np.ndarray:
     """(H,W) float32 depth image (metres) written by ``write_depth``."""
+    # lazy: Mitsuba loads only when it renders or casts
     import mitsuba as mi
-
-    from simlidar.raycast.mitsuba_backend import choose_variant
 
     choose_variant()
     a = np.array(mi.Bitmap(str(path)), dtype=np.float32)

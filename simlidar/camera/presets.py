@@ -22,7 +22,8 @@ from typing import Any
 import numpy as np
 
 from simlidar.camera.model import CAMERA_FROM_LIDAR_AXES, Camera
-from simlidar.errors import fail
+from simlidar.errors import SimlidarError, fail
+from simlidar.limits import BoundedLoader, parse_json, parse_yaml, read_text_bounded
 
 # --- KITTI raw, 2011_09_26, rectified left colour camera (cam2) ---------------------------------------
 # Geiger et al., "Vision meets Robotics: The KITTI Dataset", IJRR 2013; the raw-data calibration
@@ -103,8 +104,6 @@ def load_camera(name_or_path: str | Path, **kwargs: Any) -> Camera:
 
 # --- calibration files ------------------------------------------------------------------------------
 def _yaml_loader() -> type:
-    from simlidar.limits import BoundedLoader
-
     class _Loader(BoundedLoader):
         """The bounded SafeLoader (``simlidar.limits``) reading OpenCV's ``!!opencv-matrix`` tag as a plain mapping."""
 
@@ -119,8 +118,6 @@ def _yaml_loader() -> type:
 def _read_mapping(path: Path) -> dict:
     """A calibration file's mapping (JSON or YAML; OpenCV's ``%YAML:1.0`` header dropped), read
     within the limits of every input (``simlidar.limits``)."""
-    from simlidar.limits import parse_json, parse_yaml, read_text_bounded
-
     text = read_text_bounded(path, "calibration")
     if path.suffix.lower() == ".json":
         data = parse_json(text, str(path))
@@ -225,8 +222,6 @@ def read_calibration(path: str | Path, *, camera_from_lidar: np.ndarray | None =
                       k1=d[0], k2=d[1], p1=d[2], p2=d[3], k3=d[4], camera_from_lidar=camera_from_lidar,
                       name=cam_name, **scalars)
     except Exception as e:  # the Camera's own one-line check, re-addressed to the file
-        from simlidar.errors import SimlidarError
-
         if isinstance(e, SimlidarError):
             raise fail(src, None, str(e)) from None
         raise

@@ -44,9 +44,12 @@ from dataclasses import dataclass
 from typing import Any, Sequence
 
 import numpy as np
+import torch
 
-from simlidar.camera.model import Camera, in_image, invert_rigid, project
+from simlidar.body.skeleton import SMPL_PARENTS
+from simlidar.camera.model import Camera, distort_normalized, in_image, invert_rigid, pixel_rays, project
 from simlidar.errors import fail
+from simlidar.raycast.mitsuba_backend import choose_variant
 
 NUM_JOINTS = 24
 # Mitsuba's camera space is x left, y up, z forward (look_at); OpenCV's is x right, y down, z forward
@@ -121,8 +124,6 @@ class PosedPerson:
                   instance_id: int, albedo: float = 0.5) -> "PosedPerson":
         """A person posed by a ``simlidar.body.BodyModel``: ``pose`` (72,) axis-angle (root first,
         carrying the y-up body into the z-up world as AMASS does), ``betas``, ``trans`` (3,) m."""
-        import torch
-
         with torch.no_grad():
             out = body(np.asarray(pose, np.float64)[None], None if betas is None else np.asarray(betas, np.float64)[None],
                        None if trans is None else np.asarray(trans, np.float64)[None])
@@ -181,15 +182,15 @@ def _ideal_image(camera: Camera, rays_xy: np.ndarray, max_scale: float = 4.0) ->
 def renders_images() -> bool:
     """Whether Mitsuba can render here: a CUDA variant, or Dr.Jit's LLVM backend on LLVM >= 16
     (LLVM 15 aborts the process compiling a render kernel, on fminimum)."""
+    # lazy: Mitsuba loads only when it renders or casts
     import drjit as dr
-
-    from simlidar.raycast.mitsuba_backend import choose_variant
 
     return not choose_variant().startswith("llvm") or tuple(dr.detail.llvm_version()) >= (16,)
 
 
 def _check_backend() -> None:
     if not renders_images():
+        # lazy: Mitsuba loads only when it renders or casts
         import drjit as dr
 
         version = ".".join(map(str, dr.detail.llvm_version()))
@@ -231,8 +232,6 @@ class _Bilinear:
 @functools.cache
 def _joint_neighbours() -> list[frozenset[int]]:
     """For each SMPL joint: itself, its parent and its children (the parts whose skin covers it)."""
-    from simlidar.body.skeleton import SMPL_PARENTS
-
     near = [{j} for j in range(NUM_JOINTS)]
     for j, parent in enumerate(SMPL_PARENTS):
         if parent >= 0:
@@ -265,16 +264,13 @@ class CameraRenderer:
                  sun_irradiance: tuple[float, float, float] = (2.6, 2.5, 2.3),
                  sun_elevation_rad: float = math.radians(50.0), sun_azimuth_rad: float = math.radians(200.0),
                  max_depth: int = 3) -> None:
-        from simlidar.raycast.mitsuba_backend import choose_variant
-
         self.camera = camera
         self.variant = choose_variant()
         _check_backend()
+        # lazy: Mitsuba loads only when it renders or casts
         import mitsuba as mi
 
         self._mi = mi
-
-        from simlidar.camera.model import pixel_rays
 
         rays = pixel_rays(camera)                                   # (H,W,3) unit, camera frame
         self._ray_ok = np.all(np.isfinite(rays), axis=-1).reshape(-1)
@@ -336,6 +332,7 @@ class CameraRenderer:
                 "sampler": {"type": "independent", "sample_count": 1}}
 
     def _build(self, world_from_camera: np.ndarray, people: Sequence[PosedPerson]) -> None:
+        # lazy: Mitsuba loads only when it renders or casts
         import drjit as dr
 
         mi = self._mi
@@ -376,6 +373,7 @@ class CameraRenderer:
     def _cast(self, origin: np.ndarray, dirs: np.ndarray):
         """First hits in the scene: t (N,) float64 (inf: none), owner (N,) (-1, 0, k + 1),
         prim (N,), barycentric uv (N,2)."""
+        # lazy: Mitsuba loads only when it renders or casts
         import drjit as dr
 
         mi = self._mi
@@ -398,8 +396,6 @@ class CameraRenderer:
         z forward) -> z-up world, metres (``simlidar.camera.world_from_camera`` from a LiDAR pose);
         ``people``: ``PosedPerson``s with distinct ``instance_id``; ``spp`` samples per pixel of the
         RGB render, ``seed`` its sampler seed."""
-        from simlidar.raycast.mitsuba_backend import choose_variant
-
         if choose_variant() != self.variant:
             raise fail("CameraRenderer", "variant", f"the Mitsuba variant it was built with ({self.variant})")
         cam = self.camera
@@ -489,8 +485,6 @@ class CameraRenderer:
             return np.full(4, np.nan)
         xy = pts_cam[front, :2] / z[front, None]
         if cam.has_distortion:
-            from simlidar.camera.model import distort_normalized
-
             lo, hi = self._field
             uv = distort_normalized(cam, np.clip(xy, lo, hi))
             uv = np.where(xy < lo, -np.inf, np.where(xy > hi, np.inf, uv))

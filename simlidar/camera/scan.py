@@ -31,7 +31,13 @@ from pathlib import Path
 from typing import Sequence
 
 import numpy as np
+from PIL import Image
 
+from simlidar.atomic import atomic_path
+from simlidar.camera.io import depth_colors, draw_points, write_frame
+from simlidar.camera.model import in_image, invert_rigid, project, world_from_camera
+from simlidar.camera.render import PosedPerson
+from simlidar.errors import fail
 from simlidar.platform import points_at_firing
 
 PERSON_COLOR = (255, 0, 255)  # magenta: no depth colour (red, yellow, green, cyan, blue) is magenta
@@ -60,9 +66,6 @@ def posed_people(bodies: Sequence, t: float) -> list:
     ``t`` (s): the surface the LiDAR sees (clothed when dressed), its SMPL parts, the 24 joints;
     person k (0-based) has ``instance_id`` k, so the camera's instance image shows k + 1 as the
     LiDAR's ``instance`` field does. Albedo: the person's reflectivity (per garment when dressed)."""
-    from simlidar.camera.render import PosedPerson
-    from simlidar.errors import fail
-
     people = []
     times = np.array([float(t)])
     for k, b in enumerate(bodies):
@@ -93,9 +96,6 @@ def overlay_points(rgb: np.ndarray, camera, world_from_camera: np.ndarray, point
     draw them on ``rgb`` (module docstring: background points by depth, far to near, as
     (2 ``radius`` + 1)-pixel squares; people's points (``instance`` > 0) magenta
     (2 ``person_radius`` + 1)-pixel squares on top)."""
-    from simlidar.camera.io import depth_colors, draw_points
-    from simlidar.camera.model import in_image, invert_rigid, project
-
     C = invert_rigid(world_from_camera)
     pc = np.asarray(points_world, dtype=np.float64).reshape(-1, 3) @ C[:3, :3].T + C[:3, 3]
     uv, front = project(camera, pc)
@@ -116,10 +116,6 @@ def overlay_points(rgb: np.ndarray, camera, world_from_camera: np.ndarray, point
 
 def write_png(path: Path, rgb: np.ndarray) -> Path:
     """An 8-bit RGB PNG, atomically."""
-    from PIL import Image
-
-    from simlidar.atomic import atomic_path
-
     with atomic_path(path, suffix=".png") as tmp:
         Image.fromarray(np.ascontiguousarray(rgb, dtype=np.uint8)).save(tmp, format="PNG")
     return path
@@ -153,9 +149,6 @@ def write_camera_scan(renderer, out: str | Path, bodies: Sequence, xyz_sensor: n
     sweep's points in the sensor frame of their firing instants ``times_s`` (N,, absolute s),
     ``instance`` (N,) their person (0: none); ``world_from_sensor_at`` a (4,4) pose or a function of
     times -> (N,4,4) poses."""
-    from simlidar.camera.io import write_frame
-    from simlidar.camera.model import world_from_camera
-
     camera = renderer.camera
     if callable(world_from_sensor_at):
         T_sensor = np.asarray(world_from_sensor_at(np.array([float(t_mid)])), dtype=np.float64)[0]

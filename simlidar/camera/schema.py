@@ -26,6 +26,7 @@ intrinsics: ``camera``), ``spp`` 16.
 
 from __future__ import annotations
 
+import dataclasses
 import re
 from dataclasses import dataclass
 from pathlib import Path
@@ -34,16 +35,17 @@ from typing import Annotated
 import numpy as np
 from pydantic import AfterValidator, Field, model_validator
 
+from simlidar.camera.model import CAMERA_FROM_LIDAR_AXES, Camera, invert_rigid
+from simlidar.camera.presets import list_cameras, load_camera, read_calibration
 from simlidar.errors import SimlidarError, fail
 from simlidar.schema import ConfigPath, Schema, field_error
+from simlidar.sensor import world_from_sensor
 
 DEFAULT_SPP = 16
 _NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]*")  # a folder name on every file system
 
 
 def _check_preset(name: str) -> str:
-    from simlidar.camera.presets import list_cameras
-
     if name not in list_cameras():
         raise ValueError(f"a camera preset ({', '.join(list_cameras())})")
     return name
@@ -79,9 +81,6 @@ class MountPose(Schema):
 
     def camera_from_lidar(self) -> np.ndarray:
         """(4,4) float64 LiDAR -> camera (OpenCV frame: x right, y down, z forward)."""
-        from simlidar.camera.model import CAMERA_FROM_LIDAR_AXES, invert_rigid
-        from simlidar.sensor import world_from_sensor
-
         lidar_from_rig = world_from_sensor([*self.xyz_m, *np.radians(self.rpy_deg)])  # the mount's convention
         return CAMERA_FROM_LIDAR_AXES @ invert_rigid(lidar_from_rig)
 
@@ -173,11 +172,6 @@ class CameraSetup:
 def resolve_camera(entry: CameraEntry, rate_hz: float, source: str, where: str) -> CameraSetup:
     """``entry`` as a ``CameraSetup`` for a LiDAR of ``rate_hz``; errors (a calibration file that
     does not read, a Camera refusing a value) name ``source`` and the field ``where``."""
-    import dataclasses
-
-    from simlidar.camera.model import Camera
-    from simlidar.camera.presets import load_camera, read_calibration
-
     try:
         if entry.preset is not None:
             base = load_camera(entry.preset)

@@ -7,7 +7,11 @@ from pathlib import Path
 
 from simlidar.errors import fail
 from simlidar.limits import read_npz
+from simlidar.motion.amass import load_amass
+from simlidar.motion.bvh import parse_bvh
+from simlidar.motion.library import ACTIONS, make_action
 from simlidar.motion.motion import NATIVE_FORMAT, Motion, load_native
+from simlidar.motion.retarget import retarget_bvh
 
 
 def load_motion(path_or_name: str | os.PathLike, fps: float | None = None, **params) -> Motion:
@@ -18,8 +22,6 @@ def load_motion(path_or_name: str | os.PathLike, fps: float | None = None, **par
     - ``*.bvh``: parsed and retargeted; ``params``: mapping (dict or YAML path), units, betas;
     - ``*.npz``: our native format (key ``format``) or an AMASS file (SMPL / SMPL-H / SMPL-X).
     """
-    from simlidar.motion.library import ACTIONS, make_action
-
     key = str(path_or_name)
     if key in ACTIONS:
         return make_action(key, fps=30.0 if fps is None else fps, **params)
@@ -29,9 +31,6 @@ def load_motion(path_or_name: str | os.PathLike, fps: float | None = None, **par
     if not path.is_file():
         raise fail(key, None, "an existing motion file")
     if path.suffix.lower() == ".bvh":
-        from simlidar.motion.bvh import parse_bvh
-        from simlidar.motion.retarget import retarget_bvh
-
         unknown = set(params) - {"mapping", "units", "betas", "body"}
         if unknown:
             raise fail(key, "options", f"BVH options mapping, units, betas, body; got {sorted(unknown)}")
@@ -45,7 +44,5 @@ def load_motion(path_or_name: str | os.PathLike, fps: float | None = None, **par
                 raise fail(key, "format", f"{NATIVE_FORMAT!r}, got {str(data['format'])!r}")
             motion = load_native(path, data)
         else:
-            from simlidar.motion.amass import load_amass
-
             motion = load_amass(path, data)
     return motion if fps is None else motion.resample(fps)

@@ -17,6 +17,8 @@ import numpy as np
 from simlidar.atomic import atomic_path
 from simlidar.errors import fail
 from simlidar.motion import rot
+from simlidar.motion.bvh_export import save_bvh
+from simlidar.motion.kinematics import rest_joints
 
 NATIVE_FORMAT = "simlidar-motion/1"
 # left/right joint pairs in SMPL order, for mirroring
@@ -150,8 +152,6 @@ class Motion:
         r[:, 1:] = _FLIP_BODY @ r[:, 1:] @ _FLIP_BODY
         r[:, 0] = _FLIP_WORLD @ r[:, 0] @ _FLIP_BODY
         if rest_pelvis is None:
-            from simlidar.motion.kinematics import rest_joints
-
             rest_pelvis = rest_joints(self.betas)[0]
         j0 = np.asarray(rest_pelvis, dtype=np.float64)
         trans = (self.trans + j0) @ _FLIP_WORLD.T - j0
@@ -173,8 +173,6 @@ class Motion:
 
     def to_bvh(self, path: str | os.PathLike, body: str = "open") -> Path:
         """Export to BVH (SMPL skeleton of ``body`` with these betas, y-up, centimetres)."""
-        from simlidar.motion.bvh_export import save_bvh
-
         return save_bvh(self, path, body=body)
 
 

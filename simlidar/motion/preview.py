@@ -15,6 +15,7 @@ from simlidar.motion.motion import Motion
 
 def save_preview(motion: Motion, path: str | os.PathLike, frames: int = 8) -> Path:
     """Draw ``frames`` poses of ``motion`` side by side (top row: side view x-z, bottom: front view y-z)."""
+    # lazy: matplotlib draws figures only
     import matplotlib
 
     matplotlib.use("Agg")

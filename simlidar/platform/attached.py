@@ -24,7 +24,9 @@ from typing import Annotated, Callable, Literal
 
 import numpy as np
 from pydantic import Field, field_validator
+from scipy.spatial.transform import Rotation
 
+from simlidar.body.skeleton import SMPL_JOINT_NAMES
 from simlidar.platform.base import PLATFORMS, Platform, pose_matrices
 from simlidar.schema import Schema
 
@@ -45,8 +47,6 @@ class AttachedSection(Schema):
     @field_validator("joint")
     @classmethod
     def _smpl_joint(cls, v: str) -> str:
-        from simlidar.body.skeleton import SMPL_JOINT_NAMES
-
         if v not in SMPL_JOINT_NAMES:
             raise ValueError(f"one of {', '.join(SMPL_JOINT_NAMES)}")
         return v
@@ -79,8 +79,6 @@ class AttachedPlatform(Platform):
 
     def record(self) -> dict:
         """The definition plus the path sampled over ``span_s`` as t, x, y, z, roll, pitch, yaw rows."""
-        from scipy.spatial.transform import Rotation
-
         lo, hi = self.span_s
         t = np.linspace(lo, hi, max(2, int(np.ceil((hi - lo) * self.sample_rate_hz)) + 1))
         if self.breakpoints_fps:  # sample the motion's own frame times too: no kink falls between samples
@@ -96,8 +94,6 @@ class AttachedPlatform(Platform):
     @classmethod
     def build(cls, section, mount: np.ndarray, people=None, span_s=(0.0, 1.0)) -> AttachedPlatform:
         """Rides on ``people[section.person - 1]``; the path is sampled over ``span_s`` for the file."""
-        from simlidar.body import SMPL_JOINT_NAMES
-
         person = people[section.person - 1]
         j = SMPL_JOINT_NAMES.index(section.joint)
 
@@ -111,6 +107,5 @@ class AttachedPlatform(Platform):
     @classmethod
     def from_record(cls, record: dict):
         """The path as sampled when the file was written (a ``TrajectoryPlatform``)."""
-        from simlidar.platform.trajectory import TrajectoryPlatform
-
-        return TrajectoryPlatform(np.asarray(record["samples"]), record.get("file", f"attached to {record.get('joint', '')}"))
+        trajectory = PLATFORMS["trajectory"]  # through the registry: importing it here would register it before this kind
+        return trajectory(np.asarray(record["samples"]), record.get("file", f"attached to {record.get('joint', '')}"))

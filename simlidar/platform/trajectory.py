@@ -15,6 +15,7 @@ from typing import Literal
 
 import numpy as np
 from pydantic import Field
+from scipy.spatial.transform import Rotation, Slerp
 
 from simlidar.errors import fail
 from simlidar.platform.base import PLATFORMS, Platform, pose_matrices
@@ -67,8 +68,6 @@ class TrajectoryPlatform(Platform):
     Section = TrajectorySection
 
     def __init__(self, samples: np.ndarray, file: str = ""):
-        from scipy.spatial.transform import Rotation, Slerp
-
         self.samples = np.asarray(samples, dtype=np.float64).reshape(-1, 7)
         self.file = str(file)
         self.t = self.samples[:, 0]

@@ -21,6 +21,7 @@ extra; the test extra installs it).
 
 from __future__ import annotations
 
+import importlib.util
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -35,8 +36,6 @@ BOX_PAD_M = 1e-3  # triangle boxes grow by this much: float32 traversal of rays 
 
 
 def warp_available() -> bool:
-    import importlib.util
-
     return importlib.util.find_spec("warp") is not None
 
 
@@ -64,8 +63,10 @@ class BatchedPosedCaster:
             if not warp_available():
                 raise fail("raycast", "people_caster", "the Python package warp-lang for 'warp' "
                                                        "(pip install -e \".[gpu]\")")
+            # lazy: warp-lang is optional (the gpu extra)
             import warp as wp
 
+            # lazy: simlidar.raycast.warp_kernel loads warp
             import simlidar.raycast.warp_kernel  # noqa: F401  (initialises Warp)
             self._resolved = ("cuda" if wp.is_cuda_available() else "cpu") if self.device == "auto" else self.device
         return self._resolved
@@ -77,9 +78,11 @@ class BatchedPosedCaster:
     def cast_batch(self, items: list[tuple[PosedMesh, np.ndarray, np.ndarray, float]]) -> list[PosedHits]:
         """``[(mesh, origins, directions, t_max), ...]`` -> one ``PosedHits`` per item (as
         ``cast_posed``), every ray of every item in one launch."""
+        # lazy: warp-lang is optional (the gpu extra)
         import warp as wp
 
         dev = self.resolved_device
+        # lazy: simlidar.raycast.warp_kernel loads warp
         from simlidar.raycast.warp_kernel import nearest as kernel
 
         live = [i for i, (m, *_) in enumerate(items) if m.num_poses and sum(len(r) for r in m.pose_rays)]

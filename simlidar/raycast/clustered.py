@@ -25,6 +25,7 @@ import numpy as np
 from numba import njit
 
 from simlidar.parallel import runs, thread_map
+from simlidar.raycast.edge import cast_edges_any
 from simlidar.raycast.posed import PEOPLE_CASTERS, PosedHits, PosedMesh
 from simlidar.raycast.triangle import corner, intersect, posed_normals
 
@@ -109,7 +110,6 @@ class ClusteredPosedCaster:
         beam's edges need no interpolation between keys: the body moves millimetres)."""
         if self.beam is None:
             return None
-        from simlidar.raycast.edge import cast_edges_any
 
         key = np.asarray(mesh.pose_key, dtype=np.int64)[pose_of]
         ref = np.eye(4) if self.world_from_sensor is None else self.world_from_sensor

@@ -30,6 +30,7 @@ class EmbreeBackend:
 
     @staticmethod
     def caster() -> RayCaster:
+        # lazy: a backend's package (embreex) loads only when the backend is chosen
         from simlidar.raycast.embree_backend import EmbreeCaster
 
         return EmbreeCaster()
@@ -44,6 +45,7 @@ class MitsubaBackend:
 
     @staticmethod
     def caster() -> RayCaster:
+        # lazy: a backend's package (mitsuba) loads only when the backend is chosen
         from simlidar.raycast.mitsuba_backend import MitsubaCaster
 
         return MitsubaCaster()
@@ -58,6 +60,7 @@ class Open3DBackend:
 
     @staticmethod
     def caster() -> RayCaster:
+        # lazy: a backend's package (open3d) loads only when the backend is chosen
         from simlidar.raycast.open3d_backend import Open3DCaster
 
         return Open3DCaster()
@@ -69,6 +72,7 @@ def _loads(module: str) -> bool:
     if module != "open3d":
         return True
     try:  # its wheel may be installed and still not load (a missing system libusb-1.0-0)
+        # lazy: open3d is optional (the bench extra)
         import open3d  # noqa: F401
     except (ImportError, OSError):
         return False

@@ -3,6 +3,10 @@
 
 from __future__ import annotations
 
+import glob
+import os
+import re
+import sys
 from dataclasses import dataclass
 
 import numpy as np
@@ -15,11 +19,6 @@ def prefer_newest_llvm() -> str | None:
     unless the user set the variable: Dr.Jit takes the first one it finds, and LLVM 15 (Debian
     12's default) casts rays but aborts the process compiling Mitsuba's render kernels (camera
     images; ``simlidar.camera``). Returns the library used, None when Dr.Jit picks."""
-    import glob
-    import os
-    import re
-    import sys
-
     if "DRJIT_LIBLLVM_PATH" in os.environ or "drjit" in sys.modules:
         return os.environ.get("DRJIT_LIBLLVM_PATH")
     found = []
@@ -36,6 +35,7 @@ def prefer_newest_llvm() -> str | None:
 def choose_variant() -> str:
     """``cuda_ad_rgb`` when Dr.Jit sees a CUDA device, else ``llvm_ad_rgb``; sets it in Mitsuba."""
     prefer_newest_llvm()
+    # lazy: Mitsuba loads only when it renders or casts
     import drjit as dr
     import mitsuba as mi
 
@@ -53,6 +53,7 @@ class MitsubaLayer:
 
 
 def _mitsuba_mesh(mesh: Mesh):
+    # lazy: Mitsuba loads only when it renders or casts
     import mitsuba as mi
 
     m = mi.Mesh(mesh.name, len(mesh.vertices), len(mesh.faces), has_vertex_normals=False,
@@ -75,6 +76,7 @@ class MitsubaCaster(LayeredCaster):
         self.variant = choose_variant()
 
     def _build_layer(self, meshes: list[Mesh]) -> MitsubaLayer:
+        # lazy: Mitsuba loads only when it renders or casts
         import drjit as dr
         import mitsuba as mi
 
@@ -86,6 +88,7 @@ class MitsubaCaster(LayeredCaster):
         return MitsubaLayer(scene, mi.traverse(scene), lookup)
 
     def _update_layer(self, handle: MitsubaLayer, mesh: Mesh) -> MitsubaLayer:
+        # lazy: Mitsuba loads only when it renders or casts
         import mitsuba as mi
 
         handle.params["m0.vertex_positions"] = mi.Float(mesh.vertices.ravel())
@@ -93,6 +96,7 @@ class MitsubaCaster(LayeredCaster):
         return handle
 
     def _cast_layer(self, handle: MitsubaLayer, origins, directions, t_far):
+        # lazy: Mitsuba loads only when it renders or casts
         import drjit as dr
         import mitsuba as mi
 

@@ -17,6 +17,7 @@ class Open3DCaster(LayeredCaster):
     backend = "open3d"
 
     def _build_layer(self, meshes: list[Mesh]):
+        # lazy: open3d is optional (the bench extra)
         import open3d as o3d
 
         scene = o3d.t.geometry.RaycastingScene()
@@ -27,6 +28,7 @@ class Open3DCaster(LayeredCaster):
         return scene, lookup
 
     def _cast_layer(self, handle, origins, directions, t_far):
+        # lazy: open3d is optional (the bench extra)
         import open3d as o3d
 
         scene, lookup = handle

@@ -25,7 +25,11 @@ from typing import Protocol
 
 import numpy as np
 
+from simlidar.errors import fail
 from simlidar.parallel import thread_map
+from simlidar.raycast.angular import cast_angular
+from simlidar.raycast.compiled import cast_angular_compiled, segment_keys
+from simlidar.raycast.edge import cast_edges
 from simlidar.raycast.factory import POSED_BVH_BACKEND, available_backends, make_raycaster
 from simlidar.raycast.scratch import filled, restore
 from simlidar.registry import Registry
@@ -177,11 +181,7 @@ class AngularPosedCaster:
 
     def cast_posed(self, mesh: PosedMesh, origins: np.ndarray, directions: np.ndarray,
                    t_max: float = np.inf) -> PosedHits:
-        if self.compiled:
-            from simlidar.raycast.compiled import cast_angular_compiled as cast
-        else:
-            from simlidar.raycast.angular import cast_angular as cast
-
+        cast = cast_angular_compiled if self.compiled else cast_angular
         if mesh.num_poses == 0:
             return PosedHits.none()
         n = len(directions)
@@ -197,8 +197,6 @@ class AngularPosedCaster:
         try:
             extra, edges = {}, None
             if self.beam is not None and self.compiled:  # the vertex tables, once for the exact cast and the beams
-                from simlidar.raycast.compiled import segment_keys
-
                 verts = np.ascontiguousarray(mesh.key_vertices, dtype=np.float64)
                 T = np.asarray(self.world_from_sensor, dtype=np.float64)
                 interp = alpha is not None and verts.shape[0] > 1
@@ -208,8 +206,6 @@ class AngularPosedCaster:
                       key, t_max=t_max, ray_alpha=alpha, **extra)
             hit_pose = pose[bh.ray]
             if self.beam is not None:
-                from simlidar.raycast.edge import cast_edges
-
                 edges = cast_edges(self.grid, self.world_from_sensor, origins, directions, mesh.key_vertices, mesh.faces,
                                    key, self.beam, t_max=t_max, ray_alpha=alpha, **extra)
                 edges.pose = pose[edges.ray]
@@ -302,8 +298,6 @@ def posed_caster_for(scan, prefer: str | PosedMeshCaster = "auto") -> PosedMeshC
     ("embree", "mitsuba", "open3d", "default": the BVH reference caster on it); or a caster
     object, used as is.
     """
-    from simlidar.errors import fail
-
     if not isinstance(prefer, str):
         return prefer
     if prefer == "auto":

@@ -11,6 +11,7 @@ from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
+from scipy import sparse
 
 
 @dataclass
@@ -38,8 +39,6 @@ class BodyInstance:
 def face_rings(faces: np.ndarray, n_vertices: int) -> np.ndarray:
     """(F,R) int32: for each triangle, the vertices of every triangle sharing a vertex with it
     (padded with -1). The body vertex nearest a hit point lies in this ring of the hit triangle."""
-    from scipy import sparse
-
     nf = len(faces)
     inc = sparse.csr_matrix((np.ones(3 * nf, dtype=np.int32), (np.repeat(np.arange(nf), 3), faces.ravel())),
                             shape=(nf, n_vertices))

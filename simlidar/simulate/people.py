@@ -14,7 +14,9 @@ import torch
 
 from simlidar.body import BodyModel, load_body
 from simlidar.body.clothing import ClothedBody
+from simlidar.body.lbs import forward_kinematics
 from simlidar.body.rotations import axis_angle_to_matrix, matrix_to_axis_angle
+from simlidar.motion import list_actions, load_motion, make_action, place_motion
 from simlidar.simulate.bodies import BodyInstance, face_rings
 
 
@@ -96,8 +98,6 @@ class Person:
     def joint_frames(self, times_s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """World rotations (N,24,3,3) and positions (N,24,3) of every joint at times (s), float64:
         forward kinematics of the motion (a joint's rotation maps its rest axes, the body's, into the world)."""
-        from simlidar.body.lbs import forward_kinematics
-
         pose, trans = self.motion.at_times(np.asarray(times_s, dtype=np.float64), rotmats=True)
         n = len(pose)
         with torch.no_grad():
@@ -129,8 +129,6 @@ def smpl_to_frame(pose: np.ndarray, trans: np.ndarray, j0: np.ndarray, T: np.nda
 
 def standing_person(scene, distance_m: float, body_name: str = "open", azimuth_deg: float = 0.0) -> BodyInstance:
     """The open body standing still ``distance_m`` in front of the scene's sensor, facing it."""
-    from simlidar.motion import make_action, place_motion
-
     motion = make_action("standing", duration_s=2.0, fps=10.0)
     placed = place_motion(motion, {"type": "standing", "distance": float(distance_m), "azimuth_deg": azimuth_deg,
                                    "facing_deg": 0.0}, sensor_xy=scene.sensor_mount[:2], ground_z=scene.ground_z)
@@ -144,8 +142,6 @@ def placed_motion(person: dict, scene, duration_s: float):
     ``person["motion"]`` is ``{"name": action, **params}`` (a library action, generated for the
     sequence's duration with the person's seed) or ``{"file": path}`` / ``{"name": path}``.
     """
-    from simlidar.motion import list_actions, load_motion, make_action, place_motion
-
     m = dict(person["motion"])
     name = m.pop("name", None)
     path = m.pop("file", None)

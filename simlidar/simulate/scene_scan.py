@@ -19,6 +19,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from simlidar.errors import fail
 from simlidar.raycast import Hits, make_raycaster
 from simlidar.raycast.edge import BeamShape
 from simlidar.scene import Scene
@@ -130,8 +131,6 @@ def _subray_sensors(sensor: Sensor, pattern) -> list[Sensor]:
     if sensor.beam.subrays == 1:
         return []
     if not isinstance(pattern, RotatingPattern):
-        from simlidar.errors import fail
-
         raise fail(f"sensor '{sensor.name}'", "beam.subrays", f"1 with the {pattern.type} pattern "
                    f"(a beam footprint needs the rotating pattern), found {sensor.beam.subrays}")
     return subray_sensors(sensor)[1:]

@@ -12,11 +12,14 @@ from __future__ import annotations
 
 import numpy as np
 
+from simlidar.platform import StaticPlatform
 from simlidar.scene import Scene
 from simlidar.sensor import Sensor, world_from_sensor
+from simlidar.sensor.patterns import make_pattern
 from simlidar.simulate.bodies import BodyInstance
 from simlidar.simulate.points import SweepPoints
 from simlidar.simulate.scene_scan import MovingScene, StaticScan, cast_moving, cast_static, prepare_moving
+from simlidar.simulate.sweep import simulate_sweep
 
 
 class Simulator:
@@ -25,9 +28,6 @@ class Simulator:
     scene cast through ``backend``."""
 
     def __init__(self, sensor: Sensor, scene: Scene, platform=None, mount=None, backend: str = "default"):
-        from simlidar.platform import StaticPlatform
-        from simlidar.sensor.patterns import make_pattern
-
         self.sensor, self.scene = sensor, scene
         if platform is None and not make_pattern(sensor).repeats:  # each sweep its own rays: cast per sweep
             platform = StaticPlatform(world_from_sensor(mount if mount is not None else scene.sensor_mount))
@@ -58,6 +58,4 @@ class Simulator:
         """The sweep starting at ``t0`` (s) with people ``bodies`` (``simulate_sweep``; ``options``:
         its ``block_columns``, ``margin_m``, ``body_caster``, ``scope``, ``plans``); ``scan`` a
         scan of this sweep made beforehand (``scan(t0)``)."""
-        from simlidar.simulate.sweep import simulate_sweep
-
         return simulate_sweep(scan if scan is not None else self.scan(t0), bodies, t0, rng, **options)
