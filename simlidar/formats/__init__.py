@@ -5,18 +5,6 @@ its own firing instant, ``deskewed_points`` into the sensor frame at the sweep's
 (``simlidar.formats.world``); the point schema is ``simlidar.point_fields.POINT_FIELDS``.
 """
 
-from __future__ import annotations
+from simlidar.formats.world import deskewed_points, points_in_world
 
-
-def points_in_world(sequence_path, frame: int):
-    """(N,3) float64 world coordinates of frame ``frame``'s points (``simlidar.formats.world``)."""
-    from simlidar.formats.world import points_in_world as _points_in_world
-
-    return _points_in_world(sequence_path, frame)
-
-
-def deskewed_points(sequence_path, frame: int):
-    """(N,3) float64: the frame's points in the sensor frame at its sweep's start (``simlidar.formats.world``)."""
-    from simlidar.formats.world import deskewed_points as _deskewed_points
-
-    return _deskewed_points(sequence_path, frame)
+__all__ = ["deskewed_points", "points_in_world"]

@@ -49,6 +49,8 @@ import numpy as np
 import torch
 
 from simlidar.atomic import write_text_atomic
+from simlidar.body import load_body
+from simlidar.camera.sequence import camera_frames
 from simlidar.formats.hdf5_out import hdf5_atomic
 from simlidar.formats.sequence import SequenceFile
 from simlidar.limits import parse_json
@@ -136,8 +138,6 @@ def export_lidarcap(out_dir: str | Path, manifest: dict, body_model: str = "open
     """Write ``lidarcap_{train,test}.hdf5`` and ``lidarcap_split.json`` into ``out_dir`` from the
     finished shards listed in ``manifest``. A split without frames is not written (and a stale
     file of that name is removed). Returns the split summary."""
-    from simlidar.body import load_body
-
     if full_joints not in JOINT_CONVENTIONS:
         raise ValueError(f"full_joints must be one of {JOINT_CONVENTIONS}, got {full_joints!r}")
     out = Path(out_dir)
@@ -261,8 +261,6 @@ def _person_sequences(path: Path, k: int, body, full_joints: str, min_points: in
     to ``image_root``."""
     streams = []
     if image_root is not None:
-        from simlidar.camera.sequence import camera_frames
-
         streams = camera_frames(path)
     with SequenceFile(path) as seq:
         npts = seq.people("num_points")[:, k]

@@ -11,6 +11,7 @@ import json
 import os
 from pathlib import Path
 
+import h5py
 import numpy as np
 
 from simlidar.atomic import atomic_path
@@ -42,8 +43,6 @@ def write_points(path: str | os.PathLike, fields: dict[str, np.ndarray], attrs: 
         raise fail(str(path), None, f"unknown point-file extension {ext!r}; expected one of {', '.join(FORMATS)}")
     with atomic_path(path) as tmp:
         if ext == ".h5":
-            import h5py
-
             with h5py.File(tmp, "w") as f:
                 g = f.create_group("points")
                 for k, v in fields.items():
@@ -81,8 +80,6 @@ def read_points(path: str | os.PathLike) -> dict[str, np.ndarray]:
     ext = path.suffix.lower()
     data = path.read_bytes() if ext != ".h5" else b""
     if ext == ".h5":
-        import h5py
-
         with h5py.File(path, "r") as f:
             return {k: f["points"][k][()] for k in f["points"]}
     if ext == ".bin":

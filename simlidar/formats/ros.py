@@ -41,14 +41,23 @@ from __future__ import annotations
 import errno
 import json
 import os
+import shutil
+import sqlite3
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Iterator
 
 import numpy as np
+from PIL import Image
+from scipy.spatial.transform import Rotation
 
+from simlidar.atomic import WRITE_ERRNOS, atomic_path
 from simlidar.body import SMPL_PARENTS
+from simlidar.camera.sequence import camera_frames
 from simlidar.errors import fail
+from simlidar.formats.sequence import SequenceFile
+from simlidar.limits import parse_yaml
+from simlidar.point_fields import POINT_FIELDS
 
 FORMATS = ("mcap", "rosbag2")
 TOPICS = {
@@ -82,6 +91,7 @@ class ExportOptions:
 def typestore():
     """rosbags' ROS 2 Humble type store (message classes, definitions, CDR)."""
     try:
+        # lazy: rosbags loads only for the ROS 2 export
         from rosbags.typesys import Stores, get_typestore
     except ImportError as e:
         raise fail("simlidar export", None, f"the rosbags package (pip install 'rosbags>=0.10,<0.12'): {e}") from None
@@ -121,8 +131,6 @@ def pointcloud2(ts, points: dict[str, np.ndarray], t_s: float, frame_id: str):
 
 def tf_message(ts, world_from_sensor: np.ndarray, t_s: float, parent: str, child: str):
     """A TFMessage holding ``parent`` -> ``child`` = ``world_from_sensor`` (4x4)."""
-    from scipy.spatial.transform import Rotation
-
     t = ts.types
     qx, qy, qz, qw = Rotation.from_matrix(world_from_sensor[:3, :3]).as_quat()
     x, y, z = (float(v) for v in world_from_sensor[:3, 3])
@@ -164,8 +172,6 @@ def skeleton_markers(ts, joints: np.ndarray, times_s: np.ndarray, frame_id: str,
 
 def _sweep_period(attrs: dict, times: np.ndarray) -> float:
     """One sweep, s: 1 / the sensor's rate_hz (resolved sensor YAML), else the frame interval."""
-    from simlidar.limits import parse_yaml
-
     try:
         return 1.0 / float((parse_yaml(attrs.get("sensor", ""), "sensor") or {})["rate_hz"])
     except (KeyError, TypeError, ValueError, ZeroDivisionError):  # a SimlidarError is a ValueError
@@ -174,8 +180,6 @@ def _sweep_period(attrs: dict, times: np.ndarray) -> float:
 
 def sequence_topics(seq_path: str | Path) -> dict[str, str]:
     """Topic -> message type of a sequence's recording: ``TOPICS`` plus its cameras' topics."""
-    from simlidar.camera.sequence import camera_frames
-
     cams = camera_frames(seq_path)
     out = dict(TOPICS)
     if cams:
@@ -208,10 +212,6 @@ def camera_info(ts, camera, t_s: float, frame_id: str):
 
 def _camera_messages(ts, seq_path, times, opts: ExportOptions) -> dict[int, list[tuple[str, int, object]]]:
     """The cameras' messages by the LiDAR frame whose sweep holds them (-1: the /tf_static, first)."""
-    from PIL import Image
-
-    from simlidar.camera.sequence import camera_frames
-
     out: dict[int, list] = {}
     for cam in camera_frames(seq_path):
         frame_id = f"{cam.name}_optical"
@@ -230,9 +230,6 @@ def _camera_messages(ts, seq_path, times, opts: ExportOptions) -> dict[int, list
 def sequence_messages(seq_path: str | Path, opts: ExportOptions = ExportOptions()) -> Iterator[tuple[str, int, object]]:
     """(topic, log time ns, message) of every frame of a sequence file, in frame order (a camera's
     messages after its LiDAR frame's)."""
-    from simlidar.formats.sequence import SequenceFile
-    from simlidar.point_fields import POINT_FIELDS
-
     ts = typestore()
     with SequenceFile(seq_path) as seq:
         poses = seq.f["frames/world_from_sensor"][()]
@@ -262,10 +259,9 @@ def sequence_messages(seq_path: str | Path, opts: ExportOptions = ExportOptions(
 
 def write_mcap(seq_path: str | Path, out: str | Path, opts: ExportOptions = ExportOptions()) -> dict[str, int]:
     """Write a sequence as one ``.mcap`` file (ros2 profile); returns messages per topic."""
+    # lazy: mcap loads only for the MCAP export
     from mcap.well_known import MessageEncoding, SchemaEncoding
     from mcap.writer import CompressionType, Writer
-
-    from simlidar.atomic import atomic_path
 
     ts = typestore()
     topics = sequence_topics(seq_path)
@@ -288,9 +284,7 @@ def write_mcap(seq_path: str | Path, out: str | Path, opts: ExportOptions = Expo
 
 def write_rosbag2(seq_path: str | Path, out: str | Path, opts: ExportOptions = ExportOptions()) -> dict[str, int]:
     """Write a sequence as a rosbag2 folder ``out`` (which must not exist yet); returns messages per topic."""
-    import shutil
-    import sqlite3
-
+    # lazy: rosbags loads only for the ROS 2 export
     from rosbags.rosbag2 import StoragePlugin, Writer
 
     ts = typestore()
@@ -325,8 +319,6 @@ def _bag_write_error(e: Exception, out: Path) -> Exception:
     """The ``OSError`` naming the bag ``out`` for a failed write ``e``: an ``OSError`` of
     ``simlidar.atomic.WRITE_ERRNOS``, or the SQLite error of a full, read-only or failing disk
     ("database or disk is full"); ``e`` itself otherwise."""
-    from simlidar.atomic import WRITE_ERRNOS
-
     code = e.errno if isinstance(e, OSError) and e.errno in WRITE_ERRNOS else None
     if not isinstance(e, OSError):
         text = str(e).lower()
@@ -339,9 +331,6 @@ def export_bytes(seq_path: str | Path) -> int:
     """An upper bound of the bytes ``seq_path``'s recording takes, in either format: every stored
     point at its PointCloud2 size (the stored fields' bytes), each frame's other messages, each
     camera image as rgb8 (``FRAME_BYTES`` and the constants beside it)."""
-    from simlidar.camera.sequence import camera_frames
-    from simlidar.formats.sequence import SequenceFile
-
     with SequenceFile(seq_path) as seq:
         point_step = sum(ds.dtype.itemsize for ds in seq.f["points"].values())
         points, frames = int(seq.offsets[-1]), len(seq)

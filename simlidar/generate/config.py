@@ -20,13 +20,20 @@ from pathlib import Path
 
 import numpy as np
 
+from simlidar.body import load_body, read_body_arrays
 from simlidar.body.clothing import draw_outfit
+from simlidar.body.population import POPULATIONS, draw_betas
+from simlidar.camera.schema import resolve_camera
 from simlidar.errors import SimlidarError, fail
 from simlidar.generate.schema import PLACEMENT_TYPES, GenerationFile, SceneEntry, Simulation
 from simlidar.placement import resolve_placement
 from simlidar.scene import Scene, load_scene
 from simlidar.limits import check_memory
+from simlidar.motion import list_actions
+from simlidar.platform import read_trajectory
 from simlidar.schema import read_yaml, validate
+from simlidar.sensor import load_sensor
+from simlidar.simulate.people import placed_motion
 
 __all__ = ["GenerationConfig", "ShardSpec", "load_generation_config", "PLACEMENT_TYPES"]
 
@@ -120,9 +127,6 @@ def _betas_for(model: GenerationFile, src: str, num_betas: int) -> list[list[flo
 
 def _population_betas(model: GenerationFile, rng: np.random.Generator, src: str) -> np.ndarray:
     """(count, K) betas of ``bodies.count`` bodies of ``bodies.population`` (heights need the body model)."""
-    from simlidar.body import load_body
-    from simlidar.body.population import POPULATIONS, draw_betas
-
     body = load_body(model.bodies.model)
     check_memory(src, "bodies.count", 3.0 * model.bodies.count * body.num_vertices * 8,
                  f"{model.bodies.count:,} bodies (each body's shaped template is computed to set its height)")
@@ -141,10 +145,6 @@ def _moved_scene(entry: SceneEntry) -> Scene:
 
 def _resolve_world(cfg: GenerationConfig, src: str):
     """Sensors (each entry read once), scenes and the body model; errors name the config field."""
-    from simlidar.body import read_body_arrays
-    from simlidar.motion import list_actions
-    from simlidar.sensor import load_sensor
-
     raw = cfg.raw
     sensors = []
     for i, s in enumerate(raw["sensors"]):
@@ -178,8 +178,6 @@ def _resolve_world(cfg: GenerationConfig, src: str):
 
 def _resolve_cameras(entry, sensor, src: str, where: str) -> tuple:
     """The ``CameraSetup``s of a sensor entry's ``cameras`` (fps defaulting to the sensor's rate)."""
-    from simlidar.camera.schema import resolve_camera
-
     if isinstance(entry, str) or not entry.cameras:
         return ()
     return tuple(resolve_camera(c, sensor.rate_hz, src, f"{where}.cameras[{j}]") for j, c in enumerate(entry.cameras))
@@ -194,7 +192,6 @@ def _check_platform(platform: dict | None, sensor, duration_s: float, src: str, 
             raise fail(src, f"{where}.person", f"a person of the sequence (people_per_scene is {cfg_people}), found {k}")
     if not platform or platform["type"] != "trajectory":
         return
-    from simlidar.platform import read_trajectory
 
     try:
         rows = read_trajectory(platform["file"])
@@ -265,8 +262,6 @@ def _slug(m: dict) -> str:
 
 def _check_placements(shards: list[ShardSpec], src: str) -> None:
     """Place every person's motion (cheap) and refuse any path through an obstacle."""
-    from simlidar.simulate.people import placed_motion
-
     seen: set[str] = set()
     for spec in shards:
         scene = spec.scene

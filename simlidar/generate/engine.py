@@ -20,7 +20,8 @@ from simlidar.atomic import leftover_temporaries, write_text_atomic
 from simlidar.errors import SimlidarError, fail
 from simlidar.generate.config import GenerationConfig, ShardSpec
 from simlidar.generate.estimate import generation_bytes
-from simlidar.generate.shard import camera_digest, run_shard, sha256_file, shard_path
+from simlidar.generate.shard import camera_digest, camera_times, run_shard, sha256_file, shard_path
+from simlidar.interrupts import sigint_deferred, worker_context
 from simlidar.limits import check_free_space, read_json
 
 MANIFEST = "manifest.json"
@@ -48,8 +49,6 @@ def write_manifest(out_dir: Path, cfg: GenerationConfig, done: dict[str, dict], 
 def _frame_counts(specs: list[ShardSpec]) -> dict[str, int]:
     """What the progress bar counts per shard: its LiDAR frames (duration x its resolved sensor's
     rate) and its cameras' images (``shard.camera_times``), each a step."""
-    from simlidar.generate.shard import camera_times
-
     return {spec.name: spec.n_frames + sum(len(camera_times(c.camera.fps, c.camera.exposure_s, spec.n_frames / spec.sensor.rate_hz))
                                            for c in spec.cameras) for spec in specs}
 
@@ -144,8 +143,6 @@ def _run_pool(todo: list[ShardSpec], out: Path, config_json: str, workers: int, 
     """The shards on ``workers`` local processes. The workers (replacements of maxtasksperchild
     included) start with SIGINT blocked and then ignore it, and a Ctrl-C while the pool is created
     is held back until it exists: Ctrl-C reaches this process alone (simlidar/interrupts.py)."""
-    from simlidar.interrupts import sigint_deferred, worker_context
-
     with contextlib.ExitStack() as stack:
         with sigint_deferred():
             pool = stack.enter_context(worker_context("spawn").Pool(workers, maxtasksperchild=8))
@@ -158,6 +155,7 @@ def _run_pool(todo: list[ShardSpec], out: Path, config_json: str, workers: int, 
 
 
 def _run_ray(todo: list[ShardSpec], out: Path, config_json: str, workers: int, address: str | None, finished) -> None:
+    # lazy: Ray starts only for the Ray engine
     import ray
 
     started_here = not ray.is_initialized()

@@ -15,6 +15,7 @@ from pydantic import AfterValidator, Discriminator, Field, Tag, create_model, fi
 from pydantic_core import PydanticCustomError
 
 from simlidar.body.clothing import CARRIED, check_clothing_name, clothing_names
+from simlidar.body.population import POPULATIONS
 from simlidar.camera.schema import CameraEntry, check_names
 from simlidar.raycast.factory import BACKENDS, check_backend
 from simlidar.schema import UNION_FIELDS, UNION_TAGS, ConfigPath, Schema, field_error
@@ -140,8 +141,6 @@ class Bodies(Schema):
     @property
     def clothing_entries(self) -> tuple[str, ...]:
         """The outfits or garments drawn per person: ``clothing``, else the population's (() = unclothed)."""
-        from simlidar.body.population import POPULATIONS
-
         if self.clothing is None:
             return POPULATIONS[self.population].clothing
         return () if self.clothing == "none" else tuple(self.clothing)

@@ -15,12 +15,25 @@ import torch
 
 from simlidar import __version__
 from simlidar.atomic import atomic_path
+from simlidar.body import load_body
+from simlidar.body.clothing import dress
+from simlidar.camera.io import write_frame
+from simlidar.camera.model import world_from_camera
+from simlidar.camera.render import CameraRenderer, PosedPerson
+from simlidar.camera.sequence import FILES, image_folder
 from simlidar.formats.sequence import SequenceWriter
+from simlidar.formats.world import DESKEWED_FIELDS, deskew as deskew_points
 from simlidar.generate.config import ShardSpec
-from simlidar.parallel import limited, threads
+from simlidar.parallel import limited, set_threads, threads
+from simlidar.platform import make_platform
 from simlidar.point_fields import RETURN_FIELDS
-from simlidar.sensor import sensor_to_yaml
+from simlidar.raycast import AngularPosedCaster, posed_caster_for
+from simlidar.raycast.clustered import ClusteredPosedCaster
+from simlidar.sensor import sensor_to_yaml, world_from_sensor
 from simlidar.sensor.waveform import reports_return_fields
+from simlidar.simulate.people import Person, placed_motion, smpl_to_frame
+from simlidar.simulate.plan import cast_plans, plan_people
+from simlidar.simulate.simulator import Simulator
 
 
 def shard_path(out_dir: str | Path, spec: ShardSpec) -> Path:
@@ -39,11 +52,6 @@ def build_shard(spec: ShardSpec):
     """The spec's resolved (sensor, scene, people, ``Simulator``), ready to simulate: the
     simulator holds the static scene cast once for the whole sequence (the fast path), or, with
     a moving platform or a pattern that does not repeat, the scene's caster for each sweep."""
-    from simlidar.body import load_body
-    from simlidar.body.clothing import dress
-    from simlidar.simulate.people import Person, placed_motion
-    from simlidar.simulate.simulator import Simulator
-
     sensor, scene = spec.sensor, spec.scene
     if not spec.simulation.noise:
         sensor = sensor.noiseless()
@@ -57,9 +65,6 @@ def build_shard(spec: ShardSpec):
 def shard_platform(spec: ShardSpec, people: list):
     """The shard's moving ``simlidar.platform.Platform``, or None for a sensor on the scene's mount;
     ``people`` (``Person``) carry an attached sensor, whose path is sampled over every sweep."""
-    from simlidar.platform import make_platform
-    from simlidar.sensor import world_from_sensor
-
     if not spec.platform or spec.platform.get("type", "static") == "static":
         return None
 
@@ -80,9 +85,6 @@ def people_caster(spec: ShardSpec, sim) -> tuple[object, bool]:
     per sweep (a moving scan changes every sweep) and per sub-ray grid (a footprint). Returns
     (caster, whether the next batch may be made ready aside: the compiled angular or any-ray
     caster's CPU threads)."""
-    from simlidar.raycast import AngularPosedCaster, posed_caster_for
-    from simlidar.raycast.clustered import ClusteredPosedCaster
-
     kind = spec.simulation.people_caster
     if sim.moving is not None or sim.static.subrays:
         if kind == "warp":  # one object serves every sweep and grid: it takes any rays
@@ -127,8 +129,6 @@ class ShardFrames:
         self.firsts = range(0, spec.n_frames, self.batch)
 
     def plan(self, first: int) -> Planned:
-        from simlidar.simulate.plan import plan_people
-
         rate, sim = self.sensor.rate_hz, self.spec.simulation
         frames = range(first, min(first + self.batch, self.spec.n_frames))
         t0s = np.array([f / rate for f in frames])
@@ -145,9 +145,6 @@ class ShardFrames:
         return Planned(frames, t0s, scans, plans, labels)
 
     def cast(self, planned: Planned) -> None:
-        from simlidar.raycast import posed_caster_for
-        from simlidar.simulate.plan import cast_plans
-
         if self.moving is None:  # one static scan
             if not isinstance(self.caster, str) and self.caster.batched:
                 cast_plans(planned.scans[0], self.instances, planned.plans, self.caster)
@@ -230,8 +227,6 @@ def _labels(person, times: np.ndarray, store_vertices: bool, S: np.ndarray | Non
     """Ground truth of one person at ``times`` (N,) s: SMPL pose and translation in the world and in
     the sensor frame ``S`` (4,4, sensor from world; None: the moving platform's frame at each
     time), FK joints in both frames, and the posed vertices when stored."""
-    from simlidar.simulate.people import smpl_to_frame
-
     pose, trans = person.state_at(times)
     out = {"pose": pose, "trans": trans, "time_s": times}
     if store_vertices:
@@ -262,8 +257,6 @@ def run_shard(spec: ShardSpec, out_dir: str | Path, config_json: str = "{}",
     """Simulate ``spec`` into ``out_dir/sequences/<name>.h5`` (atomic); return its manifest entry.
     ``threads``: the compiled kernels' threads (``simlidar.parallel.set_threads``; None: every
     core; the engine's parallel workers use 1). The bytes never depend on it."""
-    from simlidar.parallel import set_threads
-
     # one intra-op thread: float reductions then never depend on the machine or the worker count
     torch_threads = torch.get_num_threads()
     torch.set_num_threads(1)
@@ -302,8 +295,6 @@ def _run_shard(spec: ShardSpec, out_dir: str | Path, config_json: str, progress)
         deskew = spec.deskew and platform is not None
         extra = dict(RETURN_FIELDS) if reports_return_fields(sensor) else {}  # a footprint or two returns per pulse
         if deskew:
-            from simlidar.formats.world import DESKEWED_FIELDS, deskew as deskew_points
-
             extra.update(DESKEWED_FIELDS)
         with SequenceWriter(tmp, len(people), betas, attrs, store_vertices=n_vert, moving=platform is not None,
                             platform_samples=samples, extra_point_fields=extra or None) as w:
@@ -350,8 +341,6 @@ def image_seed(seed: int, shard_index: int, camera_index: int, frame: int) -> in
 def camera_digest(folder: str | Path, frames: int) -> str:
     """SHA-256 over every file of a camera's ``frames`` frames under ``folder`` (one line "relative
     path, its sha256" per file, in frame and kind order): what the manifest records per camera."""
-    from simlidar.camera.sequence import FILES
-
     h = hashlib.sha256()
     for k in range(frames):
         for pattern in FILES.values():
@@ -369,11 +358,6 @@ def _render_camera(spec: ShardSpec, ci: int, built, out_dir: Path, stem: str, wr
     LiDAR's pose) are posed at mid-exposure; the images go to ``cameras/<stem>/<name>/``
     (``write_frame``, atomic files) and the frames' times and poses to the sequence's
     ``cameras/<name>`` group. Returns the camera's manifest entry."""
-    from simlidar.camera.io import write_frame
-    from simlidar.camera.model import world_from_camera
-    from simlidar.camera.render import CameraRenderer, PosedPerson
-    from simlidar.camera.sequence import FILES, image_folder
-
     sensor, scene, people, sim = built
     setup = spec.cameras[ci]
     cam = setup.camera

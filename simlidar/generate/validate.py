@@ -10,6 +10,7 @@ import h5py
 import numpy as np
 
 from simlidar.atomic import leftover_temporaries
+from simlidar.camera.sequence import camera_frames
 from simlidar.formats.lidarcap import IMAGE_KEY as LIDARCAP_IMAGE_KEY, KEYS as LIDARCAP_KEYS
 from simlidar.formats.sequence import PEOPLE_FIELDS
 from simlidar.generate.engine import MANIFEST
@@ -105,8 +106,6 @@ def _check_open_sequence(path: Path, f: h5py.File) -> list[str]:
 def _check_cameras(out: Path, path: Path, entry: dict) -> list[str]:
     """Every image a sequence's cameras record exists; the frames' arrays agree; the manifest's
     cameras are the sequence's and their files match its digests."""
-    from simlidar.camera.sequence import camera_frames
-
     try:
         streams = camera_frames(path)
         with h5py.File(path, "r") as f:

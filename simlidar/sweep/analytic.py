@@ -30,8 +30,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.special import ndtri
 
+from simlidar.raycast import make_raycaster
 from simlidar.sensor import Sensor
+from simlidar.sensor.footprint import REACH
 
 EDGE_REFLECTIVITY = 0.5  # the middle of the people's reflectivity band (simulation.reflectivity)
 EDGE_COS = 0.35  # |cos incidence| near a limb's or torso's outline seen side-on (grazing: a cylinder's outer 15 %)
@@ -44,10 +47,6 @@ def edge_reach(sensor: Sensor, distance_m: np.ndarray | float, reflectivity: flo
     (reflectivity x cos x fall-off), at least 0 (the count is geometric, before drops: a dim
     outline does not shrink the body, as weak drops do not thin the thin-ray count) and at most
     the beam's reach; 0 for a thin ray."""
-    from scipy.special import ndtri
-
-    from simlidar.sensor.footprint import REACH
-
     d = np.asarray(distance_m, dtype=np.float64)
     if sensor.beam.model == "thin" or sensor.return_model.weak_drop_intensity <= 0.0:
         return np.zeros_like(d) if sensor.beam.model == "thin" else np.full_like(d, REACH)
@@ -114,8 +113,6 @@ def silhouette(vertices: np.ndarray, faces: np.ndarray, view_xy: np.ndarray, pix
     """Orthographic silhouette of a mesh (world z-up, metres) seen along the horizontal direction
     ``view_xy`` (from the viewer towards the body): parallel rays on a ``pixel_m`` grid in the
     vertical plane normal to the view; area = hit rays x pixel area."""
-    from simlidar.raycast import make_raycaster
-
     v = np.asarray(vertices, dtype=np.float64)
     u = np.asarray(view_xy, dtype=np.float64)[:2]
     u = u / np.linalg.norm(u)

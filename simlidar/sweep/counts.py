@@ -14,9 +14,17 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 from pydantic import Field, field_validator
 
+from simlidar.body import load_body
+from simlidar.body.clothing import check_clothing_name, dress
+from simlidar.body.population import POPULATIONS, check_population, draw_bodies
+from simlidar.errors import fail
+from simlidar.motion import list_actions, make_action, place_motion
+from simlidar.scene import load_scene
 from simlidar.schema import Schema
 from simlidar.sensor import Sensor, world_from_sensor
-from simlidar.sweep.analytic import Silhouette, expected_points, silhouette
+from simlidar.simulate.people import Person
+from simlidar.simulate.simulator import Simulator
+from simlidar.sweep.analytic import Silhouette, beams_on_body, expected_points, silhouette
 
 NUM_PARTS = 24
 
@@ -53,36 +61,26 @@ class SweepSetup(Schema):
     @field_validator("population")
     @classmethod
     def _known_population(cls, v: str) -> str:
-        from simlidar.body.population import check_population
-
         return check_population(v)
 
     @field_validator("clothing")
     @classmethod
     def _known_clothing(cls, v: list[str] | None) -> list[str] | None:
-        from simlidar.body.clothing import check_clothing_name
-
         return v if v is None else [check_clothing_name(c) for c in v]
 
     @property
     def motions(self) -> tuple[str, ...]:
         """The tracks' actions, given in turn: ``motion``, or the population's (standing if none)."""
-        from simlidar.body.population import POPULATIONS
-
         return (self.motion,) if self.motion is not None else (POPULATIONS[self.population].motions or ("standing",))
 
     @property
     def body_count(self) -> int:
         """Bodies per setting: ``bodies``, or the population's own count."""
-        from simlidar.body.population import POPULATIONS
-
         return self.bodies if self.bodies is not None else POPULATIONS[self.population].bodies
 
     @property
     def clothing_label(self) -> str:
         """The clothing drawn per body, as the CSV records it: comma-joined names or ``none``."""
-        from simlidar.body.population import POPULATIONS
-
         c = POPULATIONS[self.population].clothing if self.clothing is None else self.clothing
         return ",".join(c) if c else "none"
 
@@ -163,11 +161,6 @@ def make_tracks(setup: SweepSetup, body, duration_s: float, column_step_deg: flo
     is sampled instead of fixed: a person narrower than a column step would otherwise get
     all or nothing in every sweep. The analytic count is the mean over that phase.
     """
-    from simlidar.body.clothing import dress
-    from simlidar.errors import fail
-    from simlidar.motion import list_actions, make_action
-    from simlidar.body.population import POPULATIONS, draw_bodies
-
     for m in setup.motions:
         if m not in list_actions():
             raise fail("sweep", "--motion", f"one of {', '.join(list_actions())}, got {m!r}")
@@ -195,10 +188,6 @@ class CountSweep:
     distance. ``sensor`` carries the columns and the return model (noise, drop) to use."""
 
     def __init__(self, sensor: Sensor, setup: SweepSetup, body=None, scene=None):
-        from simlidar.body import load_body
-        from simlidar.scene import load_scene
-        from simlidar.simulate.simulator import Simulator
-
         self.sensor = sensor
         self.setup = setup
         self.scene = scene if scene is not None else load_scene(setup.scene)
@@ -221,9 +210,6 @@ class CountSweep:
 
     def person(self, track: Track, distance_m: float):
         """The ``Person`` of ``track`` standing ``distance_m`` from the sensor at the track's azimuth."""
-        from simlidar.motion import place_motion
-        from simlidar.simulate.people import Person
-
         placed = place_motion(track.motion, {"type": "standing", "distance": float(distance_m), "azimuth_deg": track.azimuth_deg,
                                              "facing_deg": track.facing_deg},
                               sensor_xy=self.mount[:2], ground_z=self.scene.ground_z)
@@ -238,10 +224,6 @@ class CountSweep:
         azimuth (facing the sensor turned by the same angle) is a pure radial translation. ``capture_factory()`` (a
         ``CaptureEval`` per distance) also scores a model on the clouds.
         """
-        from dataclasses import replace
-
-        from simlidar.sweep.analytic import beams_on_body
-
         distances = [float(d) for d in distances_m]
         frames = self.setup.frames
         n = len(self.tracks) * frames

@@ -11,7 +11,12 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+from scipy.spatial import cKDTree
 
+from simlidar.body.clothing import draw_outfit, dress
+from simlidar.motion import make_action, place_motion
+from simlidar.simulate.people import Person
+from simlidar.sweep.analytic import silhouette
 from simlidar.sweep.counts import CountSweep, SweepSetup
 
 
@@ -32,13 +37,6 @@ class GarmentEffect:
 def garment_effect(body, name: str, sensor=None, distances_m: tuple[float, ...] = (), frames: int = 2,
                    seed: int = 0) -> GarmentEffect:
     """The effect of catalogue entry ``name`` (an outfit, a garment, or ``none``) on the mean body."""
-    from scipy.spatial import cKDTree
-
-    from simlidar.body.clothing import draw_outfit, dress
-    from simlidar.motion import make_action, place_motion
-    from simlidar.simulate.people import Person
-    from simlidar.sweep.analytic import silhouette
-
     betas = np.zeros(body.num_betas)
     clothing = None if name == "none" else dress(body, betas, draw_outfit([name], seed))
     # standing 10 m along +x from a viewer at the origin, facing it: seen along +x from the front, +y from the side

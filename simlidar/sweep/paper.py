@@ -6,6 +6,8 @@ from __future__ import annotations
 import csv
 from pathlib import Path
 
+from simlidar.errors import fail
+
 # Table 2: distance bins (m, inclusive integer ranges) and the share of frames in each, percent
 TABLE2_BINS: dict[tuple[int, int], float] = {(11, 13): 0.7, (14, 16): 31.4, (17, 19): 47.2, (20, 22): 17.4,
                                              (23, 25): 2.4, (26, 28): 0.9}
@@ -21,8 +23,6 @@ def table2_mean(rows: list[dict], column: str = "points_mean") -> float:
     for (lo, hi), share in TABLE2_BINS.items():
         vals = [float(r[column]) for r in rows if lo - 0.5 <= float(r["distance_m"]) < hi + 0.5]
         if not vals:
-            from simlidar.errors import fail
-
             raise fail("sweep.csv", "distance_m", f"rows in every Table 2 bin; none in {lo}-{hi} m")
         total += share / 100.0 * sum(vals) / len(vals)
     return total

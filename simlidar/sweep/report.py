@@ -54,6 +54,7 @@ def exponents(rows: list[dict]) -> dict[tuple, tuple[float, float]]:
 def plot_sweep(rows: list[dict], path: str | Path, title: str = "") -> Path:
     """Write the sweep figure (PNG, atomically). Several distances: log-log points against distance
     (markers = simulated mean with min-max bars, dashed = analytic); one distance: one bar per setting."""
+    # lazy: matplotlib draws figures only
     import matplotlib
 
     matplotlib.use("Agg")

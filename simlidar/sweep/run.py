@@ -17,9 +17,15 @@ from pathlib import Path
 from typing import Callable
 
 import numpy as np
+from tqdm import tqdm
 
+from simlidar.body import load_body
 from simlidar.errors import fail
+from simlidar.motion import list_actions
+from simlidar.scene import load_scene
+from simlidar.sensor import load_sensor, with_overrides
 from simlidar.sweep.counts import CountSweep, SettingResult, SweepSetup
+from simlidar.sweep.report import plot_sweep, write_csv
 
 
 @dataclass(frozen=True)
@@ -35,8 +41,6 @@ class SensorSetting:
     beam: str | None = None
 
     def sensor(self):
-        from simlidar.sensor import load_sensor, with_overrides
-
         s = load_sensor(self.name, yaml_overrides={"beam": self.beam} if self.beam else None,
                         **({"columns": self.columns} if self.columns else {}))
         if self.beam is not None:
@@ -62,13 +66,6 @@ def check_distances(distances_m: list[float], sensors, source: str = "--distance
 def run_settings(settings: list[SensorSetting], distances_m: list[float], setup: SweepSetup,
                  capture_factory: Callable[[], object] | None = None, progress: bool = True) -> list[SettingResult]:
     """Simulate every (setting, distance); settings that differ only in noise share one static cast."""
-    from tqdm import tqdm
-
-    from simlidar.body import load_body
-    from simlidar.scene import load_scene
-
-    from simlidar.motion import list_actions
-
     sensors = [s.sensor() for s in settings]
     check_distances(distances_m, sensors)
     for m in setup.motions:
@@ -93,8 +90,6 @@ def run_settings(settings: list[SensorSetting], distances_m: list[float], setup:
 
 def write_outputs(results: list[SettingResult], out_dir: str | Path, title: str) -> tuple[Path, Path]:
     """``out_dir/sweep.csv`` and ``out_dir/sweep.png``."""
-    from simlidar.sweep.report import plot_sweep, write_csv
-
     out = Path(out_dir)
     rows = [r.row() for r in results]
     return write_csv(rows, out / "sweep.csv"), plot_sweep(rows, out / "sweep.png", title)

@@ -22,6 +22,7 @@ _CLASSES = np.array([(90, 90, 90), (230, 25, 75), (170, 150, 120), (120, 130, 16
 
 def _table(name: str, n: int) -> np.ndarray:
     """(n, 3) uint8 colours sampled from a matplotlib colormap."""
+    # lazy: matplotlib draws figures only
     from matplotlib import colormaps
 
     return (colormaps[name](np.linspace(0.0, 1.0, n))[:, :3] * 255).round().astype(np.uint8)
@@ -29,6 +30,7 @@ def _table(name: str, n: int) -> np.ndarray:
 
 def part_colors() -> np.ndarray:
     """(24, 3) uint8: one colour per SMPL joint/part (tab20 then 4 of tab20b)."""
+    # lazy: matplotlib draws figures only
     from matplotlib import colormaps
 
     tab = np.concatenate([colormaps["tab20"].colors, colormaps["tab20b"].colors[::5]])[:24]

@@ -18,6 +18,7 @@ def person_distance_m(seq: SequenceFile, person: int = 0) -> np.ndarray:
 
 
 def write_preview(seq_path: str | Path, out_png: str | Path, frame: int | None = None) -> Path:
+    # lazy: matplotlib draws figures only
     import matplotlib
 
     matplotlib.use("Agg")

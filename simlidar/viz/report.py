@@ -104,6 +104,7 @@ def _binned_median(x: np.ndarray, y: np.ndarray, step: float = 2.0) -> tuple[np.
 
 
 def write_report_png(st: DatasetStats, out: Path, title: str) -> Path:
+    # lazy: matplotlib draws figures only
     import matplotlib
 
     matplotlib.use("Agg")

@@ -29,11 +29,21 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
+import h5py
 import numpy as np
+import torch
+from PIL import Image
 
 from simlidar.atomic import atomic_path
-from simlidar.body import SMPL_PARENTS
+from simlidar.body import SMPL_PARENTS, load_body, read_body_arrays
+from simlidar.camera import in_image, invert_rigid, project
+from simlidar.camera.io import depth_colors
+from simlidar.camera.sequence import camera_frames
 from simlidar.errors import fail
+from simlidar.formats import points_in_world
+from simlidar.formats.locate import file_kind
+from simlidar.formats.sequence import SequenceFile
+from simlidar.limits import parse_yaml
 from simlidar.viz.colors import BACKGROUND_RGB, COLOR_MODES, person_color, point_colors
 
 APP_ID = "simlidar"
@@ -53,6 +63,7 @@ class ViewOptions:
 
 def _rr():
     try:
+        # lazy: rerun-sdk loads only for simlidar view
         import rerun as rr
     except ImportError as e:  # an install without rerun-sdk
         raise fail("simlidar view", None, f"the rerun-sdk package (pip install 'rerun-sdk>=0.41,<0.42'): {e}") from None
@@ -67,6 +78,7 @@ def bone_strips(joints: np.ndarray) -> np.ndarray:
 def default_blueprint(target: np.ndarray, sensor: np.ndarray, cameras: tuple[str, ...] = ()):
     """One 3D view of ``/world`` whose camera starts 8 m from ``target`` (world, m) on the sensor's
     side, 3 m higher, looking at it (z up); beside it a 2D view per camera name in ``cameras``."""
+    # lazy: rerun-sdk loads only for simlidar view
     import rerun.blueprint as rrb
 
     target, sensor = np.asarray(target, np.float64), np.asarray(sensor, np.float64)
@@ -84,11 +96,6 @@ def _log_camera_frames(rec, cam, frame_world, pts_of, opts: ViewOptions) -> None
     """Log every image of camera stream ``cam`` (``simlidar.camera.sequence.CameraStream``) at its
     mid-exposure time, with the points of its LiDAR frame (``frame_world(f)``: (N,3) world points,
     ``pts_of(f)``: the frame's point fields) projected into it."""
-    from PIL import Image
-
-    from simlidar.camera import in_image, invert_rigid, project
-    from simlidar.camera.io import depth_colors
-
     rr = _rr()
     entity, c = f"world/cameras/{cam.name}", cam.camera
     for k in range(0, len(cam), max(opts.stride, 1)):
@@ -140,8 +147,6 @@ def _set_frame(rec, f: int, t: float) -> None:
 
 def _sensor_info(attrs: dict) -> tuple[int, float]:
     """(beams, sweep period s) from a sequence file's resolved sensor YAML (128, 0.1 if unreadable)."""
-    from simlidar.limits import parse_yaml
-
     try:
         s = parse_yaml(attrs.get("sensor", ""), "sensor") or {}
         return len(s["elevation_deg"]), 1.0 / float(s["rate_hz"])
@@ -151,8 +156,6 @@ def _sensor_info(attrs: dict) -> tuple[int, float]:
 
 def _posed_vertices(body, pose: np.ndarray, betas: np.ndarray, trans: np.ndarray) -> np.ndarray:
     """(F, V, 3) float32 vertices of one person over all frames (world frame)."""
-    import torch
-
     out = []
     with torch.no_grad():
         for i in range(0, len(pose), 64):  # batches of frames
@@ -166,8 +169,6 @@ def _in_sweep_start_frame(seq_path: str | Path, f: int, world_from_sensor: np.nd
     """(N, 3) float32: frame ``f``'s points of a moving platform, each posed in the world at its own
     firing time (``simlidar.formats.points_in_world``), then expressed in the sensor frame at the
     sweep's start (``world_from_sensor``): the motion-compensated sweep."""
-    from simlidar.formats import points_in_world
-
     R, t = world_from_sensor[:3, :3], world_from_sensor[:3, 3]
     return ((points_in_world(seq_path, f) - t) @ R).astype(np.float32)
 
@@ -178,8 +179,6 @@ def write_sequence_recording(seq_path: str | Path, out: str | Path, opts: ViewOp
 
     ``prediction`` (frame -> (24, 3) joints in the sensor frame, metres) adds a predicted
     skeleton ``/world/prediction``, carried into the world with the frame's sensor pose."""
-    from simlidar.formats.sequence import SequenceFile
-
     rr = _rr()
     if opts.color not in COLOR_MODES:
         raise fail("--color", opts.color, f"one of {', '.join(COLOR_MODES)}")
@@ -197,19 +196,15 @@ def write_sequence_recording(seq_path: str | Path, out: str | Path, opts: ViewOp
             if "vertices" in seq.f["people"]:
                 verts = seq.people("vertices")
                 meshes = {k: verts[:, k] for k in range(n_people)}
-                from simlidar.body import read_body_arrays
 
                 faces = read_body_arrays(attrs.get("body_model", "open")).faces.astype(np.uint32)
             else:
-                from simlidar.body import load_body
-
                 body = load_body(attrs.get("body_model", "open"), device="cpu")
                 betas, pose, trans = seq.people("betas"), seq.people("pose"), seq.people("trans")
                 meshes = {k: _posed_vertices(body, pose[:, k], betas[k], trans[:, k]) for k in range(n_people)}
                 faces = body.faces_np.astype(np.uint32)
         people_w = joints[:, :, 0].reshape(-1, 3)
         target = np.nanmean(people_w, 0) if n_people else poses[0, :3, :3] @ [15.0, 0.0, 0.0] + poses[0, :3, 3]
-        from simlidar.camera.sequence import camera_frames
 
         cameras = camera_frames(seq_path)
         rec = new_recording(tmp, str(attrs.get("shard", Path(seq_path).stem)),
@@ -238,7 +233,6 @@ def write_sequence_recording(seq_path: str | Path, out: str | Path, opts: ViewOp
             if prediction is not None and f in prediction:
                 T = poses[f]
                 log_skeleton(rec, "world/prediction", prediction[f] @ T[:3, :3].T + T[:3, 3], PRED_RGB)
-        from simlidar.formats import points_in_world
 
         for cam in cameras:
             _log_camera_frames(rec, cam, lambda f: points_in_world(seq_path, f), lambda f: seq.frame(f, ["instance"]), opts)
@@ -252,8 +246,6 @@ def write_lidarcap_recording(path: str | Path, out: str | Path, opts: ViewOption
     points (grey where ``boundary_label`` says off the person, darker on padding rows) and the
     ground-truth skeleton ``full_joints + trans`` per row, sensor frame;
     ``prediction`` (frame -> (24, 3) joints, sensor frame) adds ``/world/prediction``."""
-    import h5py
-
     rr = _rr()
     if opts.color != "instance":  # the file holds xyz only
         raise fail("--color", opts.color, "instance for a LiDARCap file (it holds x, y, z only)")
@@ -289,8 +281,6 @@ def write_prediction_recording(input_path: str | Path, out: str | Path, frames: 
     """A recording of ``lidarcap predict``'s input (a sequence file or a LiDARCap file) with the
     predicted skeleton ``/world/prediction`` beside the ground truth ``/world/people/<k>``:
     ``pred_joints`` (N, 24, 3) sensor frame, metres, for input frames ``frames`` (N,)."""
-    from simlidar.formats.locate import file_kind
-
     pred = {int(f): np.asarray(j, np.float64) for f, j in zip(frames, pred_joints)}
     if file_kind(input_path) == "lidarcap":
         return write_lidarcap_recording(input_path, out, opts, prediction=pred)

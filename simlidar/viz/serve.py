@@ -11,6 +11,8 @@ import sys
 import tempfile
 import time
 import urllib.parse
+import urllib.request
+import webbrowser
 from pathlib import Path
 
 from simlidar.errors import fail
@@ -34,8 +36,6 @@ def start_web_viewer(rrd: str | Path, web_port: int | None = None, grpc_port: in
     """Start ``rerun --serve-web`` on ``rrd`` (rerun's own CLI, from the installed package) bound to
     127.0.0.1; returns (process, viewer address) once the web server answers. The caller stops it
     with :func:`stop_process_group`."""
-    import urllib.request
-
     rrd = Path(rrd)
     if not rrd.is_file():
         raise fail(str(rrd), None, "an existing .rrd file")
@@ -67,8 +67,6 @@ def serve_recording(rrd: str | Path, web_port: int = 9090, open_browser: bool = 
     proc, url = start_web_viewer(rrd, web_port)
     print(f"serving {rrd} at {url}  (Ctrl-C stops)", flush=True)
     if open_browser:
-        import webbrowser
-
         webbrowser.open(url)
     try:
         proc.wait()
