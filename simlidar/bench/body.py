@@ -15,6 +15,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def _rate(body, batch: int, seconds: float) -> float:
+    # lazy: loads when the command runs (--help imports only numpy)
     import torch
 
     g = torch.Generator().manual_seed(0)
@@ -31,6 +32,7 @@ def _rate(body, batch: int, seconds: float) -> float:
 
 
 def run(args: argparse.Namespace) -> int:
+    # lazy: loads when the command runs (--help imports only numpy)
     import torch
 
     from simlidar.body import load_body

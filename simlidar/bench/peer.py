@@ -15,6 +15,10 @@ from __future__ import annotations
 
 
 import numpy as np
+import torch
+
+from simlidar.formats.lidarcap import fix_points_num
+from simlidar.sensor import sweep_rays
 
 
 class PeerScript:
@@ -22,8 +26,6 @@ class PeerScript:
     seen by ``sensor`` from the world pose ``world_from_sensor`` (4x4)."""
 
     def __init__(self, person, sensor, world_from_sensor: np.ndarray, body_arrays, ground_z: float = 0.0, seed: int = 0):
-        import torch
-
         self.person, self.sensor = person, sensor
         self.sensor_from_world = np.linalg.inv(world_from_sensor)
         a = body_arrays
@@ -37,19 +39,16 @@ class PeerScript:
         self.vertex_parts = a.weights.argmax(1).astype(np.int8)
         self.ground = _ground_plane(ground_z)
         self.rng = np.random.default_rng(seed)
-        from simlidar.sensor import sweep_rays
 
         first = sweep_rays(sensor).directions[:: sensor.num_beams]  # laser 0 of every column, once
         self.column_azimuth = np.arctan2(first[:, 1], first[:, 0])
 
     def frame(self, t_s: float) -> tuple[np.ndarray, np.ndarray, int]:
         """(512 x 3 person cloud in the sensor frame, its part labels, returns on the person)."""
+        # lazy: open3d is optional (the bench extra)
         import open3d as o3d
-        import torch
+        # lazy: smplx is optional (the bench extra)
         from smplx.lbs import lbs
-
-        from simlidar.formats.lidarcap import fix_points_num
-        from simlidar.sensor import sweep_rays
 
         pose, trans = self.person.state_at(np.array([t_s]))
         with torch.no_grad():

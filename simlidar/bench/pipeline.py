@@ -19,10 +19,13 @@ Measures, for one sensor in ``patio`` with 1 and with 3 walking people:
 from __future__ import annotations
 
 import argparse
+import json
 import time
 from dataclasses import replace
 
 import numpy as np
+
+from simlidar.atomic import write_text_atomic
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -39,6 +42,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def _spec(sensor: str, columns: int, people: int, frames: int, block: int, beam: str | None = None):
+    # lazy: loads when the command runs (--help imports only numpy)
     from simlidar.generate.config import load_generation_config
 
     entry = {"preset": sensor, "columns": columns, **({"beam": beam} if beam else {})}
@@ -51,6 +55,7 @@ def _spec(sensor: str, columns: int, people: int, frames: int, block: int, beam:
 
 
 def run(args: argparse.Namespace) -> int:
+    # lazy: loads when the command runs (--help imports only numpy)
     import torch
 
     threads = torch.get_num_threads()
@@ -62,6 +67,7 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _run(args: argparse.Namespace) -> int:
+    # lazy: loads when the command runs (--help imports only numpy)
     from simlidar.formats.lidarcap import fix_points_num
     from simlidar.generate.shard import build_shard, iter_frames
     from simlidar.raycast import available_backends
@@ -153,10 +159,6 @@ def _run(args: argparse.Namespace) -> int:
               f"{peer['lidarcap_ready_fps']:.1f} LiDARCap-ready fps ({peer['points_mean']:.0f} points on the person); "
               f"ours {ours:.1f} fps = {ours / peer['lidarcap_ready_fps']:.2f}x the peer")
     if args.json:
-        import json
-
-        from simlidar.atomic import write_text_atomic
-
         write_text_atomic(args.json, json.dumps(report, indent=1) + "\n")
         print(f"wrote {args.json}")
     return 0
@@ -185,6 +187,7 @@ def _timed(frames, run_passes: list) -> list[float]:
 def _raw_pass(backend: str, scene, people, static, reps: int):
     """One pass of the naive simulator's cast with ``backend`` (``reps`` frames): the scene and
     every person (a dynamic mesh re-posed per frame) in one caster, every ray of the sweep."""
+    # lazy: loads when the command runs (--help imports only numpy)
     from simlidar.raycast import make_raycaster
 
     caster = make_raycaster(backend)
@@ -206,6 +209,7 @@ def _raw_pass(backend: str, scene, people, static, reps: int):
 def _peer(built, body_model: str):
     """(one pass of the peer script over given times, its per-frame point counts) on the shard's
     first person, same sensor, mount and times as ours; None without the bench extra."""
+    # lazy: loads when the command runs (--help imports only numpy)
     from simlidar.body import read_body_arrays
     from simlidar.bench.peer import PeerScript
 

@@ -7,9 +7,12 @@ Also times the generation pipeline's inner loop: a caster holding one dynamic bo
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import time
 
 import numpy as np
+
+from simlidar.errors import fail
 
 OS1_128_RAYS_PER_S = 128 * 2048 * 10  # real time for an OS1-128 at 2048 x 10 Hz
 
@@ -32,6 +35,7 @@ def sweep_rays(beams: int, cols: int) -> np.ndarray:
 
 def benchmark_scene(triangles: int, seed: int = 0) -> list[tuple[str, np.ndarray, np.ndarray]]:
     """A ground grid (~35 % of the triangles) and icospheres 4..40 m around the origin (z-up, metres)."""
+    # lazy: loads when the command runs (--help imports only numpy)
     import trimesh
 
     rng = np.random.default_rng(seed)
@@ -53,6 +57,7 @@ def benchmark_scene(triangles: int, seed: int = 0) -> list[tuple[str, np.ndarray
 
 def body_like_mesh() -> tuple[np.ndarray, np.ndarray]:
     """~13.5k vertices / ~27k triangles of ellipsoids shaped like a standing person at the origin."""
+    # lazy: loads when the command runs (--help imports only numpy)
     import trimesh
 
     parts = [((0, 0, 1.25), (0.18, 0.12, 0.32), 4), ((0, 0, 1.72), (0.1, 0.1, 0.12), 4),
@@ -70,11 +75,10 @@ def body_like_mesh() -> tuple[np.ndarray, np.ndarray]:
 def open3d_status() -> str | None:
     """None when Open3D imports, else why not: not installed, or its wheel cannot load a system
     library (on a fresh Debian/Ubuntu machine: libusb-1.0-0)."""
-    import importlib.util
-
     if importlib.util.find_spec("open3d") is None:
         return "not installed (pip install -e '.[bench]')"
     try:
+        # lazy: open3d is optional (the bench extra)
         import open3d  # noqa: F401
     except (ImportError, OSError) as e:
         hint = " (apt-get install libusb-1.0-0)" if "libusb" in str(e) else ""
@@ -83,7 +87,7 @@ def open3d_status() -> str | None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from simlidar.errors import fail
+    # lazy: loads when the command runs (--help imports only numpy)
     from simlidar.raycast import DEFAULT_BACKEND, available_backends, make_raycaster
 
     for field in ("rays_cols", "beams", "triangles", "repeat", "body_rays"):

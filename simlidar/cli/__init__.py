@@ -7,6 +7,10 @@ import importlib
 import os
 import sys
 
+from simlidar import __version__
+from simlidar.atomic import WRITE_ERRNOS
+from simlidar.errors import SimlidarError
+
 # module name -> registers its sub-commands; imported lazily-cheap (heavy imports go inside handlers)
 _COMMAND_MODULES = ["sensors", "scan", "body", "motion", "config", "generate", "validate", "demo", "sweep", "bench", "view", "export", "report", "realscan", "fidelity", "calibrate"]
 DESCRIPTION = ("Simulate a rotating LiDAR scanning SMPL-format people in a scene and write labelled datasets "
@@ -14,8 +18,6 @@ DESCRIPTION = ("Simulate a rotating LiDAR scanning SMPL-format people in a scene
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from simlidar import __version__
-
     parser = argparse.ArgumentParser(prog="simlidar", description=DESCRIPTION)
     parser.add_argument("--version", action="version", version=f"simlidar {__version__}")
     sub = parser.add_subparsers(dest="command", required=True)
@@ -35,9 +37,6 @@ def run_command(prog: str, args: argparse.Namespace, interrupted: str) -> int:
     a failed write (a full disk, a read-only folder: ``simlidar.atomic.WRITE_ERRNOS``; the line
     names the file, then ``interrupted``); Ctrl-C prints ``interrupted`` and returns 130, a
     closed output pipe is not an error."""
-    from simlidar.atomic import WRITE_ERRNOS
-    from simlidar.errors import SimlidarError
-
     try:
         rc = args.func(args)
     except SimlidarError as e:

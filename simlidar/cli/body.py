@@ -3,6 +3,13 @@
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
+
+import numpy as np
+
+from simlidar.atomic import atomic_path
+from simlidar.cli.sweep import parse_numbers
+from simlidar.errors import fail
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -37,6 +44,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def _info(args: argparse.Namespace) -> int:
+    # lazy: loads when the command runs (--help imports only numpy)
     import torch
 
     from simlidar.body import SMPL_JOINT_NAMES, load_body
@@ -60,13 +68,10 @@ def _info(args: argparse.Namespace) -> int:
 
 def _pose_from_arg(spec: str, frame: int):
     """(72,) pose and (3,) translation (and betas or None) from --pose / --frame."""
-    import numpy as np
-
-    from simlidar.errors import fail
-
     if spec == "zero":
         return np.zeros(72), np.zeros(3), None
     if spec.endswith(".npy"):
+        # lazy: loads when the command runs (--help imports only numpy)
         from simlidar.limits import read_npy
 
         a = read_npy(spec, "pose")  # its declared shape checked against the file and memory first
@@ -76,7 +81,8 @@ def _pose_from_arg(spec: str, frame: int):
         if not 0 <= frame < len(a):
             raise fail(spec, "--frame", f"an index in [0, {len(a)})")
         return a[frame], np.zeros(3), None
-    from simlidar.motion import load_motion  # the motion library (lazy: not needed for zero/.npy)
+    # lazy: loads when the command runs (--help imports only numpy; not needed for zero/.npy)
+    from simlidar.motion import load_motion
 
     m = load_motion(spec)
     if not 0 <= frame < len(m.poses):
@@ -86,13 +92,10 @@ def _pose_from_arg(spec: str, frame: int):
 
 
 def _export(args: argparse.Namespace) -> int:
-    from pathlib import Path
-
-    import numpy as np
+    # lazy: loads when the command runs (--help imports only numpy)
     import torch
     import trimesh
 
-    from simlidar.atomic import atomic_path
     from simlidar.body import load_body
 
     body = load_body(args.name, dtype=torch.float64)
@@ -111,9 +114,9 @@ def _export(args: argparse.Namespace) -> int:
 
 
 def _clothing(args: argparse.Namespace) -> int:
+    # lazy: loads when the command runs (--help imports only numpy)
     from simlidar.body import load_body
     from simlidar.body.clothing import GARMENTS, OUTFITS, check_clothing_name
-    from simlidar.errors import fail
     from simlidar.sweep.garments import effects_table, garment_effect
 
     print("| garment | thickness (cm) | reflectivity | description |\n|---|---|---|---|")
@@ -131,7 +134,7 @@ def _clothing(args: argparse.Namespace) -> int:
             raise fail("simlidar body clothing", "--entries", f"{err}, found {e!r}") from None
     sensor, distances = None, ()
     if args.sensor:
-        from simlidar.cli.sweep import parse_numbers
+        # lazy: loads when the command runs (--help imports only numpy)
         from simlidar.sensor import load_sensor
 
         sensor, distances = load_sensor(args.sensor), tuple(parse_numbers(args.distances, "--distances"))
@@ -141,8 +144,7 @@ def _clothing(args: argparse.Namespace) -> int:
 
 
 def _build(args: argparse.Namespace) -> int:
-    from pathlib import Path
-
+    # lazy: loads when the command runs (--help imports only numpy)
     from simlidar.body.arrays import write_open_npz
     from simlidar.body.build_open import build_open_body
     from simlidar.body.loader import builtin_path

@@ -3,8 +3,12 @@
 from __future__ import annotations
 
 import argparse
+import json
+from pathlib import Path
 
+from simlidar.atomic import write_text_atomic
 from simlidar.cli.fidelity import add_real_people_options, match_setup
+from simlidar.errors import fail
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -22,11 +26,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    import json
-    from pathlib import Path
-
-    from simlidar.atomic import write_text_atomic
-    from simlidar.errors import fail
+    # lazy: loads when the command runs (--help imports only numpy)
     from simlidar.fidelity.calibrate import calibrate, sensor_yaml
     from simlidar.fidelity.match import real_people
     from simlidar.realscan import read_frames

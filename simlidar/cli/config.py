@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 import json
 
+from simlidar.atomic import write_text_atomic
+
 KINDS = ("generation", "sensor", "scene")
 
 
@@ -22,6 +24,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run_show(args: argparse.Namespace) -> int:
+    # lazy: loads when the command runs (--help imports only numpy)
     import yaml
 
     from simlidar.generate.config import load_generation_config
@@ -37,6 +40,7 @@ def run_show(args: argparse.Namespace) -> int:
 
 def schema_of(kind: str) -> dict:
     """JSON Schema (draft 2020-12) of a config kind, as the YAML files are written (aliases)."""
+    # lazy: loads when the command runs (--help imports only numpy)
     from simlidar.generate.schema import GenerationFile
     from simlidar.scene.schema import SceneFile
     from simlidar.sensor.schema import SensorFile
@@ -48,8 +52,6 @@ def schema_of(kind: str) -> dict:
 
 
 def run_schema(args: argparse.Namespace) -> int:
-    from simlidar.atomic import write_text_atomic
-
     text = json.dumps(schema_of(args.kind), indent=1, sort_keys=True) + "\n"
     if args.out:
         write_text_atomic(args.out, text)

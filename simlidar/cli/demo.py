@@ -10,6 +10,12 @@ run/last.pt --data demo_out`` is the newcomer path.
 from __future__ import annotations
 
 import argparse
+import shutil
+import time
+from pathlib import Path
+
+from simlidar.cli.generate import export, summarize
+from simlidar.errors import fail
 
 DEMO_CONFIG = {
     "name": "demo",
@@ -33,11 +39,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    import shutil
-    import time
-    from pathlib import Path
-
-    from simlidar.cli.generate import export, summarize
+    # lazy: loads when the command runs (--help imports only numpy)
     from simlidar.formats.sequence import SequenceFile
     from simlidar.generate.config import load_generation_config
     from simlidar.generate.engine import read_manifest, run_generation
@@ -48,8 +50,6 @@ def run(args: argparse.Namespace) -> int:
     old = read_manifest(out)
     if old is not None and not args.resume:
         if old.get("config", {}).get("name") != "demo":
-            from simlidar.errors import fail
-
             raise fail(str(out), None, "holds another dataset; choose another --out")
         shutil.rmtree(out / "sequences", ignore_errors=True)
         (out / "manifest.json").unlink()

@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
+
+from simlidar.errors import fail
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -21,9 +24,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from pathlib import Path
-
-    from simlidar.errors import fail
+    # lazy: loads when the command runs (--help imports only numpy)
     from simlidar.formats.locate import resolve_input
     from simlidar.formats.ros import ExportOptions, export_bytes, export_sequence
     from simlidar.limits import check_free_space

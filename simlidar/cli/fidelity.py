@@ -39,6 +39,7 @@ def add_real_people_options(p: argparse.ArgumentParser, draws: int, sensor_requi
 
 def match_setup(args: argparse.Namespace, where: str, **more):
     """The validated ``MatchSetup`` of the shared options (and ``more`` fields)."""
+    # lazy: loads when the command runs (--help imports only numpy)
     from simlidar.fidelity.match import MatchSetup
     from simlidar.schema import validate
 
@@ -48,6 +49,7 @@ def match_setup(args: argparse.Namespace, where: str, **more):
 
 
 def run(args: argparse.Namespace) -> int:
+    # lazy: loads when the command runs (--help imports only numpy)
     from simlidar.fidelity.run import run_fidelity
 
     setup = match_setup(args, "simlidar fidelity", carried_probability=args.carried_probability)

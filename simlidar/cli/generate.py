@@ -20,6 +20,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    # lazy: loads when the command runs (--help imports only numpy)
     from simlidar.generate.config import load_generation_config
     from simlidar.generate.engine import run_generation
 
@@ -41,9 +42,8 @@ def summarize(manifest: dict) -> str:
 
 
 def export(cfg, out_dir, manifest) -> str:
-    from simlidar.formats.lidarcap import export_lidarcap
-
-    from simlidar.formats.lidarcap import Crop, Segmented
+    # lazy: loads when the command runs (--help imports only numpy)
+    from simlidar.formats.lidarcap import Crop, Segmented, export_lidarcap
 
     e = cfg.model.export
     crop = {"realistic": Crop(e.crop_margin_m, e.ground_threshold_m), "segmented": Segmented()}.get(e.crop)

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import argparse
 
+from simlidar.errors import fail
+
 
 def register(sub) -> None:
     p = sub.add_parser("motion", help="motions: the action library, previews, export to .npz/.bvh")
@@ -29,6 +31,7 @@ def register(sub) -> None:
 
 
 def _load(args: argparse.Namespace):
+    # lazy: loads when the command runs (--help imports only numpy)
     from simlidar.motion import load_motion
     from simlidar.motion.library import ACTIONS
 
@@ -40,6 +43,7 @@ def _load(args: argparse.Namespace):
 
 
 def _list(args: argparse.Namespace) -> int:
+    # lazy: loads when the command runs (--help imports only numpy)
     from simlidar.motion.library import ACTIONS
 
     for name, spec in ACTIONS.items():
@@ -48,6 +52,7 @@ def _list(args: argparse.Namespace) -> int:
 
 
 def _show(args: argparse.Namespace) -> int:
+    # lazy: loads when the command runs (--help imports only numpy)
     from simlidar.motion.preview import save_preview
 
     out = save_preview(_load(args), args.out, frames=args.frames)
@@ -56,7 +61,7 @@ def _show(args: argparse.Namespace) -> int:
 
 
 def _export(args: argparse.Namespace) -> int:
-    from simlidar.errors import fail
+    # lazy: loads when the command runs (--help imports only numpy)
     from simlidar.motion import save_amass
 
     motion = _load(args)

@@ -5,6 +5,13 @@ intensity; optionally every crop written to ``.npz`` or ``.json`` (``simlidar.re
 from __future__ import annotations
 
 import argparse
+import json
+from pathlib import Path
+
+import numpy as np
+
+from simlidar.atomic import atomic_path
+from simlidar.errors import fail
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -28,8 +35,6 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def _crop_summary(crop) -> dict:
-    import numpy as np
-
     rings, counts = crop.ring_counts()
     return {
         "frame": crop.frame_id, "box": crop.box_index, "class": crop.box.label, "distance_xy_m": round(crop.distance_xy_m, 3),
@@ -44,14 +49,6 @@ def _crop_summary(crop) -> dict:
 
 
 def _write(out, crops, summaries) -> None:
-    import json
-    from pathlib import Path
-
-    import numpy as np
-
-    from simlidar.atomic import atomic_path
-    from simlidar.errors import fail
-
     out = Path(out)
     if out.suffix.lower() not in (".npz", ".json"):
         raise fail("--out", str(out), "a file ending in .npz or .json")
@@ -73,7 +70,7 @@ def _write(out, crops, summaries) -> None:
 
 
 def run_info(args: argparse.Namespace) -> int:
-    from simlidar.errors import fail
+    # lazy: loads when the command runs (--help imports only numpy)
     from simlidar.realscan import crop_people, read_frames
     from simlidar.sensor import load_sensor
 

@@ -12,6 +12,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    # lazy: loads when the command runs (--help imports only numpy)
     from simlidar.viz.report import write_report
 
     png, md = write_report(args.dir)

@@ -5,6 +5,11 @@ with ``--camera`` also a camera frame at the sweep's mid time with the points dr
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
+
+import numpy as np
+
+from simlidar.errors import fail
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -41,9 +46,9 @@ def parse_platform(text: str | None) -> dict | None:
     """``--platform`` (a YAML mapping) validated by the generation schema's platform entry."""
     if text is None:
         return None
+    # lazy: loads when the command runs (--help imports only numpy)
     import yaml
 
-    from simlidar.errors import fail
     from simlidar.generate.schema import SensorEntry
     from simlidar.limits import BoundedLoader
     from simlidar.schema import validate
@@ -60,8 +65,7 @@ def scan_person(scene, distance_m: float, population: str, seed: int):
     """The ``BodyInstance`` of one body of ``population`` (``simlidar.body.population``, drawn
     with ``seed``; ``mean``: the mean shape, unclothed) standing still ``distance_m`` metres in
     front of the scene's sensor, facing it."""
-    import numpy as np
-
+    # lazy: loads when the command runs (--help imports only numpy)
     from simlidar.body import load_body
     from simlidar.body.clothing import dress
     from simlidar.motion import make_action, place_motion
@@ -79,11 +83,7 @@ def scan_person(scene, distance_m: float, population: str, seed: int):
 
 
 def run(args: argparse.Namespace) -> int:
-    from pathlib import Path
-
-    import numpy as np
-
-    from simlidar.errors import fail
+    # lazy: loads when the command runs (--help imports only numpy)
     from simlidar.formats.points import FORMATS, write_points
     from simlidar.scene import CLASS_NAMES, load_scene
     from simlidar.sensor import load_sensor
@@ -104,12 +104,14 @@ def run(args: argparse.Namespace) -> int:
         raise fail("--camera-spp", str(spp), "a positive integer (samples per pixel)")
     camera = None
     if args.camera is not None:
+        # lazy: loads when the command runs (--help imports only numpy)
         from simlidar.camera.presets import load_camera
 
         camera = load_camera(args.camera)  # a bad preset or file fails before anything is simulated
     scene = load_scene(args.scene)
     renderer = None
     if camera is not None:
+        # lazy: loads when the command runs (--help imports only numpy)
         from simlidar.camera.render import CameraRenderer
 
         renderer = CameraRenderer(camera, scene.meshes)  # refuses an LLVM < 16 with one line
@@ -120,6 +122,7 @@ def run(args: argparse.Namespace) -> int:
     attrs = {"sensor": sensor.name, "scene": scene.name, "seed": args.seed}
     platform = None
     if spec is not None and spec["type"] != "static":  # every ray posed at its own firing time; points in the sensor frame of that instant
+        # lazy: loads when the command runs (--help imports only numpy)
         from simlidar.platform import make_platform
         from simlidar.sensor import world_from_sensor
 
@@ -139,6 +142,7 @@ def run(args: argparse.Namespace) -> int:
     per = ", ".join(f"{CLASS_NAMES.get(int(l), l)} {c}" for l, c in zip(labels, counts))
     print(f"{out}: {len(pts)} points from {sensor.name} in {scene.name} ({per})")
     if renderer is not None:
+        # lazy: loads when the command runs (--help imports only numpy)
         from simlidar.camera.scan import write_camera_scan
 
         # the sweep starts at t = 0: a point's time is its absolute firing time

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import argparse
 
+import numpy as np
+
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
@@ -17,8 +19,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    import numpy as np
-
+    # lazy: loads when the command runs (--help imports only numpy)
     from simlidar.sensor import list_presets, load_sensor, sensor_to_yaml
 
     if args.name_or_path:

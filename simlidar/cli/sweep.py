@@ -4,11 +4,11 @@ from __future__ import annotations
 
 import argparse
 
+from simlidar.errors import fail
+
 
 def parse_numbers(text: str, option: str, integer: bool = False) -> list[float]:
     """'12:28:2' (start:stop:step, stop included), '12,16,20' or '17' -> list of numbers."""
-    from simlidar.errors import fail
-
     kind = "integers" if integer else "numbers"
     try:
         if ":" in text:
@@ -82,6 +82,7 @@ def add_sweep_kinds(p: argparse.ArgumentParser, wrap=None) -> list[argparse.Argu
 
 def _setup(args, population: str):
     """The sweep's setup from the options; ``population`` when ``--population`` is not given."""
+    # lazy: loads when the command runs (--help imports only numpy)
     from simlidar.schema import validate
     from simlidar.sweep import SweepSetup
 
@@ -99,6 +100,7 @@ def _beams(args) -> tuple[str | None, ...]:
 
 
 def _print(results, out: str) -> None:
+    # lazy: loads when the command runs (--help imports only numpy)
     from simlidar.sweep.report import exponents
 
     print(f"{'sensor':>16} {'cols':>5} {'noise':>6} {'dist':>6} {'mean':>8} {'min':>5} {'max':>5} {'analytic':>9} {'parts':>6}")
@@ -114,6 +116,7 @@ def _print(results, out: str) -> None:
 
 
 def _distance(args, capture_factory=None) -> int:
+    # lazy: loads when the command runs (--help imports only numpy)
     from simlidar.sweep import distance_sweep
     from simlidar.body.population import dataset_population
 
@@ -126,6 +129,7 @@ def _distance(args, capture_factory=None) -> int:
 
 
 def _density(args, capture_factory=None) -> int:
+    # lazy: loads when the command runs (--help imports only numpy)
     from simlidar.sweep import density_sweep
 
     sensors = [s.strip() for s in args.sensors.split(",") if s.strip()]

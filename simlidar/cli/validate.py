@@ -12,6 +12,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    # lazy: loads when the command runs (--help imports only numpy)
     from simlidar.generate.validate import validate_dataset
 
     problems = validate_dataset(args.dir)

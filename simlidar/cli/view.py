@@ -3,8 +3,11 @@
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 
+from simlidar.errors import fail
 from simlidar.viz.colors import COLOR_MODES
+from simlidar.viz.serve import serve_recording
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -22,9 +25,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from pathlib import Path
-
-    from simlidar.errors import fail
+    # lazy: loads when the command runs (--help imports only numpy)
     from simlidar.formats.locate import resolve_input
     from simlidar.viz.rerun_view import ViewOptions, write_lidarcap_recording, write_sequence_recording
 
@@ -43,7 +44,5 @@ def run(args: argparse.Namespace) -> int:
         write_sequence_recording(path, out, opts)
     print(f"wrote {out} ({kind} {path}); open it with: rerun {out}")
     if args.serve:
-        from simlidar.viz.serve import serve_recording
-
         serve_recording(out, args.web_port, open_browser=not args.no_browser)
     return 0
