@@ -8,6 +8,7 @@ from __future__ import annotations
 import csv
 from pathlib import Path
 
+from simlidar.atomic import atomic_path
 from simlidar.errors import fail
 
 
@@ -22,12 +23,11 @@ def read_log(run: str | Path) -> list[dict[str, float]]:
 
 def plot_runs(runs: dict[str, list[dict[str, float]]], out: str | Path) -> Path:
     """Write the curves of ``runs`` (label -> log rows) to ``out`` (PNG, atomically)."""
+    # lazy: matplotlib draws figures only
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-
-    from simlidar.atomic import atomic_path
 
     fig, (a_ep, a_t, a_loss) = plt.subplots(1, 3, figsize=(15, 4.2))
     for i, (label, rows) in enumerate(runs.items()):

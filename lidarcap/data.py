@@ -35,6 +35,7 @@ from torch.utils.data import Dataset
 
 from simlidar.errors import fail
 from simlidar.limits import check_dataset
+from lidarcap.grouping import group_frames
 
 SEQLEN = 16
 DEFAULT_FPS = 10.0
@@ -251,8 +252,6 @@ class LiDARCapWindows(Dataset):
 
     def _grouping(self, i: int, points: torch.Tensor) -> dict[str, torch.Tensor]:
         """PointNet++ indices of window ``i``'s (centred, possibly augmented) frames (int64 tensors)."""
-        from lidarcap.grouping import group_frames
-
         cached = self._group_cache.get(i)
         if cached is None:
             cached = group_frames(points.numpy(), dtype=np.int16)

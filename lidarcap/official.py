@@ -21,6 +21,7 @@ from pathlib import Path
 import torch
 
 from simlidar.errors import fail
+from lidarcap.model import LiDARCap, ModelConfig
 
 FORMAT = "official-lidarcap"
 _RULES = (
@@ -72,8 +73,6 @@ def from_official(state_dict: dict[str, torch.Tensor], model: torch.nn.Module) -
 
 def official_checkpoint_state(path: str | Path, raw: dict, body: str = "open") -> dict:
     """A checkpoint dict in our format (see ``lidarcap.checkpoint``) for an official ``.pth``'s contents."""
-    from lidarcap.model import LiDARCap, ModelConfig
-
     config = ModelConfig(body=body)
     model = LiDARCap(config)
     sd = raw.get("state_dict", raw)

@@ -33,12 +33,24 @@ from typing import Annotated
 import h5py
 import numpy as np
 from pydantic import Field
+from tqdm import tqdm
 
 from simlidar.atomic import leftover_temporaries, write_figure_atomic, write_text_atomic
+from simlidar.body import load_body
 from simlidar.formats.hdf5_out import hdf5_atomic
 from simlidar.errors import fail
+from simlidar.formats.lidarcap import KEYS, export_lidarcap
+from simlidar.formats.sequence import SequenceFile
+from simlidar.generate.config import load_generation_config
+from simlidar.generate.engine import read_manifest, run_generation
 from simlidar.generate.schema import Clothing
+from simlidar.motion import list_actions, make_action
+from simlidar.motion.paths import LOCOMOTION_SPEED
 from simlidar.schema import Schema
+from simlidar.sensor import load_sensor
+from lidarcap.checkpoint import load_checkpoint, model_from_checkpoint
+from lidarcap.evaluate import evaluate_file
+from lidarcap.metrics import METRIC_LABELS
 
 DEFAULT_MOTIONS = ("walking", "waving", "boxing", "squatting", "jumping_jacks", "picking_up")
 METRICS = ("mpjpe_mm", "pa_mpjpe_mm", "pve_mm", "pck_0.3", "pck_0.5", "accel_m_per_s2")
@@ -92,9 +104,6 @@ def travelling_motions(motions: list[str], duration_s: float) -> set[str]:
 
 @functools.lru_cache(maxsize=64)
 def _travelling(motions: tuple[str, ...], duration_s: float) -> frozenset[str]:
-    from simlidar.motion import list_actions, make_action
-    from simlidar.motion.paths import LOCOMOTION_SPEED
-
     known = set(list_actions())
     out = set()
     for name in motions:
@@ -110,8 +119,6 @@ def _travelling(motions: tuple[str, ...], duration_s: float) -> frozenset[str]:
 def setting_configs(spec: StressSpec, sensor: str, distance: float) -> dict[str, dict]:
     """The generation configs (one per group, ``still`` / ``moving``) of one sensor and distance;
     a sequence is ``spec.frames`` sweeps at the sensor's own rate."""
-    from simlidar.sensor import load_sensor
-
     rate = load_sensor(sensor).rate_hz
     moving = travelling_motions(spec.motions, spec.frames / rate)
     bodies = {"model": spec.body_model, "population": "mean", "count": spec.bodies}  # body 0 the mean shape (not recorded)
@@ -140,10 +147,6 @@ def _slug(text: str) -> str:
 
 def build_group(config: dict, sets_dir: Path, workers: int = 1) -> tuple[Path, dict]:
     """Generate (or reuse, or finish) one group's set; returns (its folder, its manifest)."""
-    from simlidar.formats.lidarcap import export_lidarcap
-    from simlidar.generate.config import load_generation_config
-    from simlidar.generate.engine import read_manifest, run_generation
-
     cfg = load_generation_config(config, source="lidarcap stress")
     place = config["placements"][0]
     d = place.get("distance", (place.get("from", 0) + place.get("to", 0)) / 2)
@@ -159,8 +162,6 @@ def build_group(config: dict, sets_dir: Path, workers: int = 1) -> tuple[Path, d
 def merge_lidarcap(paths: list[Path], out: Path) -> Path:
     """Concatenate LiDARCap files (official keys and ``is_padding``) into ``out``, keeping every
     sequence boundary (each input is padded to multiples of 16, so the result is too)."""
-    from simlidar.formats.lidarcap import KEYS
-
     keys = (*KEYS, "is_padding")
     arrays: dict[str, list[np.ndarray]] = {k: [] for k in keys}
     starts, n, attrs = [], 0, {}
@@ -181,8 +182,6 @@ def merge_lidarcap(paths: list[Path], out: Path) -> Path:
 
 def person_points(folder: Path, manifest: dict) -> np.ndarray:
     """Returns on the person (primary person, every frame of every shard), counts."""
-    from simlidar.formats.sequence import SequenceFile
-
     counts = []
     for e in manifest["shards"]:
         with SequenceFile(folder / e["file"]) as seq:
@@ -204,12 +203,6 @@ def matched_set(spec: StressSpec, sensor: str, distance: float, sets_dir: Path, 
 def run_stress(ckpt: str | Path, spec: StressSpec, out_dir: str | Path, workers: int = 1, device: str = "cpu",
                batch_size: int = 8) -> list[dict]:
     """Generate (or reuse) every setting, score the checkpoint on each, write stress.csv and the plots."""
-    from tqdm import tqdm
-
-    from simlidar.body import load_body
-    from lidarcap.checkpoint import load_checkpoint, model_from_checkpoint
-    from lidarcap.evaluate import evaluate_file
-
     state = load_checkpoint(ckpt)
     model = model_from_checkpoint(state, device)
     body = load_body(state["config"]["body"], device=device)
@@ -261,12 +254,11 @@ def format_rows(rows: list[dict]) -> str:
 def plot_stress(rows: list[dict], out: Path) -> list[Path]:
     """One PNG per metric: the metric (solid) and the mean points on the person (dashed, right
     axis) against distance, one colour per sensor."""
+    # lazy: matplotlib draws figures only
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-
-    from lidarcap.metrics import METRIC_LABELS
 
     sensors = list(dict.fromkeys(r["sensor"] for r in rows))
     written = []

@@ -21,17 +21,30 @@ re-run after Ctrl-C or a kill finishes the study:
 from __future__ import annotations
 
 import json
+import platform
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
 import numpy as np
+import torch
 from pydantic import Field, model_validator
+from tqdm import tqdm
 
 from simlidar.atomic import leftover_temporaries, write_figure_atomic, write_text_atomic
+from simlidar.body import load_body
+from simlidar.formats.lidarcap import export_lidarcap
+from simlidar.generate.config import load_generation_config
+from simlidar.generate.engine import read_manifest, run_generation
 from simlidar.generate.schema import Clothing
 from simlidar.limits import read_json
 from simlidar.schema import Schema, field_error, read_yaml, validate
+from lidarcap.checkpoint import load_checkpoint, model_from_checkpoint
+from lidarcap.evaluate import evaluate_file
+from lidarcap.metrics import METRIC_LABELS
+from lidarcap.model import ModelConfig
 from lidarcap.recipes import RECIPES, Recipe, resolve
+from lidarcap.stress import StressSpec, matched_set, write_csv
+from lidarcap.train import TrainOptions, train
 
 METRICS = ("mpjpe_mm", "pck_0.5")
 
@@ -121,10 +134,6 @@ def data_config(study: StudyFile, name: str, seed: int) -> dict:
 
 
 def _generate(config: dict, folder: Path, workers: int) -> Path:
-    from simlidar.formats.lidarcap import export_lidarcap
-    from simlidar.generate.config import load_generation_config
-    from simlidar.generate.engine import read_manifest, run_generation
-
     if (folder / "lidarcap_train.hdf5").is_file() and (read_manifest(folder) or {}).get("complete"):
         return folder
     cfg = load_generation_config(config, source=f"study data {folder.name}")
@@ -134,10 +143,6 @@ def _generate(config: dict, folder: Path, workers: int) -> Path:
 
 
 def _train(study: StudyFile, data: Path, run: Path, seed: int) -> Path:
-    from lidarcap.checkpoint import load_checkpoint
-    from lidarcap.model import ModelConfig
-    from lidarcap.train import TrainOptions, train
-
     r = study.model.resolved()
     last = run / "last.pt"
     if last.is_file() and load_checkpoint(last)["epoch"] + 1 >= r.epochs:
@@ -149,13 +154,6 @@ def _train(study: StudyFile, data: Path, run: Path, seed: int) -> Path:
 
 def run_study(study: StudyFile, out_dir: str | Path) -> list[dict]:
     """Run (or finish) every cell of the grid; returns the rows of ``study.csv``."""
-    from tqdm import tqdm
-
-    from simlidar.body import load_body
-    from lidarcap.checkpoint import load_checkpoint, model_from_checkpoint
-    from lidarcap.evaluate import evaluate_file
-    from lidarcap.stress import StressSpec, matched_set, write_csv
-
     out = Path(out_dir)
     for sub in ("data", "runs", "sets", "results"):
         (out / sub).mkdir(parents=True, exist_ok=True)
@@ -203,12 +201,6 @@ def run_study(study: StudyFile, out_dir: str | Path) -> list[dict]:
 def training_record(out: Path, study: StudyFile) -> dict:
     """Where and how fast the models trained: the device (a GPU's name), torch, and per model
     its training samples/s (mean over epochs) and seconds, from each run's checkpoint log."""
-    import platform
-
-    import torch
-
-    from lidarcap.checkpoint import load_checkpoint
-
     device = study.device
     if device.startswith("cuda") and torch.cuda.is_available():
         device = f"{device} ({torch.cuda.get_device_name(torch.device(device))})"
@@ -269,12 +261,11 @@ def matrix(rows: list[dict], study: StudyFile, metric: str, distance: float | No
 def plot_study(rows: list[dict], study: StudyFile, out: Path) -> list[Path]:
     """Per metric: the train x test matrix (mean over seeds and distances) and the metric against
     distance, one panel per test sensor, one line per training set."""
+    # lazy: matplotlib draws figures only
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-
-    from lidarcap.metrics import METRIC_LABELS
 
     written = []
     names, sensors = list(study.train), list(study.test_sensors)

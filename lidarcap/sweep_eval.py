@@ -16,6 +16,14 @@ from __future__ import annotations
 
 import numpy as np
 
+from simlidar.body import load_body
+from simlidar.cli.sweep import add_sweep_kinds
+from simlidar.formats.lidarcap import fix_points_num
+from simlidar.simulate.people import smpl_to_frame
+from lidarcap.checkpoint import load_checkpoint, model_from_checkpoint
+from lidarcap.evaluate import score_predictions
+from lidarcap.inference import predict_frames
+
 
 class CaptureEval:
     """Collects (track, cloud, ground truth) and scores a LiDARCap checkpoint on them."""
@@ -31,17 +39,11 @@ class CaptureEval:
 
     @classmethod
     def from_checkpoint(cls, path: str, device: str = "cpu") -> CaptureEval:
-        from lidarcap.checkpoint import load_checkpoint, model_from_checkpoint
-        from simlidar.body import load_body
-
         state = load_checkpoint(path)
         return cls(model_from_checkpoint(state, device), load_body(state["config"]["body"], device=device), device=device)
 
     def add(self, track: int, points_sensor: np.ndarray, person, time_s: float, world_from_sensor: np.ndarray) -> None:
         """One frame: the person's points (k, 3) sensor frame, and ``person``'s pose at ``time_s``."""
-        from simlidar.formats.lidarcap import fix_points_num
-        from simlidar.simulate.people import smpl_to_frame
-
         self.clouds.append(fix_points_num(np.asarray(points_sensor, dtype=np.float64), self.rng))
         pose, trans = person.state_at(np.array([time_s]))
         pose_s, _ = smpl_to_frame(pose, trans, person.pelvis_rest, np.linalg.inv(world_from_sensor))
@@ -50,9 +52,6 @@ class CaptureEval:
 
     def score(self, fps: float) -> dict[str, float]:
         """The six metrics (mm, fractions, m/s^2) over every frame added so far."""
-        from lidarcap.evaluate import score_predictions
-        from lidarcap.inference import predict_frames
-
         seq = np.asarray(self.seq, dtype=np.int64)
         gt = np.stack(self.poses)
         pred = predict_frames(self.model, np.stack(self.clouds), seq, device=self.device)
@@ -69,8 +68,6 @@ def capture_factory(ckpt: str, seed: int = 0, device: str = "cpu"):
 def register(sub) -> None:
     """``lidarcap sweep distance|density --ckpt CKPT ...``: ``simlidar sweep`` plus the checkpoint's
     six metrics per setting (the same options as ``simlidar sweep``)."""
-    from simlidar.cli.sweep import add_sweep_kinds
-
     p = sub.add_parser("sweep", help="simlidar sweep distance|density plus a checkpoint's metrics per setting")
     for kind in add_sweep_kinds(p, sweep_command):
         kind.add_argument("--ckpt", required=True, help="LiDARCap checkpoint scored per setting (use --frames >= 16)")

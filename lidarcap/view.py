@@ -15,9 +15,12 @@ from pathlib import Path
 
 import h5py
 import numpy as np
+import torch
 
+from simlidar.body import load_body
 from simlidar.formats.locate import file_kind
 from simlidar.viz.rerun_view import write_prediction_recording
+from lidarcap.data import joints_of
 
 
 def ground_truth_pelvis(input_path: str | Path, frames: np.ndarray, person: int = 1) -> np.ndarray:
@@ -33,11 +36,6 @@ def predicted_joints(pred: dict[str, np.ndarray], body: str | None = None, conve
     """(N, 24, 3) the prediction's joints, root-relative: the SMPL layer's joints of ``pose`` when
     present (and a body is named), else the stage-1 ``joints``."""
     if "pose" in pred and body is not None:
-        import torch
-
-        from simlidar.body import load_body
-        from lidarcap.data import joints_of
-
         layer = load_body(body, device="cpu")
         with torch.no_grad():
             j = joints_of(layer, torch.as_tensor(pred["pose"], dtype=layer.dtype), convention).numpy()
