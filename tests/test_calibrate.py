@@ -68,12 +68,18 @@ def test_calibration_recovers_a_known_parameter(parameter, truth, distances, tol
 
 
 def test_calibrated_sensor_file_loads_with_the_fitted_values(tmp_path):
+    """The fitted file loads with the fitted values; the "real" people read their intensities
+    through a compressive response (gamma 0.6, scale 1.3): both recovered."""
     from simlidar.sensor import load_sensor
+    from simlidar.sensor.config import with_overrides
 
     sensor = load_sensor("vlp-16")
-    real = [p for p in _real_people(sensor, MatchSetup(draws=2, population="mean", motions=["standing"], seed=5))
+    truth = with_overrides(sensor, return_model={"intensity_gamma": 0.6, "intensity_scale": 1.3})
+    real = [p for p in _real_people(truth, MatchSetup(draws=2, population="mean", motions=["standing"], seed=5))
             if p[1].box.centre[0] < 10][:4]
     result = calibrate(real, sensor, MatchSetup(draws=2, population="mean", motions=["standing"], seed=1))
+    assert abs(result["values"]["intensity_gamma"] - 0.6) <= 0.05 and result["values"]["intensity_scale"] == pytest.approx(1.3, rel=0.1)
+    assert result["intensity_ks"]["fitted"] < result["intensity_ks"]["default"]
     assert len(result["folds"]) == 2 and result["people"] == 4 and result["held_out"]["loss_fitted"] is not None
     path = tmp_path / "fitted.yaml"
     path.write_text(sensor_yaml(result, "vlp-16", "test people"))
@@ -81,3 +87,4 @@ def test_calibrated_sensor_file_loads_with_the_fitted_values(tmp_path):
     np.testing.assert_allclose(np.array(fitted.beam.divergence_rad) * 1e3, result["values"]["divergence_mrad"], rtol=1e-3)
     assert fitted.return_model.weak_drop_intensity == pytest.approx(result["values"]["weak_drop_intensity"], rel=1e-5)
     assert fitted.columns == sensor.columns and fitted.beam.model == sensor.beam.model
+    assert fitted.return_model.intensity_gamma == pytest.approx(result["values"]["intensity_gamma"], rel=1e-5)

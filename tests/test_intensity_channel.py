@@ -142,9 +142,10 @@ def test_bad_intensity_fields_are_named(override, key):
 def test_hdl64e_people_report_a_reflectivity_without_the_range_trend():
     """``simlidar scan --sensor hdl-64e`` (the scan command's person and simulator, in process), the
     mean body (reflectivity 0.5, unclothed) at 9, 18, 25 and 34 m in the open field: the person's
-    intensity medians stay within a factor 0.6-1.6 of the 9 m one, at most its reflectivity and in
-    KITTI's 0.2-0.45 band for people; the raw energy falls about as r^-2 (the 34 m / 9 m ratio near
-    (9 / 34)^2 = 0.07)."""
+    intensity medians stay within a factor 0.6-1.6 of the 9 m one, at most what its reflectivity
+    reads through the preset's response (scale x 0.5^gamma) and above 0.2 (KITTI's people: 0.23-0.42,
+    clothed); the raw energy falls about as r^-2 (the 34 m / 9 m ratio near (9 / 34)^2 = 0.07), and
+    within r_ref the reflectivity is the energy through the response."""
     from simlidar.cli.scan import scan_person
     from simlidar.scene import load_scene
     from simlidar.simulate.simulator import Simulator
@@ -152,7 +153,8 @@ def test_hdl64e_people_report_a_reflectivity_without_the_range_trend():
     scene = load_scene("open-field")
     medians = {}
     for channel in ("reflectivity", "energy"):
-        sensor = load_sensor("hdl-64e", yaml_overrides=None if channel == "reflectivity" else {"intensity_channel": channel})
+        sensor = load_sensor("hdl-64e", yaml_overrides=None if channel == "reflectivity" else
+                             {"intensity_channel": channel, "intensity_scale": 1.0, "intensity_gamma": 1.0})
         sim = Simulator(sensor, scene, None)
         static = sim.scan(0.0)
         for d in (9.0, 18.0, 25.0, 34.0):
@@ -160,9 +162,36 @@ def test_hdl64e_people_report_a_reflectivity_without_the_range_trend():
             person = pts["label"] == SEMANTIC_CLASSES["person"]
             assert person.sum() >= 20, (d, person.sum())
             if channel == "reflectivity":
-                assert pts["intensity"][person].max() <= 0.5 * 1.01
+                rm = sensor.return_model
+                assert pts["intensity"][person].max() <= rm.intensity_scale * 0.5**rm.intensity_gamma * 1.01
             medians[channel, d] = float(np.median(pts["intensity"][person]))
     refl = np.array([medians["reflectivity", d] for d in (9.0, 18.0, 25.0, 34.0)])
-    assert 0.6 <= refl[-1] / refl[0] <= 1.6 and np.all((refl > 0.2) & (refl < 0.45)), refl
+    top = load_sensor("hdl-64e").return_model
+    assert 0.6 <= refl[-1] / refl[0] <= 1.6 and np.all((refl > 0.2) & (refl < top.intensity_scale * 0.5**top.intensity_gamma)), refl
     assert medians["energy", 34.0] / medians["energy", 9.0] < 0.15
-    assert medians["energy", 9.0] == pytest.approx(medians["reflectivity", 9.0], rel=0.05)  # within r_ref: the same
+    rm = load_sensor("hdl-64e").return_model
+    assert rm.intensity_scale * medians["energy", 9.0] ** rm.intensity_gamma == pytest.approx(medians["reflectivity", 9.0], rel=0.05)
+
+
+def test_a_response_exponent_reads_as_calibrate_applies_it_after_the_fact():
+    """The same sweep with ``intensity_gamma`` 0.5 reports what ``calibrate.respond`` makes of the
+    linear sweep's intensities (the response is the channel's last step: the same points, the
+    same draws); a response on a signal channel is refused in one line."""
+    from simlidar.errors import SimlidarError
+    from simlidar.fidelity.calibrate import respond
+    from simlidar.scene import load_scene
+    from simlidar.sensor import load_sensor
+    from simlidar.sensor.config import with_overrides
+    from simlidar.simulate.people import standing_person
+    from simlidar.simulate.simulator import Simulator
+
+    linear = load_sensor("hdl-64e", columns=512)
+    curved = with_overrides(linear, return_model={"intensity_gamma": 0.5})
+    scene = load_scene("open-field")
+    person = standing_person(scene, 15.0)
+    a, b = (Simulator(s, scene).sweep([person], 0.0, np.random.default_rng(3)) for s in (linear, curved))
+    assert np.array_equal(a.xyz, b.xyz) and len(a.xyz) > 100
+    np.testing.assert_allclose(b["intensity"], respond(linear, a["intensity"], (0.5, 1.0)), rtol=2e-6, atol=1e-7)
+    assert not np.allclose(a["intensity"], b["intensity"])
+    with pytest.raises(SimlidarError, match="intensity_gamma"):
+        with_overrides(linear, return_model={"intensity_gamma": 0.5, "intensity_channel": "signal"})

@@ -12,11 +12,15 @@ numbers), so the loss is smooth in the parameters.
 
 The search: coordinate descent over each parameter's grid of factors (``FACTORS``, steps of
 sqrt 2), two passes; then each parameter is refined on half steps (``HALF_STEP``) about its best
-factor and a parabola (in log factor) through the best three. The intensity scale has a closed form: the real people's median intensity over
-the simulation's at the fitted parameters (reported intensities scale linearly with it). Not
-fitted, and said so in the output: the random drop probability (a uniform loss of points that
-the threshold and the divergence also explain on a few people) and the intensity fall-off (a
-calibrated-reflectivity channel is range-compensated).
+factor and a parabola (in log factor) through the best three. The intensity channel's response
+(``intensity_response``) is fitted on the simulation at the fitted parameters without new
+sweeps: the response exponent ``intensity_gamma`` (a reflectivity channel, ``GAMMAS``) minimising
+the Kolmogorov-Smirnov distance of the pooled intensities, each with the scale that matches the
+real people's median (reported values are the scale times the response of what the beam caught,
+so both apply to simulated values after the fact). Not fitted, and said so in the output: the
+random drop probability (a uniform loss of points that the threshold and the divergence also
+explain on a few people) and the intensity fall-off (a calibrated-reflectivity channel is
+range-compensated).
 
 Validation: leave one frame out. For each real frame, the fit on the other frames' people is
 scored on its own people, beside the preset's defaults; the reported held-out loss is their mean.
@@ -39,6 +43,7 @@ FACTORS = tuple(float(2.0 ** (k / 2)) for k in range(-2, 4))  # 0.5 ... 2.83
 PARAMETERS = ("divergence_h", "divergence_v", "weak_drop_intensity", "noise_sigma_a_m")
 STATISTICS = ("points", "points_per_ring", "rings_hit", "range_spread_m")
 PASSES = 2
+GAMMAS = tuple(round(0.30 + 0.05 * k, 2) for k in range(15))  # 0.30 ... 1.00: the reflectivity response exponents tried
 HALF_STEP = 2.0 ** 0.25  # the refinement's step between grid factors
 # the statistics that tell each parameter (the loss a coordinate step minimises); the fit's total loss uses all
 GOVERNS = {"divergence_h": ("points", "points_per_ring"), "divergence_v": ("points", "rings_hit"),
@@ -135,19 +140,41 @@ class Calibration:
                 best[p] = float(np.exp(np.clip(-b / (2 * a), x[0], x[2]))) if a > 0 else float(grid[int(np.argmin(scores))])
         return best
 
-    def intensity_scale(self, factors: dict[str, float], rows: np.ndarray) -> float | None:
-        """The factor on the intensity scale that matches the people ``rows``' median intensities."""
+    def intensity_response(self, factors: dict[str, float], rows: np.ndarray) -> tuple[float, float] | None:
+        """(gamma, scale factor) of the intensity channel that match people ``rows`` (module
+        docstring): a reflectivity channel tries every exponent of ``GAMMAS``, any other keeps its
+        own (linear); the factor multiplies the sensor's ``intensity_scale``."""
         real = [c.intensity for k, (_, c) in enumerate(self.people) if k in set(rows.tolist()) and c.intensity is not None]
         sim = [self.at(factors).intensities[k] for k in rows]
         ri, si = (np.concatenate(v) if v else np.zeros(0) for v in (real, sim))
         if not len(ri) or not len(si) or np.median(si) <= 0:
             return None
-        return float(np.median(ri) / np.median(si))
+        rm = self.sensor.return_model
+        gamma0, s0 = float(rm.intensity_gamma), float(rm.intensity_scale)
+        best = None
+        for gamma in GAMMAS if rm.intensity_channel == "reflectivity" else (gamma0,):
+            v = s0 * (si / s0) ** (gamma / gamma0)  # the simulated values under response gamma at scale s0
+            factor = float(np.median(ri) / np.median(v))
+            ks = float(ks_2samp(ri, np.minimum(v * factor, s0 * factor)).statistic)
+            if best is None or ks < best[0]:
+                best = (ks, gamma, factor)
+        return best[1], best[2]
 
 
-def intensity_ks(people, evaluation: Evaluation, rows: np.ndarray, scale: float) -> float | None:
+def respond(sensor, intensities: np.ndarray, response: tuple[float, float]) -> np.ndarray:
+    """Simulated intensities of ``sensor`` as they read under ``response`` (gamma, scale factor)."""
+    rm = sensor.return_model
+    s0, gamma = float(rm.intensity_scale), response[0]
+    v = s0 * (np.asarray(intensities, np.float64) / s0) ** (gamma / float(rm.intensity_gamma))
+    return np.minimum(v * response[1], s0 * response[1])
+
+
+def intensity_ks(people, evaluation: Evaluation, rows: np.ndarray, sensor, response: tuple[float, float] | None = None
+                 ) -> float | None:
+    """The KS distance of people ``rows``' real intensities from their simulated ones (read under
+    ``response``, when given)."""
     real = [people[k][1].intensity for k in rows if people[k][1].intensity is not None]
-    sim = [evaluation.intensities[k] * scale for k in rows]
+    sim = [evaluation.intensities[k] if response is None else respond(sensor, evaluation.intensities[k], response) for k in rows]
     ri, si = (np.concatenate(v) if v else np.zeros(0) for v in (real, sim))
     return float(ks_2samp(ri, si).statistic) if len(ri) and len(si) else None
 
@@ -164,17 +191,18 @@ def calibrate(people, sensor, setup: MatchSetup, progress: bool = False) -> dict
             test = np.array([k for k, (f, _) in enumerate(people) if f.frame_id == held])
             train = np.setdiff1d(everyone, test)
             fitted = cal.fit(train)
-            scale = cal.intensity_scale(fitted, train)
+            response = cal.intensity_response(fitted, train)
             defaults = cal.at({})
             folds.append({
                 "held_out_frame": held, "people": len(test), "factors": fitted,
                 "loss_default": loss(cal.real, defaults.sim, test), "loss_fitted": loss(cal.real, cal.at(fitted).sim, test),
-                "intensity_scale_factor": scale,
-                "intensity_ks_default": intensity_ks(people, defaults, test, 1.0),
-                "intensity_ks_fitted": None if scale is None else intensity_ks(people, cal.at(fitted), test, scale),
+                "intensity_gamma": None if response is None else response[0],
+                "intensity_scale_factor": None if response is None else response[1],
+                "intensity_ks_default": intensity_ks(people, defaults, test, sensor),
+                "intensity_ks_fitted": None if response is None else intensity_ks(people, cal.at(fitted), test, sensor, response),
             })  # fmt: skip
         fitted = cal.fit(everyone)
-        scale = cal.intensity_scale(fitted, everyone)
+        response = cal.intensity_response(fitted, everyone)
         fitted_sensor = apply_factors(sensor, fitted)
     held = {k: float(np.mean([f[k] for f in folds if f[k] is not None])) if any(f[k] is not None for f in folds) else None
             for k in ("loss_default", "loss_fitted", "intensity_ks_default", "intensity_ks_fitted")}
@@ -184,8 +212,11 @@ def calibrate(people, sensor, setup: MatchSetup, progress: bool = False) -> dict
             "divergence_mrad": [round(1e3 * v, 4) for v in fitted_sensor.beam.divergence_rad],
             "weak_drop_intensity": fitted_sensor.return_model.weak_drop_intensity,
             "noise_sigma_a_m": fitted_sensor.return_model.noise_sigma_a_m,
-            "intensity_scale": None if scale is None else sensor.return_model.intensity_scale * scale,
+            "intensity_scale": None if response is None else sensor.return_model.intensity_scale * response[1],
+            "intensity_gamma": None if response is None else response[0],
         },
+        "intensity_ks": {"default": intensity_ks(people, cal.at({}), everyone, sensor),
+                         "fitted": None if response is None else intensity_ks(people, cal.at(fitted), everyone, sensor, response)},
         "fit_loss_default": loss(cal.real, cal.at({}).sim, everyone), "fit_loss": loss(cal.real, cal.at(fitted).sim, everyone),
         "held_out": held, "folds": folds, "simulations": len(cal._cache), "setup": setup.model_dump(mode="json"),
         "not_fitted": {"drop_prob": "a uniform loss of points: not identifiable beside the threshold on a few people",
@@ -210,4 +241,6 @@ def sensor_yaml(result: dict, base: str, real: str) -> str:
     ]
     if v["intensity_scale"] is not None:
         lines.append(f"intensity_scale: {v['intensity_scale']:.6g}")
+    if v["intensity_gamma"] is not None:
+        lines.append(f"intensity_gamma: {v['intensity_gamma']:.6g}")
     return "\n".join(lines) + "\n"

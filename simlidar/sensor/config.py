@@ -36,7 +36,10 @@ _DEVICE = ("name", "source", "beam_origin_offset_m", "columns", "rate_hz", "dire
 # the return model's fields at the top level of a sensor file (the rest are in its ``returns`` section)
 _RETURNS_TOP = ("min_range_m", "max_range_m", "noise_sigma_a_m", "noise_sigma_b", "drop_prob", "weak_drop_intensity",
                 "weak_drop_softness", "intensity_ref_range_m", "intensity_falloff_exp", "intensity_channel",
-                "intensity_scale")
+                "intensity_scale", "intensity_gamma")
+# return-model fields added after the first release: dumped only when not at their default, so the
+# files of every sensor that does not use them keep their bytes
+_LATE_RETURNS = {"intensity_gamma": 1.0}
 _TEXT_RETURNS = ("intensity_channel",)  # the return model's top-level fields that are not numbers
 _SECTIONS = ("beam", "returns")  # nested mappings: a base or an override replaces only the keys it names
 YAML_KEYS = tuple(f.alias or n for n, f in SensorFile.model_fields.items())
@@ -223,7 +226,8 @@ def sensor_to_yaml(sensor: Sensor) -> str:
         "rate_hz": sensor.rate_hz,
         "direction": sensor.direction,
         "start_azimuth_deg": _deg(sensor.start_azimuth_rad),
-        **{k: getattr(sensor.return_model, k) for k in _RETURNS_TOP},
+        **{k: getattr(sensor.return_model, k) for k in _RETURNS_TOP
+           if k not in _LATE_RETURNS or getattr(sensor.return_model, k) != _LATE_RETURNS[k]},
     }
     if reports_return_fields(sensor):  # a thin-ray single-return sensor dumps without them (the files' sensor attribute)
         beam, rm = sensor.beam, sensor.return_model

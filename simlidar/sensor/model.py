@@ -33,7 +33,7 @@ class ReturnModel:
     "dual_strongest": ``RETURN_MODES``) picks what is reported. The weak drop and the return
     selection act on the raw energy; a point's intensity reports ``intensity_channel``
     (``INTENSITY_CHANNELS``) in units of ``intensity_scale`` (reported per unit reflectivity or
-    energy; ``simlidar.sensor.returns.reported_intensity``). Their one default is the sensor
+    energy; a reflectivity channel through its response ``intensity_gamma``; ``simlidar.sensor.returns.reported_intensity``). Their one default is the sensor
     file's (``simlidar.sensor.schema.SensorFile``)."""
 
     min_range_m: float
@@ -47,6 +47,7 @@ class ReturnModel:
     weak_drop_softness: float = 0.25
     intensity_ref_range_m: float = 10.0
     intensity_falloff_exp: float = 2.0
+    intensity_gamma: float = 1.0
     mode: str = "strongest"
     range_resolution_m: float = 1.0
 

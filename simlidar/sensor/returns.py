@@ -11,13 +11,17 @@ the energy turned into the sensor's ``intensity_channel`` once, at the very end
 (``valid_returns``, for every path), from the return's true (pre-noise) range:
 
 - ``reflectivity``: what Velodyne's, Ouster's (REFLECTIVITY) and Livox's drivers report, the
-  calibrated, range-compensated reflectivity: E / min(1, (r_ref / r)^k) x ``intensity_scale``,
+  calibrated, range-compensated reflectivity: (E / min(1, (r_ref / r)^k))^gamma x ``intensity_scale``,
   clipped to [0, ``intensity_scale``] (a 100 % diffuse target; simlidar's surfaces are diffuse,
   reflectivity <= 1, so the drivers' retro-reflector codes never occur). What is left is the
   surface's reflectivity x |cos incidence| x the share of the beam it caught (at edges), which a
   driver cannot undo. From the true range: the fall-off the energy was computed with, undone
   exactly; a driver divides by its measured range's, which differs by the range noise (2 cm at
-  10 m: 0.4 % for k = 2);
+  10 m: 0.4 % for k = 2). ``intensity_gamma`` (default 1: linear) is the channel's response
+  curve: a device whose reported value grows slower than the light it caught (the HDL-64E's
+  per-laser intensity responses are non-linear, Levinson and Thrun, "Unsupervised Calibration for
+  Multi-beam Lasers", ISER 2010) reports weak returns — grazing, or a beam only partly on the
+  surface — nearer its strong ones;
 - ``signal``: raw photon counts (Ouster SIGNAL), ``intensity_scale`` x E: falls as r^-k beyond r_ref;
 - ``energy``: E itself (``intensity_scale`` 1), the model's raw quantity.
 """
@@ -135,22 +139,26 @@ def valid_returns(sensor: Sensor, range_m: np.ndarray, intensity: np.ndarray, rn
                         float(rm.noise_sigma_a_m), float(rm.noise_sigma_b), np.float32(rm.drop_prob),
                         float(rm.min_range_m), float(rm.max_range_m), rays, float(scale),
                         INTENSITY_CHANNELS.index(rm.intensity_channel), float(rm.intensity_ref_range_m),
-                        float(rm.intensity_falloff_exp), float(rm.intensity_scale))
+                        float(rm.intensity_falloff_exp), float(rm.intensity_scale), float(rm.intensity_gamma))
 
 
 @njit(cache=True, nogil=True)
-def _reported(energy, r, channel, r_ref, k, out_scale):  # pragma: no cover (compiled)
+def _reported(energy, r, channel, r_ref, k, out_scale, gamma):  # pragma: no cover (compiled)
     """The reported intensity of a return of raw ``energy`` at true range ``r`` (m) on ``channel``
-    (the index in ``INTENSITY_CHANNELS``): reflectivity E / min(1, (r_ref / r)^k) x out_scale, at
-    most out_scale (energies are >= 0); signal and energy out_scale x E (module docstring)."""
+    (the index in ``INTENSITY_CHANNELS``): reflectivity (E / min(1, (r_ref / r)^k))^gamma x
+    out_scale, at most out_scale (energies are >= 0); signal and energy out_scale x E (module
+    docstring)."""
     if channel == 0:
-        return min(out_scale, out_scale * energy / min(1.0, (r_ref / r) ** k))
+        v = energy / min(1.0, (r_ref / r) ** k)
+        if gamma != 1.0:  # linear channels keep their bytes exactly
+            v = v ** gamma
+        return min(out_scale, out_scale * v)
     return out_scale * energy
 
 
 @njit(cache=True, nogil=True)
 def _noisy_valid(r, intensity, z, u_drop, u_weak, p_weak, a, b, drop, r_min, r_max, rays,
-                 scale, channel, r_ref, k, out_scale):  # pragma: no cover (compiled)
+                 scale, channel, r_ref, k, out_scale, gamma):  # pragma: no cover (compiled)
     n = rays.shape[0]
     keep = np.empty(n, dtype=np.int64)
     noisy_out = np.empty(n, dtype=np.float32)
@@ -165,6 +173,6 @@ def _noisy_valid(r, intensity, z, u_drop, u_weak, p_weak, a, b, drop, r_min, r_m
         if u_drop[i] >= drop and np.float64(u_weak[i]) >= p_weak[ray] and noisy >= r_min and noisy <= r_max:
             keep[m] = i
             noisy_out[m] = np.float32(noisy)
-            strength[m] = np.float32(_reported(scale * np.float64(intensity[ray]), x, channel, r_ref, k, out_scale))
+            strength[m] = np.float32(_reported(scale * np.float64(intensity[ray]), x, channel, r_ref, k, out_scale, gamma))
             m += 1
     return keep[:m], noisy_out[:m], strength[:m]

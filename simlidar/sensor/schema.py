@@ -85,6 +85,10 @@ class SensorFile(Schema):
                                    description="reported value per unit: of reflectivity (1.0: [0, 1] as KITTI stores "
                                                "it; 100: Velodyne's 0-100 diffuse byte as nuScenes stores it), of "
                                                "energy for signal (counts); 1 for energy")
+    intensity_gamma: float = Field(1.0, ge=0.1, le=1.0,
+                                   description="the reflectivity channel's response: reported = scale x reflectivity^gamma "
+                                               "(1: linear; below 1: weak returns read nearer strong ones, as a "
+                                               "compressive detector reports them)")
     beam: Beam | None = Field(None, description="the beam: model, divergence, sub-rays (default: a thin ray); "
                                                        "'thin' or 'edge' for {model: ...}")
     returns: ReturnsSection | None = Field(None, description="return mode and range resolution (default: strongest, 1 m)")
@@ -110,6 +114,9 @@ class SensorFile(Schema):
         if self.intensity_channel == "energy" and self.intensity_scale != 1.0:
             raise field_error("intensity_scale", f"expected 1 with intensity_channel: energy (the model's own unit; "
                                                  f"signal takes a counts scale), found {self.intensity_scale}")  # fmt: skip
+        if self.intensity_gamma != 1.0 and self.intensity_channel != "reflectivity":
+            raise field_error("intensity_gamma", f"expected 1 with intensity_channel: {self.intensity_channel} (a response "
+                                                 f"curve belongs to a reflectivity channel), found {self.intensity_gamma}")  # fmt: skip
         if self.max_range_m <= self.min_range_m:
             raise field_error("max_range_m", f"expected more than min_range_m ({self.min_range_m}), found {self.max_range_m}")
         pattern = self.pattern.model_dump() if self.pattern is not None else {"type": "rotating"}

@@ -48,10 +48,16 @@ intensity_ref_range_m: 10.0
 intensity_falloff_exp: 2.0
 # Intensity: the driver's range-compensated reflectivity (HDL-64E S3 user manual, appendix F "Intensity
 # Compensation vs Distance": the 0-255 intensity byte corrected for distance per laser). KITTI (an HDL-64E)
-# stores it as reflectance in [0, 1]: reported on [0, 1] (100 % diffuse = 1.0), clipped to 1. Real KITTI people
-# read 0.23-0.42 with no trend over 9-34 m.
+# stores it as reflectance in [0, 1], clipped to 1. Real KITTI people read 0.23-0.42 with no trend over 9-34 m and
+# few weak values (10th percentile 0.13), though the counts need the weak returns (partly covered beams, grazing
+# surfaces) that a linear channel reports near 0: the response is compressive (the HDL-64E's per-laser intensity
+# responses are non-linear: Levinson and Thrun, "Unsupervised Calibration for Multi-beam Lasers", ISER 2010).
+# Calibrated on public KITTI frames (simlidar calibrate's response fit, 10 unoccluded pedestrians, 5.7-24 m, 3 frames):
+# gamma 0.50-0.55 in every leave-one-frame-out fold (0.55 on all), the scale 0.75-1.01 (0.81 on all);
+# docs/VALIDATION.md, "Against real scans".
 intensity_channel: reflectivity
-intensity_scale: 1.0
+intensity_scale: 0.81
+intensity_gamma: 0.55
 # Beam and returns: divergence about 2.0 mrad (approximate, both axes; Velodyne HDL-64E figure); horizontally 2.85 mrad as
 # calibrated on public KITTI frames (simlidar calibrate on 10 unoccluded pedestrians, 5.7-24 m, in 3 frames: x1.36-1.43
 # in every leave-one-frame-out fold; the vertical fit was not consistent across folds, so the datasheet's 2.0 stays;
