@@ -5,10 +5,24 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from pathlib import Path
+
+import numpy as np
+
+from simlidar import __version__
+from simlidar.atomic import write_text_atomic
+from simlidar.cli import run_command
+from simlidar.cli.fidelity import add_real_people_options, match_setup
+from simlidar.errors import fail
+from lidarcap import recipes, runtime
+from lidarcap.curves import plot_runs, read_log
+from lidarcap.metrics import format_table
+from lidarcap.recipes import RECIPES, values
 
 
 def _train(args: argparse.Namespace) -> int:
-    from lidarcap import distributed, recipes
+    # lazy: loads torch when the command runs (after main's lidarcap.runtime settings; --help stays light)
+    from lidarcap import distributed
     from lidarcap.model import ModelConfig
     from lidarcap.train import TrainOptions, train
 
@@ -31,6 +45,7 @@ def _train(args: argparse.Namespace) -> int:
 def _no_tensorboard() -> bool:
     """True when train cannot write TensorBoard events: the same import train's writer needs."""
     try:
+        # lazy: probes the optional tensorboard (the import train's writer makes)
         import torch.utils.tensorboard  # noqa: F401
     except ImportError:
         return True
@@ -38,12 +53,11 @@ def _no_tensorboard() -> bool:
 
 
 def _eval(args: argparse.Namespace) -> int:
-    from simlidar.atomic import write_text_atomic
+    # lazy: loads torch when the command runs (after main's lidarcap.runtime settings; --help stays light)
     from simlidar.body import load_body
     from lidarcap.checkpoint import load_checkpoint, model_from_checkpoint
     from lidarcap.data import find_split
     from lidarcap.evaluate import evaluate_file
-    from lidarcap.metrics import format_table
 
     state = load_checkpoint(args.ckpt)
     model = model_from_checkpoint(state, args.device)
@@ -59,6 +73,7 @@ def _eval(args: argparse.Namespace) -> int:
 
 
 def _predict(args: argparse.Namespace) -> int:
+    # lazy: loads torch when the command runs (after main's lidarcap.runtime settings; --help stays light)
     from lidarcap.checkpoint import load_checkpoint, model_from_checkpoint
     from lidarcap.predict import is_simlidar_input, predict_file
 
@@ -69,6 +84,7 @@ def _predict(args: argparse.Namespace) -> int:
     out = predict_file(model, args.input, args.out, args.person, args.batch_size, args.device)
     print(f"wrote {out}")
     if args.view is not None:
+        # lazy: rerun-sdk loads only for --view
         from lidarcap.view import write_prediction_view
 
         rrd = write_prediction_view(out, args.input, args.view or out.with_suffix(".rrd"), args.person,
@@ -78,8 +94,7 @@ def _predict(args: argparse.Namespace) -> int:
 
 
 def _predict_real(args: argparse.Namespace, state: dict, model) -> int:
-    import numpy as np
-
+    # lazy: loads torch when the command runs (after main's lidarcap.runtime settings; --help stays light)
     from lidarcap.predict import predict_real
 
     out, frames, preds, skipped = predict_real(model, state["config"].get("body") or "open", state["config"].get("joints", "regressed"),
@@ -96,6 +111,7 @@ def _predict_real(args: argparse.Namespace, state: dict, model) -> int:
               + f": facing {np.degrees(p.facing_rad[-1]):.1f} deg, height {p.height_m[-1]:.2f} m, pelvis ({where}) m")  # fmt: skip
     print(f"wrote {out}")
     if args.view is not None:
+        # lazy: rerun-sdk loads only for --view
         from simlidar.viz.rerun_view import write_real_prediction_recording
 
         rows = [(c.frame_id, k, c.box.corners(), p.joints[i]) for k, p in enumerate(preds) for i, c in enumerate(p.track.crops)]
@@ -105,7 +121,7 @@ def _predict_real(args: argparse.Namespace, state: dict, model) -> int:
 
 
 def _eval_real(args: argparse.Namespace) -> int:
-    from simlidar.cli.fidelity import match_setup
+    # lazy: loads torch when the command runs (after main's lidarcap.runtime settings; --help stays light)
     from lidarcap.eval_real import run_eval_real
 
     setup = match_setup(args, "lidarcap eval-real")
@@ -126,20 +142,16 @@ def _eval_real(args: argparse.Namespace) -> int:
 
 
 def _stress(args: argparse.Namespace) -> int:
-    from pathlib import Path
-
+    # lazy: loads torch when the command runs (after main's lidarcap.runtime settings; --help stays light)
+    from simlidar.schema import validate
     from lidarcap.checkpoint import load_checkpoint
     from lidarcap.stress import DEFAULT_MOTIONS, StressSpec, format_rows, parse_distances, run_stress
 
     sensors = [s.strip() for s in args.sensors.split(",") if s.strip()]
     if not sensors:
-        from simlidar.errors import fail
-
         raise fail("--sensors", None, "a comma list of sensor presets or sensor YAML paths")
     motions = [m.strip() for m in args.motions.split(",") if m.strip()] if args.motions else list(DEFAULT_MOTIONS)
     body = load_checkpoint(args.ckpt)["config"]["body"]
-    from simlidar.schema import validate
-
     spec = validate(StressSpec, {"sensors": sensors, "distances": parse_distances(args.distances), "motions": motions,
                                  "scene": args.scene, "frames": args.frames, "bodies": args.bodies, "seed": args.seed,
                                  "body_model": body}, "lidarcap stress")  # fmt: skip
@@ -150,8 +162,7 @@ def _stress(args: argparse.Namespace) -> int:
 
 
 def _study(args: argparse.Namespace) -> int:
-    from pathlib import Path
-
+    # lazy: loads torch when the command runs (after main's lidarcap.runtime settings; --help stays light)
     from lidarcap.study import load_study, run_study
 
     study = load_study(args.config)
@@ -165,6 +176,7 @@ def _study(args: argparse.Namespace) -> int:
 
 
 def _bench(args: argparse.Namespace) -> int:
+    # lazy: loads torch when the command runs (after main's lidarcap.runtime settings; --help stays light)
     import torch
 
     from lidarcap.bench import run_bench
@@ -183,14 +195,8 @@ def _bench(args: argparse.Namespace) -> int:
 
 
 def _curves(args: argparse.Namespace) -> int:
-    from pathlib import Path
-
-    from lidarcap.curves import plot_runs, read_log
-
     labels = args.labels.split(",") if args.labels else [Path(r).name for r in args.runs]
     if len(labels) != len(args.runs):
-        from simlidar.errors import fail
-
         raise fail("--labels", None, f"{len(args.runs)} comma-separated labels, one per run")
     out = plot_runs({lab: read_log(r) for lab, r in zip(labels, args.runs)}, args.out)
     print(f"wrote {out}")
@@ -198,8 +204,7 @@ def _curves(args: argparse.Namespace) -> int:
 
 
 def _convert(args: argparse.Namespace) -> int:
-    from pathlib import Path
-
+    # lazy: loads torch when the command runs (after main's lidarcap.runtime settings; --help stays light)
     from simlidar.body import load_body
     from lidarcap.lidarhuman26m import TEST_SEQUENCES, TRAIN_SEQUENCES, convert
 
@@ -216,8 +221,6 @@ def _device_options(p: argparse.ArgumentParser) -> None:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from simlidar import __version__
-
     p = argparse.ArgumentParser(prog="lidarcap", description="Train, evaluate and run LiDARCap (CVPR 2022) 3D human pose "
                                 "estimation from LiDAR point clouds, on simulated or real LiDARCap-format data.")  # fmt: skip
     p.add_argument("--version", action="version", version=f"lidarcap (simlidar {__version__})")
@@ -226,8 +229,6 @@ def build_parser() -> argparse.ArgumentParser:
     t = sub.add_parser("train", help="train (or resume) a model on DIR/lidarcap_{train,test}.hdf5")
     t.add_argument("--data", required=True, help="folder with lidarcap_train.hdf5 (and lidarcap_test.hdf5 for validation)")
     t.add_argument("--out", required=True, help="run folder (checkpoints, log.csv)")
-    from lidarcap.recipes import RECIPES, values
-
     t.add_argument("--recipe", choices=sorted(RECIPES), default="official",
                    help="a named set of model and training settings (docs/LIDARCAP.md): official (the released code's, for "
                         "a GPU; default) or cpu (what learns most per minute on 2 CPU cores); the flags below override it")
@@ -284,8 +285,6 @@ def build_parser() -> argparse.ArgumentParser:
     _device_options(r)
     r.set_defaults(func=_predict)
 
-    from simlidar.cli.fidelity import add_real_people_options
-
     er = sub.add_parser("eval-real", help="the sim-to-real report: heading, height and pelvis errors on real people's boxes "
                         "beside their matched simulation (eval_real.md/.png/.json)")  # fmt: skip
     add_real_people_options(er, draws=4, sensor_required=False)
@@ -308,6 +307,7 @@ def build_parser() -> argparse.ArgumentParser:
     _device_options(s)
     s.set_defaults(func=_stress)
 
+    # lazy: lidarcap.sweep_eval loads torch, after main's lidarcap.runtime settings
     from lidarcap.sweep_eval import register as register_sweep
 
     register_sweep(sub)  # lidarcap sweep distance|density --ckpt: simlidar sweep + metrics per setting
@@ -342,12 +342,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    from lidarcap import runtime
-
     runtime.prefer_passive_wait()  # before anything loads torch (lidarcap.runtime says why)
     runtime.keep_freed_memory()
-    from simlidar.cli import run_command
-
     args = build_parser().parse_args(argv)
     resume = {"train": "checkpoints on disk are complete; re-run with --resume",
               "stress": "finished sets are kept; re-run the same command to finish",

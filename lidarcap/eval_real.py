@@ -22,14 +22,14 @@ from pathlib import Path
 
 import numpy as np
 
-from simlidar.atomic import write_text_atomic
+from simlidar.atomic import atomic_path, write_text_atomic
 from simlidar.body import load_body
+from simlidar.body.population import NHANES_HEIGHTS_M
 from simlidar.errors import fail
 from simlidar.fidelity.compare import bootstrap
 from simlidar.fidelity.match import MatchSetup, match_people
 from simlidar.realscan import read_frames
 from simlidar.sensor import load_sensor
-from simlidar.sweep.population import NHANES_HEIGHTS_M
 from lidarcap.checkpoint import load_checkpoint, model_from_checkpoint
 from lidarcap.real import RealTrack, angle_error_deg, crown_offset_m, is_recording, person_crops, predict_tracks, track_people
 
@@ -143,12 +143,11 @@ def markdown(report: dict) -> str:
 
 
 def figure(report: dict, path: Path) -> None:
+    # lazy: matplotlib draws figures only
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-
-    from simlidar.atomic import atomic_path
 
     people, a = report["people"], report["aggregate"]
     d = np.array([r["distance_m"] for r in people])

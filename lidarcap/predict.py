@@ -15,19 +15,23 @@ import h5py
 import numpy as np
 
 from simlidar.atomic import atomic_path
+from simlidar.body import load_body
 from simlidar.errors import fail
+from simlidar.formats.lidarcap import fix_points_num
+from simlidar.formats.sequence import SequenceFile
+from simlidar.realscan import read_frames
+from simlidar.realscan.kitti import is_kitti_root
+from simlidar.sensor import load_sensor
 from lidarcap.data import REQUIRED_KEYS, read_labels
 from lidarcap.inference import predict_frames
 from lidarcap.model import LiDARCap
+from lidarcap.real import crop_track, crown_offset_m, is_recording, person_crops, predict_tracks, read_crop_file, track_people
 
 
 def points_from_sequence(path: str | Path, person: int = 1) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Per-frame person points (N, 512, 3), sequence ids (N,) and frame indices (N,) from a
     simlidar sequence file (docs/FORMAT.md): the points of instance ``person`` in each frame that
     has any, fixed to 512 as the LiDARCap export does; a frame without points ends a sequence."""
-    from simlidar.formats.lidarcap import fix_points_num
-    from simlidar.formats.sequence import SequenceFile
-
     try:
         seq = SequenceFile(path)
     except (OSError, KeyError) as e:
@@ -105,11 +109,6 @@ def real_tracks(input_path: str | Path, boxes: str | None, topic: str | None, se
                 min_points: int = 1) -> tuple[list, list, list[str]]:
     """(frames, tracks, lines about boxes left out) of a real scan with boxes (any layout of
     ``simlidar.realscan.read_frames``), or of a ready crop (a point file without --boxes)."""
-    from simlidar.realscan import read_frames
-    from simlidar.realscan.kitti import is_kitti_root
-    from simlidar.sensor import load_sensor
-    from lidarcap.real import crop_track, is_recording, person_crops, read_crop_file, track_people
-
     path = Path(input_path)
     kitti = is_kitti_root(path) or (path.suffix.lower() == ".bin" and path.parent.name == "velodyne" and is_kitti_root(path.parent.parent))
     if boxes is None and not kitti and not is_recording(path) and path.is_file():
@@ -136,9 +135,6 @@ def predict_real(model: LiDARCap, body_name: str, convention: str, input_path: s
     ``pelvis`` (3,) sensor frame m, ``facing_rad``, ``height_m``, ``box_centre`` (3,), ``box_yaw_rad``,
     ``box_height_m`` and ``pose`` (72,) when the model predicts rotations. Returns (path, frames,
     predictions, lines about boxes left out)."""
-    from simlidar.body import load_body
-    from lidarcap.real import crown_offset_m, predict_tracks
-
     frames, tracks, skipped = real_tracks(input_path, boxes, topic, sensor)
     preds = predict_tracks(model, tracks, crown_offset_m(load_body(body_name), convention), batch_size, device)
     rows = [(k, i, p) for k, p in enumerate(preds) for i in range(len(p.track.crops))]

@@ -30,9 +30,11 @@ import torch
 
 from simlidar.errors import fail
 from simlidar.formats.lidarcap import fix_points_num
+from simlidar.realscan.boxes import Box3D
 from simlidar.realscan.crop import PersonCrop, crop_box
 from simlidar.realscan.frame import RealFrame
-from lidarcap.data import SEQLEN
+from simlidar.realscan.pointfile import read_point_file
+from lidarcap.data import SEQLEN, joints_of
 from lidarcap.inference import predict_frames
 from lidarcap.model import LiDARCap
 
@@ -132,8 +134,6 @@ def facing_yaw(joints: np.ndarray) -> np.ndarray:
 
 def crown_offset_m(body, convention: str = "regressed") -> float:
     """The mean body's crown above its head joint (``HEAD``) at rest, m (its y axis is up)."""
-    from lidarcap.data import joints_of
-
     rest = torch.zeros((1, 24, 3, 3), dtype=body.dtype) + torch.eye(3, dtype=body.dtype)
     with torch.no_grad():
         head = float(joints_of(body, rest, convention)[0, HEAD, 1])
@@ -185,8 +185,6 @@ def predict_tracks(model: LiDARCap, tracks: list[RealTrack], crown_m: float, bat
 def read_crop_file(path: str | Path) -> RealFrame:
     """A ready crop (``.pcd``, ``.ply``, ``.bin``, ``.npy``: the person's points, sensor frame) as a
     frame without boxes; ``crop_track`` makes its track."""
-    from simlidar.realscan.pointfile import read_point_file
-
     frame = read_point_file(path)
     if len(frame) == 0:
         raise fail(str(path), None, "a crop with at least one point")
@@ -198,8 +196,6 @@ def crop_track(frame: RealFrame) -> RealTrack:
     the level plane through its lowest point (its height then counts from the lowest point)."""
     pts = frame.points
     lo, hi = pts.min(0).astype(np.float64), pts.max(0).astype(np.float64)
-    from simlidar.realscan.boxes import Box3D
-
     box = Box3D(tuple(0.5 * (lo + hi)), tuple(np.maximum(hi - lo, 1e-3)), 0.0, "person", {})
     rng = np.hypot(np.hypot(pts[:, 0], pts[:, 1]), pts[:, 2]).astype(np.float32)
     crop = PersonCrop(frame_id=frame.frame_id, box_index=0, box=box, points=pts, range_m=rng, intensity=frame.intensity,

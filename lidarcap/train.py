@@ -31,6 +31,7 @@ import math
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
+import h5py
 import numpy as np
 import torch
 from torch.utils.data import DataLoader
@@ -104,6 +105,7 @@ def run_bytes(model: torch.nn.Module, epochs: int, data_dir: str | Path) -> int:
 def tensorboard_writer(folder: Path):
     """A SummaryWriter, or None when tensorboard is not installed (then only the CSV log)."""
     try:
+        # lazy: tensorboard is optional (only the CSV log without it)
         from torch.utils.tensorboard import SummaryWriter
     except ImportError:
         return None
@@ -148,8 +150,6 @@ def data_record(data_dir: str | Path) -> dict:
     """What a run trains and validates on: the LiDARCap files (bytes, sha256, frames) and, when the
     folder was written by ``simlidar generate``, its manifest's path, dataset name and config hash
     (``manifest`` holds a copy of the manifest itself, or None for other data)."""
-    import h5py
-
     data = Path(data_dir).resolve()
     files = {}
     for split in ("train", "test"):

@@ -37,13 +37,9 @@ LAYERS: tuple[tuple[str, ...], ...] = (
 )
 LAYER_OF = {name: i for i, layer in enumerate(LAYERS) for name in layer}
 
-# Files being edited in parallel, whose function-level imports are not yet given a reason:
-# pending: file being edited in parallel (each entry goes once its file is done)
-PENDING_LAZY = {
-    "lidarcap/cli.py", "lidarcap/eval_real.py", "lidarcap/predict.py", "lidarcap/real.py", "lidarcap/train.py",
-    "simlidar/fidelity/report.py", "simlidar/realscan/crop.py", "simlidar/realscan/pointfile.py",
-    "simlidar/realscan/readers.py", "simlidar/realscan/ros.py",
-}
+# Files being edited in parallel, whose function-level imports are not yet given a reason
+# (each entry goes once its file is done; empty now: every file gives its reasons)
+PENDING_LAZY: set[str] = set()
 
 
 def module_name(path: Path) -> str:

@@ -23,6 +23,7 @@ from tqdm import tqdm
 
 from simlidar.body import load_body
 from simlidar.body.clothing import CARRIED, dress, draw_outfit
+from simlidar.body.population import POPULATIONS, betas_for_heights, check_population, draw_betas
 from simlidar.motion import list_actions, make_action, place_motion
 from simlidar.realscan.crop import PersonCrop, crop_box, crop_people
 from simlidar.realscan.frame import RealFrame
@@ -31,7 +32,6 @@ from simlidar.schema import Schema
 from simlidar.simulate.people import Person
 from simlidar.simulate.simulator import Simulator
 from simlidar.sweep.counts import on_the_spot
-from simlidar.sweep.population import POPULATIONS, betas_for_heights, check_population, draw_betas
 
 SCENE = "open-field"
 STREET_MOTIONS = ("walking", "standing")
@@ -40,7 +40,7 @@ STREET_MOTIONS = ("walking", "standing")
 class MatchSetup(Schema):
     """How real people are chosen and simulated (validated once, from the command line).
 
-    ``draws``: simulated sweeps per real person; ``population``: ``simlidar.sweep.population``'s
+    ``draws``: simulated sweeps per real person; ``population``: ``simlidar.body.population``'s
     builds and outfits (heights come from the boxes); ``motions``: library actions, drawn per
     sweep; ``carried_probability``: chance a draw carries a backpack or shoulder bag;
     ``margin_m``, ``ground_clearance_m``: the crop (``simlidar.realscan.crop``); ``min_points``:

@@ -67,6 +67,7 @@ def markdown(report: dict) -> str:
 def figure(report: dict):
     """Two panels: points against distance (real dots, simulated median and 16-84 % bars, log-log,
     with both fall-off fits), and the person intensities' histograms."""
+    # lazy: matplotlib draws figures only
     import matplotlib
 
     matplotlib.use("Agg")
@@ -111,6 +112,7 @@ def write_report(report: dict, out: Path) -> list[Path]:
     paths = [out / "fidelity.json", out / "fidelity.md", out / "fidelity.png"]
     write_text_atomic(paths[0], json.dumps(data, indent=1) + "\n")
     write_text_atomic(paths[1], markdown(data))
+    # lazy: matplotlib draws figures only
     import matplotlib.pyplot as plt
 
     fig = figure({**data, "_intensities": report["_intensities"]})

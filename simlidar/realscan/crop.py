@@ -22,6 +22,7 @@ import numpy as np
 
 from simlidar.realscan.boxes import Box3D
 from simlidar.realscan.frame import RealFrame
+from simlidar.sensor import load_sensor
 
 MIN_GROUND_POINTS = 10
 _BAND_M = (0.5, 3.0)
@@ -192,8 +193,6 @@ def crop_people(frame: RealFrame, *, margin_m: float = 0.2, sensor=None, min_poi
     whose beam table assigns the rings when the file has none (None: no rings then);
     ``ground_clearance_m``: points less than this above the ground plane are dropped, m."""
     if isinstance(sensor, str):
-        from simlidar.sensor import load_sensor
-
         sensor = load_sensor(sensor)
     crops = [crop_box(frame, i, margin_m=margin_m, sensor=sensor, ground_clearance_m=ground_clearance_m)
              for i, b in enumerate(frame.boxes) if b.is_person]  # fmt: skip

@@ -16,7 +16,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from simlidar.errors import fail
-from simlidar.formats.safe_pickle import load_pickle
+from simlidar.safe_pickle import load_pickle
 from simlidar.realscan.boxes import Box3D
 
 NUSCENES_SENSOR = "hdl-32e"  # LIDAR_TOP: a Velodyne HDL-32E (its ring is stored in the file)

@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from simlidar.errors import fail
+from simlidar.formats.points import read_points
 from simlidar.limits import read_npy as read_bounded_npy
 from simlidar.realscan.frame import RealFrame, frame_from_fields
 
@@ -166,8 +167,6 @@ def read_ply(path: Path) -> dict[str, np.ndarray]:
 
 def read_h5(path: Path) -> dict[str, np.ndarray]:
     """The project's own ``.h5`` sweep (``simlidar scan --out x.h5``): every field of its ``points`` group."""
-    from simlidar.formats.points import read_points
-
     try:
         return read_points(path)
     except (OSError, KeyError) as e:

@@ -11,11 +11,16 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 
 from simlidar.errors import fail
 from simlidar.realscan.boxes import Box3D, read_box_file
 from simlidar.realscan.frame import RealFrame
+from simlidar.realscan.kitti import is_kitti_root, read_kitti
+from simlidar.realscan.nuscenes import NUSCENES_SENSOR, read_info_boxes
+from simlidar.realscan.pointfile import read_point_file
+from simlidar.realscan.ros import read_recording
 
 
 def attach_boxes(frames: list[RealFrame], entries: list[tuple[str | None, Box3D]], source: str) -> list[RealFrame]:
@@ -38,10 +43,6 @@ def attach_boxes(frames: list[RealFrame], entries: list[tuple[str | None, Box3D]
 
 
 def _nuscenes(frame: RealFrame, pkl: Path) -> RealFrame:
-    from dataclasses import replace
-
-    from simlidar.realscan.nuscenes import NUSCENES_SENSOR, read_info_boxes
-
     boxes = read_info_boxes(pkl)
     name = Path(frame.source).name
     if name not in boxes:
@@ -55,10 +56,6 @@ def read_frames(path: str | Path, *, boxes: str | Path | None = None, bin_column
     file (JSON, CSV, or an mmdetection3d ``.pkl``) for a point file or a recording; ``bin_columns``:
     4 or 5 floats a point of a raw ``.bin`` (None: from its size); ``topic``: a recording's
     PointCloud2 topic (None: ``/points`` or the only one)."""
-    from simlidar.realscan.kitti import is_kitti_root, read_kitti
-    from simlidar.realscan.pointfile import read_point_file
-    from simlidar.realscan.ros import read_recording
-
     path = Path(path)
     if not path.exists():
         raise fail(str(path), None, "no such scan file or folder")

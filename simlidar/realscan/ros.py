@@ -15,6 +15,7 @@ from typing import Iterator
 import numpy as np
 
 from simlidar.errors import fail
+from simlidar.formats.ros import typestore
 from simlidar.realscan.frame import RealFrame, frame_from_fields
 
 CLOUD_TYPE = "sensor_msgs/msg/PointCloud2"
@@ -56,6 +57,7 @@ def _pick_topic(topics: dict[str, str], topic: str | None, source: str) -> str:
 
 
 def _mcap_messages(path: Path, topic: str | None) -> Iterator[tuple[str, bytes]]:
+    # lazy: mcap loads only for an MCAP recording
     from mcap.exceptions import McapError
     from mcap.reader import make_reader
 
@@ -74,6 +76,7 @@ def _mcap_messages(path: Path, topic: str | None) -> Iterator[tuple[str, bytes]]
 
 
 def _bag_messages(path: Path, topic: str | None) -> Iterator[tuple[str, bytes]]:
+    # lazy: rosbags loads only for a rosbag2 recording
     from rosbags.rosbag2 import Reader, ReaderError
 
     try:
@@ -89,8 +92,6 @@ def _bag_messages(path: Path, topic: str | None) -> Iterator[tuple[str, bytes]]:
 def read_recording(path: str | Path, *, topic: str | None = None) -> list[RealFrame]:
     """Every PointCloud2 of one topic (``topic``; None: ``/points``, or the only cloud topic) of a
     ``.mcap`` file or a rosbag2 folder, in recording order."""
-    from simlidar.formats.ros import typestore
-
     path = Path(path)
     ts = typestore()
     messages = _bag_messages(path, topic) if path.is_dir() else _mcap_messages(path, topic)

@@ -5,7 +5,7 @@
 # only 0.47 of that on a person: the paper's densities need twice its vertical density, 128 beams over
 # ~22 deg. So this is an OS2-128's beam table (0.17 deg between beams, -11.09..+10.76 deg) and return
 # model in mode 2048x10 (2,621,440 points/s): with the paper's population (13 clothed volunteers,
-# simlidar.sweep.population "paper") it gives 143.5 +- 10 % per frame. Tilted 12 deg down from 5 m
+# simlidar.body.population "paper") it gives 143.5 +- 10 % per frame. Tilted 12 deg down from 5 m
 # (scene 1, the patio's mount) it sees world elevations -23.1..-1.2 deg: the feet at 12 m, the head at
 # 28 m; from 7 m tilted 16 deg (scene 2, the courtyard) the whole 14-24 m band.
 # Beam table, noise, drop, beam divergence and returns: the os2-128 preset (ouster_example
