@@ -12,7 +12,8 @@ stood (same sensor, mount height, range, azimuth, heading and body height), crop
 the same way, scored against the same box; per person the median over the draws. Chance: a
 heading error of 90 degrees (the median of a uniform guess); height: a constant guess, the default
 population's mean stature (``CONSTANT_HEIGHT_M``). Every figure is a median over people with a
-bootstrap interval over people (``simlidar.fidelity.compare.bootstrap``).
+bootstrap interval over people (``simlidar.fidelity.compare.bootstrap``); beside them the share of
+people whose front and back the model confused (heading error above 135 degrees; chance 0.25).
 """
 
 from __future__ import annotations
@@ -68,20 +69,26 @@ def evaluate_real(model, frames: list, sensor, setup: MatchSetup, body_name: str
     real = _frame_outputs(predict_tracks(model, tracks, crown, batch_size, device, setup.seed))
     by_id = {f.frame_id: f for f in frames}
     matched = match_people([(by_id[c.frame_id], c) for c, _, _ in real], sensor, setup, progress=progress)
-    sim_tracks = [RealTrack([s]) for m in matched for s in m.sims]
+    # a draw the sensor misses (no point in the box) is scored by no metric, and counted
+    owner = [k for k, m in enumerate(matched) for s in m.sims if s.num_points > 0]
+    sim_tracks = [RealTrack([s]) for m in matched for s in m.sims if s.num_points > 0]
     sim_out = _frame_outputs(predict_tracks(model, sim_tracks, crown, batch_size, device, setup.seed + 1))
     records = []
     for k, ((crop, pred, repeated), m) in enumerate(zip(real, matched)):
-        errs = [_errors(p, crop.box) for _, p, _ in sim_out[k * setup.draws : (k + 1) * setup.draws]]
+        errs = [_errors(p, crop.box) for (_, p, _), o in zip(sim_out, owner) if o == k]
         rec = {"frame": crop.frame_id, "index": crop.box_index, "distance_m": crop.distance_xy_m, "real_points": crop.num_points,
                "box_height_m": float(crop.box.size[2]), "box_yaw_deg": float(np.degrees(crop.box.yaw)),
                "predicted_facing_deg": float(np.degrees(pred[0])), "predicted_height_m": float(pred[1]),
                "repeated": bool(repeated), **_errors(pred, crop.box)}  # fmt: skip
         for key in METRICS:
-            rec[f"sim_{key}_median"] = float(np.median([e[key] for e in errs]))
+            rec[f"sim_{key}_median"] = float(np.median([e[key] for e in errs])) if errs else float("nan")
         rec["sim_points_median"] = float(np.median([s.num_points for s in m.sims]))
+        rec["sim_draws_without_points"] = len(m.sims) - len(errs)
         records.append(rec)
     notes = []
+    missed = sum(r["sim_draws_without_points"] for r in records)
+    if missed:
+        notes.append(f"{missed} of {len(records) * setup.draws} simulated draws have no point in the box and are scored by no metric")
     n_rep = sum(r["repeated"] for r in records)
     if n_rep:
         notes.append(f"{n_rep} of {len(records)} person-frames come from fewer than 16 frames: each window repeats "
@@ -95,12 +102,15 @@ def aggregate(records: list[dict], seed: int = 0) -> dict:
     box_h = col["box_height_m"]
 
     def med(x):
-        return lambda i: float(np.median(x[i]))
+        return lambda i: float(np.nanmedian(x[i])) if np.isfinite(x[i]).any() else float("nan")
 
     stats = {
         "heading_error_deg_median": med(col["heading_error_deg"]),
         "heading_error_deg_median_sim": med(col["sim_heading_error_deg_median"]),
-        "heading_real_over_sim": lambda i: float(np.median(col["heading_error_deg"][i]) / max(np.median(col["sim_heading_error_deg_median"][i]), 1e-9)),
+        "heading_real_over_sim": lambda i: float(np.median(col["heading_error_deg"][i]) / max(np.nanmedian(col["sim_heading_error_deg_median"][i]), 1e-9)),
+        # front and back confused: the facing within 45 deg of the box's opposite
+        "heading_flipped_share": lambda i: float(np.mean(col["heading_error_deg"][i] > 135.0)),
+        "heading_flipped_share_sim": lambda i: float(np.nanmean(col["sim_heading_error_deg_median"][i] > 135.0)),
         "height_error_m_median": med(np.abs(col["height_error_m"])),
         "height_error_m_median_sim": med(np.abs(col["sim_height_error_m_median"])),
         "height_bias_m_median": med(col["height_error_m"]),
@@ -130,6 +140,8 @@ def markdown(report: dict) -> str:
              f"| height error, m | {_fmt(a['height_error_m_median'], 3)} | {_fmt(a['height_error_m_median_sim'], 3)} | "
              f"{_fmt(a['height_error_m_constant'], 3)} (always {a['height_constant_m']:.3f} m) |",
              f"| pelvis to box centre, m | {_fmt(a['pelvis_distance_m_median'], 3)} | {_fmt(a['pelvis_distance_m_median_sim'], 3)} | |",
+             f"| front and back confused (heading error > 135 deg), share | {_fmt(a['heading_flipped_share'], 2)} | "
+             f"{_fmt(a['heading_flipped_share_sim'], 2)} | 0.25 |",
              "", f"Heading error real / simulated: {_fmt(a['heading_real_over_sim'], 2)}; height bias (predicted - box, real): "
              f"{_fmt(a['height_bias_m_median'], 3)} m.", ""]  # fmt: skip
     lines += [f"- {n}" for n in report["notes"] + report["skipped"]]
