@@ -173,7 +173,7 @@ def figure(report: dict, path: Path) -> None:
         if ref is not None:
             ax.axhline(ref, color="grey", ls="--", lw=1, label=ref_name)
         if key == "height_error_m":
-            ax.scatter(d, [r["box_height_m"] - a["height_constant_m"] for r in people], s=12, marker=".", color="grey",
+            ax.scatter(d, [a["height_constant_m"] - r["box_height_m"] for r in people], s=12, marker=".", color="grey",
                        label=f"constant {a['height_constant_m']:.2f} m")  # fmt: skip
             ax.axhline(0, color="k", lw=0.5)
         ax.set_xlabel("distance, m")

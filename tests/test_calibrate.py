@@ -88,3 +88,11 @@ def test_calibrated_sensor_file_loads_with_the_fitted_values(tmp_path):
     assert fitted.return_model.weak_drop_intensity == pytest.approx(result["values"]["weak_drop_intensity"], rel=1e-5)
     assert fitted.columns == sensor.columns and fitted.beam.model == sensor.beam.model
     assert fitted.return_model.intensity_gamma == pytest.approx(result["values"]["intensity_gamma"], rel=1e-5)
+
+
+def test_an_unknown_free_parameter_is_one_line(tmp_path, capsys):
+    from simlidar.cli import main
+
+    assert main(["calibrate", str(tmp_path), "--sensor", "hdl-64e", "--out", str(tmp_path / "x.yaml"), "--free", "gain"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--free" in err[0] and "divergence_h" in err[0]

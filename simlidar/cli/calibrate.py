@@ -22,12 +22,16 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     add_real_people_options(p, draws=6)
     p.add_argument("--out", required=True, help="the fitted sensor file to write (.yaml)")
+    p.add_argument("--free", default="all",
+                   help="comma list of the parameters to fit (divergence_h, divergence_v, weak_drop_intensity, "
+                        "noise_sigma_a_m), 'all' (the default) or 'none' (only the intensity response: one matched "
+                        "simulation, minutes)")
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
     # lazy: loads when the command runs (--help imports only numpy)
-    from simlidar.fidelity.calibrate import calibrate, sensor_yaml
+    from simlidar.fidelity.calibrate import PARAMETERS, calibrate, sensor_yaml
     from simlidar.fidelity.match import real_people
     from simlidar.realscan import read_frames
     from simlidar.sensor import load_sensor
@@ -35,12 +39,16 @@ def run(args: argparse.Namespace) -> int:
     out = Path(args.out)
     if out.suffix.lower() not in (".yaml", ".yml"):
         raise fail("--out", str(out), "a sensor file name ending in .yaml")
+    free = PARAMETERS if args.free == "all" else () if args.free == "none" else tuple(f for f in args.free.split(",") if f)
+    unknown = [f for f in free if f not in PARAMETERS]
+    if unknown:
+        raise fail("--free", unknown[0], f"'all', 'none' or a comma list of {', '.join(PARAMETERS)}")
     setup = match_setup(args, "simlidar calibrate")
     sensor = load_sensor(args.sensor)
     people = real_people(read_frames(args.real, boxes=args.boxes), sensor, setup)
     if len(people) < 2:
         raise fail(str(args.real), "boxes", f"at least two usable person boxes to calibrate on (found {len(people)})")
-    result = calibrate(people, sensor, setup, progress=True)
+    result = calibrate(people, sensor, setup, progress=True, free=free)
     out.parent.mkdir(parents=True, exist_ok=True)
     write_text_atomic(out, sensor_yaml(result, args.sensor, str(args.real)))
     write_text_atomic(out.with_suffix(".json"), json.dumps(result, indent=1, default=float) + "\n")

@@ -179,12 +179,13 @@ def intensity_ks(people, evaluation: Evaluation, rows: np.ndarray, sensor, respo
     return float(ks_2samp(ri, si).statistic) if len(ri) and len(si) else None
 
 
-def calibrate(people, sensor, setup: MatchSetup, progress: bool = False) -> dict:
-    """Fit on every real person and validate leaving one frame out: the fitted factors and values,
-    the intensity scale, and the held-out losses (default and fitted) per frame."""
+def calibrate(people, sensor, setup: MatchSetup, progress: bool = False, free: tuple[str, ...] = PARAMETERS) -> dict:
+    """Fit on every real person and validate leaving one frame out: the fitted factors of the
+    ``free`` parameters (the others stay 1) and values, the intensity response, and the held-out
+    losses (default and fitted) per frame."""
     frames = sorted({frame.frame_id for frame, _ in people})
     with tqdm(desc="calibration simulations", unit="setting", disable=not progress) as bar:
-        cal = Calibration(people, sensor, setup, bar)
+        cal = Calibration(people, sensor, setup, bar, free=free)
         everyone = np.arange(len(people))
         folds = []
         for held in frames if len(frames) > 1 else []:
