@@ -324,6 +324,9 @@ def command(args):
         spin(20_000_000)  # ~10 ms each: the Ctrl-C lands inside one
     return 0
 
+# a shell starts a background job ("cmd &" without job control) with SIGINT ignored, and the child
+# inherits that: a Ctrl-C from a terminal always meets Python's own handler, so this one does too
+signal.signal(signal.SIGINT, signal.default_int_handler)
 signal.signal(signal.SIGALRM, lambda *a: signal.raise_signal(signal.SIGINT))
 sys.exit(run_command("simlidar", argparse.Namespace(func=command), "finished files are kept"))
 """
