@@ -122,6 +122,7 @@ def _predict_real(args: argparse.Namespace, state: dict, model) -> int:
 
 def _eval_real(args: argparse.Namespace) -> int:
     # lazy: loads torch when the command runs (after main's lidarcap.runtime settings; --help stays light)
+    from simlidar.fidelity.report import figure_text
     from lidarcap.eval_real import run_eval_real
 
     setup = match_setup(args, "lidarcap eval-real")
@@ -129,9 +130,7 @@ def _eval_real(args: argparse.Namespace) -> int:
     a = report["aggregate"]
 
     def fig(key, digits):
-        e = a[key]
-        iv = e["interval"]["68"]
-        return f"{e['value']:.{digits}f} [{iv[0]:.{digits}f}, {iv[1]:.{digits}f}]" if iv else f"{e['value']:.{digits}f}"
+        return figure_text(a[key], digits)
 
     for line in report["skipped"]:
         print(line)

@@ -23,12 +23,13 @@ from pathlib import Path
 
 import numpy as np
 
-from simlidar.atomic import atomic_path, write_text_atomic
+from simlidar.atomic import write_figure_atomic, write_text_atomic
 from simlidar.body import load_body
 from simlidar.body.population import NHANES_HEIGHTS_M
 from simlidar.errors import fail
 from simlidar.fidelity.compare import bootstrap
 from simlidar.fidelity.match import MatchSetup, match_people
+from simlidar.fidelity.report import figure_text
 from simlidar.realscan import read_frames
 from simlidar.sensor import load_sensor
 from lidarcap.checkpoint import load_checkpoint, model_from_checkpoint
@@ -124,11 +125,6 @@ def aggregate(records: list[dict], seed: int = 0) -> dict:
             **bootstrap(stats, len(records), seed)}  # fmt: skip
 
 
-def _fmt(entry: dict, digits: int) -> str:
-    iv = entry["interval"]["68"]
-    return f"{entry['value']:.{digits}f} [{iv[0]:.{digits}f}, {iv[1]:.{digits}f}]" if iv else f"{entry['value']:.{digits}f}"
-
-
 def markdown(report: dict) -> str:
     a = report["aggregate"]
     lines = [f"# LiDARCap on real scans: {report['real']}", "",
@@ -136,14 +132,14 @@ def markdown(report: dict) -> str:
              f"{a['distance_m'][0]:.1f}-{a['distance_m'][1]:.1f} m; {report['setup']['draws']} matched simulations each. "
              "Medians over people, [68 % bootstrap interval].", "",
              "| figure | real | simulated | chance / constant |", "|---|---|---|---|",
-             f"| heading error, deg | {_fmt(a['heading_error_deg_median'], 1)} | {_fmt(a['heading_error_deg_median_sim'], 1)} | {a['heading_chance_deg']:.0f} |",
-             f"| height error, m | {_fmt(a['height_error_m_median'], 3)} | {_fmt(a['height_error_m_median_sim'], 3)} | "
-             f"{_fmt(a['height_error_m_constant'], 3)} (always {a['height_constant_m']:.3f} m) |",
-             f"| pelvis to box centre, m | {_fmt(a['pelvis_distance_m_median'], 3)} | {_fmt(a['pelvis_distance_m_median_sim'], 3)} | |",
-             f"| front and back confused (heading error > 135 deg), share | {_fmt(a['heading_flipped_share'], 2)} | "
-             f"{_fmt(a['heading_flipped_share_sim'], 2)} | 0.25 |",
-             "", f"Heading error real / simulated: {_fmt(a['heading_real_over_sim'], 2)}; height bias (predicted - box, real): "
-             f"{_fmt(a['height_bias_m_median'], 3)} m.", ""]  # fmt: skip
+             f"| heading error, deg | {figure_text(a['heading_error_deg_median'], 1)} | {figure_text(a['heading_error_deg_median_sim'], 1)} | {a['heading_chance_deg']:.0f} |",
+             f"| height error, m | {figure_text(a['height_error_m_median'], 3)} | {figure_text(a['height_error_m_median_sim'], 3)} | "
+             f"{figure_text(a['height_error_m_constant'], 3)} (always {a['height_constant_m']:.3f} m) |",
+             f"| pelvis to box centre, m | {figure_text(a['pelvis_distance_m_median'], 3)} | {figure_text(a['pelvis_distance_m_median_sim'], 3)} | |",
+             f"| front and back confused (heading error > 135 deg), share | {figure_text(a['heading_flipped_share'], 2)} | "
+             f"{figure_text(a['heading_flipped_share_sim'], 2)} | 0.25 |",
+             "", f"Heading error real / simulated: {figure_text(a['heading_real_over_sim'], 2)}; height bias (predicted - box, real): "
+             f"{figure_text(a['height_bias_m_median'], 3)} m.", ""]  # fmt: skip
     lines += [f"- {n}" for n in report["notes"] + report["skipped"]]
     lines += ["", "| frame | box | distance m | points | heading err deg (sim) | height err m (sim) | pelvis m (sim) |",
               "|---|---|---|---|---|---|---|"]
@@ -181,9 +177,7 @@ def figure(report: dict, path: Path) -> None:
         ax.legend(fontsize=7)
     fig.suptitle(f"{Path(report['ckpt']).name} on {report['real']} ({a['people']} people)")
     fig.tight_layout()
-    with atomic_path(path, suffix=".png") as tmp:
-        fig.savefig(tmp, dpi=110)
-    plt.close(fig)
+    write_figure_atomic(fig, path, dpi=110)
 
 
 def run_eval_real(real: str | Path, ckpt: str | Path, out: str | Path, setup: MatchSetup, sensor_spec: str | None = None,

@@ -20,7 +20,9 @@ from simlidar.errors import fail
 from simlidar.formats.lidarcap import fix_points_num
 from simlidar.formats.sequence import SequenceFile
 from simlidar.realscan import read_frames
-from simlidar.realscan.kitti import is_kitti_root
+from simlidar.errors import SimlidarError
+from simlidar.formats.locate import file_kind
+from simlidar.realscan.kitti import is_kitti_path
 from simlidar.sensor import load_sensor
 from lidarcap.data import REQUIRED_KEYS, read_labels
 from lidarcap.inference import predict_frames
@@ -99,10 +101,10 @@ def is_simlidar_input(path: str | Path) -> bool:
     if path.suffix.lower() not in HDF5_SUFFIXES or not path.is_file():
         return False
     try:
-        with h5py.File(path, "r") as f:
-            return all(k in f for k in REQUIRED_KEYS) or ("frames/offsets" in f and "points" in f)
-    except OSError:
+        file_kind(path)
+    except SimlidarError:  # another HDF5 (a point file) or none
         return False
+    return True
 
 
 def real_tracks(input_path: str | Path, boxes: str | None, topic: str | None, sensor: str | None, margin_m: float = 0.2,
@@ -110,7 +112,7 @@ def real_tracks(input_path: str | Path, boxes: str | None, topic: str | None, se
     """(frames, tracks, lines about boxes left out) of a real scan with boxes (any layout of
     ``simlidar.realscan.read_frames``), or of a ready crop (a point file without --boxes)."""
     path = Path(input_path)
-    kitti = is_kitti_root(path) or (path.suffix.lower() == ".bin" and path.parent.name == "velodyne" and is_kitti_root(path.parent.parent))
+    kitti = is_kitti_path(path)
     if boxes is None and not kitti and not is_recording(path) and path.is_file():
         frame = read_crop_file(path)
         return [frame], [crop_track(frame)], []

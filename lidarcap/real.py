@@ -10,7 +10,7 @@ Frames and units: the sensor frame (x forward, y left, z up), metres, radians.
   independent frames (KITTI's object layout, a point file) gives one-frame tracks. A track
   shorter than 16 frames repeats its last frame to fill the window (``lidarcap.data``'s
   ``covering_windows``): a one-frame track is the frame repeated 16 times, and every output
-  says so (``repeated``). The 16 outputs of one real frame are averaged (one instant, 16 estimates).
+  says so (``repeated``). A repeated frame's output is the window's last one.
 - **Joints in the sensor frame**: the stage-1 joints (beta = 0, root-relative) placed at the
   predicted pelvis (the translation head, ``--predict-trans``), else at the points' centroid.
 - **Facing** (``facing_yaw``): the horizontal direction the torso faces, perpendicular to the

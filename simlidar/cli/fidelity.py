@@ -50,6 +50,7 @@ def match_setup(args: argparse.Namespace, where: str, **more):
 
 def run(args: argparse.Namespace) -> int:
     # lazy: loads when the command runs (--help imports only numpy)
+    from simlidar.fidelity.report import figure_text
     from simlidar.fidelity.run import run_fidelity
 
     setup = match_setup(args, "simlidar fidelity", carried_probability=args.carried_probability)
@@ -57,9 +58,7 @@ def run(args: argparse.Namespace) -> int:
     a = report["aggregate"]
 
     def fig(key):
-        e = a[key]
-        iv = e["interval"]["68"]
-        return f"{e['value']:.2f} [{iv[0]:.2f}, {iv[1]:.2f}]" if iv else f"{e['value']:.2f}"
+        return figure_text(a[key], 2)
 
     print(f"{a['people']} people: geomean real/sim {fig('geomean_real_over_sim')}, fall-off real {fig('falloff_real')} "
           f"sim {fig('falloff_sim')}, points per ring real/sim {fig('points_per_ring_real_over_sim')}, "

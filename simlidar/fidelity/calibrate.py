@@ -144,18 +144,17 @@ class Calibration:
         """(gamma, scale factor) of the intensity channel that match people ``rows`` (module
         docstring): a reflectivity channel tries every exponent of ``GAMMAS``, any other keeps its
         own (linear); the factor multiplies the sensor's ``intensity_scale``."""
-        real = [c.intensity for k, (_, c) in enumerate(self.people) if k in set(rows.tolist()) and c.intensity is not None]
+        chosen = set(rows.tolist())
+        real = [c.intensity for k, (_, c) in enumerate(self.people) if k in chosen and c.intensity is not None]
         sim = [self.at(factors).intensities[k] for k in rows]
         ri, si = (np.concatenate(v) if v else np.zeros(0) for v in (real, sim))
         if not len(ri) or not len(si) or np.median(si) <= 0:
             return None
         rm = self.sensor.return_model
-        gamma0, s0 = float(rm.intensity_gamma), float(rm.intensity_scale)
         best = None
-        for gamma in GAMMAS if rm.intensity_channel == "reflectivity" else (gamma0,):
-            v = s0 * (si / s0) ** (gamma / gamma0)  # the simulated values under response gamma at scale s0
-            factor = float(np.median(ri) / np.median(v))
-            ks = float(ks_2samp(ri, np.minimum(v * factor, s0 * factor)).statistic)
+        for gamma in GAMMAS if rm.intensity_channel == "reflectivity" else (float(rm.intensity_gamma),):
+            factor = float(np.median(ri) / np.median(respond(self.sensor, si, (gamma, 1.0))))
+            ks = float(ks_2samp(ri, respond(self.sensor, si, (gamma, factor))).statistic)
             if best is None or ks < best[0]:
                 best = (ks, gamma, factor)
         return best[1], best[2]

@@ -28,7 +28,8 @@ def _fmt(x, digits: int = 2) -> str:
     return "—" if x is None or (isinstance(x, float) and not math.isfinite(x)) else f"{x:.{digits}f}"
 
 
-def _figure(entry: dict, digits: int = 2) -> str:
+def figure_text(entry: dict, digits: int = 2) -> str:
+    """A bootstrapped figure ``{"value", "interval": {"68": [lo, hi]}}`` as "value [lo, hi]"."""
     iv = entry["interval"]["68"]
     return f"{_fmt(entry['value'], digits)} [{_fmt(iv[0], digits)}, {_fmt(iv[1], digits)}]" if iv else _fmt(entry["value"], digits)
 
@@ -41,12 +42,12 @@ def markdown(report: dict) -> str:
         f"{setup['draws']} matched draws each (population `{setup['population']}`, motions {', '.join(setup['motions'])}). "
         "Intervals: bootstrap over people, 68 %.", "",
         "| figure | value [68 % interval] |", "|---|---|",
-        f"| geometric mean real / simulated points | {_figure(a['geomean_real_over_sim'])} |",
-        f"| fall-off exponent, real | {_figure(a['falloff_real'])} |",
-        f"| fall-off exponent, simulated | {_figure(a['falloff_sim'])} |",
-        f"| fall-off difference (real − simulated) | {_figure(a['falloff_difference'])} |",
-        f"| points per ring, real / simulated | {_figure(a['points_per_ring_real_over_sim'])} |",
-        f"| rings hit, real / simulated | {_figure(a['rings_hit_real_over_sim'])} |",
+        f"| geometric mean real / simulated points | {figure_text(a['geomean_real_over_sim'])} |",
+        f"| fall-off exponent, real | {figure_text(a['falloff_real'])} |",
+        f"| fall-off exponent, simulated | {figure_text(a['falloff_sim'])} |",
+        f"| fall-off difference (real − simulated) | {figure_text(a['falloff_difference'])} |",
+        f"| points per ring, real / simulated | {figure_text(a['points_per_ring_real_over_sim'])} |",
+        f"| rings hit, real / simulated | {figure_text(a['rings_hit_real_over_sim'])} |",
         f"| intensity median, real / simulated | {_fmt(a['intensity_median_real'], 3)} / {_fmt(a['intensity_median_sim'], 3)} |",
         f"| intensity KS distance | {_fmt(a['intensity_ks'], 3)} |", "",
         "| distance band (m) | people | real intensity median | simulated | real / simulated |", "|---|---|---|---|---|",

@@ -133,14 +133,17 @@ def _population_betas(model: GenerationFile, rng: np.random.Generator, src: str)
     return draw_betas(POPULATIONS[model.bodies.population], body, model.bodies.count, int(model.seed), rng)
 
 
+_MOUNT_FIELDS = ("x", "y", "z", "roll_deg", "pitch_deg", "yaw_deg")  # Scene.sensor_mount's order (angles in radians there)
+
+
 def _moved_scene(entry: SceneEntry) -> Scene:
     """The entry's scene with the mount fields it gives in place of the scene's own."""
     scene = load_scene(entry.scene)
-    x, y, z, roll, pitch, yaw = scene.sensor_mount
-    m = {"x": x, "y": y, "z": z, "roll_deg": math.degrees(roll), "pitch_deg": math.degrees(pitch), "yaw_deg": math.degrees(yaw),
-         **entry.mount_overrides()}
-    mount = (m["x"], m["y"], m["z"], math.radians(m["roll_deg"]), math.radians(m["pitch_deg"]), math.radians(m["yaw_deg"]))
-    return replace(scene, sensor_mount=mount, name=entry.name or scene.name)
+    mount = list(scene.sensor_mount)  # the fields not given keep the scene's exact values
+    for key, value in entry.mount_overrides().items():
+        i = _MOUNT_FIELDS.index(key)
+        mount[i] = math.radians(value) if key.endswith("_deg") else float(value)
+    return replace(scene, sensor_mount=tuple(mount), name=entry.name or scene.name)
 
 
 def _resolve_world(cfg: GenerationConfig, src: str):

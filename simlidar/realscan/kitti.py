@@ -34,6 +34,11 @@ def is_kitti_root(path: Path) -> bool:
     return path.is_dir() and all((path / d).is_dir() for d in ("velodyne", "label_2", "calib"))
 
 
+def is_kitti_path(path: Path) -> bool:
+    """True for a KITTI object root or one ``velodyne/*.bin`` inside such a root."""
+    return is_kitti_root(path) or (path.suffix.lower() == ".bin" and path.parent.name == "velodyne" and is_kitti_root(path.parent.parent))
+
+
 def read_calib(path: str | Path) -> np.ndarray:
     """(4,4) float64 ``rect_from_velo`` = R0_rect @ Tr_velo_to_cam of a KITTI calibration file."""
     path = Path(path)

@@ -17,7 +17,7 @@ from pathlib import Path
 from simlidar.errors import fail
 from simlidar.realscan.boxes import Box3D, read_box_file
 from simlidar.realscan.frame import RealFrame
-from simlidar.realscan.kitti import is_kitti_root, read_kitti
+from simlidar.realscan.kitti import is_kitti_path, read_kitti
 from simlidar.realscan.nuscenes import NUSCENES_SENSOR, read_info_boxes
 from simlidar.realscan.pointfile import read_point_file
 from simlidar.realscan.ros import read_recording
@@ -59,7 +59,7 @@ def read_frames(path: str | Path, *, boxes: str | Path | None = None, bin_column
     path = Path(path)
     if not path.exists():
         raise fail(str(path), None, "no such scan file or folder")
-    kitti = is_kitti_root(path) or (path.suffix.lower() == ".bin" and path.parent.name == "velodyne" and is_kitti_root(path.parent.parent))
+    kitti = is_kitti_path(path)
     if kitti:
         if boxes is not None:
             raise fail("--boxes", str(boxes), "no box file for a KITTI layout (its label_2 holds the boxes)")
