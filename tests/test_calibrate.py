@@ -16,8 +16,7 @@ from simlidar.realscan.frame import RealFrame
 MOUNT_M = 1.73
 AZIMUTHS_HEADINGS = ((10.0, 30.0), (-20.0, 120.0), (35.0, 250.0), (-5.0, 0.0), (60.0, 80.0), (-40.0, 190.0),
                      (15.0, 300.0), (-70.0, 45.0))  # deg
-NEAR = (6.0, 9.0, 12.0, 16.0, 19.0, 22.0, 25.0, 28.0)  # m: the width (divergence) shows
-FAR = (20.0, 24.0, 28.0, 32.0, 36.0, 40.0, 44.0, 48.0)  # m: the weak-return threshold bites
+NEAR = (6.0, 9.0, 12.0, 16.0, 19.0, 22.0, 25.0, 28.0)  # m: the width (divergence) shows; the threshold cuts partial edge returns
 
 
 def _boxes_people(distances):
@@ -51,8 +50,8 @@ REAL = MatchSetup(draws=3, population="mean", motions=["standing"], seed=5)
 @pytest.mark.slow
 @pytest.mark.parametrize("parameter, truth, distances, tolerance", [
     ("divergence_h", 1.7, NEAR, 0.10),
-    # the threshold moves the far counts by only ~12 % in log over a factor 2.8: identified to ~20 % here
-    ("weak_drop_intensity", 2.4, FAR, 0.25),
+    # the counts tell the threshold weakly (~20 % alone); the weakest returns' energy pins it
+    ("weak_drop_intensity", 2.4, NEAR, 0.10),
 ])
 def test_calibration_recovers_a_known_parameter(parameter, truth, distances, tolerance):
     from simlidar.fidelity.calibrate import loss

@@ -7,7 +7,16 @@ and the range noise (the spread of range along the beam). The loss over a set of
 the mean squared log ratio, real over the matched simulation's median (``simlidar.fidelity.match``),
 of four statistics: points, points per ring, rings hit, range spread; each parameter's step
 minimises it over the statistics that tell that parameter (``GOVERNS``: the range spread, noisy
-on a few points, tells only the noise). Every evaluation uses the same draws (common random
+on a few points, tells only the noise). The threshold has a statistic of its own, the one that sees
+its cut: ``energy_low``, the 10th percentile of the people's returns' raw energy (the reported
+intensity taken back through the channel: the response ``intensity_gamma`` and, on a
+range-compensated reflectivity channel, the fall-off at the point's range), relative to the
+pooled median reported value, pooled over the people (and the draws, on the simulated side); its
+squared log ratio is added to the points' term. The counts tell the threshold weakly (a factor 2.8
+moves the far counts by ~12 % in log); the weakest surviving returns' energy moves with it by
+about half as much in log. Relative to the median it is free of the channel's scale; the
+response is the preset's own, so a response far off the real one biases it (fit the response
+first, ``--free none``, as the presets were). Every evaluation uses the same draws (common random
 numbers), so the loss is smooth in the parameters.
 
 The search: coordinate descent over each parameter's grid of factors (``FACTORS``, steps of
@@ -42,12 +51,13 @@ from simlidar.sensor.config import with_overrides
 FACTORS = tuple(float(2.0 ** (k / 2)) for k in range(-2, 4))  # 0.5 ... 2.83
 PARAMETERS = ("divergence_h", "divergence_v", "weak_drop_intensity", "noise_sigma_a_m")
 STATISTICS = ("points", "points_per_ring", "rings_hit", "range_spread_m")
+LOW_QUANTILE = 0.1
 PASSES = 2
 GAMMAS = tuple(round(0.30 + 0.05 * k, 2) for k in range(15))  # 0.30 ... 1.00: the reflectivity response exponents tried
 HALF_STEP = 2.0 ** 0.25  # the refinement's step between grid factors
-# the statistics that tell each parameter (the loss a coordinate step minimises); the fit's total loss uses all
+# the statistics that tell each parameter (the loss a coordinate step minimises; energy_low: pooled, module docstring)
 GOVERNS = {"divergence_h": ("points", "points_per_ring"), "divergence_v": ("points", "rings_hit"),
-           "weak_drop_intensity": ("points",), "noise_sigma_a_m": ("range_spread_m",)}
+           "weak_drop_intensity": ("points", "energy_low"), "noise_sigma_a_m": ("range_spread_m",)}
 
 
 def apply_factors(sensor, factors: dict[str, float]):
@@ -60,6 +70,27 @@ def apply_factors(sensor, factors: dict[str, float]):
                       "noise_sigma_a_m": rm.noise_sigma_a_m * factors.get("noise_sigma_a_m", 1.0)})  # fmt: skip
 
 
+def energy_low(sensor, crops) -> float:
+    """The ``LOW_QUANTILE`` of the raw return energy of ``crops``' points (``PersonCrop``s with
+    intensity and range), relative to the energy of their pooled median reported value: the
+    reported intensity v of ``sensor``'s channel undone, (v / median)^(1 / gamma) x min(1, (r_ref /
+    r)^k) on a reflectivity channel, v / median on the others (module docstring). NaN without
+    5 positive values."""
+    kept = [c for c in crops if c is not None and c.intensity is not None and len(c.intensity)]
+    if not kept:
+        return float("nan")
+    v = np.concatenate([c.intensity for c in kept]).astype(np.float64)
+    r = np.concatenate([c.range_m for c in kept]).astype(np.float64)
+    ok = np.isfinite(v) & (v > 0) & np.isfinite(r) & (r > 0)
+    if ok.sum() < 5:
+        return float("nan")
+    v, r = v[ok] / np.median(v[ok]), r[ok]
+    rm = sensor.return_model
+    if rm.intensity_channel == "reflectivity":
+        v = v ** (1.0 / float(rm.intensity_gamma)) * np.minimum(1.0, (rm.intensity_ref_range_m / r) ** rm.intensity_falloff_exp)
+    return float(np.quantile(v, LOW_QUANTILE))
+
+
 def _crop_stats(crop) -> dict[str, float]:
     return {"points": float(crop.num_points), "points_per_ring": points_per_ring(crop), "rings_hit": float(crop.rings_hit),
             "range_spread_m": range_spread_m(crop)}
@@ -68,10 +99,11 @@ def _crop_stats(crop) -> dict[str, float]:
 @dataclass
 class Evaluation:
     """The matched simulation at one set of factors: per real person, the draws' median of each
-    statistic (``sim``, (people, statistics)) and the draws' pooled intensities."""
+    statistic (``sim``, (people, statistics)), the draws' pooled intensities, and the draws' crops."""
 
     sim: np.ndarray
     intensities: list[np.ndarray] = field(default_factory=list)
+    crops: list[list] = field(default_factory=list)
 
 
 def _median(values: list[float]) -> float:
@@ -83,7 +115,7 @@ def _median(values: list[float]) -> float:
 def evaluate(matched: list[MatchedPerson]) -> Evaluation:
     sim = np.array([[_median([_crop_stats(s)[k] for s in m.sims]) for k in STATISTICS] for m in matched])
     pooled = [np.concatenate([s.intensity for s in m.sims if s.intensity is not None] or [np.zeros(0)]) for m in matched]
-    return Evaluation(sim, pooled)
+    return Evaluation(sim, pooled, [list(m.sims) for m in matched])
 
 
 def real_statistics(people) -> np.ndarray:
@@ -123,16 +155,28 @@ class Calibration:
                 self.progress.update(1)
         return self._cache[key]
 
+    def step_loss(self, parameter: str, factors: dict[str, float], rows: np.ndarray) -> float:
+        """The loss a step on ``parameter`` minimises: its ``GOVERNS`` statistics over people ``rows``."""
+        statistics = GOVERNS[parameter]
+        ev = self.at(factors)
+        total = loss(self.real, ev.sim, rows, tuple(k for k in statistics if k in STATISTICS))
+        if "energy_low" in statistics:
+            real = energy_low(self.sensor, [self.people[k][1] for k in rows])
+            sim = energy_low(self.sensor, [c for k in rows for c in ev.crops[k]])
+            if np.isfinite(real) and np.isfinite(sim) and real > 0 and sim > 0:
+                total += float(np.log(real / sim) ** 2)
+        return total
+
     def fit(self, rows: np.ndarray) -> dict[str, float]:
         """The factors minimising the loss over people ``rows`` (module docstring)."""
         best = {p: 1.0 for p in PARAMETERS}
         for _ in range(PASSES):
             for p in self.free:
-                scores = [loss(self.real, self.at({**best, p: f}).sim, rows, GOVERNS[p]) for f in FACTORS]
+                scores = [self.step_loss(p, {**best, p: f}, rows) for f in FACTORS]
                 best[p] = FACTORS[int(np.argmin(scores))]
         for p in self.free:  # refined: half steps beside the best factor, then a parabola through the best three
             grid = sorted({best[p] * HALF_STEP ** k for k in (-2, -1, 0, 1, 2)})
-            scores = [loss(self.real, self.at({**best, p: f}).sim, rows, GOVERNS[p]) for f in grid]
+            scores = [self.step_loss(p, {**best, p: f}, rows) for f in grid]
             i = int(np.clip(np.argmin(scores), 1, len(grid) - 2))
             x, y = np.log(grid[i - 1:i + 2]), scores[i - 1:i + 2]
             if np.all(np.isfinite(y)):
