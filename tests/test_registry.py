@@ -1,5 +1,5 @@
-"""A new kind is one class: a test registers a scan pattern and a platform of its own
-(``simlidar.registry``) and runs them through config validation, generation and the files'
+"""A new kind is one class: a test registers a scan pattern, a platform and a beam model of its
+own (``simlidar.registry``) and runs them through config validation, generation and the files'
 records, end to end, without touching the simulator.
 
 - ``line2d``: a single-line 2-D scanner (one laser sweeping a flat fan, as a SICK LMS does, tilted
@@ -24,8 +24,10 @@ from simlidar.errors import SimlidarError
 from simlidar.formats import points_in_world
 from simlidar.platform import PLATFORMS, Platform, pose_matrices
 from simlidar.schema import Schema
+from simlidar.sensor.beams import BEAM_MODELS, BeamModel, ReturnPart
 from simlidar.sensor.patterns import PATTERNS
 from simlidar.sensor.rays import SweepRays
+from simlidar.sensor.waveform import pulse_returns
 from test_moving_sensor import _triangle_distance  # tests/ is on the path (pytest rootdir conftest)
 
 
@@ -262,3 +264,60 @@ def test_a_registered_placement_puts_people_where_it_says(tmp_path):
             load_generation_config({"placements": [{"type": "test_spot", "x": -1.0, "y": 0.0}]}, source="test")
     finally:
         PLACEMENTS.unregister("test_spot")
+
+
+class PeopleOnlyBeam(BeamModel):
+    """A beam model of the test's own: the thin ray's people cast, returns from people only."""
+
+    type = "people_only"
+    any_pattern = True
+    calls = 0
+
+    def sweep_returns(self, sweep, caster, rng):
+        PeopleOnlyBeam.calls += 1
+        for k, body, plan in sweep.people:
+            sweep.keep_nearer(sweep.person_hits(caster, body, plan), caster, body, plan, k)
+        on_people = np.flatnonzero(sweep.instance > 0)
+        ret = pulse_returns(sweep.sensor, sweep.t, sweep.strength, sweep.geom, on_people, rng)
+        return [ReturnPart(ret, ret.ray, sweep.tables)]
+
+
+def test_a_registered_beam_model_runs_a_generation(tmp_path):
+    """A new beam model is one registered class: a sensor file names it (``beam.model``, or the
+    shorthand ``beam: name``), the loaded sensor carries it, and the simulation calls it for the
+    sweep's people cast and returns, with no branch on its name."""
+    from dataclasses import dataclass
+
+    from simlidar.generate.config import load_generation_config
+    from simlidar.generate.shard import run_shard
+    from simlidar.sensor import load_sensor, with_overrides
+
+    kind = BEAM_MODELS.register(dataclass(frozen=True)(PeopleOnlyBeam))
+    try:
+        points = {}
+        for beam in ("thin", "people_only"):
+            path = tmp_path / f"{beam}.yaml"
+            path.write_text(yaml.safe_dump({"base": "vlp-16", "name": beam, "beam": beam}))
+            if beam == "people_only":
+                sensor = load_sensor(path)
+                assert type(sensor.beam) is kind and sensor.beam.model == "people_only"
+                assert with_overrides(sensor, beam={"model": "thin"}).beam.model == "thin"
+            cfg = load_generation_config({
+                "seed": 2, "duration_s": 0.1, "sensors": [{"preset": str(path), "columns": 512}], "scenes": ["street"],
+                "motions": ["waving"], "bodies": {"population": "mean"},
+                "placements": [{"type": "standing", "distance": 6.0, "azimuth_deg": 10.0}],
+                "simulation": {"store": "all", "noise": False}, "export": {"lidarcap": False}}, source="registry test")
+            entry = run_shard(cfg.shards[0], tmp_path / beam)
+            with h5py.File(tmp_path / beam / entry["file"]) as f:
+                assert (yaml.safe_load(f.attrs["sensor"]).get("beam") or {"model": "thin"})["model"] == beam
+                points[beam] = {k: f["points"][k][()] for k in ("x", "y", "z", "instance", "body_vertex")}
+        assert PeopleOnlyBeam.calls >= 1
+        thin, mine = points["thin"], points["people_only"]
+        on = thin["instance"] > 0
+        assert on.sum() > 20 and np.all(mine["instance"] == 1)  # the person's points only: the thin ray's
+        for k in thin:
+            np.testing.assert_array_equal(mine[k], thin[k][on], err_msg=k)
+    finally:
+        BEAM_MODELS.unregister("people_only")
+    with pytest.raises(SimlidarError, match=r"beam\.model: expected one of thin, edge, subrays, found 'people_only'"):
+        load_sensor("vlp-16", yaml_overrides={"beam": {"model": "people_only"}})

@@ -37,27 +37,11 @@ import numpy as np
 from numba import njit
 
 from simlidar.raycast.compiled import segment_keys
-from simlidar.sensor.footprint import REACH
+from simlidar.sensor.beams.edge import BeamShape  # the beam the edge kind measures
 
 __all__ = ["BeamShape", "EdgeHits", "cast_edges", "cast_edges_any"]
 
-EDGE_CELL = 0.5    # raster cell, in half widths at half maximum
-EDGE_REACH = REACH  # a beam's reach, in half widths (its power beyond: 2^-6.25 = 1.3 %), as the sub-ray reference's
 MAX_CELLS = 1 << 21  # a raster larger than this (a person very near) gets coarser cells
-
-
-@dataclass(frozen=True)
-class BeamShape:
-    """A Gaussian beam: ``divergence_rad`` (horizontal, vertical) full widths at half maximum;
-    rasterised in cells of ``cell`` half widths, reaching ``reach`` half widths."""
-
-    divergence_rad: tuple[float, float]
-    cell: float = EDGE_CELL
-    reach: float = EDGE_REACH
-
-    @property
-    def half_width_rad(self) -> tuple[float, float]:
-        return 0.5 * float(self.divergence_rad[0]), 0.5 * float(self.divergence_rad[1])
 
 
 @dataclass

@@ -7,7 +7,8 @@ elevation positive up; metres, seconds, radians in code (degrees in YAML). See d
 """
 
 from simlidar.sensor.config import list_presets, load_sensor, sensor_to_yaml, with_overrides
-from simlidar.sensor.model import BeamModel, ReturnModel, Sensor, world_from_sensor
+from simlidar.sensor.beams import BeamModel
+from simlidar.sensor.model import ReturnModel, Sensor, world_from_sensor
 from simlidar.sensor.rays import SweepRays, sweep_rays
 from simlidar.sensor.returns import Returns, apply_returns
 

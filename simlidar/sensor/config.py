@@ -21,7 +21,8 @@ import yaml  # the resolved dump
 
 from simlidar.errors import fail
 from simlidar.schema import read_yaml, validate
-from simlidar.sensor.model import BeamModel, ReturnModel, Sensor
+from simlidar.sensor.beams import BeamModel
+from simlidar.sensor.model import ReturnModel, Sensor
 from simlidar.sensor.schema import BeamSection, ReturnsSection, SensorFile, beam_shorthand
 from simlidar.sensor.waveform import reports_return_fields
 
@@ -111,7 +112,6 @@ def _from_file(f: SensorFile, source: str) -> Sensor:
     schema has checked every field, this converts units and resolves the beam model."""
     n = len(f.elevation_deg)
     beam, returns = f.beam or BeamSection(), f.returns or ReturnsSection()
-    subrays = beam.subrays or 1
     arrays = {}
     for field, (key, factor) in _CONVERTED.items():
         v = getattr(f, key)
@@ -125,8 +125,8 @@ def _from_file(f: SensorFile, source: str) -> Sensor:
         rate_hz=float(f.rate_hz), direction=f.direction, **arrays,
         return_model=ReturnModel(**top, mode=returns.mode or "strongest",
                                  range_resolution_m=float(returns.range_resolution_m or 1.0)),
-        beam=BeamModel(divergence_rad=tuple(float(x) * 1e-3 for x in (beam.divergence_mrad or (0.0, 0.0))),
-                       model="subrays" if subrays > 1 else (beam.model or "thin"), subrays=int(subrays)),
+        beam=beam.kind(divergence_rad=tuple(float(x) * 1e-3 for x in (beam.divergence_mrad or (0.0, 0.0))),
+                       subrays=int(beam.subrays or 1)),
         pattern=f.pattern.model_dump() if f.pattern is not None and f.pattern.type != "rotating" else None,
     )  # fmt: skip
 
@@ -155,7 +155,7 @@ def with_overrides(sensor: Sensor, beam: dict[str, Any] | None = None, return_mo
     values are kept exactly as given, the others exactly as they were. Raises SimlidarError
     naming the field (its sensor-file key) when a value is invalid."""
     where = f"sensor '{sensor.name}' overrides"
-    for given, known, what in ((device, _DEVICE, "a device field"), (beam or {}, BeamModel.__dataclass_fields__, "beam."),
+    for given, known, what in ((device, _DEVICE, "a device field"), (beam or {}, ("model", *BeamModel.__dataclass_fields__), "beam."),
                                (return_model or {}, ReturnModel.__dataclass_fields__, "return_model.")):  # fmt: skip
         unknown = sorted(set(given) - set(known))
         if unknown:

@@ -111,8 +111,5 @@ def vertical_reach_rad(sensor: Sensor) -> float:
 
 
 def _reach_half_widths(sensor: Sensor) -> float:
-    """How far from its axis a beam still returns, in half widths (0 for a thin ray)."""
-    if sensor.beam.model == "thin":
-        return 0.0
-    k_rings = rings(sensor.beam.subrays)
-    return REACH if sensor.beam.model == "edge" else k_rings * REACH / (k_rings + 0.5)
+    """How far from its axis a beam still returns, in half widths (0 for a thin ray): the beam model's."""
+    return float(sensor.beam.reach_half_widths)

@@ -8,8 +8,12 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from simlidar.sensor.beams import BeamModel
 
 Mount = tuple[float, float, float, float, float, float]
 SUBRAY_COUNTS = (1, 7, 19, 37, 61)  # 1 + 3 K (K + 1): the footprint's centre and K rings of 6k sub-rays
@@ -17,9 +21,6 @@ RETURN_MODES = ("strongest", "last", "dual", "dual_strongest")  # simlidar.senso
 # what a point's intensity reports (simlidar.sensor.returns.reported_intensity): the driver's calibrated,
 # range-compensated reflectivity; its raw signal (photon counts, falling with range); the model's raw energy
 INTENSITY_CHANNELS = ("reflectivity", "signal", "energy")
-# the beam's model: a thin ray; the Gaussian beam's edges on people (simlidar.raycast.edge); the
-# sub-ray footprint, the reference (simlidar.sensor.footprint)
-BEAM_MODELS = ("thin", "edge", "subrays")
 
 
 @dataclass(frozen=True)
@@ -52,18 +53,6 @@ class ReturnModel:
     range_resolution_m: float = 1.0
 
 
-@dataclass(frozen=True)
-class BeamModel:
-    """The beam: ``divergence_rad`` (horizontal, vertical) full widths at half maximum of a Gaussian
-    beam, modelled as ``model`` (``BEAM_MODELS``): "thin" (one ray), "edge" (the thin ray for the
-    scene, the Gaussian beam's part on each person: ``simlidar.raycast.edge``) or "subrays"
-    (``subrays`` sub-rays per pulse, the reference: ``simlidar.sensor.footprint``)."""
-
-    divergence_rad: tuple[float, float] = (0.0, 0.0)
-    model: str = "thin"
-    subrays: int = 1
-
-
 @dataclass(frozen=True, eq=False)
 class Sensor:
     """A LiDAR device: its beam table and timing, with its return model (``return_model``), its
@@ -89,8 +78,8 @@ class Sensor:
     firing_offset_s: np.ndarray
     return_model: ReturnModel
     source: str
+    beam: BeamModel  # a simlidar.sensor.beams kind (thin, edge, subrays, ...)
     start_azimuth_rad: float = np.pi
-    beam: BeamModel = BeamModel()
     pattern: dict | None = None
 
     @property

@@ -12,7 +12,8 @@ from typing import Annotated, ClassVar, Literal, Union
 from pydantic import Discriminator, Field, Tag, field_validator, model_validator
 
 from simlidar.schema import UNION_FIELDS, UNION_TAGS, Schema, field_error
-from simlidar.sensor.model import BEAM_MODELS, INTENSITY_CHANNELS, RETURN_MODES, SUBRAY_COUNTS
+from simlidar.sensor.beams import BEAM_MODELS, BeamModel
+from simlidar.sensor.model import INTENSITY_CHANNELS, RETURN_MODES, SUBRAY_COUNTS
 from simlidar.sensor.patterns import PATTERNS
 
 Degrees = Annotated[float, Field(ge=-360.0, le=360.0)]
@@ -22,13 +23,26 @@ class BeamSection(Schema):
     """The beam (``docs/SENSORS.md``). Unset fields come from the base sensor, else the
     defaults: a thin ray, no divergence. ``subrays`` above 1 selects the sub-ray reference."""
 
-    model: Literal[BEAM_MODELS] | None = Field(
-        None, description="thin (one ray), edge (the Gaussian beam's edges on people, the presets' default) or subrays "
-                          "(the sub-ray reference; set by subrays > 1)")
+    model: str | None = Field(
+        None, description="the beam model (simlidar.sensor.beams): thin (one ray), edge (the Gaussian beam's edges on "
+                          "people, the presets' default) or subrays (the sub-ray reference; set by subrays > 1)")
     divergence_mrad: list[Annotated[float, Field(ge=0.0, le=100.0)]] | None = Field(
         None, min_length=2, max_length=2, description="[horizontal, vertical] beam divergence, full width at half maximum, mrad")
     subrays: Literal[SUBRAY_COUNTS] | None = Field(
         None, description="sub-rays sampling the footprint: the centre and 1-4 rings of 6k (1 = a thin ray)")
+
+    @field_validator("model")
+    @classmethod
+    def _registered(cls, v):
+        if v is not None and v not in BEAM_MODELS:
+            raise ValueError(f"one of {', '.join(BEAM_MODELS.types)}")
+        return v
+
+    @property
+    def kind(self) -> type[BeamModel]:
+        """The beam model this section selects: ``subrays`` when more than one sub-ray, else its
+        ``model`` (default: thin)."""
+        return BEAM_MODELS["subrays" if (self.subrays or 1) > 1 else (self.model or "thin")]
 
 
 class ReturnsSection(Schema):
@@ -42,7 +56,7 @@ class ReturnsSection(Schema):
 
 
 # ``beam``: a section, or the name of a model ("thin", "edge") standing for {model: name, subrays: 1}
-Beam = Annotated[Union[Annotated[BeamSection, Tag("section")], Annotated[Literal["thin", "edge"], Tag("model name")]],
+Beam = Annotated[Union[Annotated[BeamSection, Tag("section")], Annotated[Literal[tuple(BEAM_MODELS.types)], Tag("model name")]],
                  Discriminator(lambda v: "model name" if isinstance(v, str) else "section")]
 UNION_TAGS.update(("section", "model name"))
 UNION_FIELDS.add("beam")
@@ -123,7 +137,7 @@ class SensorFile(Schema):
         if pattern["type"] != "rotating":
             if n != 1:
                 raise field_error("elevation_deg", f"expected one laser ([0.0]) with the {pattern['type']} pattern, found {n}")
-            if (self.beam and self.beam.subrays or 1) > 1 or (self.beam and self.beam.model or "thin") != "thin":
+            if not (self.beam or BeamSection()).kind.any_pattern:
                 raise field_error("beam", f"expected a thin ray with the {pattern['type']} pattern (a beam footprint needs "
                                           f"the rotating pattern), found {self.beam.model_dump(exclude_none=True)}")  # fmt: skip
             shots = pattern.get("shot_rate_hz", self.rate_hz * self.columns) / self.rate_hz  # one-laser scanners' shots
@@ -131,19 +145,13 @@ class SensorFile(Schema):
                 raise field_error("columns", f"expected the shots per frame, pattern.shot_rate_hz / rate_hz = {shots:g}, "
                                              f"found {self.columns}")  # fmt: skip
         beam = self.beam or BeamSection()  # merged with the base: a section may be partial in an override
-        if (beam.subrays or 1) > 1 and not any(beam.divergence_mrad or ()):
-            raise field_error("beam.divergence_mrad", f"expected a divergence above 0 with {beam.subrays} subrays, "
-                                                      f"found {beam.divergence_mrad}")  # fmt: skip
-        if beam.model == "edge" and (beam.subrays or 1) == 1 and not all(beam.divergence_mrad or (0.0,)):
-            raise field_error("beam.divergence_mrad", f"expected both divergences above 0 with model: edge, "
-                                                      f"found {beam.divergence_mrad}")  # fmt: skip
-        if beam.model == "subrays" and (beam.subrays or 1) == 1:
-            raise field_error("beam.subrays", f"expected more than 1 with model: subrays ({', '.join(map(str, SUBRAY_COUNTS[1:]))})")
+        beam.kind.check(beam)  # the beam model's own rules
         return self
 
 
 def beam_shorthand(v):
-    """``beam: thin`` / ``beam: edge``: the mapping ``{model: ..., subrays: 1}`` (other values as they are)."""
-    if isinstance(v, str) and v in ("thin", "edge"):
+    """``beam: thin`` / ``beam: edge`` (any registered model): the mapping ``{model: ..., subrays: 1}``
+    (other values as they are)."""
+    if isinstance(v, str) and v in BEAM_MODELS:
         return {"model": v, "subrays": 1}
     return v

@@ -50,7 +50,7 @@ def reports_return_fields(sensor: Sensor) -> bool:
     """True when the sensor's points carry ``return_index`` and ``mixed``
     (``simlidar.point_fields.RETURN_FIELDS``): several sub-rays or a dual mode. Without
     them the files are those of the thin-ray model, byte for byte."""
-    return sensor.beam.model != "thin" or sensor.return_model.mode in DUAL_MODES
+    return sensor.beam.reports_return_fields or sensor.return_model.mode in DUAL_MODES
 
 
 @dataclass

@@ -19,14 +19,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from simlidar.errors import fail
 from simlidar.raycast import Hits, make_raycaster
-from simlidar.raycast.edge import BeamShape
 from simlidar.scene import Scene
 from simlidar.sensor import Sensor, world_from_sensor
+from simlidar.sensor.beams import BeamShape
+from simlidar.sensor.patterns import make_pattern
 from simlidar.sensor.rays import RotatingGrid, rotating_grid
-from simlidar.sensor.footprint import subray_sensors
-from simlidar.sensor.patterns import RotatingPattern, make_pattern
 from simlidar.sensor.returns import return_intensity, weak_drop_probability
 
 
@@ -67,9 +65,8 @@ class StaticScan:
 
     @functools.cached_property
     def beam(self) -> BeamShape | None:
-        """The Gaussian beam the people casters measure (the edge model's), else None."""
-        b = self.sensor.beam
-        return BeamShape(tuple(b.divergence_rad)) if b.model == "edge" else None
+        """The Gaussian beam the people casters measure (the beam model's ``people_beam``), else None."""
+        return self.sensor.beam.people_beam()
 
 
 def cast_static(sensor: Sensor, scene: Scene, mount=None, backend: str = "default", frame_index: int = 0) -> StaticScan:
@@ -119,21 +116,10 @@ def _cast_static(sensor: Sensor, scene: Scene, mount, backend: str, frame_index:
     dirs_w = rays.directions @ R.T
     caster = _scene_caster(scene, backend)
     hits = caster.cast(origins_w, dirs_w, t_max=sensor.return_model.max_range_m * 1.5)
-    subrays = [cast_static(s, scene, mount, backend) for s in _subray_sensors(sensor, pattern)]  # thin sub-ray grids
+    subrays = [cast_static(s, scene, mount, backend) for s in sensor.beam.scene_grids(sensor)]  # the beam model's other grids (sub-rays)
     if pattern.angular_grid:
         return _static_scan(sensor, scene, T, origins_w, dirs_w, rays, hits, subrays=subrays)
     return _static_scan(sensor, scene, T, origins_w, dirs_w, rays, hits, angular_grid=False)
-
-
-def _subray_sensors(sensor: Sensor, pattern) -> list[Sensor]:
-    """The thin-ray sensors of the footprint's sub-rays 1..N-1 (none for one sub-ray); a footprint
-    needs the rotating pattern (its sub-rays are shifted beam tables)."""
-    if sensor.beam.subrays == 1:
-        return []
-    if not isinstance(pattern, RotatingPattern):
-        raise fail(f"sensor '{sensor.name}'", "beam.subrays", f"1 with the {pattern.type} pattern "
-                   f"(a beam footprint needs the rotating pattern), found {sensor.beam.subrays}")
-    return subray_sensors(sensor)[1:]
 
 
 def _scene_caster(scene: Scene, backend: str):
@@ -188,7 +174,7 @@ def prepare_moving(sensor: Sensor, scene: Scene, platform, backend: str = "defau
     pattern = make_pattern(sensor)
     caster = caster if caster is not None else _scene_caster(scene, backend)
     return MovingScene(sensor, scene, platform, pattern, pattern.frame_rays(), caster, angular_grid=pattern.angular_grid,
-                       subrays=[prepare_moving(s, scene, platform, backend, caster) for s in _subray_sensors(sensor, pattern)])
+                       subrays=[prepare_moving(s, scene, platform, backend, caster) for s in sensor.beam.scene_grids(sensor)])
 
 
 def cast_moving(moving: MovingScene, t0: float) -> StaticScan:
