@@ -38,9 +38,9 @@ _DEVICE = ("name", "source", "beam_origin_offset_m", "columns", "rate_hz", "dire
 _RETURNS_TOP = ("min_range_m", "max_range_m", "noise_sigma_a_m", "noise_sigma_b", "drop_prob", "weak_drop_intensity",
                 "weak_drop_softness", "intensity_ref_range_m", "intensity_falloff_exp", "intensity_channel",
                 "intensity_scale", "intensity_gamma")
-# return-model fields added after the first release: dumped only when not at their default, so the
-# files of every sensor that does not use them keep their bytes
-_LATE_RETURNS = {"intensity_gamma": 1.0}
+# return-model fields added after the first release: dumped only when not at their default (the
+# schema's), so the files of every sensor that does not use them keep their bytes
+_LATE_RETURNS = {k: SensorFile.model_fields[k].default for k in ("intensity_gamma",)}
 _TEXT_RETURNS = ("intensity_channel",)  # the return model's top-level fields that are not numbers
 _SECTIONS = ("beam", "returns")  # nested mappings: a base or an override replaces only the keys it names
 YAML_KEYS = tuple(f.alias or n for n, f in SensorFile.model_fields.items())
@@ -123,24 +123,39 @@ def _from_file(f: SensorFile, source: str) -> Sensor:
     return Sensor(
         name=f.name, source=f.source or source, beam_origin_offset_m=float(f.beam_origin_offset_m), columns=int(f.columns),
         rate_hz=float(f.rate_hz), direction=f.direction, **arrays,
-        return_model=ReturnModel(**top, mode=returns.mode or "strongest",
-                                 range_resolution_m=float(returns.range_resolution_m or 1.0)),
-        beam=beam.kind(divergence_rad=tuple(float(x) * 1e-3 for x in (beam.divergence_mrad or (0.0, 0.0))),
-                       subrays=int(beam.subrays or 1)),
+        return_model=ReturnModel(**top, mode=returns.get("mode"), range_resolution_m=float(returns.get("range_resolution_m"))),
+        beam=beam.kind(divergence_rad=tuple(float(x) * 1e-3 for x in beam.get("divergence_mrad")),
+                       subrays=int(beam.get("subrays"))),
         pattern=f.pattern.model_dump() if f.pattern is not None and f.pattern.type != "rotating" else None,
     )  # fmt: skip
 
 
-def sensor_mapping(sensor: Sensor) -> dict[str, Any]:
-    """The sensor as the mapping of a sensor file (YAML keys and units, every section)."""
-    out: dict[str, Any] = {k: getattr(sensor, k) for k in _DEVICE if k not in _CONVERTED}
-    for field, (key, factor) in _CONVERTED.items():
-        v = np.asarray(getattr(sensor, field), dtype=np.float64) / factor
-        out[key] = v.tolist()
+def sensor_mapping(sensor: Sensor, exact: bool = True) -> dict[str, Any]:
+    """The sensor as the mapping of a sensor file (YAML keys and units), the one dump: ``exact``
+    (what ``with_overrides`` validates again): every field and section, values unrounded; else
+    as a file records it (``sensor_to_yaml``): degrees to 1e-10, microseconds to 1e-6, the
+    fields added after the first release only when set, ``beam`` and ``returns`` only when they
+    change the simulation (``simlidar.sensor.waveform.reports_return_fields``)."""
+    def converted(field: str) -> Any:
+        factor = _CONVERTED[field][1]
+        v = getattr(sensor, field)
+        if exact:
+            return (np.asarray(v, dtype=np.float64) / factor).tolist()
+        return [round(float(x) * 1e6, 6) for x in v] if field == "firing_offset_s" else _deg(v)
+
     rm, beam = sensor.return_model, sensor.beam
-    out.update({k: getattr(rm, k) for k in _RETURNS_TOP})
-    out["beam"] = {"model": beam.model, "divergence_mrad": [v * 1e3 for v in beam.divergence_rad], "subrays": beam.subrays}
-    out["returns"] = {"mode": rm.mode, "range_resolution_m": rm.range_resolution_m}
+    out: dict[str, Any] = {"name": sensor.name, "source": sensor.source, "elevation_deg": converted("elevation_rad"),
+                           "azimuth_offset_deg": converted("azimuth_offset_rad"),
+                           "firing_offset_us": converted("firing_offset_s"),
+                           "beam_origin_offset_m": sensor.beam_origin_offset_m, "columns": sensor.columns,
+                           "rate_hz": sensor.rate_hz, "direction": sensor.direction,
+                           "start_azimuth_deg": converted("start_azimuth_rad")}
+    out.update({k: getattr(rm, k) for k in _RETURNS_TOP
+                if exact or k not in _LATE_RETURNS or getattr(rm, k) != _LATE_RETURNS[k]})
+    if exact or reports_return_fields(sensor):  # a thin-ray single-return sensor's file has neither (its files' bytes)
+        out["beam"] = {"model": beam.model, "divergence_mrad": [v * 1e3 if exact else round(v * 1e3, 9)
+                                                                for v in beam.divergence_rad], "subrays": beam.subrays}
+        out["returns"] = {"mode": rm.mode, "range_resolution_m": rm.range_resolution_m}
     if sensor.pattern is not None:
         out["pattern"] = dict(sensor.pattern)
     return out
@@ -209,31 +224,8 @@ def _deg(a: np.ndarray | float) -> Any:
 
 
 def sensor_to_yaml(sensor: Sensor) -> str:
-    """The resolved sensor as YAML (degrees to 1e-10, microseconds to 1e-6), loadable by ``load_sensor``.
-
-    ``beam`` and ``returns`` are written when they change the simulation (several sub-rays or a
-    dual mode: ``simlidar.sensor.waveform.reports_return_fields``); a thin-ray single-return
-    sensor, whatever its datasheet divergence, dumps without them (its files equal the thin-ray
-    model's); ``pattern`` is written for a non-rotating pattern only."""
-    body = {
-        "name": sensor.name,
-        "source": sensor.source,
-        "elevation_deg": _deg(sensor.elevation_rad),
-        "azimuth_offset_deg": _deg(sensor.azimuth_offset_rad),
-        "firing_offset_us": [round(float(v) * 1e6, 6) for v in sensor.firing_offset_s],
-        "beam_origin_offset_m": sensor.beam_origin_offset_m,
-        "columns": sensor.columns,
-        "rate_hz": sensor.rate_hz,
-        "direction": sensor.direction,
-        "start_azimuth_deg": _deg(sensor.start_azimuth_rad),
-        **{k: getattr(sensor.return_model, k) for k in _RETURNS_TOP
-           if k not in _LATE_RETURNS or getattr(sensor.return_model, k) != _LATE_RETURNS[k]},
-    }
-    if reports_return_fields(sensor):  # a thin-ray single-return sensor dumps without them (the files' sensor attribute)
-        beam, rm = sensor.beam, sensor.return_model
-        body["beam"] = {"model": beam.model, "divergence_mrad": [round(v * 1e3, 9) for v in beam.divergence_rad],
-                        "subrays": beam.subrays}
-        body["returns"] = {"mode": rm.mode, "range_resolution_m": rm.range_resolution_m}
-    if sensor.pattern is not None:
-        body["pattern"] = dict(sensor.pattern)
-    return yaml.safe_dump(body, sort_keys=False, default_flow_style=None, width=100)
+    """The resolved sensor as YAML, loadable by ``load_sensor``: ``sensor_mapping`` as a file
+    records it (``exact=False``): a thin-ray single-return sensor, whatever its datasheet
+    divergence, dumps without ``beam`` and ``returns`` (its files equal the thin-ray model's);
+    ``pattern`` is written for a non-rotating pattern only."""
+    return yaml.safe_dump(sensor_mapping(sensor, exact=False), sort_keys=False, default_flow_style=None, width=100)

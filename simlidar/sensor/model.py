@@ -35,22 +35,22 @@ class ReturnModel:
     selection act on the raw energy; a point's intensity reports ``intensity_channel``
     (``INTENSITY_CHANNELS``) in units of ``intensity_scale`` (reported per unit reflectivity or
     energy; a reflectivity channel through its response ``intensity_gamma``; ``simlidar.sensor.returns.reported_intensity``). Their one default is the sensor
-    file's (``simlidar.sensor.schema.SensorFile``)."""
+    file's (``simlidar.sensor.schema``): build one with ``load_sensor``."""
 
     min_range_m: float
     max_range_m: float
     intensity_channel: str
     intensity_scale: float
-    noise_sigma_a_m: float = 0.0
-    noise_sigma_b: float = 0.0
-    drop_prob: float = 0.0
-    weak_drop_intensity: float = 0.0
-    weak_drop_softness: float = 0.25
-    intensity_ref_range_m: float = 10.0
-    intensity_falloff_exp: float = 2.0
-    intensity_gamma: float = 1.0
-    mode: str = "strongest"
-    range_resolution_m: float = 1.0
+    noise_sigma_a_m: float
+    noise_sigma_b: float
+    drop_prob: float
+    weak_drop_intensity: float
+    weak_drop_softness: float
+    intensity_ref_range_m: float
+    intensity_falloff_exp: float
+    intensity_gamma: float
+    mode: str
+    range_resolution_m: float
 
 
 @dataclass(frozen=True, eq=False)
@@ -79,7 +79,7 @@ class Sensor:
     return_model: ReturnModel
     source: str
     beam: BeamModel  # a simlidar.sensor.beams kind (thin, edge, subrays, ...)
-    start_azimuth_rad: float = np.pi
+    start_azimuth_rad: float
     pattern: dict | None = None
 
     @property

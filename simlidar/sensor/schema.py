@@ -19,9 +19,22 @@ from simlidar.sensor.patterns import PATTERNS
 Degrees = Annotated[float, Field(ge=-360.0, le=360.0)]
 
 
-class BeamSection(Schema):
+class _Defaulted(Schema):
+    """A nested section whose unset fields come from the base sensor, else from ``defaults``
+    (the one place they are declared): ``get(key)``."""
+
+    defaults: ClassVar[dict] = {}
+
+    def get(self, key: str):
+        value = getattr(self, key)
+        return self.defaults[key] if value is None else value
+
+
+class BeamSection(_Defaulted):
     """The beam (``docs/SENSORS.md``). Unset fields come from the base sensor, else the
     defaults: a thin ray, no divergence. ``subrays`` above 1 selects the sub-ray reference."""
+
+    defaults: ClassVar[dict] = {"model": "thin", "divergence_mrad": [0.0, 0.0], "subrays": 1}
 
     model: str | None = Field(
         None, description="the beam model (simlidar.sensor.beams): thin (one ray), edge (the Gaussian beam's edges on "
@@ -42,12 +55,14 @@ class BeamSection(Schema):
     def kind(self) -> type[BeamModel]:
         """The beam model this section selects: ``subrays`` when more than one sub-ray, else its
         ``model`` (default: thin)."""
-        return BEAM_MODELS["subrays" if (self.subrays or 1) > 1 else (self.model or "thin")]
+        return BEAM_MODELS["subrays" if self.get("subrays") > 1 else self.get("model")]
 
 
-class ReturnsSection(Schema):
+class ReturnsSection(_Defaulted):
     """What the sensor reports from a pulse (``simlidar.sensor.waveform``). Unset fields come from
     the base sensor, else the defaults: the strongest return, 1 m range resolution."""
+
+    defaults: ClassVar[dict] = {"mode": "strongest", "range_resolution_m": 1.0}
 
     mode: Literal[RETURN_MODES] | None = Field(
         None, description="strongest, last, dual (last + strongest, Velodyne) or dual_strongest (strongest + second, Ouster)")

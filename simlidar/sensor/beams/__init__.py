@@ -114,8 +114,8 @@ class BeamModel:
     any_pattern: ClassVar[bool] = False  # the rotating pattern only (a footprint shifts its beam table)
     reports_return_fields: ClassVar[bool] = True  # its points carry return_index and mixed
 
-    divergence_rad: tuple[float, float] = (0.0, 0.0)
-    subrays: int = 1
+    divergence_rad: tuple[float, float]  # the defaults are the sensor file's (simlidar.sensor.schema.BeamSection)
+    subrays: int
 
     @property
     def model(self) -> str:
@@ -147,15 +147,10 @@ class BeamModel:
 BEAM_MODELS: Registry[BeamModel] = Registry("beam model")
 
 
-def beam_model(name: str, divergence_rad=(0.0, 0.0), subrays: int = 1) -> BeamModel:
-    """The registered kind ``name`` with its parameters."""
-    return BEAM_MODELS[name](divergence_rad=tuple(float(v) for v in divergence_rad), subrays=int(subrays))
-
-
 from simlidar.sensor.beams import thin, edge, subrays  # noqa: E402, I001  (the built-in kinds register themselves, in this order)
 from simlidar.sensor.beams.edge import BeamShape, EdgeBeam  # noqa: E402
 from simlidar.sensor.beams.subrays import SubrayBeam  # noqa: E402
 from simlidar.sensor.beams.thin import ThinBeam  # noqa: E402
 
 __all__ = ["BEAM_MODELS", "BeamModel", "BeamShape", "EdgeBeam", "ReturnPart", "SubrayBeam", "Sweep", "ThinBeam",
-           "beam_model", "edge", "subrays", "thin"]
+           "edge", "subrays", "thin"]

@@ -49,7 +49,7 @@ class EdgeBeam(BeamModel):
 
     @classmethod
     def check(cls, section) -> None:
-        if not all(section.divergence_mrad or (0.0,)):
+        if not all(section.get("divergence_mrad")):
             raise field_error("beam.divergence_mrad", f"expected both divergences above 0 with model: edge, "
                                                       f"found {section.divergence_mrad}")  # fmt: skip
 

@@ -30,10 +30,10 @@ class SubrayBeam(ThinBeam):
 
     @classmethod
     def check(cls, section) -> None:
-        subrays = section.subrays or 1
+        subrays = section.get("subrays")
         if subrays == 1:
             raise field_error("beam.subrays", f"expected more than 1 with model: subrays ({', '.join(map(str, SUBRAY_COUNTS[1:]))})")
-        if not any(section.divergence_mrad or ()):
+        if not any(section.get("divergence_mrad")):
             raise field_error("beam.divergence_mrad", f"expected a divergence above 0 with {subrays} subrays, "
                                                       f"found {section.divergence_mrad}")  # fmt: skip
 
