@@ -45,7 +45,7 @@ class Line2DPattern:
 
     def __init__(self, sensor, frame_index: int = 0):
         self.sensor = sensor
-        self.fov = np.radians(sensor.pattern["fov_deg"])
+        self.fov = np.radians(sensor.pattern.section.fov_deg)
 
     @property
     def frame_period_s(self) -> float:
@@ -57,7 +57,7 @@ class Line2DPattern:
 
     def rays(self, t_start_s: float = 0.0, t_end_s: float | None = None) -> SweepRays:
         shot = np.arange(self.sensor.columns)
-        time = shot / self.sensor.pattern["shot_rate_hz"]
+        time = shot / self.sensor.pattern.section.shot_rate_hz
         end = self.frame_period_s if t_end_s is None else t_end_s
         keep = (time >= t_start_s) & (time < end)
         shot, time = shot[keep], time[keep]

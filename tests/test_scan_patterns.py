@@ -81,11 +81,11 @@ def test_raster_angles_follow_the_mirrors():
     assert len(rays) == sensor.columns == 15_000
     az = np.arctan2(rays.directions[:, 1], rays.directions[:, 0])
     el = np.arcsin(rays.directions[:, 2])
-    h, v = np.radians(sensor.pattern["fov_deg"])
+    h, v = np.radians(sensor.pattern.section.fov_deg)
     assert az.min() == pytest.approx(-h / 2, abs=1e-6) and az.max() == pytest.approx(h / 2, abs=1e-4)
     assert el.max() == pytest.approx(v / 2) and el.min() == pytest.approx(-v / 2, abs=v / len(rays) * 2)
     turns = np.count_nonzero(np.diff(np.sign(np.diff(az))) != 0)  # one turn of the fast mirror per line
-    assert abs(turns - (sensor.pattern["lines"] - 1)) <= 1
+    assert abs(turns - (sensor.pattern.section.lines - 1)) <= 1
     np.testing.assert_allclose(np.diff(el), -v / len(rays), rtol=1e-9)  # the slow mirror: linear
 
 

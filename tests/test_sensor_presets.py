@@ -72,8 +72,11 @@ def test_lidarhuman26m_is_os2_128_at_2048x10():
     assert (s.columns, s.rate_hz, s.num_beams) == (2048, 10.0, 128)
     assert s.points_per_second == 2_621_440
     for f in dataclasses.fields(s):
-        if f.name not in ("name", "source", "columns"):
+        if f.name not in ("name", "source", "pattern"):
             np.testing.assert_array_equal(getattr(s, f.name), getattr(os2, f.name), err_msg=f.name)
+    for f in dataclasses.fields(s.pattern):  # the rotating pattern's firing but for its columns
+        if f.name != "columns":
+            np.testing.assert_array_equal(getattr(s.pattern, f.name), getattr(os2.pattern, f.name), err_msg=f.name)
     # tilted 12 deg down from 5 m (scene 1) it sees the feet at 12 m and the head at 28 m
     top, bottom = np.degrees(s.elevation_rad.max()) - 12.0, np.degrees(s.elevation_rad.min()) - 12.0
     assert bottom < -np.degrees(np.arctan2(5.0, 12.0)) and top > -np.degrees(np.arctan2(5.0 - 1.9, 28.0))

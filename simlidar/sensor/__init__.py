@@ -8,12 +8,13 @@ elevation positive up; metres, seconds, radians in code (degrees in YAML). See d
 
 from simlidar.sensor.config import list_presets, load_sensor, sensor_to_yaml, with_overrides
 from simlidar.sensor.beams import BeamModel
-from simlidar.sensor.model import ReturnModel, Sensor, world_from_sensor
+from simlidar.sensor.model import Firing, ReturnModel, Sensor, world_from_sensor
 from simlidar.sensor.rays import SweepRays, sweep_rays
 from simlidar.sensor.returns import Returns, apply_returns
 
 __all__ = [
     "BeamModel",
+    "Firing",
     "ReturnModel",
     "Returns",
     "Sensor",

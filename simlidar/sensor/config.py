@@ -22,7 +22,8 @@ import yaml  # the resolved dump
 from simlidar.errors import fail
 from simlidar.schema import read_yaml, validate
 from simlidar.sensor.beams import BeamModel
-from simlidar.sensor.model import ReturnModel, Sensor
+from simlidar.sensor.model import FIRING_FIELDS, Firing, ReturnModel, Sensor
+from simlidar.sensor.patterns.rotating import RotatingSection
 from simlidar.sensor.schema import BeamSection, ReturnsSection, SensorFile, beam_shorthand
 from simlidar.sensor.waveform import reports_return_fields
 
@@ -120,13 +121,14 @@ def _from_file(f: SensorFile, source: str) -> Sensor:
             a.setflags(write=False)
         arrays[field] = a if a.ndim else float(a)
     top = {k: getattr(f, k) if k in _TEXT_RETURNS else float(getattr(f, k)) for k in _RETURNS_TOP}
+    pattern = Firing(section=f.pattern or RotatingSection(type="rotating"), columns=int(f.columns), rate_hz=float(f.rate_hz),
+                     direction=f.direction, **{k: arrays.pop(k) for k in FIRING_FIELDS if k in arrays})
     return Sensor(
-        name=f.name, source=f.source or source, beam_origin_offset_m=float(f.beam_origin_offset_m), columns=int(f.columns),
-        rate_hz=float(f.rate_hz), direction=f.direction, **arrays,
+        name=f.name, source=f.source or source, beam_origin_offset_m=float(f.beam_origin_offset_m), **arrays,
         return_model=ReturnModel(**top, mode=returns.get("mode"), range_resolution_m=float(returns.get("range_resolution_m"))),
         beam=beam.kind(divergence_rad=tuple(float(x) * 1e-3 for x in beam.get("divergence_mrad")),
                        subrays=int(beam.get("subrays"))),
-        pattern=f.pattern.model_dump() if f.pattern is not None and f.pattern.type != "rotating" else None,
+        pattern=pattern,
     )  # fmt: skip
 
 
@@ -156,8 +158,8 @@ def sensor_mapping(sensor: Sensor, exact: bool = True) -> dict[str, Any]:
         out["beam"] = {"model": beam.model, "divergence_mrad": [v * 1e3 if exact else round(v * 1e3, 9)
                                                                 for v in beam.divergence_rad], "subrays": beam.subrays}
         out["returns"] = {"mode": rm.mode, "range_resolution_m": rm.range_resolution_m}
-    if sensor.pattern is not None:
-        out["pattern"] = dict(sensor.pattern)
+    if sensor.pattern_type != "rotating":  # the default pattern's section is not written (its files' bytes)
+        out["pattern"] = sensor.pattern.section.model_dump()
     return out
 
 
@@ -176,7 +178,7 @@ def with_overrides(sensor: Sensor, beam: dict[str, Any] | None = None, return_mo
         if unknown:
             raise fail(where, unknown[0], f"unknown field; expected {what if what.endswith('field') else what + '*'} "
                                           f"among {sorted(known)}")  # fmt: skip
-    changed = dataclasses.replace(sensor, **{k: v for k, v in device.items() if k not in _CONVERTED})
+    changed = replaced(sensor, **{k: v for k, v in device.items() if k not in _CONVERTED})
     mapping = sensor_mapping(changed)
     for field, value in device.items():
         if field in _CONVERTED:
@@ -202,7 +204,17 @@ def with_overrides(sensor: Sensor, beam: dict[str, Any] | None = None, return_mo
             else:
                 exact[f] = float(v)
     div = tuple(float(x) for x in (beam or {}).get("divergence_rad", sensor.beam.divergence_rad))
-    return dataclasses.replace(built, **exact, beam=dataclasses.replace(built.beam, divergence_rad=div))
+    return replaced(built, **exact, beam=dataclasses.replace(built.beam, divergence_rad=div))
+
+
+def replaced(sensor: Sensor, **fields: Any) -> Sensor:
+    """``dataclasses.replace`` of a sensor by field, the pattern's (``columns``, ``rate_hz``,
+    ``direction``, ``start_azimuth_rad``, ``firing_offset_s``: ``Firing``) included; unchecked
+    (``with_overrides`` checks)."""
+    firing = {k: fields.pop(k) for k in FIRING_FIELDS if k in fields}
+    if firing:
+        fields["pattern"] = dataclasses.replace(fields.get("pattern", sensor.pattern), **firing)
+    return dataclasses.replace(sensor, **fields)
 
 
 def load_sensor(name_or_path: str | os.PathLike, yaml_overrides: dict[str, Any] | None = None, **overrides: Any) -> Sensor:

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -54,37 +54,87 @@ class ReturnModel:
 
 
 @dataclass(frozen=True, eq=False)
+class Firing:
+    """The scan pattern of a sensor (``Sensor.pattern``): its kind and when and where each shot
+    fires. ``section``: the sensor file's ``pattern`` section, typed (its kind's ``Section`` of
+    ``simlidar.sensor.patterns.PATTERNS``, YAML units: ``type`` and the kind's own keys;
+    ``{type: rotating}`` by default); frames at ``rate_hz`` of ``columns`` firing groups each (a
+    rotating sensor's columns per revolution, a one-laser scanner's shots per frame). The
+    rotating grid's own: ``start_azimuth_rad``, the encoder azimuth at t = 0 (column 0), turning
+    clockwise seen from above for ``direction == "cw"``, and ``firing_offset_s[l]``, the time of
+    laser l's firing after the start of its column (every offset below ``column_period_s``).
+    ``simlidar.sensor.patterns.make_pattern`` builds the kind's rays from it."""
+
+    section: Any
+    columns: int
+    rate_hz: float
+    direction: str
+    start_azimuth_rad: float
+    firing_offset_s: np.ndarray
+
+    @property
+    def type(self) -> str:
+        return str(self.section.type)
+
+    @property
+    def column_period_s(self) -> float:
+        """Time between two columns (firings) = 1 / (rate x columns), seconds."""
+        return 1.0 / (self.rate_hz * self.columns)
+
+    @property
+    def sweep_period_s(self) -> float:
+        return 1.0 / self.rate_hz
+
+
+FIRING_FIELDS = tuple(f.name for f in dataclasses.fields(Firing) if f.name != "section")
+
+
+@dataclass(frozen=True, eq=False)
 class Sensor:
-    """A LiDAR device: its beam table and timing, with its return model (``return_model``), its
-    beam (``beam``) and its scan pattern (``pattern``: the sensor file's ``pattern`` section, YAML
-    units; None: a spinning multi-beam sensor; another ``simlidar.sensor.patterns`` kind is a
-    one-laser scanner whose ``columns`` are its shots per frame). Build one with ``load_sensor``;
-    change it with ``simlidar.sensor.with_overrides``.
+    """A LiDAR: the device — its beam table (per-laser elevation and azimuth offset, an Ouster
+    beam origin's offset ``beam_origin_offset_m`` from the axis), its return model
+    (``return_model``: noise, drop, intensity) and its beam model (``beam``, a
+    ``simlidar.sensor.beams`` kind) — and its scan pattern (``pattern``, a ``Firing``: the kind,
+    columns, rate, direction, start azimuth and firing offsets; the properties of the same names
+    read it). Build one with ``load_sensor``; change it with ``simlidar.sensor.with_overrides``.
 
     Per-beam arrays (length L = number of lasers) are indexed by laser id = firing order.
-    ``firing_offset_s[l]`` is the time of laser l's firing after the start of its column;
-    every offset is below ``column_period_s``. ``start_azimuth_rad`` is the encoder azimuth at
-    t = 0 (column 0); the encoder turns clockwise seen from above for ``direction == "cw"``;
-    ``beam_origin_offset_m`` is an Ouster beam origin's offset from the axis.
     """
 
     name: str
     elevation_rad: np.ndarray
     azimuth_offset_rad: np.ndarray
     beam_origin_offset_m: float
-    columns: int
-    rate_hz: float
-    direction: str
-    firing_offset_s: np.ndarray
     return_model: ReturnModel
     source: str
     beam: BeamModel  # a simlidar.sensor.beams kind (thin, edge, subrays, ...)
-    start_azimuth_rad: float
-    pattern: dict | None = None
+    pattern: Firing
+
+    @property
+    def columns(self) -> int:
+        """The pattern's firing groups per frame (columns per revolution; a one-laser scanner's shots)."""
+        return self.pattern.columns
+
+    @property
+    def rate_hz(self) -> float:
+        """The pattern's frames (revolutions) per second."""
+        return self.pattern.rate_hz
+
+    @property
+    def direction(self) -> str:
+        return self.pattern.direction
+
+    @property
+    def start_azimuth_rad(self) -> float:
+        return self.pattern.start_azimuth_rad
+
+    @property
+    def firing_offset_s(self) -> np.ndarray:
+        return self.pattern.firing_offset_s
 
     @property
     def pattern_type(self) -> str:
-        return "rotating" if self.pattern is None else str(self.pattern["type"])
+        return self.pattern.type
 
     @property
     def num_beams(self) -> int:
@@ -110,11 +160,11 @@ class Sensor:
     @property
     def column_period_s(self) -> float:
         """Time between two columns (firings) = 1 / (rate x columns), seconds."""
-        return 1.0 / (self.rate_hz * self.columns)
+        return self.pattern.column_period_s
 
     @property
     def sweep_period_s(self) -> float:
-        return 1.0 / self.rate_hz
+        return self.pattern.sweep_period_s
 
     def noiseless(self) -> Sensor:
         """The same sensor with range noise, random drop and weak-return drop switched off."""

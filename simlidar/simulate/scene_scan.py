@@ -23,6 +23,7 @@ from simlidar.raycast import Hits, make_raycaster
 from simlidar.scene import Scene
 from simlidar.sensor import Sensor, world_from_sensor
 from simlidar.sensor.beams import BeamShape
+from simlidar.sensor.model import Firing
 from simlidar.sensor.patterns import make_pattern
 from simlidar.sensor.rays import RotatingGrid, rotating_grid
 from simlidar.sensor.returns import return_intensity, weak_drop_probability
@@ -87,6 +88,7 @@ def cast_static(sensor: Sensor, scene: Scene, mount=None, backend: str = "defaul
     return scan
 
 
+_FIRING = {f.name for f in dataclasses.fields(Firing)}
 STATIC_SCANS_KEPT = 4  # a scan of a 128 x 2048 sensor holds ~30 MB
 _STATIC_SCANS: OrderedDict[str, StaticScan] = OrderedDict()
 
@@ -95,8 +97,8 @@ def _scan_key(sensor: Sensor, scene: Scene, mount, backend: str, frame_index: in
     """What a static scan depends on: every field of the sensor, the scene's meshes (geometry,
     reflectivity, class), the mount, the backend and the frame, as one digest."""
     h = hashlib.sha256()
-    for f in dataclasses.fields(sensor):
-        v = getattr(sensor, f.name)
+    for f in (*dataclasses.fields(sensor), *dataclasses.fields(sensor.pattern)):  # the pattern's arrays as bytes too
+        v = getattr(sensor.pattern if f.name in _FIRING else sensor, f.name)
         h.update(v.tobytes() if isinstance(v, np.ndarray) else repr(v).encode())
     h.update(repr((scene.name, tuple(scene.sensor_mount), None if mount is None else tuple(map(float, mount)), backend,
                    int(frame_index))).encode())  # fmt: skip

@@ -50,11 +50,11 @@ class RasterPattern:
     repeats = True
 
     def __init__(self, sensor: Sensor, frame_index: int = 0):
-        p = sensor.pattern
+        p = sensor.pattern.section
         self.sensor = sensor
-        self.fov_rad = tuple(float(np.radians(v)) for v in p["fov_deg"])
-        self.lines = int(p["lines"])
-        self.shot_rate_hz = float(p["shot_rate_hz"])
+        self.fov_rad = tuple(float(np.radians(v)) for v in p.fov_deg)
+        self.lines = int(p.lines)
+        self.shot_rate_hz = float(p.shot_rate_hz)
 
     @property
     def frame_period_s(self) -> float:

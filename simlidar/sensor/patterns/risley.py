@@ -51,8 +51,8 @@ class RisleyDesign:
     @classmethod
     def of(cls, sensor: Sensor) -> RisleyDesign:
         """The design in ``sensor``'s ``pattern`` section (type ``risley``)."""
-        p = sensor.pattern
-        return cls(tuple(p["deflection_deg"]), tuple(p["prism_rpm"]), float(p["shot_rate_hz"]), float(sensor.rate_hz))
+        p = sensor.pattern.section
+        return cls(tuple(p.deflection_deg), tuple(p.prism_rpm), float(p.shot_rate_hz), float(sensor.rate_hz))
 
     @property
     def shots_per_frame(self) -> int:
