@@ -48,7 +48,8 @@ def slots_per_pulse(sensor: Sensor) -> int:
 
 def reports_return_fields(sensor: Sensor) -> bool:
     """True when the sensor's points carry ``return_index`` and ``mixed``
-    (``simlidar.point_fields.RETURN_FIELDS``): several sub-rays or a dual mode. Without
+    (``simlidar.point_fields.RETURN_FIELDS``): a beam model that reports them (``edge``,
+    ``subrays``: ``BeamModel.reports_return_fields``) or a dual mode. Without
     them the files are those of the thin-ray model, byte for byte."""
     return sensor.beam.reports_return_fields or sensor.return_model.mode in DUAL_MODES
 
