@@ -34,6 +34,7 @@ _CONVERTED = {
     "firing_offset_s": ("firing_offset_us", 1e-6),
     "start_azimuth_rad": ("start_azimuth_deg", math.pi / 180.0),
 }
+# the fields with_overrides takes by name: the device's and the pattern's (Firing's)
 _DEVICE = ("name", "source", "beam_origin_offset_m", "columns", "rate_hz", "direction", *_CONVERTED)
 # the return model's fields at the top level of a sensor file (the rest are in its ``returns`` section)
 _RETURNS_TOP = ("min_range_m", "max_range_m", "noise_sigma_a_m", "noise_sigma_b", "drop_prob", "weak_drop_intensity",
@@ -166,8 +167,8 @@ def sensor_mapping(sensor: Sensor, exact: bool = True) -> dict[str, Any]:
 def with_overrides(sensor: Sensor, beam: dict[str, Any] | None = None, return_model: dict[str, Any] | None = None,
                    **device: Any) -> Sensor:
     """A copy of ``sensor`` with fields replaced in code units (radians, seconds, metres), checked
-    by the sensor file's schema: device fields by name (``columns=512``,
-    ``start_azimuth_rad=0.0``), the beam's and the return model's as mappings of their fields
+    by the sensor file's schema: the device's and the pattern's fields by name (``columns=512``,
+    ``start_azimuth_rad=0.0``: ``Sensor.pattern``'s, ``replaced``), the beam's and the return model's as mappings of their fields
     (``beam={"model": "thin"}``, ``return_model={"mode": "dual", "drop_prob": 0.0}``). Replaced
     values are kept exactly as given, the others exactly as they were. Raises SimlidarError
     naming the field (its sensor-file key) when a value is invalid."""
