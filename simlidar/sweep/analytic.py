@@ -48,8 +48,9 @@ def edge_reach(sensor: Sensor, distance_m: np.ndarray | float, reflectivity: flo
     outline does not shrink the body, as weak drops do not thin the thin-ray count) and at most
     the beam's reach; 0 for a thin ray."""
     d = np.asarray(distance_m, dtype=np.float64)
-    if sensor.beam.model == "thin" or sensor.return_model.weak_drop_intensity <= 0.0:
-        return np.zeros_like(d) if sensor.beam.model == "thin" else np.full_like(d, REACH)
+    thin = sensor.beam.reach_half_widths == 0.0  # a beam model whose beam returns only on its axis
+    if thin or sensor.return_model.weak_drop_intensity <= 0.0:
+        return np.zeros_like(d) if thin else np.full_like(d, REACH)
     falloff = np.minimum(1.0, (sensor.return_model.intensity_ref_range_m / d) ** sensor.return_model.intensity_falloff_exp)
     tau = np.clip(sensor.return_model.weak_drop_intensity / (reflectivity * cos_incidence * falloff), 1e-9, 1.0 - 1e-9)
     return np.clip(-ndtri(tau) / np.sqrt(2.0 * np.log(2.0)), 0.0, REACH)  # Q^-1(tau) = -Phi^-1(tau), up to the beam's reach
