@@ -19,14 +19,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from simlidar.errors import fail
 from simlidar.raycast import Hits, make_raycaster
-from simlidar.raycast.edge import BeamShape
 from simlidar.scene import Scene
 from simlidar.sensor import Sensor, world_from_sensor
+from simlidar.sensor.beams import BeamShape
+from simlidar.sensor.model import Firing
+from simlidar.sensor.patterns import make_pattern
 from simlidar.sensor.rays import RotatingGrid, rotating_grid
-from simlidar.sensor.footprint import subray_sensors
-from simlidar.sensor.patterns import RotatingPattern, make_pattern
 from simlidar.sensor.returns import return_intensity, weak_drop_probability
 
 
@@ -67,9 +66,8 @@ class StaticScan:
 
     @functools.cached_property
     def beam(self) -> BeamShape | None:
-        """The Gaussian beam the people casters measure (the edge model's), else None."""
-        b = self.sensor.beam
-        return BeamShape(tuple(b.divergence_rad)) if b.model == "edge" else None
+        """The Gaussian beam the people casters measure (the beam model's ``people_beam``), else None."""
+        return self.sensor.beam.people_beam()
 
 
 def cast_static(sensor: Sensor, scene: Scene, mount=None, backend: str = "default", frame_index: int = 0) -> StaticScan:
@@ -90,6 +88,7 @@ def cast_static(sensor: Sensor, scene: Scene, mount=None, backend: str = "defaul
     return scan
 
 
+_FIRING = {f.name for f in dataclasses.fields(Firing)}
 STATIC_SCANS_KEPT = 4  # a scan of a 128 x 2048 sensor holds ~30 MB
 _STATIC_SCANS: OrderedDict[str, StaticScan] = OrderedDict()
 
@@ -98,8 +97,8 @@ def _scan_key(sensor: Sensor, scene: Scene, mount, backend: str, frame_index: in
     """What a static scan depends on: every field of the sensor, the scene's meshes (geometry,
     reflectivity, class), the mount, the backend and the frame, as one digest."""
     h = hashlib.sha256()
-    for f in dataclasses.fields(sensor):
-        v = getattr(sensor, f.name)
+    for f in (*dataclasses.fields(sensor), *dataclasses.fields(sensor.pattern)):  # the pattern's arrays as bytes too
+        v = getattr(sensor.pattern if f.name in _FIRING else sensor, f.name)
         h.update(v.tobytes() if isinstance(v, np.ndarray) else repr(v).encode())
     h.update(repr((scene.name, tuple(scene.sensor_mount), None if mount is None else tuple(map(float, mount)), backend,
                    int(frame_index))).encode())  # fmt: skip
@@ -119,21 +118,10 @@ def _cast_static(sensor: Sensor, scene: Scene, mount, backend: str, frame_index:
     dirs_w = rays.directions @ R.T
     caster = _scene_caster(scene, backend)
     hits = caster.cast(origins_w, dirs_w, t_max=sensor.return_model.max_range_m * 1.5)
-    subrays = [cast_static(s, scene, mount, backend) for s in _subray_sensors(sensor, pattern)]  # thin sub-ray grids
+    subrays = [cast_static(s, scene, mount, backend) for s in sensor.beam.scene_grids(sensor)]  # the beam model's other grids (sub-rays)
     if pattern.angular_grid:
         return _static_scan(sensor, scene, T, origins_w, dirs_w, rays, hits, subrays=subrays)
     return _static_scan(sensor, scene, T, origins_w, dirs_w, rays, hits, angular_grid=False)
-
-
-def _subray_sensors(sensor: Sensor, pattern) -> list[Sensor]:
-    """The thin-ray sensors of the footprint's sub-rays 1..N-1 (none for one sub-ray); a footprint
-    needs the rotating pattern (its sub-rays are shifted beam tables)."""
-    if sensor.beam.subrays == 1:
-        return []
-    if not isinstance(pattern, RotatingPattern):
-        raise fail(f"sensor '{sensor.name}'", "beam.subrays", f"1 with the {pattern.type} pattern "
-                   f"(a beam footprint needs the rotating pattern), found {sensor.beam.subrays}")
-    return subray_sensors(sensor)[1:]
 
 
 def _scene_caster(scene: Scene, backend: str):
@@ -188,7 +176,7 @@ def prepare_moving(sensor: Sensor, scene: Scene, platform, backend: str = "defau
     pattern = make_pattern(sensor)
     caster = caster if caster is not None else _scene_caster(scene, backend)
     return MovingScene(sensor, scene, platform, pattern, pattern.frame_rays(), caster, angular_grid=pattern.angular_grid,
-                       subrays=[prepare_moving(s, scene, platform, backend, caster) for s in _subray_sensors(sensor, pattern)])
+                       subrays=[prepare_moving(s, scene, platform, backend, caster) for s in sensor.beam.scene_grids(sensor)])
 
 
 def cast_moving(moving: MovingScene, t0: float) -> StaticScan:
