@@ -6,7 +6,11 @@ records, end to end, without touching the simulator.
   down by its one laser's elevation),
   validated as a sensor file's ``pattern`` section;
 - ``lift``: a platform rising vertically at constant speed, validated as a sensor entry's
-  ``platform``, recorded in the file and rebuilt by ``from_record`` for ``points_in_world``.
+  ``platform``, recorded in the file and rebuilt by ``from_record`` for ``points_in_world``;
+- ``test-counting``: a people caster (the clustered caster, counting its casts), chosen by a
+  config's ``simulation.people_caster`` and giving the clustered caster's bytes.
+
+Backends and placements of the test's own are registered in their tests below.
 """
 
 from __future__ import annotations
@@ -262,3 +266,67 @@ def test_a_registered_placement_puts_people_where_it_says(tmp_path):
             load_generation_config({"placements": [{"type": "test_spot", "x": -1.0, "y": 0.0}]}, source="test")
     finally:
         PLACEMENTS.unregister("test_spot")
+
+
+class _CountingCaster:
+    """A people caster kind of the test's own: the clustered caster, counting its casts."""
+
+    type = "test-counting"
+    any_rays = True
+    batched = False
+    threaded = False
+    per_scan = True
+    casts = 0
+
+    def __init__(self, inner):
+        self.inner, self.name = inner, "test-counting"
+
+    @classmethod
+    def for_scan(cls, scan):
+        from simlidar.raycast.clustered import ClusteredPosedCaster
+
+        return cls(ClusteredPosedCaster.for_scan(scan))
+
+    def cast_posed(self, mesh, origins, directions, t_max=np.inf):
+        type(self).casts += 1
+        return self.inner.cast_posed(mesh, origins, directions, t_max)
+
+
+def test_a_registered_people_caster_runs_a_generation_with_the_clustered_bytes(tmp_path):
+    """A new people caster is one registered class: a config selects it by name
+    (simulation.people_caster), the shard casts every person through it, and it gives the bytes
+    of the caster it wraps, on a static sensor and on a moving one."""
+    from simlidar.generate.config import load_generation_config
+    from simlidar.generate.shard import run_shard
+    from simlidar.raycast import PEOPLE_CASTERS
+
+    PEOPLE_CASTERS.register(_CountingCaster)
+    try:
+        base = {"seed": 2, "duration_s": 0.2, "scenes": ["patio"], "motions": ["walking"], "bodies": {"population": "mean"},
+                "placements": [{"type": "standing", "distance": 8.0, "azimuth_deg": 0.0}]}
+        for moving in (False, True):
+            sensor = {"preset": "vlp-16", "columns": 256, **({"platform": {"type": "linear", "speed_mps": 1.0}} if moving else {})}
+            out = {}
+            for caster in ("clustered", "test-counting"):
+                cfg = load_generation_config({**base, "sensors": [sensor], "simulation": {"people_caster": caster}}, source="test")
+                folder = tmp_path / f"{caster}-{moving}"
+                entry = run_shard(cfg.shards[0], folder)
+                with h5py.File(folder / entry["file"]) as f:
+                    out[caster] = {k: f["points"][k][()] for k in f["points"]}
+            assert _CountingCaster.casts >= cfg.shards[0].n_frames  # every sweep's person
+            assert np.count_nonzero(out["test-counting"]["instance"] == 1) >= 5  # the person is seen
+            for k, v in out["clustered"].items():
+                np.testing.assert_array_equal(v, out["test-counting"][k], err_msg=k)
+            _CountingCaster.casts = 0
+    finally:
+        PEOPLE_CASTERS.unregister("test-counting")
+    with pytest.raises(SimlidarError, match="simulation.people_caster: expected one of auto, angular"):
+        load_generation_config({"simulation": {"people_caster": "test-counting"}}, source="test")
+    with pytest.raises(TypeError, match="needs threaded, per_scan"):
+        class Incomplete:
+            type, any_rays, batched = "test-incomplete", True, False
+
+            def for_scan(self, scan): ...
+
+            def cast_posed(self, mesh, origins, directions, t_max=np.inf): ...
+        PEOPLE_CASTERS.register(Incomplete)

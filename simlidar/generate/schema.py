@@ -17,6 +17,7 @@ from pydantic_core import PydanticCustomError
 from simlidar.body.clothing import CARRIED, check_clothing_name, clothing_names
 from simlidar.body.population import POPULATIONS
 from simlidar.camera.schema import CameraEntry, check_names
+from simlidar.raycast import PEOPLE_CASTERS
 from simlidar.raycast.factory import BACKENDS, check_backend
 from simlidar.schema import UNION_FIELDS, UNION_TAGS, ConfigPath, Schema, field_error
 from simlidar.placement import PLACEMENTS, ordered_band
@@ -157,11 +158,13 @@ class Simulation(Schema):
     store_vertices: bool = Field(False, description="also store posed vertices per frame and person")
     reflectivity: Annotated[list[Annotated[float, Field(ge=0.0, le=1.0)]], Field(min_length=2, max_length=2)] = Field(
         [0.3, 0.7], description="band of clothing reflectivity drawn per person")
-    people_caster: Literal["auto", "angular", "clustered", "bvh", "warp"] = Field(
+    people_caster: Annotated[str, AfterValidator(PEOPLE_CASTERS.check_name)] = Field(
         "auto", description="auto: the compiled angular caster (a rotating sensor on a static mount), else the compiled "
-                            "any-ray clustered caster; angular, clustered: that one (angular takes a fixed rotating grid "
-                            "only); bvh: the Embree BVH rebuilt per pose (the reference, slow); warp: the batched Warp "
-                            "caster, 16 sweeps per launch, on a GPU when Warp sees one")
+                            "any-ray clustered caster; or a registered people caster (simlidar.raycast.PEOPLE_CASTERS): "
+                            "angular, clustered: that one (angular takes a fixed rotating grid only); angular-numpy: the "
+                            "angular caster's numpy reference; bvh: the Embree BVH rebuilt per pose (the reference, "
+                            "slow); warp: the batched Warp caster, 16 sweeps per launch, on a GPU when Warp sees one",
+        json_schema_extra={"enum": list(PEOPLE_CASTERS.names)})
 
     _band = field_validator("reflectivity")(classmethod(lambda cls, v: _ordered_band(v)))
 

@@ -27,8 +27,7 @@ from simlidar.generate.config import ShardSpec
 from simlidar.parallel import limited, set_threads, threads
 from simlidar.platform import make_platform
 from simlidar.point_fields import RETURN_FIELDS
-from simlidar.raycast import AngularPosedCaster, posed_caster_for
-from simlidar.raycast.clustered import ClusteredPosedCaster
+from simlidar.raycast import PEOPLE_CASTERS, PosedMeshCaster, posed_caster_for
 from simlidar.sensor import sensor_to_yaml, world_from_sensor
 from simlidar.sensor.waveform import reports_return_fields
 from simlidar.simulate.people import Person, placed_motion, smpl_to_frame
@@ -78,22 +77,18 @@ def _wearer(spec: ShardSpec) -> int:
     return int(spec.platform.get("person", 1)) - 1 if spec.platform and spec.platform.get("type") == "attached" else -1
 
 
-def people_caster(spec: ShardSpec, sim) -> tuple[object, bool]:
-    """The shard's people caster, resolved once from ``simulation.people_caster``
-    (``simlidar.raycast.posed_caster_for``): a caster object for a static scan of one grid (a
-    batched one casts a whole batch of person-frames in one call), else the kind's name, resolved
-    per sweep (a moving scan changes every sweep) and per sub-ray grid (a footprint). Returns
-    (caster, whether the next batch may be made ready aside: the compiled angular or any-ray
-    caster's CPU threads)."""
-    kind = spec.simulation.people_caster
-    if sim.moving is not None or sim.static.subrays:
-        if kind == "warp":  # one object serves every sweep and grid: it takes any rays
-            return posed_caster_for(sim.scene_scan, kind), False
-        # a moving scan's people are cast by the compiled any-ray caster of each sweep's scan
-        compiled = sim.moving is not None and kind in ("auto", ClusteredPosedCaster.type)
-        return kind, compiled
-    caster = posed_caster_for(sim.static, kind)
-    return caster, type(caster) is AngularPosedCaster
+def people_caster(spec: ShardSpec, sim) -> tuple[PosedMeshCaster | type[PosedMeshCaster], bool]:
+    """The shard's people caster, chosen once from ``simulation.people_caster`` by the registry
+    (``PEOPLE_CASTERS.choose``): for a static scan of one grid, its caster; otherwise a caster that
+    serves every scan, or the kind itself, built for each sweep's scan and sub-ray grid
+    (``posed_caster_for``). Returns (caster, whether the next batch may be made ready aside: the
+    batch is cast in the planning step by compiled kernels on CPU threads)."""
+    kind = PEOPLE_CASTERS.choose(spec.simulation.people_caster, sim.scene_scan)
+    if sim.moving is None and not sim.static.subrays:
+        caster = posed_caster_for(sim.static, kind)
+        return caster, caster.threaded and caster.batched
+    caster = kind if kind.per_scan else posed_caster_for(sim.scene_scan, kind)
+    return caster, sim.moving is not None and kind.threaded
 
 
 @dataclass
@@ -146,10 +141,10 @@ class ShardFrames:
 
     def cast(self, planned: Planned) -> None:
         if self.moving is None:  # one static scan
-            if not isinstance(self.caster, str) and self.caster.batched:
+            if self.caster.batched:
                 cast_plans(planned.scans[0], self.instances, planned.plans, self.caster)
             return
-        if self.aside_ok or (not isinstance(self.caster, str) and self.caster.batched):  # each sweep through its scan's caster
+        if self.aside_ok or self.caster.batched:  # each sweep through its scan's caster
             for scan, plans in zip(planned.scans, planned.plans):
                 cast_plans(scan, self.instances, [plans], posed_caster_for(scan, self.caster))
 

@@ -52,6 +52,8 @@ class BatchedPosedCaster:
     type = "warp"
     any_rays = True
     batched = True
+    threaded = False
+    per_scan = False
 
     @classmethod
     def for_scan(cls, scan) -> BatchedPosedCaster:

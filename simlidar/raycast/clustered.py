@@ -51,6 +51,8 @@ class ClusteredPosedCaster:
     type = "clustered"
     any_rays = True
     batched = False
+    threaded = True
+    per_scan = True
 
     @classmethod
     def for_scan(cls, scan) -> ClusteredPosedCaster:

@@ -133,13 +133,18 @@ class PosedHits:
 
 class PosedMeshCaster(Protocol):
     """Casts a mesh in many poses, each over its own subset of the rays, in one call. A kind
-    declares its capabilities: ``any_rays`` (False: only a rotating grid seen from a fixed pose)
-    and ``batched`` (``cast_batch`` casts many person-frames at once), and is built for a scan by
-    ``for_scan(scan)``."""
+    (a class in ``PEOPLE_CASTERS``) declares its capabilities: ``any_rays`` (False: only a
+    rotating grid seen from a fixed pose), ``batched`` (``cast_batch`` casts many person-frames at
+    once), ``threaded`` (its kernels run compiled on ``simlidar.parallel`` threads without the
+    GIL: a shard may cast the next batch aside) and ``per_scan`` (True: a caster holds one scan's
+    grid or pose, so each sweep's scan and sub-ray grid gets its own; False: one caster serves
+    every scan), and is built for a scan by ``for_scan(scan)``."""
 
     name: str
     any_rays: bool
     batched: bool
+    threaded: bool
+    per_scan: bool
 
     def cast_posed(self, mesh: PosedMesh, origins: np.ndarray, directions: np.ndarray,
                    t_max: float = np.inf) -> PosedHits:
@@ -148,7 +153,51 @@ class PosedMeshCaster(Protocol):
         ...
 
 
-PEOPLE_CASTERS: Registry[PosedMeshCaster] = Registry("people caster")
+class PeopleCasters(Registry):
+    """The people casters (``PosedMeshCaster`` kinds) by ``type``, and the one choice among them:
+    ``choose(name, scan)``. "auto" is the registry's choice for a scan: ``FIXED_GRID`` for a
+    rotating grid seen from a fixed pose, ``ANY_RAYS`` otherwise."""
+
+    CAPABILITIES = ("any_rays", "batched", "threaded", "per_scan", "for_scan", "cast_posed")
+    FIXED_GRID = "angular"
+    ANY_RAYS = "clustered"
+
+    def register(self, kind: type[PosedMeshCaster]) -> type[PosedMeshCaster]:
+        missing = [a for a in self.CAPABILITIES if not hasattr(kind, a)]
+        if missing:
+            raise TypeError(f"a people caster kind needs {', '.join(missing)} ({kind.__qualname__})")
+        return super().register(kind)
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        """What ``simulation.people_caster`` accepts: auto and every registered type."""
+        return ("auto", *self.types)
+
+    def check_name(self, name: str) -> str:
+        """``name`` when it is auto or a registered type (a config's ``simulation.people_caster``)."""
+        if name not in self.names:
+            raise ValueError(f"one of {', '.join(self.names)}")
+        return name
+
+    def choose(self, name: str, scan) -> type[PosedMeshCaster]:
+        """The kind ``name`` (auto or a registered type) for ``scan`` (a ``StaticScan`` or a
+        ``MovingScene``); a kind that takes only a fixed rotating grid is refused for other scans."""
+        if name == "auto":
+            name = self.FIXED_GRID if fixed_grid(scan) else self.ANY_RAYS
+        if name not in self:
+            raise fail("simulation", "people_caster", f"one of {', '.join(self.names)} or a backend name, found {name!r}")
+        kind = self[name]
+        self.check(kind, scan)
+        return kind
+
+    @staticmethod
+    def check(kind: type[PosedMeshCaster], scan) -> None:
+        if not kind.any_rays and not fixed_grid(scan):
+            raise fail("simulation", "people_caster", f"a caster that takes any rays for a moving sensor or a non-rotating "
+                                                      f"pattern ({kind.type!r} takes a fixed rotating grid only)")  # fmt: skip
+
+
+PEOPLE_CASTERS = PeopleCasters("people caster")
 
 
 @PEOPLE_CASTERS.register
@@ -170,6 +219,8 @@ class AngularPosedCaster:
     type = "angular"
     any_rays = False
     batched = True
+    threaded = True
+    per_scan = True
 
     @classmethod
     def for_scan(cls, scan) -> AngularPosedCaster:
@@ -229,6 +280,7 @@ class AngularReferenceCaster(AngularPosedCaster):
     """The angular caster's numpy reference (``compiled=False``): the same hits, bit for bit."""
 
     type = "angular-numpy"
+    threaded = False
 
     @classmethod
     def for_scan(cls, scan) -> AngularReferenceCaster:
@@ -248,6 +300,8 @@ class BVHPosedCaster:
     type = "bvh"
     any_rays = True
     batched = False
+    threaded = False
+    per_scan = False
 
     @classmethod
     def for_scan(cls, scan) -> BVHPosedCaster:
@@ -283,31 +337,29 @@ class BVHPosedCaster:
 
 
 def fixed_grid(scan) -> bool:
-    """True when ``scan``'s rays are a rotating (column, laser) grid seen from a fixed pose."""
-    return not getattr(scan, "moving", False) and getattr(scan, "angular_grid", True)
+    """True when ``scan``'s rays are a rotating (column, laser) grid seen from a fixed pose (a
+    scan posed by a platform, ``StaticScan.platform`` or a ``MovingScene``'s, is not)."""
+    return (not getattr(scan, "moving", False) and getattr(scan, "platform", None) is None
+            and getattr(scan, "angular_grid", True))
 
 
-def posed_caster_for(scan, prefer: str | PosedMeshCaster = "auto") -> PosedMeshCaster:
+def posed_caster_for(scan, prefer: str | type[PosedMeshCaster] | PosedMeshCaster = "auto") -> PosedMeshCaster:
     """The people caster for a sweep ``scan`` (``sensor``, ``world_from_sensor``, ``moving``,
-    ``angular_grid``: a ``simlidar.simulate.scene_scan.StaticScan``) — the one place that chooses.
+    ``angular_grid``: a ``simlidar.simulate.scene_scan.StaticScan``), through the one choice,
+    ``PEOPLE_CASTERS.choose``.
 
     ``prefer``: "auto" (default: the compiled angular caster when the rays are a rotating grid
-    from a fixed pose, else the compiled any-ray ``clustered`` caster); a kind of
+    from a fixed pose, else the compiled any-ray ``clustered`` caster) or a kind of
     ``PEOPLE_CASTERS`` by name ("angular", "angular-numpy", "clustered", "bvh", "warp"; one that
-    takes only a fixed rotating grid is refused for other scans); a ray-casting backend name
-    ("embree", "mitsuba", "open3d", "default": the BVH reference caster on it); or a caster
-    object, used as is.
+    takes only a fixed rotating grid is refused for other scans); a kind itself (a registered
+    class: built for this scan); a ray-casting backend name ("embree", "mitsuba", "open3d",
+    "default": the BVH reference caster on it); or a caster object, used as is.
     """
-    if not isinstance(prefer, str):
-        return prefer
-    if prefer == "auto":
-        prefer = "angular" if fixed_grid(scan) else "clustered"
-    if prefer in PEOPLE_CASTERS:
-        kind = PEOPLE_CASTERS[prefer]
-        if not kind.any_rays and not fixed_grid(scan):
-            raise fail("simulation", "people_caster", f"a caster that takes any rays for a moving sensor or a non-rotating "
-                                                      f"pattern ({prefer!r} takes a fixed rotating grid only)")  # fmt: skip
-        return kind.for_scan(scan)
-    if prefer in ("default", *available_backends()):
-        return BVHPosedCaster(prefer)
-    raise fail("simulation", "people_caster", f"one of auto, {', '.join(PEOPLE_CASTERS.types)} or a backend name, found {prefer!r}")
+    if isinstance(prefer, str):
+        if prefer in ("default", *available_backends()) and prefer not in PEOPLE_CASTERS.names:
+            return BVHPosedCaster(prefer)
+        prefer = PEOPLE_CASTERS.choose(prefer, scan)
+    if isinstance(prefer, type):  # a kind: its caster for this scan
+        PEOPLE_CASTERS.check(prefer, scan)
+        return prefer.for_scan(scan)
+    return prefer
