@@ -21,6 +21,7 @@ from typing import Annotated, Any, Generic, TypeVar, Union
 from pydantic import PlainValidator, ValidationError, ValidationInfo
 from pydantic_core import PydanticCustomError
 
+from simlidar.errors import fail
 from simlidar.schema import describe
 
 T = TypeVar("T")
@@ -78,6 +79,15 @@ class Registry(Generic[T]):
             loc, text = describe(e)  # the section's first error, named by its own key
             raise PydanticCustomError("field", "{text}", {"key": ".".join(map(str, loc)), "text": text}) from None
         return section
+
+    def parse(self, data: Any, source: str, context: dict | None = None) -> Any:
+        """``data`` validated by its kind's ``Section`` at an edge other than a config file (a
+        command-line option, a caller's mapping): a one-line ``SimlidarError`` naming the key
+        (``source: key: expected ...``) otherwise."""
+        try:
+            return self.validate_section(data, context)
+        except PydanticCustomError as e:
+            raise fail(source, (e.context or {}).get("key"), e.message()) from None
 
     def field(self) -> Any:
         """A pydantic field type: a mapping validated by its kind's ``Section`` (the validation

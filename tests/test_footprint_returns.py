@@ -330,13 +330,13 @@ def test_generated_files_carry_return_fields_only_with_a_footprint(tmp_path):
 def test_moving_platform_casts_every_subray_grid():
     """A moving platform that stands still (linear, 0 m/s) casts each sub-ray grid per sweep: the same
     returns as the static fast path."""
-    from simlidar.platform import make_platform
+    from simlidar.platform import PLATFORMS, make_platform
     from simlidar.sensor import world_from_sensor
     from simlidar.simulate.scene_scan import cast_moving, prepare_moving
 
     sensor = _sensor(beam={"divergence_rad": (DIV, DIV), "subrays": 7}, return_model={"mode": "dual", "range_resolution_m": 1.0})
     scene = _plate_scene(12.0)
-    still = make_platform({"type": "linear", "speed_mps": 0.0}, world_from_sensor(scene.sensor_mount))
+    still = make_platform(PLATFORMS.parse({"type": "linear", "speed_mps": 0.0}, "test"), world_from_sensor(scene.sensor_mount))
     moving = cast_moving(prepare_moving(sensor, scene, still), 0.0)
     assert moving.moving and len(moving.subrays) == 6
     a = simulate_sweep(cast_static(sensor, scene), [], 0.0, np.random.default_rng(1))

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from simlidar.errors import SimlidarError
-from simlidar.platform import LinearPlatform, StaticPlatform, TrajectoryPlatform, from_record, make_platform
+from simlidar.platform import PLATFORMS, LinearPlatform, StaticPlatform, TrajectoryPlatform, from_record, make_platform
 from simlidar.sensor import load_sensor, sweep_rays, world_from_sensor
 from simlidar.sensor.patterns import RotatingPattern, make_pattern
 
@@ -37,14 +37,14 @@ def test_static_and_linear_platforms():
     T0 = world_from_sensor([1.0, 2.0, 1.9, 0.0, np.radians(5), np.radians(30)])
     t = np.array([0.0, 0.05, 0.1, 1.0])
     static = make_platform(None, T0)
-    assert isinstance(static, StaticPlatform) and static.is_static
+    assert isinstance(static, StaticPlatform) and not static.moves
     assert np.array_equal(static.world_from_sensor(t), np.broadcast_to(T0, (4, 4, 4)))
-    straight = make_platform({"type": "linear", "speed_mps": 10.0}, T0)
+    straight = make_platform(PLATFORMS.parse({"type": "linear", "speed_mps": 10.0}, "test"), T0)
     P = straight.world_from_sensor(t)
     assert np.allclose(P[:, :3, :3], T0[:3, :3])  # no turning
     heading = np.array([np.cos(np.radians(30)), np.sin(np.radians(30)), 0.0])  # default: the mount's yaw
     assert np.allclose(P[:, :3, 3], T0[:3, 3] + 10.0 * t[:, None] * heading)
-    turning = make_platform({"type": "linear", "speed_mps": 10.0, "heading_deg": 90.0, "yaw_rate_deg_s": 36.0}, T0)
+    turning = make_platform(PLATFORMS.parse({"type": "linear", "speed_mps": 10.0, "heading_deg": 90.0, "yaw_rate_deg_s": 36.0}, "test"), T0)
     P = turning.world_from_sensor(np.linspace(0.0, 10.0, 101))  # one full turn in 10 s: a circle of radius v / w
     r = 10.0 / np.radians(36.0)
     centre = T0[:3, 3] + np.array([-r, 0.0, 0.0])  # heading +y, turning left
@@ -63,7 +63,7 @@ def test_trajectory_platform(tmp_path):
                      [3.0, 4.0, 6.0, 3.0, 0.0, -20.0, 180.0]])
     path = tmp_path / "path.csv"
     path.write_text("t,x,y,z,roll,pitch,yaw\n# a comment\n" + "\n".join(",".join(f"{v:g}" for v in r) for r in rows) + "\n")
-    traj = make_platform({"type": "trajectory", "file": str(path)}, np.eye(4))
+    traj = make_platform(PLATFORMS.parse({"type": "trajectory", "file": str(path)}, "test"), np.eye(4))
     assert isinstance(traj, TrajectoryPlatform)
     P = traj.world_from_sensor(rows[:, 0])
     for p, r in zip(P, rows):  # at the samples: exactly the rows' poses (the mount's convention)

@@ -42,8 +42,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=run)
 
 
-def parse_platform(text: str | None) -> dict | None:
-    """``--platform`` (a YAML mapping) validated by the generation schema's platform entry."""
+def parse_platform(text: str | None):
+    """``--platform`` (a YAML mapping) validated by the generation schema's platform entry: the
+    kind's section (None when not given)."""
     if text is None:
         return None
     # lazy: loads when the command runs (--help imports only numpy)
@@ -58,7 +59,7 @@ def parse_platform(text: str | None) -> dict | None:
     except yaml.YAMLError:
         raise fail("--platform", None, f"a YAML mapping such as '{{type: linear, speed_mps: 10}}', found {text!r}") from None
     entry = validate(SensorEntry, {"preset": "-", "platform": data}, "--platform", base_dir=".")
-    return entry.platform.model_dump(exclude_none=True)
+    return entry.platform
 
 
 def scan_person(scene, distance_m: float, population: str, seed: int):
@@ -118,15 +119,17 @@ def run(args: argparse.Namespace) -> int:
     bodies = []
     if args.person_distance is not None:
         bodies.append(scan_person(scene, args.person_distance, args.population, args.seed))
-    spec = parse_platform(args.platform)
+    section = parse_platform(args.platform)
     attrs = {"sensor": sensor.name, "scene": scene.name, "seed": args.seed}
     platform = None
-    if spec is not None and spec["type"] != "static":  # every ray posed at its own firing time; points in the sensor frame of that instant
+    # lazy: loads when the command runs (--help imports only numpy)
+    from simlidar.platform import PLATFORMS, make_platform
+
+    if section is not None and PLATFORMS[section.type].moves:  # every ray posed at its own firing time; points in the sensor frame of that instant
         # lazy: loads when the command runs (--help imports only numpy)
-        from simlidar.platform import make_platform
         from simlidar.sensor import world_from_sensor
 
-        platform = make_platform(spec, world_from_sensor(scene.sensor_mount))
+        platform = make_platform(section, world_from_sensor(scene.sensor_mount))
     sim = Simulator(sensor, scene, platform, backend=args.backend)
     static = sim.scan(0.0)
     if platform is None:

@@ -30,7 +30,7 @@ from simlidar.placement import resolve_placement
 from simlidar.scene import Scene, load_scene
 from simlidar.limits import check_memory
 from simlidar.motion import list_actions
-from simlidar.platform import read_trajectory
+from simlidar.platform import PLATFORMS, PlatformSection
 from simlidar.schema import read_yaml, validate
 from simlidar.sensor import load_sensor
 from simlidar.simulate.people import placed_motion
@@ -54,7 +54,7 @@ class ShardSpec:
     body_model: str
     motion_key: str = ""    # the primary person's motion clip (for the train/test split)
     body_key: int = 0       # the primary person's body index (for the train/test split)
-    platform: dict | None = None  # the sensor entry's platform ({type: linear, ...}; None = static on the mount)
+    platform: PlatformSection | None = None  # the sensor entry's validated platform section (None = static on the mount)
     deskew: bool = False          # also store motion-compensated points (moving platforms)
     cameras: tuple = ()           # the sensor entry's cameras: simlidar.camera.schema.CameraSetup (resolved)
 
@@ -156,8 +156,7 @@ def _resolve_world(cfg: GenerationConfig, src: str):
             sensors.append(load_sensor(s["preset"], yaml_overrides=over))
         except SimlidarError as e:
             raise SimlidarError(f"{src}: sensors[{i}]: {e}") from None
-        _check_platform(s.get("platform"), sensors[-1], float(cfg.model.duration_s), src, f"sensors[{i}].platform",
-                        cfg.model.people_per_scene)
+        _check_platform(_platform_of(cfg.model.sensors[i]), sensors[-1], cfg.model, src, f"sensors[{i}].platform")
     cameras = [_resolve_cameras(entry, sensor, src, f"sensors[{i}]") for i, (entry, sensor) in enumerate(zip(cfg.model.sensors, sensors))]
     scenes = []
     for i, entry in enumerate(cfg.model.scenes):
@@ -186,24 +185,21 @@ def _resolve_cameras(entry, sensor, src: str, where: str) -> tuple:
     return tuple(resolve_camera(c, sensor.rate_hz, src, f"{where}.cameras[{j}]") for j, c in enumerate(entry.cameras))
 
 
-def _check_platform(platform: dict | None, sensor, duration_s: float, src: str, where: str, cfg_people: int = 1) -> None:
-    """A trajectory file must read and cover every sweep of the sequence: [0, duration + one sweep];
-    an attached sensor must ride on a person of the sequence."""
-    if platform and platform["type"] == "attached":
-        k = int(platform.get("person", 1))
-        if k > cfg_people:
-            raise fail(src, f"{where}.person", f"a person of the sequence (people_per_scene is {cfg_people}), found {k}")
-    if not platform or platform["type"] != "trajectory":
-        return
+def _platform_of(entry) -> PlatformSection | None:
+    """A sensor entry's validated ``platform`` section (None: static on the scene's mount)."""
+    return None if isinstance(entry, str) else entry.platform
 
+
+def _check_platform(section: PlatformSection | None, sensor, model: GenerationFile, src: str, where: str) -> None:
+    """The platform kind's own check against the sequence (``Platform.check``: its sweeps' end,
+    its people); errors name the section's key."""
+    if section is None:
+        return
+    end = frames_in(model.duration_s, sensor.rate_hz) / sensor.rate_hz
     try:
-        rows = read_trajectory(platform["file"])
+        PLATFORMS[section.type].check(section, end, model.people_per_scene)
     except SimlidarError as e:
-        raise SimlidarError(f"{src}: {where}.file: {e}") from None
-    end = frames_in(duration_s, sensor.rate_hz) / sensor.rate_hz
-    if rows[0, 0] > 0.0 or rows[-1, 0] < end:
-        raise fail(src, f"{where}.file", f"a trajectory covering t = 0 .. {end:g} s (every sweep of the sequence), "
-                                         f"found {rows[0, 0]:g} .. {rows[-1, 0]:g} s")
+        raise SimlidarError(f"{src}: {where}.{e}") from None
 
 
 def _expand(cfg: GenerationConfig, src: str) -> list[ShardSpec]:
@@ -249,7 +245,7 @@ def _expand(cfg: GenerationConfig, src: str) -> list[ShardSpec]:
         sname = f"{index:05d}_{sensors[si].name}_{scenes[ci].name}_{_slug(raw['motions'][mi])}_b{bi}_p{pi}_r{ri}"
         shards.append(ShardSpec(index=index, name=sname, sensor=sensors[si], scene=scenes[ci], people=tuple(people),
                                 duration_s=duration, seed=seed, simulation=sim, body_model=raw["bodies"]["model"],
-                                motion_key=motion_key, body_key=bi, platform=raw["sensors"][si].get("platform"),
+                                motion_key=motion_key, body_key=bi, platform=_platform_of(model.sensors[si]),
                                 deskew=bool(raw["sensors"][si].get("deskew", False)), cameras=cameras[si]))  # fmt: skip
     _check_placements(shards, src)
     return shards

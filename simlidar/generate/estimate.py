@@ -23,6 +23,7 @@ import numpy as np
 
 from simlidar.formats.sequence import PEOPLE_FIELDS
 from simlidar.generate.config import GenerationConfig, ShardSpec
+from simlidar.platform import PLATFORMS
 from simlidar.point_fields import POINT_FIELDS, RETURN_FIELDS
 from simlidar.sensor.waveform import reports_return_fields
 
@@ -67,7 +68,7 @@ def shard_bytes(spec: ShardSpec) -> int:
     point = sum(np.dtype(t).itemsize for t in fields.values()) + (12 if spec.deskew else 0)
     returns = 2 if reports_return_fields(sensor) else 1
     rays = sensor.num_beams * sensor.columns
-    moving = bool(spec.platform) and spec.platform.get("type", "static") != "static"
+    moving = spec.platform is not None and PLATFORMS[spec.platform.type].moves
     if sim.store == "people":
         rays = min(rays, sum(person_rays(sensor, nearest_distance(p["placement"], moving)) for p in spec.people))
     elif sim.scope == "people" and sensor.pattern_type == "rotating":

@@ -25,7 +25,7 @@ from simlidar.formats.sequence import SequenceWriter
 from simlidar.formats.world import DESKEWED_FIELDS, deskew as deskew_points
 from simlidar.generate.config import ShardSpec
 from simlidar.parallel import limited, set_threads, threads
-from simlidar.platform import make_platform
+from simlidar.platform import PLATFORMS, make_platform
 from simlidar.point_fields import RETURN_FIELDS
 from simlidar.raycast import PEOPLE_CASTERS, PosedMeshCaster, posed_caster_for
 from simlidar.sensor import sensor_to_yaml, world_from_sensor
@@ -64,17 +64,15 @@ def build_shard(spec: ShardSpec):
 def shard_platform(spec: ShardSpec, people: list):
     """The shard's moving ``simlidar.platform.Platform``, or None for a sensor on the scene's mount;
     ``people`` (``Person``) carry an attached sensor, whose path is sampled over every sweep."""
-    if not spec.platform or spec.platform.get("type", "static") == "static":
+    if spec.platform is None or not PLATFORMS[spec.platform.type].moves:
         return None
-
-    n_frames = spec.n_frames
     return make_platform(spec.platform, world_from_sensor(spec.scene.sensor_mount), people,
-                         span_s=(0.0, n_frames / spec.sensor.rate_hz))
+                         span_s=(0.0, spec.n_frames / spec.sensor.rate_hz))
 
 
-def _wearer(spec: ShardSpec) -> int:
-    """0-based index of the person wearing an attached sensor, -1 if none."""
-    return int(spec.platform.get("person", 1)) - 1 if spec.platform and spec.platform.get("type") == "attached" else -1
+def _wearer(spec: ShardSpec) -> int | None:
+    """0-based index of the person carrying the sensor (``Platform.wearer``), None if none."""
+    return None if spec.platform is None else PLATFORMS[spec.platform.type].wearer(spec.platform)
 
 
 def people_caster(spec: ShardSpec, sim) -> tuple[PosedMeshCaster | type[PosedMeshCaster], bool]:
@@ -117,8 +115,9 @@ class ShardFrames:
         self.S = np.linalg.inv(self.sim.world_from_sensor)
         self.rng = np.random.default_rng([spec.seed, spec.index])
         self.instances = [p.instance() for p in self.people]
-        if _wearer(spec) >= 0:  # the wearer of an attached sensor is not cast (docs/GENERATE.md)
-            self.instances[_wearer(spec)].cast = False
+        wearer = _wearer(spec)
+        if wearer is not None:  # the person carrying the sensor is not cast (docs/GENERATE.md)
+            self.instances[wearer].cast = False
         self.caster, self.aside_ok = people_caster(spec, self.sim)
         self.batch = MOVING_BATCH if self.moving is not None else FRAME_BATCH
         self.firsts = range(0, spec.n_frames, self.batch)
@@ -364,7 +363,7 @@ def _render_camera(spec: ShardSpec, ci: int, built, out_dir: Path, stem: str, wr
     poses = (np.broadcast_to(sim.world_from_sensor, (len(times), 4, 4)) if platform is None
              else platform.world_from_sensor(times))
     cams = np.stack([world_from_camera(cam, W) for W in poses])
-    wearer = _wearer(spec)  # the wearer of an attached sensor is not seen by its rig (as by the LiDAR)
+    wearer = _wearer(spec)  # the person carrying the sensor is not seen by its rig (as by the LiDAR)
     seen = [(k, people[k].instance()) for k in range(len(people)) if k != wearer]
 
     renderer = CameraRenderer(cam, scene.meshes)

@@ -27,6 +27,7 @@ from pydantic import Field, field_validator
 from scipy.spatial.transform import Rotation
 
 from simlidar.body.skeleton import SMPL_JOINT_NAMES
+from simlidar.errors import fail
 from simlidar.platform.base import PLATFORMS, Platform, pose_matrices
 from simlidar.schema import Schema
 
@@ -92,7 +93,16 @@ class AttachedPlatform(Platform):
                 "sample_rate_hz": self.sample_rate_hz, "samples": samples.tolist()}
 
     @classmethod
-    def build(cls, section, mount: np.ndarray, people=None, span_s=(0.0, 1.0)) -> AttachedPlatform:
+    def check(cls, section: AttachedSection, end_s: float, people: int) -> None:
+        if section.person > people:
+            raise fail("person", None, f"a person of the sequence (people_per_scene is {people}), found {section.person}")
+
+    @classmethod
+    def wearer(cls, section: AttachedSection) -> int:
+        return section.person - 1
+
+    @classmethod
+    def build(cls, section: AttachedSection, mount: np.ndarray, people=None, span_s=(0.0, 1.0)) -> AttachedPlatform:
         """Rides on ``people[section.person - 1]``; the path is sampled over ``span_s`` for the file."""
         person = people[section.person - 1]
         j = SMPL_JOINT_NAMES.index(section.joint)

@@ -9,11 +9,13 @@ pose any point at its own firing time without the config (``simlidar.formats.poi
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
+from typing import ClassVar
 
 import numba
 import numpy as np
 
 from simlidar.registry import Registry
+from simlidar.schema import Schema
 
 
 def pose_matrices(rotations: np.ndarray, positions: np.ndarray) -> np.ndarray:
@@ -92,10 +94,25 @@ class Platform(ABC):
     ``Section`` (its config schema), ``build(section, mount, people, span_s)`` (from the validated
     section: ``mount`` (4,4) the scene's world-from-sensor, ``people`` the sequence's
     ``simlidar.simulate.people.Person``, ``span_s`` the times the sequence covers) and
-    ``from_record(record)`` (from what a sequence file stores), and is added to ``PLATFORMS``."""
+    ``from_record(record)`` (from what a sequence file stores), and is added to ``PLATFORMS``.
+    What a generation asks of a kind before building it: ``moves`` (False: the sensor stays on
+    the scene's mount, the simulator's fast path), ``check(section, end_s, people)`` (the
+    section fits the sequence) and ``wearer(section)`` (the person carrying the sensor)."""
 
-    type: str = ""
-    is_static: bool = False  # True: one pose for all time (the simulator's fast path)
+    type: ClassVar[str] = ""
+    moves: ClassVar[bool] = True
+
+    @classmethod
+    def check(cls, section, end_s: float, people: int) -> None:
+        """Refuse a ``section`` that cannot carry the sensor through a sequence of ``people``
+        people whose sweeps end at ``end_s`` (s): a ``SimlidarError`` reading ``key: expected``
+        (the section's key). Default: every section fits."""
+
+    @classmethod
+    def wearer(cls, section) -> int | None:
+        """0-based index of the person of the sequence who carries the sensor (not cast, not seen
+        by the rig's cameras), or None."""
+        return None
 
     @abstractmethod
     def world_from_sensor(self, times_s: np.ndarray) -> np.ndarray:
@@ -138,3 +155,4 @@ class Platform(ABC):
 
 
 PLATFORMS: Registry[Platform] = Registry("platform")
+PlatformSection = Schema  # a platform kind's validated config section (its ``Section``, with ``type``)

@@ -22,7 +22,7 @@ class StaticPlatform(Platform):
 
     type = "static"
     Section = StaticSection
-    is_static = True
+    moves = False
 
     def __init__(self, world_from_sensor: np.ndarray):
         self.T = np.asarray(world_from_sensor, dtype=np.float64).reshape(4, 4)

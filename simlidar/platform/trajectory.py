@@ -17,7 +17,7 @@ import numpy as np
 from pydantic import Field
 from scipy.spatial.transform import Rotation, Slerp
 
-from simlidar.errors import fail
+from simlidar.errors import SimlidarError, fail
 from simlidar.platform.base import PLATFORMS, Platform, pose_matrices
 from simlidar.schema import ConfigPath, Schema
 
@@ -57,7 +57,6 @@ class TrajectorySection(Schema):
 
     type: Literal["trajectory"]
     file: ConfigPath = Field(min_length=1, description="trajectory CSV, relative to the config file")
-
 
 
 @PLATFORMS.register
@@ -102,7 +101,18 @@ class TrajectoryPlatform(Platform):
         return {"type": "trajectory", "file": self.file, "columns": list(COLUMNS), "samples": self.samples.tolist()}
 
     @classmethod
-    def build(cls, section, mount: np.ndarray, people=None, span_s=(0.0, 1.0)) -> TrajectoryPlatform:
+    def check(cls, section: TrajectorySection, end_s: float, people: int) -> None:
+        """The file must read and cover every sweep of the sequence: [0, ``end_s``]."""
+        try:
+            rows = read_trajectory(section.file)
+        except SimlidarError as e:
+            raise SimlidarError(f"file: {e}") from None
+        if rows[0, 0] > 0.0 or rows[-1, 0] < end_s:
+            raise fail("file", None, f"a trajectory covering t = 0 .. {end_s:g} s (every sweep of the sequence), "
+                                     f"found {rows[0, 0]:g} .. {rows[-1, 0]:g} s")
+
+    @classmethod
+    def build(cls, section: TrajectorySection, mount: np.ndarray, people=None, span_s=(0.0, 1.0)) -> TrajectoryPlatform:
         return cls.from_file(section.file)
 
     @classmethod
