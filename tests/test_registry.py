@@ -231,11 +231,11 @@ def test_a_registered_placement_puts_people_where_it_says(tmp_path):
 
     from simlidar.generate.config import load_generation_config
     from simlidar.motion import kinematics
-    from simlidar.placement import PLACEMENTS, PlacementSection
+    from simlidar.placement import PLACEMENTS, Placement, PlacementSection
     from simlidar.simulate.people import placed_motion
 
     @PLACEMENTS.register
-    class Spot:
+    class Spot(Placement):
         """At a world point (x, y), facing the sensor."""
 
         type = "test_spot"
@@ -246,13 +246,8 @@ def test_a_registered_placement_puts_people_where_it_says(tmp_path):
             x: float = Field(gt=0.0)
             y: float
 
-        @staticmethod
-        def resolve(out, scene, rng):
-            pass
-
-        @staticmethod
-        def polyline(path, sensor, length, rng):
-            p = np.array([path["x"], path["y"]])
+        def polyline(self, sensor, length, rng):
+            p = np.array([self.section.x, self.section.y])
             return np.stack([p, p + (sensor - p) / np.linalg.norm(sensor - p)])
 
     try:

@@ -25,8 +25,8 @@ from simlidar.body.clothing import draw_outfit
 from simlidar.body.population import POPULATIONS, draw_betas
 from simlidar.camera.schema import resolve_camera
 from simlidar.errors import SimlidarError, fail
-from simlidar.generate.schema import PLACEMENT_TYPES, GenerationFile, SceneEntry, Simulation
-from simlidar.placement import resolve_placement
+from simlidar.generate.schema import GenerationFile, SceneEntry, Simulation
+from simlidar.placement import placement_of
 from simlidar.scene import Scene, load_scene
 from simlidar.limits import check_memory
 from simlidar.motion import list_actions
@@ -35,7 +35,7 @@ from simlidar.schema import read_yaml, validate
 from simlidar.sensor import load_sensor
 from simlidar.simulate.people import placed_motion
 
-__all__ = ["GenerationConfig", "ShardSpec", "load_generation_config", "PLACEMENT_TYPES"]
+__all__ = ["GenerationConfig", "ShardSpec", "load_generation_config"]
 
 
 @dataclass(frozen=True)
@@ -46,8 +46,8 @@ class ShardSpec:
     name: str
     sensor: object          # the resolved simlidar.sensor.Sensor
     scene: object           # the resolved simlidar.scene.Scene
-    people: tuple           # of {"motion": {...}, "body": int, "betas": [...], "placement": {...}, "reflectivity": r,
-                            #     "motion_seed": s[, "clothing": simlidar.body.clothing.draw_outfit record]}
+    people: tuple           # of {"motion": {...}, "body": int, "betas": [...], "placement": Placement (resolved),
+                            #     "reflectivity": r, "motion_seed": s[, "clothing": simlidar.body.clothing.draw_outfit record]}
     duration_s: float
     seed: int
     simulation: Simulation
@@ -57,6 +57,10 @@ class ShardSpec:
     platform: PlatformSection | None = None  # the sensor entry's validated platform section (None = static on the mount)
     deskew: bool = False          # also store motion-compensated points (moving platforms)
     cameras: tuple = ()           # the sensor entry's cameras: simlidar.camera.schema.CameraSetup (resolved)
+
+    def people_records(self) -> list[dict]:
+        """The people as a sequence file records them (each placement's ``record()``)."""
+        return [{**p, "placement": p["placement"].record()} for p in self.people]
 
     @property
     def n_frames(self) -> int:
@@ -206,17 +210,17 @@ def _expand(cfg: GenerationConfig, src: str) -> list[ShardSpec]:
     raw, model = cfg.raw, cfg.model
     sensors, scenes, arrays, cameras = _resolve_world(cfg, src)
     betas = _betas_for(model, src, arrays.num_betas)
-    for i, pl in enumerate(raw["placements"]):
-        for key in ("distance", "from", "to", "min", "max"):
-            v = pl.get(key)
-            for x in (v if isinstance(v, list) else [v] if v is not None else []):
+    placements = [placement_of(section) for section in model.placements]  # each kind built from its section
+    for i, placement in enumerate(placements):
+        for key, values in placement.distances().items():
+            for x in values:
                 for s in sensors:
                     if x > s.return_model.max_range_m:
                         raise fail(src, f"placements[{i}].{key}", f"a distance within {s.name}'s max range {s.return_model.max_range_m} m, found {x}")
     sim = model.simulation
     seed, duration, k_people = model.seed, model.duration_s, model.people_per_scene
     shards: list[ShardSpec] = []
-    sizes = (len(sensors), len(scenes), len(raw["motions"]), len(betas), len(raw["placements"]), model.repeats)
+    sizes = (len(sensors), len(scenes), len(raw["motions"]), len(betas), len(placements), model.repeats)
     n_shards = int(np.prod(sizes, dtype=np.float64))
     check_memory(src, None, float(n_shards) * k_people * SHARD_PLAN_BYTES,
                  f"a plan of {n_shards:,} shards (sensors x scenes x motions x bodies x placements x repeats)")
@@ -232,9 +236,12 @@ def _expand(cfg: GenerationConfig, src: str) -> list[ShardSpec]:
         people = []
         for k in range(k_people):
             m_i, b_i, p_i = (mi, bi, pi) if k == 0 else (int(rng.integers(len(raw["motions"]))),
-                                                        int(rng.integers(len(betas))), int(rng.integers(len(raw["placements"]))))
-            pl = resolve_placement(raw["placements"][p_i], scenes[ci], rng)
-            people.append({"motion": raw["motions"][m_i], "body": b_i, "betas": betas[b_i], "placement": pl,
+                                                        int(rng.integers(len(betas))), int(rng.integers(len(placements))))
+            try:
+                placement = placements[p_i].resolved(scenes[ci], rng)
+            except SimlidarError as e:
+                raise SimlidarError(f"{src}: placements[{p_i}].{e}") from None
+            people.append({"motion": raw["motions"][m_i], "body": b_i, "betas": betas[b_i], "placement": placement,
                            "reflectivity": float(np.round(rng.uniform(refl[0], refl[1]), 4)),
                            "motion_seed": int(rng.integers(2**31))})
             if clothing or carry:  # its own generator, seeded by the person's seed: the shard's draws are untouched
@@ -265,7 +272,8 @@ def _check_placements(shards: list[ShardSpec], src: str) -> None:
     for spec in shards:
         scene = spec.scene
         for k, person in enumerate(spec.people):
-            key = json.dumps([scene.source, scene.sensor_mount, person["placement"], person["motion"], person["motion_seed"]], sort_keys=True)
+            key = json.dumps([scene.source, scene.sensor_mount, person["placement"].record(), person["motion"], person["motion_seed"]],
+                             sort_keys=True)
             if key in seen:
                 continue
             seen.add(key)

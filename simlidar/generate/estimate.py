@@ -23,6 +23,7 @@ import numpy as np
 
 from simlidar.formats.sequence import PEOPLE_FIELDS
 from simlidar.generate.config import GenerationConfig, ShardSpec
+from simlidar.placement import Placement
 from simlidar.platform import PLATFORMS
 from simlidar.point_fields import POINT_FIELDS, RETURN_FIELDS
 from simlidar.sensor.waveform import reports_return_fields
@@ -33,12 +34,11 @@ PERSON_NEAREST_M = 1.0  # the nearest a person comes to a sensor on a moving pla
 IMAGE_BYTES_PER_PIXEL = 12  # RGB (3) + depth (4) + instance (2) + part (1) + headroom
 BODY_VERTICES = 14_000  # the most vertices of a body model (the open body 13,718; SMPL 6,890)
 EXPORT_BYTES_PER_PERSON_FRAME = 512 * 3 * 4 + 2 * 72 * 8 + 24 * 3 * 8 + 256  # points, pose, joints, the rest
-_DISTANCE_KEYS = ("distance", "from", "to", "min", "max", "radius")
 
 
-def nearest_distance(placement: dict, moving: bool) -> float:
-    """The nearest a placement's person comes to the sensor, m (at least ``PERSON_NEAREST_M``)."""
-    values = [placement[k] for k in _DISTANCE_KEYS if isinstance(placement.get(k), (int, float))]
+def nearest_distance(placement: Placement, moving: bool) -> float:
+    """The nearest a resolved placement's person comes to the sensor, m (at least ``PERSON_NEAREST_M``)."""
+    values = [x for xs in placement.distances().values() for x in xs]
     return PERSON_NEAREST_M if moving or not values else max(PERSON_NEAREST_M, min(values))
 
 

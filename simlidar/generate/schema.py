@@ -20,20 +20,17 @@ from simlidar.camera.schema import CameraEntry, check_names
 from simlidar.raycast import PEOPLE_CASTERS
 from simlidar.raycast.factory import BACKENDS, check_backend
 from simlidar.schema import UNION_FIELDS, UNION_TAGS, ConfigPath, Schema, field_error
-from simlidar.placement import PLACEMENTS, ordered_band
+from simlidar.placement import PLACEMENTS, default_placements, ordered_band
 from simlidar.platform import PLATFORMS
 from simlidar.scene.schema import Mount
 from simlidar.sensor.schema import SensorFile
-
-_ordered_band = ordered_band
 
 
 def _kind(v: Any) -> str:
     return "name" if isinstance(v, str) else "entry"
 
 
-Placement = PLACEMENTS.field()  # standing, line, circle, random_walk, ... (simlidar.placement)
-PLACEMENT_TYPES = PLACEMENTS.types
+PlacementEntry = PLACEMENTS.field()  # standing, line, circle, random_walk, ... (simlidar.placement)
 UNION_TAGS.update(("name", "entry"))
 
 # a sensor entry: a preset or file plus any sensor-file field as an override, in YAML units
@@ -166,7 +163,7 @@ class Simulation(Schema):
                             "slow); warp: the batched Warp caster, 16 sweeps per launch, on a GPU when Warp sees one",
         json_schema_extra={"enum": list(PEOPLE_CASTERS.names)})
 
-    _band = field_validator("reflectivity")(classmethod(lambda cls, v: _ordered_band(v)))
+    _band = field_validator("reflectivity")(classmethod(lambda cls, v: ordered_band(v)))
 
     # fields added after the first release: recorded in the canonical config only when not at
     # their default (see Export.late_fields)
@@ -204,7 +201,7 @@ class GenerationFile(Schema):
         ["walking"], min_length=1, description="library actions, motion files, or {name|file: ..., speed: ...}")
     bodies: Bodies = Bodies()
     people_per_scene: int = Field(1, ge=1, le=16)
-    placements: list[Placement] = Field([PLACEMENTS["line"].Section(type="line", **{"from": 12.0, "to": 28.0})], min_length=1)
+    placements: list[PlacementEntry] = Field(default_factory=default_placements, min_length=1)
     repeats: int = Field(1, ge=1, le=1_000_000, description="seeds per combination")
     simulation: Simulation = Simulation()
     export: Export = Export()

@@ -271,7 +271,7 @@ def _run_shard(spec: ShardSpec, out_dir: str | Path, config_json: str, progress)
         "sensor": sensor_to_yaml(sensor), "sensor_name": sensor.name, "scene": scene.name,
         "scene_source": Path(scene.source).name, "body_model": spec.body_model,
         "motions": [p.motion.source or p.motion.name for p in people],
-        "people": list(spec.people), "software": f"simlidar {__version__}",
+        "people": spec.people_records(), "software": f"simlidar {__version__}",
         "frame_convention": "points in the sensor frame (x forward, y left, z up), metres",
         "block_columns": spec.simulation.block_columns,
     }

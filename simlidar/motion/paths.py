@@ -20,17 +20,11 @@ from dataclasses import replace
 
 import numpy as np
 
-from simlidar.errors import fail
 from simlidar.motion import kinematics, rot
 from simlidar.motion.motion import Motion
-from simlidar.placement import PLACEMENTS, kind_of
+from simlidar.placement import Placement, PlacementSection, placement_of
 
 LOCOMOTION_SPEED = 0.2  # m/s
-
-
-def _polyline(path: dict, sensor: np.ndarray, length: float, rng) -> np.ndarray:
-    """The path's polyline in the world's xy plane (``simlidar.placement``: its kind's ``polyline``)."""
-    return kind_of(path).polyline(path, sensor, length, rng)
 
 
 def _along(poly: np.ndarray, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -53,10 +47,12 @@ def _smooth(x: np.ndarray, window: int) -> np.ndarray:
     return np.stack([np.convolve(pad[:, k], kernel, mode="valid") for k in range(x.shape[1])], -1)
 
 
-def place_motion(motion: Motion, path: dict, sensor_xy=(0.0, 0.0), ground_z: float = 0.0, rng=None) -> Motion:
-    """The motion moved onto ``path`` (see the module docstring); returns a new, non-looping Motion."""
-    if not isinstance(path, dict):
-        raise fail("path", None, f"a mapping with a 'type' ({', '.join(PLACEMENTS.types)})")
+def place_motion(motion: Motion, path: Placement | PlacementSection | dict, sensor_xy=(0.0, 0.0), ground_z: float = 0.0,
+                 rng=None) -> Motion:
+    """The motion moved onto ``path`` (see the module docstring): a ``simlidar.placement.Placement``
+    (a shard's, resolved), its validated section, or a mapping such as ``{type: standing,
+    distance: 12}`` (validated here by its kind's section); returns a new, non-looping Motion."""
+    placement = placement_of(path)
     sensor = np.asarray(sensor_xy, dtype=np.float64)[:2]
     n = motion.num_frames
     j0 = kinematics.rest_joints(motion.betas)[0]
@@ -67,15 +63,15 @@ def place_motion(motion: Motion, path: dict, sensor_xy=(0.0, 0.0), ground_z: flo
     step = np.linalg.norm(np.diff(smooth_xy, axis=0), axis=1)
     s = np.concatenate([[0.0], np.cumsum(step)])
     travelling = n > 1 and s[-1] / max(motion.duration_s, 1e-9) > LOCOMOTION_SPEED
-    poly = _polyline(path, sensor, float(s[-1]), rng)
+    poly = placement.polyline(sensor, float(s[-1]), rng)
     root = rot.aa_to_mat(motion.poses[:, :3])
-    stands = kind_of(path).stands
+    stands = placement.stands
     if travelling and stands:
         # locomotion at a standing spot: played on the spot (a treadmill), its travel removed,
         # its direction of travel turned to face the sensor (turned by facing_deg)
         heading = np.arctan2(vel[:, 1], vel[:, 0])
         q, _ = _along(poly, np.zeros(1))
-        target = np.arctan2(*(sensor - q[0])[::-1]) + np.radians(float(path.get("facing_deg", 0.0)))
+        target = np.arctan2(*(sensor - q[0])[::-1]) + placement.facing_rad
         yaw = target - heading
         res = xy - smooth_xy
         c, sn = np.cos(yaw), np.sin(yaw)
@@ -94,7 +90,7 @@ def place_motion(motion: Motion, path: dict, sensor_xy=(0.0, 0.0), ground_z: flo
         target = h[0]
         if stands:
             to_sensor = np.arctan2(*(sensor - q[0])[::-1])
-            target = to_sensor + np.radians(float(path.get("facing_deg", 0.0)))
+            target = to_sensor + placement.facing_rad
         yaw = np.full(n, target - facing0)
         c, sn = np.cos(yaw), np.sin(yaw)
         d = xy - xy[0]
@@ -105,4 +101,4 @@ def place_motion(motion: Motion, path: dict, sensor_xy=(0.0, 0.0), ground_z: flo
     trans = motion.trans.copy()
     trans[:, :2] = new_xy - j0[:2]
     trans[:, 2] += ground_z
-    return replace(motion, poses=poses, trans=trans, loop=False, name=f"{motion.name}@{path.get('type')}")
+    return replace(motion, poses=poses, trans=trans, loop=False, name=f"{motion.name}@{placement.type}")

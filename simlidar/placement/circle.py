@@ -8,33 +8,26 @@ from typing import Literal
 import numpy as np
 from pydantic import Field, field_validator
 
-from simlidar.errors import fail
-from simlidar.placement.base import PLACEMENTS, Band, Distance, PlacementSection, number, ordered_band
+from simlidar.placement.base import PLACEMENTS, Band, Distance, Placement, PlacementSection, ordered_band
+
+
+class CircleSection(PlacementSection):
+    type: Literal["circle"]
+    radius: Distance | Band = Field(description="m around the sensor, or a band drawn per shard")
+    clockwise: bool = False
+
+    _band = field_validator("radius")(classmethod(lambda cls, v: ordered_band(v)))
 
 
 @PLACEMENTS.register
-class Circle:
+class Circle(Placement):
     type = "circle"
-    stands = False
+    Section = CircleSection
+    distance_fields = ("radius",)
 
-    class Section(PlacementSection):
-        type: Literal["circle"]
-        radius: Distance | Band = Field(description="m around the sensor, or a band drawn per shard")
-        clockwise: bool = False
-
-        _band = field_validator("radius")(classmethod(lambda cls, v: ordered_band(v)))
-
-    @staticmethod
-    def resolve(out: dict, scene, rng: np.random.Generator) -> None:
-        pass
-
-    @staticmethod
-    def polyline(path: dict, sensor: np.ndarray, length: float, rng) -> np.ndarray:
-        r = number(path, "radius")
-        if r <= 0:
-            raise fail("path 'circle'", "radius", f"a positive radius, got {r}")
-        az = np.radians(number(path, "azimuth_deg", 0.0))
+    def polyline(self, sensor: np.ndarray, length: float, rng) -> np.ndarray:
+        r, az = self.section.radius, self.azimuth_rad
         turns = length / (2 * np.pi * r) + 1
-        sgn = -1.0 if path.get("clockwise", False) else 1.0
-        a = az + sgn * np.linspace(0, 2 * np.pi * turns, int(360 * turns) + 2)
+        sign = -1.0 if self.section.clockwise else 1.0
+        a = az + sign * np.linspace(0, 2 * np.pi * turns, int(360 * turns) + 2)
         return sensor + r * np.stack([np.cos(a), np.sin(a)], -1)

@@ -8,26 +8,28 @@ from typing import Literal
 import numpy as np
 from pydantic import Field, field_validator
 
-from simlidar.placement.base import PLACEMENTS, Band, Distance, PlacementSection, direction, number, ordered_band
+from simlidar.placement.base import PLACEMENTS, Band, Distance, Placement, PlacementSection, ordered_band
+
+
+class StandingSection(PlacementSection):
+    type: Literal["standing"]
+    distance: Distance | Band = Field(description="m from the sensor, or a band [a, b] drawn per shard")
+
+    _band = field_validator("distance")(classmethod(lambda cls, v: ordered_band(v)))
 
 
 @PLACEMENTS.register
-class Standing:
+class Standing(Placement):
     type = "standing"
+    Section = StandingSection
     stands = True
+    distance_fields = ("distance",)
 
-    class Section(PlacementSection):
-        type: Literal["standing"]
-        distance: Distance | Band = Field(description="m from the sensor, or a band [a, b] drawn per shard")
+    def resolve_own(self, scene, rng: np.random.Generator) -> dict:
+        if self.section.facing_deg is None:
+            return {"facing_deg": float(np.round(rng.uniform(0, 360), 3))}
+        return {}
 
-        _band = field_validator("distance")(classmethod(lambda cls, v: ordered_band(v)))
-
-    @staticmethod
-    def resolve(out: dict, scene, rng: np.random.Generator) -> None:
-        if "facing_deg" not in out:
-            out["facing_deg"] = float(np.round(rng.uniform(0, 360), 3))
-
-    @staticmethod
-    def polyline(path: dict, sensor: np.ndarray, length: float, rng) -> np.ndarray:
-        d, u = number(path, "distance"), direction(path)
+    def polyline(self, sensor: np.ndarray, length: float, rng) -> np.ndarray:
+        d, u = self.section.distance, self.direction()
         return np.stack([sensor + d * u, sensor + (d - 1.0) * u])
