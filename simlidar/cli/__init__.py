@@ -20,15 +20,9 @@ DESCRIPTION = ("Simulate a rotating LiDAR scanning SMPL-format people in a scene
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="simlidar", description=DESCRIPTION)
     parser.add_argument("--version", action="version", version=f"simlidar {__version__}")
-    sub = parser.add_subparsers(dest="command", required=True)
+    commands = parser.add_subparsers(dest="command", required=True)
     for name in _COMMAND_MODULES:
-        try:
-            mod = importlib.import_module(f"simlidar.cli.{name}")
-        except ModuleNotFoundError as e:  # a command module not written yet
-            if e.name == f"simlidar.cli.{name}":
-                continue
-            raise
-        mod.register(sub)
+        importlib.import_module(f"simlidar.cli.{name}").register(commands)
     return parser
 
 

@@ -23,7 +23,7 @@ import numpy as np
 from simlidar.body import load_body, read_body_arrays
 from simlidar.body.clothing import draw_outfit
 from simlidar.body.population import POPULATIONS, draw_betas
-from simlidar.camera.schema import resolve_camera
+from simlidar.camera.schema import CameraSetup, resolve_camera
 from simlidar.errors import SimlidarError, fail
 from simlidar.generate.schema import GenerationFile, SceneEntry, Simulation
 from simlidar.placement import placement_of
@@ -32,7 +32,7 @@ from simlidar.limits import check_memory
 from simlidar.motion import list_actions
 from simlidar.platform import PLATFORMS, PlatformSection
 from simlidar.schema import read_yaml, validate
-from simlidar.sensor import load_sensor
+from simlidar.sensor import Sensor, load_sensor
 from simlidar.simulate.people import placed_motion
 
 __all__ = ["GenerationConfig", "ShardSpec", "load_generation_config"]
@@ -44,10 +44,10 @@ class ShardSpec:
 
     index: int
     name: str
-    sensor: object          # the resolved simlidar.sensor.Sensor
-    scene: object           # the resolved simlidar.scene.Scene
-    people: tuple           # of {"motion": {...}, "body": int, "betas": [...], "placement": Placement (resolved),
-                            #     "reflectivity": r, "motion_seed": s[, "clothing": simlidar.body.clothing.draw_outfit record]}
+    sensor: Sensor
+    scene: Scene
+    people: tuple[dict, ...]  # {"motion": {...}, "body": int, "betas": [...], "placement": Placement (resolved),
+                              #  "reflectivity": r, "motion_seed": s[, "clothing": simlidar.body.clothing.draw_outfit record]}
     duration_s: float
     seed: int
     simulation: Simulation
@@ -56,7 +56,13 @@ class ShardSpec:
     body_key: int = 0       # the primary person's body index (for the train/test split)
     platform: PlatformSection | None = None  # the sensor entry's validated platform section (None = static on the mount)
     deskew: bool = False          # also store motion-compensated points (moving platforms)
-    cameras: tuple = ()           # the sensor entry's cameras: simlidar.camera.schema.CameraSetup (resolved)
+    cameras: tuple[CameraSetup, ...] = ()  # the sensor entry's cameras, resolved
+
+    @property
+    def wearer(self) -> int | None:
+        """0-based index of the person carrying the sensor (``Platform.wearer``: not cast, not seen
+        by the rig's cameras), None if none."""
+        return None if self.platform is None else PLATFORMS[self.platform.type].wearer(self.platform)
 
     def people_records(self) -> list[dict]:
         """The people as a sequence file records them (each placement's ``record()``)."""

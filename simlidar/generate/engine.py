@@ -20,7 +20,9 @@ from simlidar.atomic import leftover_temporaries, write_text_atomic
 from simlidar.errors import SimlidarError, fail
 from simlidar.generate.config import GenerationConfig, ShardSpec
 from simlidar.generate.estimate import generation_bytes
-from simlidar.generate.shard import camera_digest, camera_times, run_shard, sha256_file, shard_path
+from simlidar.generate.cameras import camera_times
+from simlidar.generate.digest import camera_digest, sha256_file
+from simlidar.generate.shard import run_shard, shard_path
 from simlidar.interrupts import sigint_deferred, worker_context
 from simlidar.limits import check_free_space, read_json
 
@@ -48,7 +50,7 @@ def write_manifest(out_dir: Path, cfg: GenerationConfig, done: dict[str, dict], 
 
 def _frame_counts(specs: list[ShardSpec]) -> dict[str, int]:
     """What the progress bar counts per shard: its LiDAR frames (duration x its resolved sensor's
-    rate) and its cameras' images (``shard.camera_times``), each a step."""
+    rate) and its cameras' images (``cameras.camera_times``), each a step."""
     return {spec.name: spec.n_frames + sum(len(camera_times(c.camera.fps, c.camera.exposure_s, spec.n_frames / spec.sensor.rate_hz))
                                            for c in spec.cameras) for spec in specs}
 

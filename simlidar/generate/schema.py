@@ -124,10 +124,10 @@ class Bodies(Schema):
 
     def canonical(self, out: dict) -> dict:
         """``out`` (this section's dump) as configs record it (``carried`` only when set): ``population`` only when not
-        ``mean`` and ``clothing`` only when set and, for ``mean``, not ``none`` (fields added after
-        the first release, as ``Export.late_fields``, but omitted at today's behaviour rather than
-        at the schema default: a config asking for the bodies of before populations keeps its
-        canonical dict and hash; for another population ``none`` differs from unset)."""
+        ``mean`` and ``clothing`` only when set and, for ``mean``, not ``none`` (as
+        ``Export.late_fields``, but omitted where they ask for the unclothed mean-shape bodies
+        rather than at the schema default: such a config's canonical dict and hash do not name
+        them; for another population ``none`` differs from unset)."""
         if self.population == "mean":
             del out["population"]
         if self.clothing is None or (self.clothing == "none" and self.population == "mean"):
@@ -165,8 +165,7 @@ class Simulation(Schema):
 
     _band = field_validator("reflectivity")(classmethod(lambda cls, v: ordered_band(v)))
 
-    # fields added after the first release: recorded in the canonical config only when not at
-    # their default (see Export.late_fields)
+    # recorded in the canonical config only when not at their default (see Export.late_fields)
     late_fields: ClassVar[tuple[str, ...]] = ("people_caster",)
 
 
@@ -182,8 +181,8 @@ class Export(Schema):
     crop_margin_m: float = Field(0.3, ge=0.0, le=2.0, description="realistic crop: margin of the box around the joints, m")
     ground_threshold_m: float = Field(0.1, ge=0.0, le=1.0, description="realistic crop: points this close to the fitted ground are removed, m")
 
-    # fields added after the first release: recorded in the canonical config only when not at
-    # their default, so configs that do not use them keep their hash and their bytes
+    # recorded in the canonical config only when not at their default: a config that does not
+    # set them has the hash and the bytes of one written without these fields
     late_fields: ClassVar[tuple[str, ...]] = ("crop", "crop_margin_m", "ground_threshold_m")
 
 

@@ -3,7 +3,6 @@
 
 from __future__ import annotations
 
-import hashlib
 from collections import deque
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
@@ -17,34 +16,25 @@ from simlidar import __version__
 from simlidar.atomic import atomic_path
 from simlidar.body import load_body
 from simlidar.body.clothing import dress
-from simlidar.camera.io import write_frame
-from simlidar.camera.model import world_from_camera
-from simlidar.camera.render import CameraRenderer, PosedPerson
-from simlidar.camera.sequence import FILES, image_folder
 from simlidar.formats.sequence import SequenceWriter
 from simlidar.formats.world import DESKEWED_FIELDS, deskew as deskew_points
+from simlidar.generate.cameras import render_camera
 from simlidar.generate.config import ShardSpec
+from simlidar.generate.digest import sha256_file
+from simlidar.generate.labels import in_writer_order, person_labels
 from simlidar.parallel import limited, set_threads, threads
 from simlidar.platform import PLATFORMS, make_platform
 from simlidar.point_fields import RETURN_FIELDS
 from simlidar.raycast import PEOPLE_CASTERS, PosedMeshCaster, posed_caster_for
 from simlidar.sensor import sensor_to_yaml, world_from_sensor
 from simlidar.sensor.waveform import reports_return_fields
-from simlidar.simulate.people import Person, placed_motion, smpl_to_frame
+from simlidar.simulate.people import Person, placed_motion
 from simlidar.simulate.plan import cast_plans, plan_people
 from simlidar.simulate.simulator import Simulator
 
 
 def shard_path(out_dir: str | Path, spec: ShardSpec) -> Path:
     return Path(out_dir) / "sequences" / f"{spec.name}.h5"
-
-
-def sha256_file(path: str | Path) -> str:
-    h = hashlib.sha256()
-    with open(path, "rb") as f:
-        for block in iter(lambda: f.read(1 << 20), b""):
-            h.update(block)
-    return h.hexdigest()
 
 
 def build_shard(spec: ShardSpec):
@@ -68,11 +58,6 @@ def shard_platform(spec: ShardSpec, people: list):
         return None
     return make_platform(spec.platform, world_from_sensor(spec.scene.sensor_mount), people,
                          span_s=(0.0, spec.n_frames / spec.sensor.rate_hz))
-
-
-def _wearer(spec: ShardSpec) -> int | None:
-    """0-based index of the person carrying the sensor (``Platform.wearer``), None if none."""
-    return None if spec.platform is None else PLATFORMS[spec.platform.type].wearer(spec.platform)
 
 
 def people_caster(spec: ShardSpec, sim) -> tuple[PosedMeshCaster | type[PosedMeshCaster], bool]:
@@ -112,10 +97,10 @@ class ShardFrames:
         self.spec = spec
         self.sensor, _, self.people, self.sim = built or build_shard(spec)
         self.moving = self.sim.moving
-        self.S = np.linalg.inv(self.sim.world_from_sensor)
+        self.sensor_from_world = np.linalg.inv(self.sim.world_from_sensor)
         self.rng = np.random.default_rng([spec.seed, spec.index])
         self.instances = [p.instance() for p in self.people]
-        wearer = _wearer(spec)
+        wearer = spec.wearer
         if wearer is not None:  # the person carrying the sensor is not cast (docs/GENERATE.md)
             self.instances[wearer].cast = False
         self.caster, self.aside_ok = people_caster(spec, self.sim)
@@ -134,7 +119,7 @@ class ShardFrames:
             plans = plan_people(scans[0], self.instances, t0s, block_columns=sim.block_columns)
         # the labels' time of each person in each sweep: when its window's middle column fired
         times = np.array([[t0 + 0.5 / rate if p is None else p.time_s for p in plan] for t0, plan in zip(t0s, plans)])
-        labels = [_labels(person, times[:, k], sim.store_vertices, self.S if self.moving is None else None, self.moving)
+        labels = [person_labels(person, times[:, k], sim.store_vertices, self.sensor_from_world if self.moving is None else None, self.moving)
                   for k, person in enumerate(self.people)]  # fmt: skip
         return Planned(frames, t0s, scans, plans, labels)
 
@@ -160,7 +145,7 @@ class ShardFrames:
             labels = planned.labels
             gt = {key: np.asarray([lab[key][i] for lab in labels]) for key in labels[0]} if labels else {}
             gt["num_points"] = np.asarray([int(np.count_nonzero(pts["instance"] == k + 1)) for k in range(len(self.people))])
-            yield f, float(planned.t0s[i]), pts, _ordered(gt, sim.store_vertices)
+            yield f, float(planned.t0s[i]), pts, in_writer_order(gt, sim.store_vertices)
 
 
 def iter_frames(spec: ShardSpec, built=None):
@@ -214,36 +199,7 @@ _ASIDE = ThreadPoolExecutor(2, thread_name_prefix="simlidar-aside")  # iter_fram
 FRAME_BATCH = 16  # sweeps planned together (a batch's results do not depend on its size)
 MOVING_BATCH = 4  # the same when each sweep has its own scan (its rays and hits: ~10-30 MB each)
 MOVING_AHEAD = 2  # moving batches made ready aside at once (this thread's part of a moving sweep is light)
-_GT_KEYS = ("pose", "trans", "pose_sensor", "trans_sensor", "joints_world", "joints_sensor", "num_points", "time_s")
 
-
-def _labels(person, times: np.ndarray, store_vertices: bool, S: np.ndarray | None, moving) -> dict[str, np.ndarray]:
-    """Ground truth of one person at ``times`` (N,) s: SMPL pose and translation in the world and in
-    the sensor frame ``S`` (4,4, sensor from world; None: the moving platform's frame at each
-    time), FK joints in both frames, and the posed vertices when stored."""
-    pose, trans = person.state_at(times)
-    out = {"pose": pose, "trans": trans, "time_s": times}
-    if store_vertices:
-        out["vertices"], joints = person.posed(times)
-    else:
-        joints = person.joints(times)
-    if S is not None:
-        out["pose_sensor"], out["trans_sensor"] = smpl_to_frame(pose, trans, person.pelvis_rest, S)
-        out["joints_sensor"] = joints @ S[:3, :3].T + S[:3, 3]
-    else:
-        per = [np.linalg.inv(moving.platform.pose(float(t))) for t in times]
-        ps = [smpl_to_frame(pose[i : i + 1], trans[i : i + 1], person.pelvis_rest, Si) for i, Si in enumerate(per)]
-        out["pose_sensor"] = np.concatenate([p for p, _ in ps])
-        out["trans_sensor"] = np.concatenate([t for _, t in ps])
-        out["joints_sensor"] = np.stack([joints[i] @ Si[:3, :3].T + Si[:3, 3] for i, Si in enumerate(per)])
-    out["joints_world"] = joints
-    return out
-
-
-def _ordered(gt: dict, store_vertices: bool) -> dict[str, np.ndarray]:
-    """The ground-truth dict in the writer's key order (empty arrays for a scene without people)."""
-    keys = _GT_KEYS + (("vertices",) if store_vertices else ())
-    return {k: gt.get(k, np.zeros(0)) for k in keys}
 
 
 def run_shard(spec: ShardSpec, out_dir: str | Path, config_json: str = "{}",
@@ -311,78 +267,12 @@ def _run_shard(spec: ShardSpec, out_dir: str | Path, config_json: str, progress)
                 if progress:
                     progress(1)
             # the images before the sequence gets its final name: a complete sequence implies its images
-            cameras = [_render_camera(spec, ci, built, Path(out_dir), final.stem, w, progress) for ci in range(len(spec.cameras))]
+            cameras = [render_camera(spec, ci, built, Path(out_dir), final.stem, w, progress) for ci in range(len(spec.cameras))]
         sha = sha256_file(tmp)
     entry = {"name": spec.name, "file": f"sequences/{final.name}", "sha256": sha, "frames": frames, "points": points,
              "sensor": sensor.name, "scene": scene.name, "motion": spec.motion_key, "body": spec.body_key}
-    if cameras:  # only then: manifests of configs without cameras are those of before
+    if cameras:  # only then: a config without cameras has no "cameras" in its manifest
         entry["cameras"] = cameras
     return entry
 
 
-def camera_times(fps: float, exposure_s: float, span_s: float) -> np.ndarray:
-    """Mid-exposure times (s) of a camera's frames over a sequence of ``span_s`` (its sweeps' span):
-    frame k's exposure starts at k / fps, for every k with k / fps < span_s."""
-    n = max(1, int(np.ceil(span_s * fps - 1e-9)))
-    return np.arange(n) / fps + 0.5 * exposure_s
-
-
-def image_seed(seed: int, shard_index: int, camera_index: int, frame: int) -> int:
-    """The render seed of one image: from (config seed, shard, camera, frame) alone, never the worker."""
-    return int(np.random.SeedSequence([int(seed), int(shard_index), 0xCA3E4A, int(camera_index), int(frame)]).generate_state(1)[0])
-
-
-def camera_digest(folder: str | Path, frames: int) -> str:
-    """SHA-256 over every file of a camera's ``frames`` frames under ``folder`` (one line "relative
-    path, its sha256" per file, in frame and kind order): what the manifest records per camera."""
-    h = hashlib.sha256()
-    for k in range(frames):
-        for pattern in FILES.values():
-            rel = pattern.format(k)
-            h.update(f"{rel} {sha256_file(Path(folder) / rel)}\n".encode())
-    return h.hexdigest()
-
-
-CAMERA_POSE_BATCH = 16  # camera frames whose people are posed in one call
-
-
-def _render_camera(spec: ShardSpec, ci: int, built, out_dir: Path, stem: str, writer: SequenceWriter, progress=None) -> dict:
-    """Render camera ``ci`` of the shard over the sequence (docs/GENERATE.md, Cameras): frame k's
-    exposure starts at k / fps; people (the surfaces the LiDAR casts) and the camera (from the
-    LiDAR's pose) are posed at mid-exposure; the images go to ``cameras/<stem>/<name>/``
-    (``write_frame``, atomic files) and the frames' times and poses to the sequence's
-    ``cameras/<name>`` group. Returns the camera's manifest entry."""
-    sensor, scene, people, sim = built
-    setup = spec.cameras[ci]
-    cam = setup.camera
-    n_frames = spec.n_frames
-    times = camera_times(cam.fps, cam.exposure_s, n_frames / sensor.rate_hz)
-    sweeps = np.arange(n_frames) / sensor.rate_hz  # frames/time_s
-    lidar_frame = np.clip(np.searchsorted(sweeps, times, side="right") - 1, 0, n_frames - 1)
-    platform = sim.platform
-    poses = (np.broadcast_to(sim.world_from_sensor, (len(times), 4, 4)) if platform is None
-             else platform.world_from_sensor(times))
-    cams = np.stack([world_from_camera(cam, W) for W in poses])
-    wearer = _wearer(spec)  # the person carrying the sensor is not seen by its rig (as by the LiDAR)
-    seen = [(k, people[k].instance()) for k in range(len(people)) if k != wearer]
-
-    renderer = CameraRenderer(cam, scene.meshes)
-    rel = image_folder(stem, cam.name)
-    folder = out_dir / rel
-    for first in range(0, len(times), CAMERA_POSE_BATCH):
-        ts = times[first:first + CAMERA_POSE_BATCH]
-        posed = [(inst.pose_fn(ts), inst.joints_fn(ts)) for _, inst in seen]
-        for j, t in enumerate(ts):
-            k = first + j
-            persons = [PosedPerson(v[j], inst.faces, jo[j], instance_id=pk, vertex_parts=inst.vertex_parts,
-                                   albedo=float(inst.reflectivity), face_albedo=inst.face_reflectivity)
-                       for (pk, inst), (v, jo) in zip(seen, posed)]
-            frame = renderer.render(cams[k], persons, spp=setup.spp, seed=image_seed(spec.seed, spec.index, ci, k))
-            write_frame(folder, k, frame, time_s=float(t))
-            if progress:
-                progress(1)
-    writer.write_camera(cam.name, times, lidar_frame, cams, {
-        "camera": cam.record(), "folder": f"../{rel}", "files": FILES, "spp": setup.spp,
-        "exposure_start": "time_s is the middle of frame k's exposure, which starts at k / fps (s since the sequence start)"})
-    return {"name": cam.name, "folder": rel, "frames": len(times), "files": len(times) * len(FILES),
-            "sha256": camera_digest(folder, len(times))}

@@ -14,7 +14,7 @@ from simlidar.camera.sequence import camera_frames
 from simlidar.formats.lidarcap import IMAGE_KEY as LIDARCAP_IMAGE_KEY, KEYS as LIDARCAP_KEYS
 from simlidar.formats.sequence import PEOPLE_FIELDS
 from simlidar.generate.engine import MANIFEST
-from simlidar.generate.shard import camera_digest, sha256_file
+from simlidar.generate.digest import camera_digest, sha256_file
 from simlidar.scene import CLASS_NAMES
 from simlidar.point_fields import POINT_FIELDS
 from simlidar.errors import SimlidarError

@@ -71,8 +71,8 @@ def _rigid_inputs(poses, points):
             np.ascontiguousarray(points, dtype=np.float64).reshape(-1, 3))
 
 
-# each sum as (x0 + x2) + x1, the order numpy's einsum("nij,nj->ni") used before these kernels
-# (the recorded sequences' bits); fixed here, it no longer depends on numpy's SIMD paths
+# each sum as (x0 + x2) + x1, in this fixed order: the recorded sequences' bits, on every CPU
+# (no SIMD path reorders it)
 @numba.njit(cache=True, nogil=True)
 def _apply_poses(poses, pts, translate, out):
     for n in range(len(pts)):
