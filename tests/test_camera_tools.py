@@ -135,7 +135,7 @@ def test_two_people_at_two_distances_each_point_on_its_own_mask_and_pelvis_in_it
     from simlidar.generate.engine import run_generation
 
     cfg = load_generation_config(TWO)
-    assert [sorted(p["placement"]["distance"] for p in s.people) for s in cfg.shards] == [[13.0, 20.0]] * 2
+    assert [sorted(p["placement"].section.distance for p in s.people) for s in cfg.shards] == [[13.0, 20.0]] * 2
     run_generation(cfg, tmp_path, quiet=True)
     for seq in sorted((tmp_path / "sequences").glob("*.h5")):
         _two_people_on_their_masks(seq)
