@@ -1,8 +1,9 @@
 """RGB, depth, instance and SMPL-part images of a scene with people, rendered with Mitsuba 3.
 
-``CameraRenderer(camera, static_meshes)`` builds the Mitsuba scene once (plain plugin
-dictionaries: ``twosided`` ``diffuse`` BSDFs whose albedo is the LiDAR reflectivity, a ``constant``
-sky and a ``directional`` sun, a ``perspective`` sensor, the ``path`` integrator); ``render`` then
+``CameraRenderer(camera, static_meshes)`` builds the Mitsuba scene once (``CameraScene`` in
+``simlidar.camera.mitsuba_scene``; plain plugin dictionaries: ``twosided`` ``diffuse`` BSDFs whose
+albedo is the LiDAR reflectivity, a ``constant`` sky and a ``directional`` sun, a ``perspective``
+sensor, the ``path`` integrator); the labels are ``simlidar.camera.labels``'s; ``render`` then
 updates only the camera pose and the people's vertices (``mi.traverse``) when the people keep
 their meshes, and rebuilds the people's shapes otherwise. ``render_frame`` is the one-call form.
 
@@ -22,7 +23,7 @@ What one frame holds (``CameraFrame``; docs/CAMERA.md):
   camera and inside the image (``in_image``), and the first surface that the straight ray from the
   camera centre to the joint meets is either beyond the joint (nothing in front of it) or the
   person's own skin over the joint: a triangle of this person, hit before the joint, whose SMPL
-  part (``_hit_parts``, as in ``part``) is the joint's own part, its parent's or one of its
+  part (``hit_parts``, as in ``part``) is the joint's own part, its parent's or one of its
   children's (distances within 2 mm + 1e-5 x the distance). Anything else met first hides the
   joint: the scene, another person, or another part of the same body (a crossed arm, the torso in
   front of the far elbow).
@@ -38,7 +39,6 @@ Fixed ``spp`` and ``seed`` give byte-identical images on one machine and Mitsuba
 
 from __future__ import annotations
 
-import functools
 import math
 from dataclasses import dataclass
 from typing import Any, Sequence
@@ -46,19 +46,11 @@ from typing import Any, Sequence
 import numpy as np
 import torch
 
-from simlidar.body.skeleton import SMPL_PARENTS
-from simlidar.camera.model import Camera, distort_normalized, in_image, invert_rigid, pixel_rays, project
+from simlidar.camera.labels import NUM_JOINTS, hit_parts, person_labels
+from simlidar.camera.mitsuba_scene import CameraScene
+from simlidar.camera.model import Camera, pixel_rays
 from simlidar.errors import fail
 from simlidar.raycast.mitsuba_backend import choose_variant
-
-NUM_JOINTS = 24
-# Mitsuba's camera space is x left, y up, z forward (look_at); OpenCV's is x right, y down, z forward
-_MITSUBA_FROM_OPENCV = np.diag([-1.0, -1.0, 1.0, 1.0])
-
-
-def _face_colors(face_albedo: np.ndarray) -> np.ndarray:
-    """(3F,) float32 grey RGB per triangle of a per-triangle albedo (F,)."""
-    return np.repeat(np.asarray(face_albedo, dtype=np.float32), 3)
 
 
 @dataclass(frozen=True, eq=False)
@@ -151,7 +143,7 @@ class CameraFrame:
 
 
 @dataclass
-class _IdealImage:
+class IdealImage:
     """The pinhole image Mitsuba renders: focal ``f``, principal point (cx, cy), size, in pixels;
     ``sample_uv`` (H,W,2) where each distorted pixel centre lies in it (None: it is the image)."""
 
@@ -163,9 +155,9 @@ class _IdealImage:
     sample_uv: np.ndarray | None
 
 
-def _ideal_image(camera: Camera, rays_xy: np.ndarray, max_scale: float = 4.0) -> _IdealImage:
+def _ideal_image(camera: Camera, rays_xy: np.ndarray, max_scale: float = 4.0) -> IdealImage:
     if not camera.has_distortion and camera.fx == camera.fy:
-        return _IdealImage(camera.fx, camera.cx, camera.cy, camera.width, camera.height, None)
+        return IdealImage(camera.fx, camera.cx, camera.cy, camera.width, camera.height, None)
     xy = rays_xy.reshape(-1, 2)
     ok = np.all(np.isfinite(xy), axis=1)
     lo, hi = xy[ok].min(0), xy[ok].max(0)
@@ -176,7 +168,7 @@ def _ideal_image(camera: Camera, rays_xy: np.ndarray, max_scale: float = 4.0) ->
     cx, cy = 1.0 - f * lo[0], 1.0 - f * lo[1]
     width, height = int(math.ceil(f * span[0])) + 3, int(math.ceil(f * span[1])) + 3
     sample = np.where(ok[:, None], np.stack([f * xy[:, 0] + cx, f * xy[:, 1] + cy], 1), np.nan)
-    return _IdealImage(f, cx, cy, width, height, sample.reshape(camera.height, camera.width, 2))
+    return IdealImage(f, cx, cy, width, height, sample.reshape(camera.height, camera.width, 2))
 
 
 def renders_images() -> bool:
@@ -229,26 +221,6 @@ class _Bilinear:
         return out.reshape(*self.shape, img.shape[-1])
 
 
-@functools.cache
-def _joint_neighbours() -> list[frozenset[int]]:
-    """For each SMPL joint: itself, its parent and its children (the parts whose skin covers it)."""
-    near = [{j} for j in range(NUM_JOINTS)]
-    for j, parent in enumerate(SMPL_PARENTS):
-        if parent >= 0:
-            near[j].add(int(parent))
-            near[int(parent)].add(j)
-    return [frozenset(n) for n in near]
-
-
-def _hit_parts(person: PosedPerson, prim: np.ndarray, uv: np.ndarray) -> np.ndarray:
-    """SMPL part (0..23) of hits on ``person``'s triangles ``prim`` at barycentric ``uv``: the
-    triangle's part, or the part of its vertex nearest the hit."""
-    if person.face_parts is not None:
-        return person.face_parts[prim].astype(np.int64)
-    corner = np.argmax(np.stack([1 - uv[:, 0] - uv[:, 1], uv[:, 0], uv[:, 1]], 1), axis=1)
-    return person.vertex_parts[person.faces[prim, corner]].astype(np.int64)
-
-
 class CameraRenderer:
     """Renders ``CameraFrame``s of one camera in a scene of static meshes and moving people.
 
@@ -267,11 +239,6 @@ class CameraRenderer:
         self.camera = camera
         self.variant = choose_variant()
         _check_backend()
-        # lazy: Mitsuba loads only when it renders or casts
-        import mitsuba as mi
-
-        self._mi = mi
-
         rays = pixel_rays(camera)                                   # (H,W,3) unit, camera frame
         self._ray_ok = np.all(np.isfinite(rays), axis=-1).reshape(-1)
         self._rays = np.where(self._ray_ok[:, None], rays.reshape(-1, 3), [0.0, 0.0, 1.0])
@@ -283,113 +250,13 @@ class CameraRenderer:
         self._field = (ok_xy.min(0) - margin, ok_xy.max(0) + margin)
         ce, se = math.cos(sun_elevation_rad), math.sin(sun_elevation_rad)
         to_sun = np.array([ce * math.cos(sun_azimuth_rad), ce * math.sin(sun_azimuth_rad), se])
-        self._lights = {
+        lights = {
             "sky": {"type": "constant", "radiance": {"type": "rgb", "value": [float(c) for c in sky_radiance]}},
             "sun": {"type": "directional", "direction": (-to_sun).tolist(),
                     "irradiance": {"type": "rgb", "value": [float(c) for c in sun_irradiance]}},
         }
-        self._max_depth = int(max_depth)
-        self._static = []
-        for i, m in enumerate(static_meshes):
-            if len(m.faces):
-                self._static.append((f"static_{i}", self._mesh(f"static_{i}", np.asarray(m.vertices), np.asarray(m.faces),
-                                                               float(m.reflectivity))))
-        self._scene = None
-        self._params = None
-        self._signature: tuple | None = None
-        self._owner = np.zeros(1, np.int32)
+        self.scene = CameraScene(self.ideal, static_meshes, lights, max_depth)
 
-    # --- scene ---------------------------------------------------------------------------------
-    def _mesh(self, name: str, vertices: np.ndarray, faces: np.ndarray, albedo: float, face_albedo=None):
-        """A Mitsuba mesh with a two-sided diffuse BSDF of ``albedo``, or per triangle ``face_albedo``
-        (a ``face_color`` attribute read by a ``mesh_attribute`` texture)."""
-        mi = self._mi
-        props = mi.Properties()
-        reflectance = ({"type": "rgb", "value": [albedo] * 3} if face_albedo is None
-                       else {"type": "mesh_attribute", "name": "face_color"})
-        props["bsdf"] = mi.load_dict({"type": "twosided", "bsdf": {"type": "diffuse", "reflectance": reflectance}})
-        m = mi.Mesh(name, len(vertices), len(faces), props=props, has_vertex_normals=False, has_vertex_texcoords=False)
-        p = mi.traverse(m)
-        p["vertex_positions"] = mi.Float(np.ascontiguousarray(vertices, dtype=np.float32).ravel())
-        p["faces"] = mi.UInt32(np.ascontiguousarray(faces, dtype=np.uint32).ravel())
-        p.update()
-        if face_albedo is not None:
-            m.add_attribute("face_color", 3, mi.Float(_face_colors(face_albedo)))
-        return m
-
-    def _sensor(self, world_from_camera: np.ndarray) -> dict:
-        mi = self._mi
-        ideal = self.ideal
-        return {"type": "perspective", "fov_axis": "y", "fov": math.degrees(2 * math.atan(ideal.height / (2 * ideal.f))),
-                # Mitsuba's principal point offset is a fraction of the film, from its centre; its
-                # film samples have pixel centres at +0.5 where OpenCV's are at integers
-                "principal_point_offset_x": (ideal.width / 2 - ideal.cx - 0.5) / ideal.width,
-                "principal_point_offset_y": (ideal.height / 2 - ideal.cy - 0.5) / ideal.height,
-                "near_clip": 1e-3, "far_clip": 1e6,
-                "to_world": mi.ScalarTransform4f((world_from_camera @ _MITSUBA_FROM_OPENCV).tolist()),
-                "film": {"type": "hdrfilm", "width": ideal.width, "height": ideal.height, "rfilter": {"type": "box"},
-                         "pixel_format": "rgb", "component_format": "float32"},
-                "sampler": {"type": "independent", "sample_count": 1}}
-
-    def _build(self, world_from_camera: np.ndarray, people: Sequence[PosedPerson]) -> None:
-        # lazy: Mitsuba loads only when it renders or casts
-        import drjit as dr
-
-        mi = self._mi
-        persons = [(f"person_{k}", self._mesh(f"person_{k}", p.vertices, p.faces, p.albedo, p.face_albedo))
-                   for k, p in enumerate(people)]
-        scene = {"type": "scene", "integrator": {"type": "path", "max_depth": self._max_depth},
-                 "sensor": self._sensor(world_from_camera), **self._lights, **dict(self._static), **dict(persons)}
-        self._scene = mi.load_dict(scene)
-        self._params = mi.traverse(self._scene)
-        regs = [int(dr.reinterpret_array(mi.UInt32, mi.ShapePtr(s))[0]) for _, s in self._static + persons]
-        owner = np.full(max(regs, default=0) + 1, -1, np.int32)  # registry index -> -1 miss, 0 static, k + 1 person k
-        for i, r in enumerate(regs):
-            owner[r] = 0 if i < len(self._static) else i - len(self._static) + 1
-        self._owner = owner
-
-    @staticmethod
-    def _topology(people: Sequence[PosedPerson]) -> tuple:
-        return tuple((len(p.vertices), hash(p.faces.tobytes()), p.face_albedo is None) for p in people)
-
-    def _update(self, world_from_camera: np.ndarray, people: Sequence[PosedPerson]) -> None:
-        mi = self._mi
-        sig = self._topology(people)
-        if self._scene is None or sig != self._signature:
-            self._build(world_from_camera, people)
-            self._signature = sig
-            return
-        params = self._params
-        params["sensor.to_world"] = mi.ScalarTransform4f((world_from_camera @ _MITSUBA_FROM_OPENCV).tolist())
-        for k, p in enumerate(people):
-            params[f"person_{k}.vertex_positions"] = mi.Float(np.ascontiguousarray(p.vertices, dtype=np.float32).ravel())
-            if p.face_albedo is None:
-                params[f"person_{k}.bsdf.brdf_0.reflectance.value"] = mi.Color3f(p.albedo, p.albedo, p.albedo)
-            else:
-                params[f"person_{k}.face_color"] = mi.Float(_face_colors(p.face_albedo))
-        params.update()
-
-    # --- rays ------------------------------------------------------------------------------------
-    def _cast(self, origin: np.ndarray, dirs: np.ndarray):
-        """First hits in the scene: t (N,) float64 (inf: none), owner (N,) (-1, 0, k + 1),
-        prim (N,), barycentric uv (N,2)."""
-        # lazy: Mitsuba loads only when it renders or casts
-        import drjit as dr
-
-        mi = self._mi
-        o = np.broadcast_to(np.asarray(origin, np.float32), dirs.shape)
-        ray = mi.Ray3f(mi.Point3f(*(mi.Float(np.ascontiguousarray(c)) for c in o.T)),
-                       mi.Vector3f(*(mi.Float(np.ascontiguousarray(c, dtype=np.float32)) for c in dirs.T)))
-        pi = self._scene.ray_intersect_preliminary(ray, coherent=True)
-        reg = dr.reinterpret_array(mi.UInt32, pi.shape)
-        dr.eval(pi.t, pi.prim_index, pi.prim_uv, reg)
-        reg = reg.numpy().astype(np.int64)
-        owner = np.where(reg < len(self._owner), self._owner[np.minimum(reg, len(self._owner) - 1)], -1)
-        t = pi.t.numpy().astype(np.float64)
-        t = np.where(owner >= 0, t, np.inf)
-        return t, owner, pi.prim_index.numpy().view(np.int32), np.stack([pi.prim_uv.x.numpy(), pi.prim_uv.y.numpy()], 1)
-
-    # --- one frame -------------------------------------------------------------------------------
     def render(self, world_from_camera: np.ndarray, people: Sequence[PosedPerson] = (), *, spp: int,
                seed: int) -> CameraFrame:
         """Render one frame. ``world_from_camera`` (4,4): camera frame (OpenCV: x right, y down,
@@ -411,17 +278,17 @@ class CameraRenderer:
         ids = [p.instance_id for p in people]
         if len(set(ids)) != len(ids):
             raise fail("render", "people", f"distinct instance_id values, got {ids}")
-        self._update(T, people)
+        self.scene.update(T, people)
 
         # RGB: the ideal pinhole render, resampled into the distorted image
-        img = np.array(self._mi.render(self._scene, seed=int(seed), spp=int(spp)), dtype=np.float32)[..., :3]
+        img = self.scene.render_rgb(seed, spp)
         if self._resample is not None:
             img = self._resample(img)
         rgb = _srgb8(img)
 
         # labels: one exact ray per distorted pixel centre
         R, c = T[:3, :3], T[:3, 3]
-        t, owner, prim, uv = self._cast(c, self._rays @ R.T)
+        t, owner, prim, uv = self.scene.cast(c, self._rays @ R.T)
         t = np.where(self._ray_ok, t, np.inf)
         owner = np.where(self._ray_ok & np.isfinite(t), owner, -1)
         depth = (t * self._rays[:, 2]).astype(np.float32)
@@ -432,69 +299,16 @@ class CameraRenderer:
             if not sel.any():
                 continue
             instance[sel] = p.instance_id + 1
-            part[sel] = _hit_parts(p, prim[sel], uv[sel]) + 1
+            part[sel] = hit_parts(p, prim[sel], uv[sel]) + 1
         H, W = cam.height, cam.width
         instance, part, depth = instance.reshape(H, W), part.reshape(H, W), depth.reshape(H, W)
 
-        joints_uv, visible, boxes, vboxes = self._person_labels(T, people, instance)
+        joints_uv, visible, boxes, vboxes = person_labels(cam, self._field, self.scene.cast, T, people, instance)
         return CameraFrame(rgb=rgb, depth=depth, instance=instance, part=part, joints_uv=joints_uv,
                            joints_visible=visible, boxes=boxes, visible_boxes=vboxes,
                            instance_ids=np.array(ids, np.int32), world_from_camera=T, camera=cam,
                            spp=int(spp), seed=int(seed))
 
-    def _person_labels(self, T: np.ndarray, people: Sequence[PosedPerson], instance: np.ndarray):
-        """Per person: the 24 joints in pixels (NaN behind the camera) and their visibility (the
-        module docstring's rule), the amodal box and the box of its ``instance`` pixels."""
-        cam, c = self.camera, T[:3, 3]
-        P = len(people)
-        joints_uv = np.full((P, NUM_JOINTS, 2), np.nan, np.float32)
-        visible = np.zeros((P, NUM_JOINTS), bool)
-        boxes = np.full((P, 4), np.nan, np.float32)
-        vboxes = np.full((P, 4), np.nan, np.float32)
-        cam_from_world = invert_rigid(T)
-        for k, p in enumerate(people):
-            jc = p.joints @ cam_from_world[:3, :3].T + cam_from_world[:3, 3]
-            juv, front = project(cam, jc)
-            joints_uv[k] = np.where(front[:, None], juv, np.nan)
-            inside = front & in_image(cam, juv)
-            if inside.any():
-                vec = p.joints - c
-                dist = np.linalg.norm(vec, axis=1)
-                dirs = vec / dist[:, None]
-                t_first, who, jprim, juv_hit = self._cast(c, dirs)
-                tol = 2e-3 + 1e-5 * dist
-                clear = t_first >= dist - tol                  # nothing before the joint
-                skin = np.zeros(NUM_JOINTS, bool)              # first hit: its own skin over the joint
-                own = (who == k + 1) & (t_first < dist + tol)
-                if own.any():
-                    hp = _hit_parts(p, jprim[own], juv_hit[own])
-                    skin[own] = [int(h) in _joint_neighbours()[j] for j, h in zip(np.nonzero(own)[0], hp)]
-                visible[k] = inside & (clear | skin)
-            boxes[k] = self._amodal_box(p.vertices @ cam_from_world[:3, :3].T + cam_from_world[:3, 3])
-            rows, cols = np.nonzero(instance == p.instance_id + 1)
-            if len(rows):
-                vboxes[k] = (cols.min() - 0.5, rows.min() - 0.5, cols.max() + 0.5, rows.max() + 0.5)
-        return joints_uv, visible, boxes, vboxes
-
-    def _amodal_box(self, pts_cam: np.ndarray) -> np.ndarray:
-        """x0, y0, x1, y1 of the projected points in front of the camera, clipped to the image; NaN if none / out of view."""
-        cam = self.camera
-        z = pts_cam[:, 2]
-        front = z > 1e-6
-        if not front.any():
-            return np.full(4, np.nan)
-        xy = pts_cam[front, :2] / z[front, None]
-        if cam.has_distortion:
-            lo, hi = self._field
-            uv = distort_normalized(cam, np.clip(xy, lo, hi))
-            uv = np.where(xy < lo, -np.inf, np.where(xy > hi, np.inf, uv))
-        else:
-            uv = np.stack([cam.fx * xy[:, 0] + cam.cx, cam.fy * xy[:, 1] + cam.cy], 1)
-        x0, y0 = max(uv[:, 0].min(), -0.5), max(uv[:, 1].min(), -0.5)
-        x1, y1 = min(uv[:, 0].max(), cam.width - 0.5), min(uv[:, 1].max(), cam.height - 0.5)
-        if not (x0 < x1 and y0 < y1):
-            return np.full(4, np.nan)
-        return np.array([x0, y0, x1, y1])
 
 
 def render_frame(camera: Camera, world_from_camera: np.ndarray, static_meshes: Sequence[Any],
