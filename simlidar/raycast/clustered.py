@@ -25,7 +25,7 @@ import numpy as np
 from numba import njit
 
 from simlidar.parallel import runs, thread_map
-from simlidar.raycast.edge import cast_edges_any
+from simlidar.raycast.edge import BeamShape, cast_edges_any
 from simlidar.raycast.posed import PEOPLE_CASTERS, PosedHits, PosedMesh
 from simlidar.raycast.triangle import corner, intersect, posed_normals
 
@@ -44,7 +44,7 @@ class ClusteredPosedCaster:
     ``for_scan`` sets from the scan (``scan.beam``: the edge model's beam)."""
 
     name: str = "clustered"
-    beam: object | None = None  # simlidar.raycast.edge.BeamShape
+    beam: BeamShape | None = None
     world_from_sensor: np.ndarray | None = None
     columns: int = 1024  # how finely the beam's key segments split (half a column of motion)
 

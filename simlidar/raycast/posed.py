@@ -29,10 +29,11 @@ from simlidar.errors import fail
 from simlidar.parallel import thread_map
 from simlidar.raycast.angular import cast_angular
 from simlidar.raycast.compiled import cast_angular_compiled, segment_keys
-from simlidar.raycast.edge import cast_edges
+from simlidar.raycast.edge import BeamShape, EdgeHits, cast_edges
 from simlidar.raycast.factory import POSED_BVH_BACKEND, available_backends, make_raycaster
 from simlidar.raycast.scratch import filled, restore
 from simlidar.registry import Registry
+from simlidar.sensor.rays import RotatingGrid
 
 
 class RaySets(Sequence):
@@ -120,7 +121,7 @@ class PosedHits:
     prim_id: np.ndarray  # (H,) int32
     uv: np.ndarray       # (H,2) float32
     normal: np.ndarray   # (H,3) float32
-    edges: object | None = None  # simlidar.raycast.edge.EdgeHits: the beams' parts on the mesh (a caster with a beam)
+    edges: EdgeHits | None = None  # the beams' parts on the mesh (a caster with a beam)
 
     def __len__(self) -> int:
         return int(self.ray.shape[0])
@@ -211,10 +212,10 @@ class AngularPosedCaster:
     each ray's Gaussian beam on the mesh (``simlidar.raycast.edge``; ``PosedHits.edges``), as
     ``for_scan`` sets from the scan (``scan.beam``: the edge model's beam)."""
 
-    grid: object  # simlidar.sensor.rays.RotatingGrid
+    grid: RotatingGrid
     world_from_sensor: np.ndarray
     compiled: bool = True
-    beam: object | None = None  # simlidar.raycast.edge.BeamShape
+    beam: BeamShape | None = None
 
     type = "angular"
     any_rays = False
