@@ -23,19 +23,19 @@ import numpy as np
 from simlidar.body import load_body, read_body_arrays
 from simlidar.body.clothing import draw_outfit
 from simlidar.body.population import POPULATIONS, draw_betas
-from simlidar.camera.schema import resolve_camera
+from simlidar.camera.schema import CameraSetup, resolve_camera
 from simlidar.errors import SimlidarError, fail
-from simlidar.generate.schema import PLACEMENT_TYPES, GenerationFile, SceneEntry, Simulation
-from simlidar.placement import resolve_placement
+from simlidar.generate.schema import GenerationFile, SceneEntry, Simulation
+from simlidar.placement import placement_of
 from simlidar.scene import Scene, load_scene
 from simlidar.limits import check_memory
 from simlidar.motion import list_actions
-from simlidar.platform import read_trajectory
+from simlidar.platform import PLATFORMS, PlatformSection
 from simlidar.schema import read_yaml, validate
-from simlidar.sensor import load_sensor
+from simlidar.sensor import Sensor, load_sensor
 from simlidar.simulate.people import placed_motion
 
-__all__ = ["GenerationConfig", "ShardSpec", "load_generation_config", "PLACEMENT_TYPES"]
+__all__ = ["GenerationConfig", "ShardSpec", "load_generation_config"]
 
 
 @dataclass(frozen=True)
@@ -44,19 +44,29 @@ class ShardSpec:
 
     index: int
     name: str
-    sensor: object          # the resolved simlidar.sensor.Sensor
-    scene: object           # the resolved simlidar.scene.Scene
-    people: tuple           # of {"motion": {...}, "body": int, "betas": [...], "placement": {...}, "reflectivity": r,
-                            #     "motion_seed": s[, "clothing": simlidar.body.clothing.draw_outfit record]}
+    sensor: Sensor
+    scene: Scene
+    people: tuple[dict, ...]  # {"motion": {...}, "body": int, "betas": [...], "placement": Placement (resolved),
+                              #  "reflectivity": r, "motion_seed": s[, "clothing": simlidar.body.clothing.draw_outfit record]}
     duration_s: float
     seed: int
     simulation: Simulation
     body_model: str
     motion_key: str = ""    # the primary person's motion clip (for the train/test split)
     body_key: int = 0       # the primary person's body index (for the train/test split)
-    platform: dict | None = None  # the sensor entry's platform ({type: linear, ...}; None = static on the mount)
+    platform: PlatformSection | None = None  # the sensor entry's validated platform section (None = static on the mount)
     deskew: bool = False          # also store motion-compensated points (moving platforms)
-    cameras: tuple = ()           # the sensor entry's cameras: simlidar.camera.schema.CameraSetup (resolved)
+    cameras: tuple[CameraSetup, ...] = ()  # the sensor entry's cameras, resolved
+
+    @property
+    def wearer(self) -> int | None:
+        """0-based index of the person carrying the sensor (``Platform.wearer``: not cast, not seen
+        by the rig's cameras), None if none."""
+        return None if self.platform is None else PLATFORMS[self.platform.type].wearer(self.platform)
+
+    def people_records(self) -> list[dict]:
+        """The people as a sequence file records them (each placement's ``record()``)."""
+        return [{**p, "placement": p["placement"].record()} for p in self.people]
 
     @property
     def n_frames(self) -> int:
@@ -156,8 +166,7 @@ def _resolve_world(cfg: GenerationConfig, src: str):
             sensors.append(load_sensor(s["preset"], yaml_overrides=over))
         except SimlidarError as e:
             raise SimlidarError(f"{src}: sensors[{i}]: {e}") from None
-        _check_platform(s.get("platform"), sensors[-1], float(cfg.model.duration_s), src, f"sensors[{i}].platform",
-                        cfg.model.people_per_scene)
+        _check_platform(_platform_of(cfg.model.sensors[i]), sensors[-1], cfg.model, src, f"sensors[{i}].platform")
     cameras = [_resolve_cameras(entry, sensor, src, f"sensors[{i}]") for i, (entry, sensor) in enumerate(zip(cfg.model.sensors, sensors))]
     scenes = []
     for i, entry in enumerate(cfg.model.scenes):
@@ -186,41 +195,38 @@ def _resolve_cameras(entry, sensor, src: str, where: str) -> tuple:
     return tuple(resolve_camera(c, sensor.rate_hz, src, f"{where}.cameras[{j}]") for j, c in enumerate(entry.cameras))
 
 
-def _check_platform(platform: dict | None, sensor, duration_s: float, src: str, where: str, cfg_people: int = 1) -> None:
-    """A trajectory file must read and cover every sweep of the sequence: [0, duration + one sweep];
-    an attached sensor must ride on a person of the sequence."""
-    if platform and platform["type"] == "attached":
-        k = int(platform.get("person", 1))
-        if k > cfg_people:
-            raise fail(src, f"{where}.person", f"a person of the sequence (people_per_scene is {cfg_people}), found {k}")
-    if not platform or platform["type"] != "trajectory":
-        return
+def _platform_of(entry) -> PlatformSection | None:
+    """A sensor entry's validated ``platform`` section (None: static on the scene's mount)."""
+    return None if isinstance(entry, str) else entry.platform
 
+
+def _check_platform(section: PlatformSection | None, sensor, model: GenerationFile, src: str, where: str) -> None:
+    """The platform kind's own check against the sequence (``Platform.check``: its sweeps' end,
+    its people); errors name the section's key."""
+    if section is None:
+        return
+    end = frames_in(model.duration_s, sensor.rate_hz) / sensor.rate_hz
     try:
-        rows = read_trajectory(platform["file"])
+        PLATFORMS[section.type].check(section, end, model.people_per_scene)
     except SimlidarError as e:
-        raise SimlidarError(f"{src}: {where}.file: {e}") from None
-    end = frames_in(duration_s, sensor.rate_hz) / sensor.rate_hz
-    if rows[0, 0] > 0.0 or rows[-1, 0] < end:
-        raise fail(src, f"{where}.file", f"a trajectory covering t = 0 .. {end:g} s (every sweep of the sequence), "
-                                         f"found {rows[0, 0]:g} .. {rows[-1, 0]:g} s")
+        raise SimlidarError(f"{src}: {where}.{e}") from None
 
 
 def _expand(cfg: GenerationConfig, src: str) -> list[ShardSpec]:
     raw, model = cfg.raw, cfg.model
     sensors, scenes, arrays, cameras = _resolve_world(cfg, src)
     betas = _betas_for(model, src, arrays.num_betas)
-    for i, pl in enumerate(raw["placements"]):
-        for key in ("distance", "from", "to", "min", "max"):
-            v = pl.get(key)
-            for x in (v if isinstance(v, list) else [v] if v is not None else []):
+    placements = [placement_of(section) for section in model.placements]  # each kind built from its section
+    for i, placement in enumerate(placements):
+        for key, values in placement.distances().items():
+            for x in values:
                 for s in sensors:
                     if x > s.return_model.max_range_m:
                         raise fail(src, f"placements[{i}].{key}", f"a distance within {s.name}'s max range {s.return_model.max_range_m} m, found {x}")
     sim = model.simulation
     seed, duration, k_people = model.seed, model.duration_s, model.people_per_scene
     shards: list[ShardSpec] = []
-    sizes = (len(sensors), len(scenes), len(raw["motions"]), len(betas), len(raw["placements"]), model.repeats)
+    sizes = (len(sensors), len(scenes), len(raw["motions"]), len(betas), len(placements), model.repeats)
     n_shards = int(np.prod(sizes, dtype=np.float64))
     check_memory(src, None, float(n_shards) * k_people * SHARD_PLAN_BYTES,
                  f"a plan of {n_shards:,} shards (sensors x scenes x motions x bodies x placements x repeats)")
@@ -236,9 +242,12 @@ def _expand(cfg: GenerationConfig, src: str) -> list[ShardSpec]:
         people = []
         for k in range(k_people):
             m_i, b_i, p_i = (mi, bi, pi) if k == 0 else (int(rng.integers(len(raw["motions"]))),
-                                                        int(rng.integers(len(betas))), int(rng.integers(len(raw["placements"]))))
-            pl = resolve_placement(raw["placements"][p_i], scenes[ci], rng)
-            people.append({"motion": raw["motions"][m_i], "body": b_i, "betas": betas[b_i], "placement": pl,
+                                                        int(rng.integers(len(betas))), int(rng.integers(len(placements))))
+            try:
+                placement = placements[p_i].resolved(scenes[ci], rng)
+            except SimlidarError as e:
+                raise SimlidarError(f"{src}: placements[{p_i}].{e}") from None
+            people.append({"motion": raw["motions"][m_i], "body": b_i, "betas": betas[b_i], "placement": placement,
                            "reflectivity": float(np.round(rng.uniform(refl[0], refl[1]), 4)),
                            "motion_seed": int(rng.integers(2**31))})
             if clothing or carry:  # its own generator, seeded by the person's seed: the shard's draws are untouched
@@ -249,7 +258,7 @@ def _expand(cfg: GenerationConfig, src: str) -> list[ShardSpec]:
         sname = f"{index:05d}_{sensors[si].name}_{scenes[ci].name}_{_slug(raw['motions'][mi])}_b{bi}_p{pi}_r{ri}"
         shards.append(ShardSpec(index=index, name=sname, sensor=sensors[si], scene=scenes[ci], people=tuple(people),
                                 duration_s=duration, seed=seed, simulation=sim, body_model=raw["bodies"]["model"],
-                                motion_key=motion_key, body_key=bi, platform=raw["sensors"][si].get("platform"),
+                                motion_key=motion_key, body_key=bi, platform=_platform_of(model.sensors[si]),
                                 deskew=bool(raw["sensors"][si].get("deskew", False)), cameras=cameras[si]))  # fmt: skip
     _check_placements(shards, src)
     return shards
@@ -269,7 +278,8 @@ def _check_placements(shards: list[ShardSpec], src: str) -> None:
     for spec in shards:
         scene = spec.scene
         for k, person in enumerate(spec.people):
-            key = json.dumps([scene.source, scene.sensor_mount, person["placement"], person["motion"], person["motion_seed"]], sort_keys=True)
+            key = json.dumps([scene.source, scene.sensor_mount, person["placement"].record(), person["motion"], person["motion_seed"]],
+                             sort_keys=True)
             if key in seen:
                 continue
             seen.add(key)

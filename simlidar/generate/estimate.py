@@ -23,6 +23,8 @@ import numpy as np
 
 from simlidar.formats.sequence import PEOPLE_FIELDS
 from simlidar.generate.config import GenerationConfig, ShardSpec
+from simlidar.placement import Placement
+from simlidar.platform import PLATFORMS
 from simlidar.point_fields import POINT_FIELDS, RETURN_FIELDS
 from simlidar.sensor.waveform import reports_return_fields
 
@@ -32,12 +34,11 @@ PERSON_NEAREST_M = 1.0  # the nearest a person comes to a sensor on a moving pla
 IMAGE_BYTES_PER_PIXEL = 12  # RGB (3) + depth (4) + instance (2) + part (1) + headroom
 BODY_VERTICES = 14_000  # the most vertices of a body model (the open body 13,718; SMPL 6,890)
 EXPORT_BYTES_PER_PERSON_FRAME = 512 * 3 * 4 + 2 * 72 * 8 + 24 * 3 * 8 + 256  # points, pose, joints, the rest
-_DISTANCE_KEYS = ("distance", "from", "to", "min", "max", "radius")
 
 
-def nearest_distance(placement: dict, moving: bool) -> float:
-    """The nearest a placement's person comes to the sensor, m (at least ``PERSON_NEAREST_M``)."""
-    values = [placement[k] for k in _DISTANCE_KEYS if isinstance(placement.get(k), (int, float))]
+def nearest_distance(placement: Placement, moving: bool) -> float:
+    """The nearest a resolved placement's person comes to the sensor, m (at least ``PERSON_NEAREST_M``)."""
+    values = [x for xs in placement.distances().values() for x in xs]
     return PERSON_NEAREST_M if moving or not values else max(PERSON_NEAREST_M, min(values))
 
 
@@ -67,7 +68,7 @@ def shard_bytes(spec: ShardSpec) -> int:
     point = sum(np.dtype(t).itemsize for t in fields.values()) + (12 if spec.deskew else 0)
     returns = 2 if reports_return_fields(sensor) else 1
     rays = sensor.num_beams * sensor.columns
-    moving = bool(spec.platform) and spec.platform.get("type", "static") != "static"
+    moving = spec.platform is not None and PLATFORMS[spec.platform.type].moves
     if sim.store == "people":
         rays = min(rays, sum(person_rays(sensor, nearest_distance(p["placement"], moving)) for p in spec.people))
     elif sim.scope == "people" and sensor.pattern_type == "rotating":

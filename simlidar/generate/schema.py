@@ -17,22 +17,20 @@ from pydantic_core import PydanticCustomError
 from simlidar.body.clothing import CARRIED, check_clothing_name, clothing_names
 from simlidar.body.population import POPULATIONS
 from simlidar.camera.schema import CameraEntry, check_names
+from simlidar.raycast import PEOPLE_CASTERS
 from simlidar.raycast.factory import BACKENDS, check_backend
 from simlidar.schema import UNION_FIELDS, UNION_TAGS, ConfigPath, Schema, field_error
-from simlidar.placement import PLACEMENTS, ordered_band
+from simlidar.placement import PLACEMENTS, default_placements, ordered_band
 from simlidar.platform import PLATFORMS
 from simlidar.scene.schema import Mount
 from simlidar.sensor.schema import SensorFile
-
-_ordered_band = ordered_band
 
 
 def _kind(v: Any) -> str:
     return "name" if isinstance(v, str) else "entry"
 
 
-Placement = PLACEMENTS.field()  # standing, line, circle, random_walk, ... (simlidar.placement)
-PLACEMENT_TYPES = PLACEMENTS.types
+PlacementEntry = PLACEMENTS.field()  # standing, line, circle, random_walk, ... (simlidar.placement)
 UNION_TAGS.update(("name", "entry"))
 
 # a sensor entry: a preset or file plus any sensor-file field as an override, in YAML units
@@ -126,10 +124,10 @@ class Bodies(Schema):
 
     def canonical(self, out: dict) -> dict:
         """``out`` (this section's dump) as configs record it (``carried`` only when set): ``population`` only when not
-        ``mean`` and ``clothing`` only when set and, for ``mean``, not ``none`` (fields added after
-        the first release, as ``Export.late_fields``, but omitted at today's behaviour rather than
-        at the schema default: a config asking for the bodies of before populations keeps its
-        canonical dict and hash; for another population ``none`` differs from unset)."""
+        ``mean`` and ``clothing`` only when set and, for ``mean``, not ``none`` (as
+        ``Export.late_fields``, but omitted where they ask for the unclothed mean-shape bodies
+        rather than at the schema default: such a config's canonical dict and hash do not name
+        them; for another population ``none`` differs from unset)."""
         if self.population == "mean":
             del out["population"]
         if self.clothing is None or (self.clothing == "none" and self.population == "mean"):
@@ -157,16 +155,17 @@ class Simulation(Schema):
     store_vertices: bool = Field(False, description="also store posed vertices per frame and person")
     reflectivity: Annotated[list[Annotated[float, Field(ge=0.0, le=1.0)]], Field(min_length=2, max_length=2)] = Field(
         [0.3, 0.7], description="band of clothing reflectivity drawn per person")
-    people_caster: Literal["auto", "angular", "clustered", "bvh", "warp"] = Field(
+    people_caster: Annotated[str, AfterValidator(PEOPLE_CASTERS.check_name)] = Field(
         "auto", description="auto: the compiled angular caster (a rotating sensor on a static mount), else the compiled "
-                            "any-ray clustered caster; angular, clustered: that one (angular takes a fixed rotating grid "
-                            "only); bvh: the Embree BVH rebuilt per pose (the reference, slow); warp: the batched Warp "
-                            "caster, 16 sweeps per launch, on a GPU when Warp sees one")
+                            "any-ray clustered caster; or a registered people caster (simlidar.raycast.PEOPLE_CASTERS): "
+                            "angular, clustered: that one (angular takes a fixed rotating grid only); angular-numpy: the "
+                            "angular caster's numpy reference; bvh: the Embree BVH rebuilt per pose (the reference, "
+                            "slow); warp: the batched Warp caster, 16 sweeps per launch, on a GPU when Warp sees one",
+        json_schema_extra={"enum": list(PEOPLE_CASTERS.names)})
 
-    _band = field_validator("reflectivity")(classmethod(lambda cls, v: _ordered_band(v)))
+    _band = field_validator("reflectivity")(classmethod(lambda cls, v: ordered_band(v)))
 
-    # fields added after the first release: recorded in the canonical config only when not at
-    # their default (see Export.late_fields)
+    # recorded in the canonical config only when not at their default (see Export.late_fields)
     late_fields: ClassVar[tuple[str, ...]] = ("people_caster",)
 
 
@@ -182,8 +181,8 @@ class Export(Schema):
     crop_margin_m: float = Field(0.3, ge=0.0, le=2.0, description="realistic crop: margin of the box around the joints, m")
     ground_threshold_m: float = Field(0.1, ge=0.0, le=1.0, description="realistic crop: points this close to the fitted ground are removed, m")
 
-    # fields added after the first release: recorded in the canonical config only when not at
-    # their default, so configs that do not use them keep their hash and their bytes
+    # recorded in the canonical config only when not at their default: a config that does not
+    # set them has the hash and the bytes of one written without these fields
     late_fields: ClassVar[tuple[str, ...]] = ("crop", "crop_margin_m", "ground_threshold_m")
 
 
@@ -201,7 +200,7 @@ class GenerationFile(Schema):
         ["walking"], min_length=1, description="library actions, motion files, or {name|file: ..., speed: ...}")
     bodies: Bodies = Bodies()
     people_per_scene: int = Field(1, ge=1, le=16)
-    placements: list[Placement] = Field([PLACEMENTS["line"].Section(type="line", **{"from": 12.0, "to": 28.0})], min_length=1)
+    placements: list[PlacementEntry] = Field(default_factory=default_placements, min_length=1)
     repeats: int = Field(1, ge=1, le=1_000_000, description="seeds per combination")
     simulation: Simulation = Simulation()
     export: Export = Export()
