@@ -86,3 +86,29 @@ def test_linear_platform_travel_bound():
     p = LinearPlatform(np.eye(4), 10.0, 0.0, np.radians(20.0))
     dist, ang = p.max_travel(0.0, 0.1)
     assert dist == pytest.approx(0.5, rel=1e-3) and ang == pytest.approx(np.radians(1.0), rel=1e-6)
+
+
+def test_one_pose_per_firing_instant_is_the_per_ray_pose_bit_for_bit(tmp_path):
+    """``rays_at_firings`` (one pose per firing instant, what ``cast_moving`` calls) gives the very
+    numbers of the (N,4,4) pose per ray of ``Platform.rays_in_world``, for every kind."""
+    from simlidar.platform.base import Platform
+    from simlidar.simulate.scene_scan import scene_caster
+
+    rows = np.array([[0.0, 0.0, 0.0, 2.0, 0.0, 0.0, 0.0], [1.0, 4.0, 2.0, 2.0, 10.0, 0.0, 90.0]])
+    path = tmp_path / "path.csv"
+    path.write_text("\n".join(",".join(f"{v:g}" for v in r) for r in rows) + "\n")
+    mount = world_from_sensor([1.0, 2.0, 1.7, 0.01, -0.02, 0.3])
+    kinds = [StaticPlatform(mount), LinearPlatform(mount, 10.0), LinearPlatform(mount, 8.0, 1.0, np.radians(5.0)),
+             TrajectoryPlatform.from_file(path)]
+    rays = make_pattern(load_sensor("hdl-64e")).frame_rays()
+    instants, firing = np.unique(rays.time_s, return_inverse=True)
+    assert len(instants) < len(rays.time_s)  # lasers fire together: fewer poses than rays
+    for p in kinds:
+        for t0 in (0.0, 0.3):
+            want = Platform.rays_in_world(p, t0 + rays.time_s, rays.origins, rays.directions)
+            got = p.rays_at_firings(t0 + instants, firing.reshape(-1), rays.origins, rays.directions)
+            assert all(np.array_equal(a, b) for a, b in zip(got, want)), type(p).__name__
+    from simlidar.scene import load_scene
+
+    scene = load_scene("patio")
+    assert scene_caster(scene, "default") is scene_caster(load_scene("patio"), "default")  # kept across shards

@@ -82,6 +82,16 @@ def _apply_poses(poses, pts, translate, out):
 
 
 @numba.njit(cache=True, nogil=True)
+def _apply_firing_poses(poses, index, o, d, out_o, out_d):
+    # ray n under pose index[n]: ``_apply_poses``' sums, in its order
+    for n in range(len(o)):
+        k = index[n]
+        for i in range(3):
+            out_o[n, i] = ((poses[k, i, 0] * o[n, 0] + poses[k, i, 2] * o[n, 2]) + poses[k, i, 1] * o[n, 1]) + poses[k, i, 3]
+            out_d[n, i] = (poses[k, i, 0] * d[n, 0] + poses[k, i, 2] * d[n, 2]) + poses[k, i, 1] * d[n, 1]
+
+
+@numba.njit(cache=True, nogil=True)
 def _apply_rotation(R, p, o, d, out_o, out_d):
     for n in range(len(o)):
         for i in range(3):
@@ -123,6 +133,19 @@ class Platform(ABC):
         absolute times ``times_s`` (N,) s, each posed at its own time."""
         poses = self.world_from_sensor(times_s)
         return transform_points(poses, origins), rotate_vectors(poses, directions)
+
+    def rays_at_firings(self, instants_s: np.ndarray, index: np.ndarray, origins: np.ndarray, directions: np.ndarray):
+        """``rays_in_world`` of rays fired in firing blocks: ray i at ``instants_s[index[i]]`` (the
+        distinct firing instants of a sweep, absolute s; ``index`` (N,) int). One pose per
+        instant, applied to its rays in one compiled pass: the same numbers as ``rays_in_world``
+        at ``instants_s[index]`` (a pose depends on its time alone), without a (N,4,4) pose per
+        ray. A kind whose ``rays_in_world`` builds no poses (a straight line, a static mount)
+        keeps its own."""
+        poses = np.ascontiguousarray(self.world_from_sensor(np.asarray(instants_s, dtype=np.float64)), dtype=np.float64)
+        o, d = (np.ascontiguousarray(a, dtype=np.float64) for a in (origins, directions))
+        out_o, out_d = np.empty_like(o), np.empty_like(d)
+        _apply_firing_poses(poses.reshape(-1, 4, 4), np.ascontiguousarray(index, dtype=np.int64), o, d, out_o, out_d)
+        return out_o, out_d
 
     @abstractmethod
     def record(self) -> dict:

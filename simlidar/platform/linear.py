@@ -74,6 +74,11 @@ class LinearPlatform(Platform):
         t = np.asarray(times_s, dtype=np.float64).reshape(-1)
         return rays_in_world(self.start[:3, :3], self.start[:3, 3] + self._straight(t), origins, directions)
 
+    def rays_at_firings(self, instants_s: np.ndarray, index: np.ndarray, origins: np.ndarray, directions: np.ndarray):
+        if self.yaw_rate != 0.0:
+            return super().rays_at_firings(instants_s, index, origins, directions)
+        return self.rays_in_world(np.asarray(instants_s, dtype=np.float64)[index], origins, directions)  # no poses built
+
     def record(self) -> dict:
         return {"type": "linear", "start_world_from_sensor": self.start.tolist(), "speed_mps": self.speed,
                 "heading_deg": float(np.degrees(self.heading)), "yaw_rate_deg_s": float(np.degrees(self.yaw_rate))}

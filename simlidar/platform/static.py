@@ -6,7 +6,7 @@ from typing import Literal
 
 import numpy as np
 
-from simlidar.platform.base import PLATFORMS, Platform
+from simlidar.platform.base import PLATFORMS, Platform, rays_in_world
 from simlidar.schema import Schema
 
 
@@ -30,6 +30,14 @@ class StaticPlatform(Platform):
     def world_from_sensor(self, times_s: np.ndarray) -> np.ndarray:
         n = np.asarray(times_s).reshape(-1).shape[0]
         return np.broadcast_to(self.T, (n, 4, 4)).copy()
+
+    def rays_in_world(self, times_s: np.ndarray, origins: np.ndarray, directions: np.ndarray):
+        # one pose for every ray (a non-repeating pattern on the mount): no (N,4,4) copies of it
+        n = np.asarray(times_s).reshape(-1).shape[0]
+        return rays_in_world(self.T[:3, :3], np.broadcast_to(self.T[:3, 3], (n, 3)), origins, directions)
+
+    def rays_at_firings(self, instants_s: np.ndarray, index: np.ndarray, origins: np.ndarray, directions: np.ndarray):
+        return self.rays_in_world(np.asarray(index).reshape(-1), origins, directions)
 
     def record(self) -> dict:
         return {"type": "static", "world_from_sensor": self.T.tolist()}

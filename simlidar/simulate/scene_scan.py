@@ -102,11 +102,37 @@ def _scan_key(sensor: Sensor, scene: Scene, mount, backend: str, frame_index: in
         h.update(v.tobytes() if isinstance(v, np.ndarray) else repr(v).encode())
     h.update(repr((scene.name, tuple(scene.sensor_mount), None if mount is None else tuple(map(float, mount)), backend,
                    int(frame_index))).encode())  # fmt: skip
+    _hash_meshes(h, scene)
+    return h.hexdigest()
+
+
+def _hash_meshes(h, scene: Scene) -> None:
     for m in scene.meshes:
         h.update(repr((m.name, m.semantic, m.semantic_id, float(m.reflectivity))).encode())
         h.update(np.ascontiguousarray(m.vertices).tobytes())
         h.update(np.ascontiguousarray(m.faces).tobytes())
-    return h.hexdigest()
+
+
+def scene_caster(scene: Scene, backend: str):
+    """The static scene's caster (its meshes in ``backend``), kept for the next shards of the same
+    scene and backend in this process (``_SCENE_CASTERS``, keyed like the static scans by the
+    meshes' digest): a worker's moving shards share one build. A caster is only cast through
+    (its meshes are never changed), from any thread."""
+    h = hashlib.sha256(repr((scene.name, backend)).encode())
+    _hash_meshes(h, scene)
+    key = h.hexdigest()
+    if key in _SCENE_CASTERS:
+        _SCENE_CASTERS.move_to_end(key)
+        return _SCENE_CASTERS[key]
+    caster = _scene_caster(scene, backend)
+    _SCENE_CASTERS[key] = caster
+    while len(_SCENE_CASTERS) > SCENE_CASTERS_KEPT:
+        _SCENE_CASTERS.popitem(last=False)
+    return caster
+
+
+SCENE_CASTERS_KEPT = 4  # a scene's caster holds its BVH (a few MB for the shipped scenes)
+_SCENE_CASTERS: OrderedDict[str, object] = OrderedDict()
 
 
 def _cast_static(sensor: Sensor, scene: Scene, mount, backend: str, frame_index: int) -> StaticScan:
@@ -162,6 +188,8 @@ class MovingScene:
     caster: object
     angular_grid: bool = True
     subrays: list[MovingScene] = field(default_factory=list)  # the beam footprint's other sub-ray grids
+    instants_s: np.ndarray | None = None  # (F,) the frame's distinct firing instants, s (a repeating pattern; else None)
+    firing: np.ndarray | None = None      # (N,) the instant each ray fires at (its firing block): rays.time_s = instants_s[firing]
 
     @property
     def world_from_sensor(self) -> np.ndarray:
@@ -174,20 +202,26 @@ def prepare_moving(sensor: Sensor, scene: Scene, platform, backend: str = "defau
     the static mount of a sensor whose pattern does not repeat); a beam footprint's sub-ray grids
     share it (``caster``: one already built for this scene)."""
     pattern = make_pattern(sensor)
-    caster = caster if caster is not None else _scene_caster(scene, backend)
-    return MovingScene(sensor, scene, platform, pattern, pattern.frame_rays(), caster, angular_grid=pattern.angular_grid,
-                       subrays=[prepare_moving(s, scene, platform, backend, caster) for s in sensor.beam.scene_grids(sensor)])
+    caster = caster if caster is not None else scene_caster(scene, backend)
+    rays = pattern.frame_rays()
+    instants, firing = np.unique(rays.time_s, return_inverse=True) if pattern.repeats else (None, None)
+    return MovingScene(sensor, scene, platform, pattern, rays, caster, angular_grid=pattern.angular_grid,
+                       subrays=[prepare_moving(s, scene, platform, backend, caster) for s in sensor.beam.scene_grids(sensor)],
+                       instants_s=instants, firing=None if firing is None else firing.reshape(-1))
 
 
 def cast_moving(moving: MovingScene, t0: float) -> StaticScan:
     """Cast the sweep starting at absolute time ``t0`` (s): every ray posed in the world at its own
-    firing time t0 + time_s (``platform.world_from_sensor``, one pose per ray), then cast against
-    the static scene. The scan's ``world_from_sensor`` is the pose at mid-sweep (it centres the
-    people's angular windows; points stay in the sensor frame of their own firing instant)."""
+    firing time t0 + time_s (one platform pose per firing instant, ``platform.rays_at_firings``:
+    the rays a sensor fires together share it), then cast against the static scene. The scan's
+    ``world_from_sensor`` is the pose at mid-sweep (it centres the people's angular windows;
+    points stay in the sensor frame of their own firing instant)."""
     sensor, rays, platform = moving.sensor, moving.rays, moving.platform
     if not moving.pattern.repeats:  # this sweep's own rays: the pattern continues from frame to frame
         rays = make_pattern(sensor, int(round(t0 * sensor.rate_hz))).frame_rays()
-    origins_w, dirs_w = platform.rays_in_world(t0 + rays.time_s, rays.origins, rays.directions)
+        origins_w, dirs_w = platform.rays_in_world(t0 + rays.time_s, rays.origins, rays.directions)
+    else:
+        origins_w, dirs_w = platform.rays_at_firings(t0 + moving.instants_s, moving.firing, rays.origins, rays.directions)
     hits = moving.caster.cast(origins_w, dirs_w, t_max=sensor.return_model.max_range_m * 1.5)
     mid = platform.pose(t0 + 0.5 * sensor.sweep_period_s)
     return _static_scan(sensor, moving.scene, mid, origins_w, dirs_w, rays, hits, platform=platform, t0=float(t0),
