@@ -10,8 +10,16 @@ Measures, for one sensor in ``patio`` with 1 and with 3 walking people:
   (``iter_frames`` with ``scope: people``, the scene cast once, then ``fix_points_num``); for a
   sensor whose beam model is not thin (the presets' edge model), also the same frames with thin
   rays, alternating, and the ratio (the beam model's cost);
+- moving / static: full labelled sweeps of the same shard with the sensor on a car driving at
+  ``--moving-speed`` m/s (``platform: {type: linear}``: each sweep's scene cast of its own, the
+  people cast by the any-ray caster), alternating with the static sensor's, and their ratio
+  (with the first people count; ``--moving-speed 0`` skips it);
 - with ``--peer``: the peer script (``simlidar.bench.peer``: smplx + Open3D, one pose per frame)
   on the same body, motion, sensor and distances, and our LiDARCap-ready rate as a ratio of its.
+
+A last line gives the run's headline figures for the first people count: LiDARCap-ready (and
+its ratio to the peer's with ``--peer``), full sweeps, the beam model / thin ratio and moving /
+static.
 
 ``--json FILE`` writes every figure for scripts.
 """
@@ -37,15 +45,20 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--people-caster", choices=["auto", "angular", "clustered", "bvh", "warp"], default="auto",
                    help="LiDARCap-ready frames through this people caster (simulation.people_caster; clustered: the "
                         "any-ray caster; warp: the batched Warp caster, on a GPU when Warp sees one)")
+    p.add_argument("--moving-speed", type=float, default=10.0,
+                   help="also time full sweeps from a sensor driving at this speed, m/s, against the static sensor's "
+                        "(the moving / static ratio; with the first people count; default 10, 0: skip)")
     p.add_argument("--peer", action="store_true", help="also time the peer script (smplx + Open3D; the bench extra) with 1 person")
     p.add_argument("--json", help="write every figure to this JSON file")
 
 
-def _spec(sensor: str, columns: int, people: int, frames: int, block: int, beam: str | None = None):
+def _spec(sensor: str, columns: int, people: int, frames: int, block: int, beam: str | None = None,
+          platform: dict | None = None):
     # lazy: loads when the command runs (--help imports only numpy)
     from simlidar.generate.config import load_generation_config
 
-    entry = {"preset": sensor, "columns": columns, **({"beam": beam} if beam else {})}
+    entry = {"preset": sensor, "columns": columns, **({"beam": beam} if beam else {}),
+             **({"platform": platform} if platform else {})}
     cfg = load_generation_config({
         "seed": 0, "duration_s": frames / 10.0, "sensors": [entry],
         "scenes": ["patio"], "motions": ["walking"], "bodies": {"population": "mean", "count": 1}, "people_per_scene": people,
@@ -72,8 +85,9 @@ def _run(args: argparse.Namespace) -> int:
     from simlidar.generate.shard import build_shard, iter_frames
     from simlidar.raycast import available_backends
 
-    rows, peer = [], None
-    for k in [int(x) for x in args.people.split(",")]:
+    rows, peer, moving = [], None, None
+    counts = [int(x) for x in args.people.split(",")]
+    for k in counts:
         spec = _spec(args.sensor, args.columns, k, args.frames, args.block_columns)
         built = build_shard(spec)
         sensor, scene, people, sim = built
@@ -94,6 +108,8 @@ def _run(args: argparse.Namespace) -> int:
 
         raw_again, pipe_fps = _timed([reps, args.frames], [raw_passes[raw_name], full_sweeps])
         raw_fps = max(raw_again, *raw.values())  # the fastest raw rate seen, for a ratio that does not flatter
+        if args.moving_speed > 0 and k == counts[0]:  # the same shard from a driving sensor, passes alternating
+            moving = _moving(args, k, full, built, full_sweeps)
         # LiDARCap-ready frames (person 1's 512 points + ground truth; only the people's columns),
         # alternating with the peer's passes when it runs
         ready = replace(spec, simulation=spec.simulation.model_copy(update={"scope": "people",
@@ -158,6 +174,20 @@ def _run(args: argparse.Namespace) -> int:
         print(f"peer script (smplx lbs + Open3D RaycastingScene per frame, window rays, noise, parts, 512 fill): "
               f"{peer['lidarcap_ready_fps']:.1f} LiDARCap-ready fps ({peer['points_mean']:.0f} points on the person); "
               f"ours {ours:.1f} fps = {ours / peer['lidarcap_ready_fps']:.2f}x the peer")
+    if moving is not None:
+        report["moving"] = moving
+        print(f"moving sensor (linear, {moving['speed_mps']:g} m/s) with {moving['people']} people: full sweeps "
+              f"{moving['moving_fps']:.1f} fps = {moving['ratio']:.2f}x the static sensor's {moving['static_fps']:.1f} fps "
+              f"(same run; target: >= 0.5x)")
+    if report["rows"]:  # the run's headline figures on one line
+        first = report["rows"][0]
+        parts = [f"LiDARCap-ready {first['lidarcap_ready_fps']:.1f} fps"
+                 + (f" ({report['peer']['ratio']:.2f}x the peer)" if "peer" in report else ""),
+                 f"full sweeps {first['pipeline_fps']:.1f} fps ({first['efficiency']:.2f}x raw)",
+                 f"{first['beam']['model']} / thin {first['beam']['cost_ratio']:.2f}"]
+        if moving is not None:
+            parts.append(f"moving / static {moving['ratio']:.2f}")
+        print(f"summary, {first['people']} people: " + ", ".join(parts))
     if args.json:
         write_text_atomic(args.json, json.dumps(report, indent=1) + "\n")
         print(f"wrote {args.json}")
@@ -182,6 +212,27 @@ def _timed(frames, run_passes: list) -> list[float]:
             run()
             best[i] = min(best[i], time.perf_counter() - t)
     return [n / b for n, b in zip(frames, best)]
+
+
+def _moving(args: argparse.Namespace, k: int, full, built, static_sweeps) -> dict:
+    """Full labelled sweeps of shard ``full`` (static sensor, ``built``; one pass:
+    ``static_sweeps``) and of the same shard with the sensor driving at ``args.moving_speed``
+    m/s, passes alternating: frames/s of each and their ratio."""
+    # lazy: loads when the command runs (--help imports only numpy)
+    from simlidar.generate.shard import build_shard, iter_frames
+
+    spec = _spec(args.sensor, args.columns, k, args.frames, args.block_columns,
+                 platform={"type": "linear", "speed_mps": args.moving_speed})
+    spec = replace(spec, simulation=full.simulation)
+    moving_built = build_shard(spec)
+
+    def moving_sweeps() -> None:
+        for _ in iter_frames(spec, moving_built):
+            pass
+
+    static_fps, moving_fps = _timed(args.frames, [static_sweeps, moving_sweeps])
+    return {"people": k, "speed_mps": args.moving_speed, "static_fps": static_fps, "moving_fps": moving_fps,
+            "ratio": moving_fps / static_fps}
 
 
 def _raw_pass(backend: str, scene, people, static, reps: int):
