@@ -157,9 +157,17 @@ def _scene_caster(scene: Scene, backend: str):
     return caster
 
 
+def _sensor_frame_tables(sensor: Sensor, rays) -> tuple[np.ndarray, ...]:
+    """(column_time, time_s32, origins_s32, dirs_s32) of a frame's rays: a scan's sensor-frame tables."""
+    return (rays.time_s.reshape(-1, sensor.num_beams)[:, 0].copy(), rays.time_s.astype(np.float32),
+            rays.origins.astype(np.float32), rays.directions.astype(np.float32))
+
+
 def _static_scan(sensor: Sensor, scene: Scene, T: np.ndarray, origins_w: np.ndarray, dirs_w: np.ndarray, rays,
-                 hits: Hits, **extra) -> StaticScan:
-    """The per-ray tables of a static-scene cast (world rays ``origins_w``/``dirs_w``)."""
+                 hits: Hits, frame_tables: tuple | None = None, **extra) -> StaticScan:
+    """The per-ray tables of a static-scene cast (world rays ``origins_w``/``dirs_w``);
+    ``frame_tables``: the rays' ``_sensor_frame_tables`` made beforehand (a moving scene's
+    repeating pattern: the same every sweep, shared read-only by its scans)."""
     refl = np.array([m.reflectivity for m in scene.meshes], dtype=np.float32)
     sem = np.array([m.semantic_id for m in scene.meshes], dtype=np.uint8)
     hit = hits.geom_id >= 0
@@ -167,12 +175,11 @@ def _static_scan(sensor: Sensor, scene: Scene, T: np.ndarray, origins_w: np.ndar
     # a static hit's return intensity (|cos incidence|, reflectivity as float32), the same every sweep
     ray_cos = np.abs(np.einsum("ij,ij->i", hits.normal, dirs_w.astype(np.float32))).astype(np.float32)
     intensity = return_intensity(sensor, hits.t, ray_cos, np.where(hit, refl[g], 0).astype(np.float32))
+    column_time, time_s32, origins_s32, dirs_s32 = frame_tables or _sensor_frame_tables(sensor, rays)
     return StaticScan(sensor, T, origins_w, dirs_w, rays, hits, refl, sem, len(scene.meshes),
                       ray_label=np.where(hit, sem[g], 0).astype(np.uint8),
                       ray_intensity=intensity, ray_pweak=weak_drop_probability(sensor, intensity),
-                      column_time=rays.time_s.reshape(-1, sensor.num_beams)[:, 0].copy(),
-                      time_s32=rays.time_s.astype(np.float32),
-                      origins_s32=rays.origins.astype(np.float32), dirs_s32=rays.directions.astype(np.float32), **extra)
+                      column_time=column_time, time_s32=time_s32, origins_s32=origins_s32, dirs_s32=dirs_s32, **extra)
 
 
 @dataclass
@@ -190,6 +197,7 @@ class MovingScene:
     subrays: list[MovingScene] = field(default_factory=list)  # the beam footprint's other sub-ray grids
     instants_s: np.ndarray | None = None  # (F,) the frame's distinct firing instants, s (a repeating pattern; else None)
     firing: np.ndarray | None = None      # (N,) the instant each ray fires at (its firing block): rays.time_s = instants_s[firing]
+    frame_tables: tuple | None = None     # a repeating pattern's sensor-frame tables (``_sensor_frame_tables``), made once
 
     @property
     def world_from_sensor(self) -> np.ndarray:
@@ -207,7 +215,8 @@ def prepare_moving(sensor: Sensor, scene: Scene, platform, backend: str = "defau
     instants, firing = np.unique(rays.time_s, return_inverse=True) if pattern.repeats else (None, None)
     return MovingScene(sensor, scene, platform, pattern, rays, caster, angular_grid=pattern.angular_grid,
                        subrays=[prepare_moving(s, scene, platform, backend, caster) for s in sensor.beam.scene_grids(sensor)],
-                       instants_s=instants, firing=None if firing is None else firing.reshape(-1))
+                       instants_s=instants, firing=None if firing is None else firing.reshape(-1),
+                       frame_tables=_sensor_frame_tables(sensor, rays) if pattern.repeats else None)
 
 
 def cast_moving(moving: MovingScene, t0: float) -> StaticScan:
@@ -224,5 +233,5 @@ def cast_moving(moving: MovingScene, t0: float) -> StaticScan:
         origins_w, dirs_w = platform.rays_at_firings(t0 + moving.instants_s, moving.firing, rays.origins, rays.directions)
     hits = moving.caster.cast(origins_w, dirs_w, t_max=sensor.return_model.max_range_m * 1.5)
     mid = platform.pose(t0 + 0.5 * sensor.sweep_period_s)
-    return _static_scan(sensor, moving.scene, mid, origins_w, dirs_w, rays, hits, platform=platform, t0=float(t0),
+    return _static_scan(sensor, moving.scene, mid, origins_w, dirs_w, rays, hits, moving.frame_tables, platform=platform, t0=float(t0),
                         angular_grid=moving.angular_grid, subrays=[cast_moving(m, t0) for m in moving.subrays])
