@@ -25,3 +25,16 @@ def test_bench_pipeline_prints_and_records_the_headline_ratios(tmp_path, capsys)
     summary = next(line for line in text.splitlines() if line.startswith("summary, 1 people:"))
     for what in ("LiDARCap-ready", "full sweeps", f"{row['beam']['model']} / thin", "moving / static"):
         assert what in summary
+
+
+def test_stages_tool_prints_the_drive_by_frame_stage_by_stage(capsys):
+    import simlidar.simulate.simulator as simulator
+    from simlidar.bench import stages
+
+    cast_moving = simulator.cast_moving
+    assert stages.main(["--frames", "2", "--repeats", "1", "--cases", "drive-by"]) == 0
+    text = capsys.readouterr().out
+    assert "ms per frame" in text and "drive-by" in text
+    for stage in ("scene: rays posed", "scene: cast", "scene: tables", "planning", "people cast", "returns", "points"):
+        assert f"  {stage}" in text, stage
+    assert simulator.cast_moving is cast_moving  # the timers are taken off again

@@ -58,10 +58,14 @@ def _timed(stage: str, fn):
     return wrapper
 
 
+_PATCHED: list[tuple[object, str, object]] = []  # (owner, attribute, what it held): undone by _restore
+
+
 def _patch(obj, name: str, stage: str) -> None:
     raw = obj.__dict__.get(name) if isinstance(obj, type) else getattr(obj, name, None)
     if raw is None:
         return
+    _PATCHED.append((obj, name, raw))
     if isinstance(raw, classmethod):
         setattr(obj, name, classmethod(_timed(stage, raw.__func__)))
     else:
@@ -90,11 +94,15 @@ def _instrument() -> None:
     for name in BEAM_MODELS.types:
         _patch(BEAM_MODELS[name], "sweep_returns", "returns")
     # the scene cast: whatever casts a moving sweep's rays (cast_moving's caster), less the stages inside it
-    moving = scene_scan.cast_moving
-    shard_scan = _timed("scene scan", moving)
     import simlidar.simulate.simulator as simulator
 
-    simulator.cast_moving = shard_scan
+    _patch(simulator, "cast_moving", "scene scan")
+
+
+def _restore() -> None:
+    while _PATCHED:
+        obj, name, raw = _PATCHED.pop()
+        setattr(obj, name, raw)
 
 
 STAGES = ("scene: rays posed", "scene: cast", "scene: tables", "planning", "labels", "people cast", "sweep state",
@@ -152,12 +160,25 @@ def main(argv: list[str] | None = None) -> int:
     # lazy: loads when the command runs
     import torch
 
-    from simlidar.generate.shard import build_shard
     from simlidar.parallel import set_threads
 
+    torch_threads = torch.get_num_threads()
     torch.set_num_threads(1)
     set_threads(1)
     _instrument()
+    try:
+        _report(args)
+    finally:
+        _restore()
+        set_threads(None)
+        torch.set_num_threads(torch_threads)
+    return 0
+
+
+def _report(args: argparse.Namespace) -> None:
+    # lazy: loads when the command runs
+    from simlidar.generate.shard import build_shard
+
     rng = np.random.default_rng(0)
     for title, (spec, lidarcap) in _shards(args.frames, args.yaw_rate, args.cases).items():
         built = build_shard(spec)
@@ -178,7 +199,6 @@ def main(argv: list[str] | None = None) -> int:
         for k, v in per.items():
             if v > 0:
                 print(f"  {k:<18} {v * 1e3:7.2f} ms {100 * v / frame:5.1f} %")
-    return 0
 
 
 if __name__ == "__main__":
