@@ -82,13 +82,13 @@ def _apply_poses(poses, pts, translate, out):
 
 
 @numba.njit(cache=True, nogil=True)
-def _apply_firing_poses(poses, index, o, d, out_o, out_d):
-    # ray n under pose index[n]: ``_apply_poses``' sums, in its order
+def _apply_firing_poses(R, p, index, o, d, out_o, out_d):
+    # ray n under pose index[n] (rotation R[k], position p[k]): ``_apply_poses``' sums, in its order
     for n in range(len(o)):
         k = index[n]
         for i in range(3):
-            out_o[n, i] = ((poses[k, i, 0] * o[n, 0] + poses[k, i, 2] * o[n, 2]) + poses[k, i, 1] * o[n, 1]) + poses[k, i, 3]
-            out_d[n, i] = (poses[k, i, 0] * d[n, 0] + poses[k, i, 2] * d[n, 2]) + poses[k, i, 1] * d[n, 1]
+            out_o[n, i] = ((R[k, i, 0] * o[n, 0] + R[k, i, 2] * o[n, 2]) + R[k, i, 1] * o[n, 1]) + p[k, i]
+            out_d[n, i] = (R[k, i, 0] * d[n, 0] + R[k, i, 2] * d[n, 2]) + R[k, i, 1] * d[n, 1]
 
 
 @numba.njit(cache=True, nogil=True)
@@ -141,11 +141,17 @@ class Platform(ABC):
         at ``instants_s[index]`` (a pose depends on its time alone), without a (N,4,4) pose per
         ray. A kind whose ``rays_in_world`` builds no poses (a straight line, a static mount)
         keeps its own."""
-        poses = np.ascontiguousarray(self.world_from_sensor(np.asarray(instants_s, dtype=np.float64)), dtype=np.float64)
+        R, p = (np.ascontiguousarray(a, dtype=np.float64) for a in self.rotations_positions(np.asarray(instants_s, dtype=np.float64)))
         o, d = (np.ascontiguousarray(a, dtype=np.float64) for a in (origins, directions))
         out_o, out_d = np.empty_like(o), np.empty_like(d)
-        _apply_firing_poses(poses.reshape(-1, 4, 4), np.ascontiguousarray(index, dtype=np.int64), o, d, out_o, out_d)
+        _apply_firing_poses(R.reshape(-1, 3, 3), p.reshape(-1, 3), np.ascontiguousarray(index, dtype=np.int64), o, d, out_o, out_d)
         return out_o, out_d
+
+    def rotations_positions(self, times_s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(rotations (N,3,3), positions (N,3)) of ``world_from_sensor(times_s)``, the same
+        numbers; a kind that has them before building the (N,4,4) poses returns them as they are."""
+        poses = self.world_from_sensor(times_s)
+        return poses[:, :3, :3], poses[:, :3, 3]
 
     @abstractmethod
     def record(self) -> dict:

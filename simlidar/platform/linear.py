@@ -51,6 +51,9 @@ class LinearPlatform(Platform):
         self.yaw_rate = float(yaw_rate_rad_s)
 
     def world_from_sensor(self, times_s: np.ndarray) -> np.ndarray:
+        return pose_matrices(*self.rotations_positions(times_s))
+
+    def rotations_positions(self, times_s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         t = np.asarray(times_s, dtype=np.float64).reshape(-1)
         h, w, v = self.heading, self.yaw_rate, self.speed
         if w == 0.0:
@@ -61,7 +64,7 @@ class LinearPlatform(Platform):
         c, s = np.cos(w * t), np.sin(w * t)
         rz = np.zeros((len(t), 3, 3))
         rz[:, 0, 0], rz[:, 0, 1], rz[:, 1, 0], rz[:, 1, 1], rz[:, 2, 2] = c, -s, s, c, 1.0
-        return pose_matrices(rz @ self.start[:3, :3], self.start[:3, 3] + d)
+        return rz @ self.start[:3, :3], self.start[:3, 3] + d
 
     def _straight(self, t: np.ndarray) -> np.ndarray:
         h, v = self.heading, self.speed
