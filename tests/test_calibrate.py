@@ -7,7 +7,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from simlidar.fidelity.calibrate import Calibration, apply_factors, calibrate, sensor_yaml
+from scipy.stats import ks_2samp
+
+from simlidar.fidelity.calibrate import Calibration, apply_factors, calibrate, respond, sensor_yaml
 from simlidar.fidelity.match import MatchSetup, match_people
 from simlidar.realscan.boxes import Box3D
 from simlidar.realscan.crop import crop_box
@@ -80,6 +82,16 @@ def test_calibrated_sensor_file_loads_with_the_fitted_values(tmp_path):
     assert abs(result["values"]["intensity_gamma"] - 0.6) <= 0.05 and result["values"]["intensity_scale"] == pytest.approx(1.3, rel=0.1)
     assert result["intensity_ks"]["fitted"] < result["intensity_ks"]["default"]
     assert len(result["folds"]) == 2 and result["people"] == 4 and result["held_out"]["loss_fitted"] is not None
+    # the pooled held-out KS: each frame's people through the fold that did not see them, as one KS
+    setup = MatchSetup(draws=2, population="mean", motions=["standing"], seed=1)
+    cal, real_i, sim_i = Calibration(real, sensor, setup), [], []
+    for fold in result["folds"]:
+        rows = [k for k, (f, _) in enumerate(real) if f.frame_id == fold["held_out_frame"]]
+        real_i += [real[k][1].intensity for k in rows]
+        sim_i += [respond(sensor, cal.at(fold["factors"]).intensities[k], (fold["intensity_gamma"], fold["intensity_scale_factor"]))
+                  for k in rows]
+    pooled = ks_2samp(np.concatenate(real_i), np.concatenate(sim_i)).statistic
+    assert result["held_out"]["intensity_ks_pooled_fitted"] == pytest.approx(pooled, abs=1e-12)
     path = tmp_path / "fitted.yaml"
     path.write_text(sensor_yaml(result, "vlp-16", "test people"))
     fitted = load_sensor(str(path))

@@ -55,6 +55,7 @@ def run(args: argparse.Namespace) -> int:
     h = result["held_out"]
     print(f"{result['people']} people, {len(result['frames'])} frames: factors "
           + ", ".join(f"{k} x{v:.2f}" for k, v in result["factors"].items())
-          + f"; held-out loss {h['loss_default']} -> {h['loss_fitted']}; intensity KS held out {h['intensity_ks_default']}"
-          f" -> {h['intensity_ks_fitted']} -> {out}")
+          + f"; held-out loss {h['loss_default']} -> {h['loss_fitted']}; intensity KS held out (frames' mean)"
+          f" {h['intensity_ks_default']} -> {h['intensity_ks_fitted']}, pooled {h['intensity_ks_pooled_default']}"
+          f" -> {h['intensity_ks_pooled_fitted']} -> {out}")
     return 0

@@ -33,6 +33,9 @@ range-compensated).
 
 Validation: leave one frame out. For each real frame, the fit on the other frames' people is
 scored on its own people, beside the preset's defaults; the reported held-out loss is their mean.
+The held-out intensity KS is given per frame, as the frames' mean, and pooled (``_pooled_``: every
+frame's people read through the fit that did not see them, as one set; a frame of one or two
+people alone is a KS of a few dozen points).
 """
 
 from __future__ import annotations
@@ -212,14 +215,24 @@ def respond(sensor, intensities: np.ndarray, response: tuple[float, float]) -> n
     return np.minimum(v * response[1], s0 * response[1])
 
 
+def intensity_samples(people, evaluation: Evaluation, rows: np.ndarray, sensor,
+                      response: tuple[float, float] | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """People ``rows``' real intensities and their simulated ones (read under ``response``, when given)."""
+    real = [people[k][1].intensity for k in rows if people[k][1].intensity is not None]
+    sim = [evaluation.intensities[k] if response is None else respond(sensor, evaluation.intensities[k], response) for k in rows]
+    return tuple(np.concatenate(v) if v else np.zeros(0) for v in (real, sim))
+
+
+def _ks(samples: tuple[np.ndarray, np.ndarray]) -> float | None:
+    ri, si = samples
+    return float(ks_2samp(ri, si).statistic) if len(ri) and len(si) else None
+
+
 def intensity_ks(people, evaluation: Evaluation, rows: np.ndarray, sensor, response: tuple[float, float] | None = None
                  ) -> float | None:
     """The KS distance of people ``rows``' real intensities from their simulated ones (read under
     ``response``, when given)."""
-    real = [people[k][1].intensity for k in rows if people[k][1].intensity is not None]
-    sim = [evaluation.intensities[k] if response is None else respond(sensor, evaluation.intensities[k], response) for k in rows]
-    ri, si = (np.concatenate(v) if v else np.zeros(0) for v in (real, sim))
-    return float(ks_2samp(ri, si).statistic) if len(ri) and len(si) else None
+    return _ks(intensity_samples(people, evaluation, rows, sensor, response))
 
 
 def calibrate(people, sensor, setup: MatchSetup, progress: bool = False, free: tuple[str, ...] = PARAMETERS) -> dict:
@@ -230,13 +243,16 @@ def calibrate(people, sensor, setup: MatchSetup, progress: bool = False, free: t
     with tqdm(desc="calibration simulations", unit="setting", disable=not progress) as bar:
         cal = Calibration(people, sensor, setup, bar, free=free)
         everyone = np.arange(len(people))
-        folds = []
+        folds, pooled = [], {"default": [], "fitted": []}  # each held-out frame's (real, simulated) intensities
         for held in frames if len(frames) > 1 else []:
             test = np.array([k for k, (f, _) in enumerate(people) if f.frame_id == held])
             train = np.setdiff1d(everyone, test)
             fitted = cal.fit(train)
             response = cal.intensity_response(fitted, train)
             defaults = cal.at({})
+            pooled["default"].append(intensity_samples(people, defaults, test, sensor))
+            if response is not None:
+                pooled["fitted"].append(intensity_samples(people, cal.at(fitted), test, sensor, response))
             folds.append({
                 "held_out_frame": held, "people": len(test), "factors": fitted,
                 "loss_default": loss(cal.real, defaults.sim, test), "loss_fitted": loss(cal.real, cal.at(fitted).sim, test),
@@ -250,6 +266,8 @@ def calibrate(people, sensor, setup: MatchSetup, progress: bool = False, free: t
         fitted_sensor = apply_factors(sensor, fitted)
     held = {k: float(np.mean([f[k] for f in folds if f[k] is not None])) if any(f[k] is not None for f in folds) else None
             for k in ("loss_default", "loss_fitted", "intensity_ks_default", "intensity_ks_fitted")}
+    for k, samples in pooled.items():  # every frame's people scored by the fit that did not see them, as one set
+        held[f"intensity_ks_pooled_{k}"] = _ks(tuple(np.concatenate(v) for v in zip(*samples))) if samples else None
     return {
         "sensor": sensor.name, "people": len(people), "frames": frames, "free": cal.free, "factors": fitted,
         "values": {
