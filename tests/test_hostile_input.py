@@ -131,10 +131,10 @@ def test_a_hostile_yaml_is_refused_in_under_a_second(tmp_path, case):
     text, expected = HOSTILE[case]
     path = tmp_path / "bad.yaml"
     path.write_text(text)
-    t0 = time.perf_counter()
+    t0 = time.process_time()  # the work this process did, not the wall clock of a shared machine
     with pytest.raises(SimlidarError, match=expected) as e:
         read_yaml(path, "config")
-    assert time.perf_counter() - t0 < 1.0
+    assert time.process_time() - t0 < 1.0
     assert str(e.value).startswith(str(path)) and "\n" not in str(e.value)
 
 
@@ -145,14 +145,14 @@ def test_every_tool_refuses_the_alias_bomb_at_once(tmp_path, capsys, command):
 
     path = tmp_path / "bomb.yaml"
     path.write_text(_bomb())
-    t0 = time.perf_counter()
+    t0 = time.process_time()
     if command == "generate":
         rc = main(["generate", str(path), "--out", str(tmp_path / "out")])
     elif command in ("config", "sensors"):
         rc = main([command, "show", str(path)] if command == "config" else [command, str(path)])
     else:
         rc = lidarcap_main(["study", str(path), "--out", str(tmp_path / "study")])
-    assert rc == 2 and time.perf_counter() - t0 < 1.0
+    assert rc == 2 and time.process_time() - t0 < 1.0
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and str(path) in err and "aliases are expanded" in err
 

@@ -94,47 +94,62 @@ def parse_bvh(path: str | os.PathLike) -> BvhData:
     and a separator), or frames whose arrays could not fit in memory, are refused before reading
     any frame."""
     path = str(path)
+    lines = _read_lines(path)
+    hierarchy, i = _parse_hierarchy(path, lines)
+    frames, frame_time = _parse_motion(path, lines, i, hierarchy)
+    return BvhData(path, hierarchy.names, hierarchy.parents, np.array(hierarchy.offsets), hierarchy.channels, frames,
+                   frame_time, hierarchy.end_sites)
+
+
+def _read_lines(path: str) -> list[str]:
     try:
         size = os.path.getsize(path)
         check_memory(path, None, TEXT_BYTES_PER_BYTE * size, f"a BVH file of {size:,} bytes")
         with open(path, encoding="utf-8", errors="replace") as f:
-            lines = f.read().splitlines()
+            return f.read().splitlines()
     except OSError as e:
         raise fail(path, None, f"a readable BVH file ({e.strerror})") from e
-    names: list[str] = []
-    parents: list[int] = []
-    offsets: list[list[float]] = []
-    channels: list[list[str]] = []
-    end_sites: dict[int, np.ndarray] = {}
-    stack: list[int] = []  # joint indices; -2 marks an End Site block
-    pending: int | None = None  # joint whose "{" is expected next
-    i = 0
-    n = len(lines)
 
-    def words_at(k: int) -> list[str]:
-        return lines[k].replace("{", " { ").replace("}", " } ").split()
 
+@dataclass
+class _Hierarchy:
+    """The HIERARCHY section as read: per joint its name, parent index (-1: the root), OFFSET and
+    CHANNELS; End Site offsets by their joint."""
+
+    names: list[str] = field(default_factory=list)
+    parents: list[int] = field(default_factory=list)
+    offsets: list[list[float]] = field(default_factory=list)
+    channels: list[list[str]] = field(default_factory=list)
+    end_sites: dict[int, np.ndarray] = field(default_factory=dict)
+
+
+def _words(line: str) -> list[str]:
+    return line.replace("{", " { ").replace("}", " } ").split()
+
+
+def _parse_hierarchy(path: str, lines: list[str]) -> tuple[_Hierarchy, int]:
+    """The HIERARCHY section and the index of the line after its MOTION keyword."""
+    h = _Hierarchy()
+    stack: list[int] = []  # joint indices; -2 - joint - 1 marks the End Site block of a joint
+    pending: int | None = None  # joint whose "{" is expected next (-2: an End Site's)
+    i, n = 0, len(lines)
     while i < n and not lines[i].strip():
         i += 1
-    if i >= n or words_at(i)[:1] != ["HIERARCHY"]:
+    if i >= n or _words(lines[i])[:1] != ["HIERARCHY"]:
         raise fail(path, f"line {i + 1}", "the BVH keyword HIERARCHY")
-    i += 1
-    motion_line = None
-    while i < n:
-        w = words_at(i)
-        lineno = i + 1
-        i += 1
+    for lineno in range(i + 2, n + 1):  # 1-based numbers of the lines after HIERARCHY
+        w = _words(lines[lineno - 1])
         if not w:
             continue
         key = w[0]
         if key in ("ROOT", "JOINT"):
             if (key == "ROOT") != (not stack) or len(w) < 2:
                 raise fail(path, f"line {lineno}", f"{key} <name> in the right place")
-            names.append(" ".join(w[1:]))
-            parents.append(stack[-1] if stack else -1)
-            offsets.append([0.0, 0.0, 0.0])
-            channels.append([])
-            pending = len(names) - 1
+            h.names.append(" ".join(w[1:]))
+            h.parents.append(stack[-1] if stack else -1)
+            h.offsets.append([0.0, 0.0, 0.0])
+            h.channels.append([])
+            pending = len(h.names) - 1
         elif key == "End":
             if not stack or stack[-1] < 0:
                 raise fail(path, f"line {lineno}", "End Site inside a joint")
@@ -153,9 +168,9 @@ def parse_bvh(path: str | os.PathLike) -> BvhData:
                 raise fail(path, f"line {lineno}", "OFFSET inside a joint block")
             vals = _floats(path, lineno, w[1:], 3, "OFFSET")
             if stack[-1] >= 0:
-                offsets[stack[-1]] = vals
+                h.offsets[stack[-1]] = vals
             else:
-                end_sites[-(stack[-1] + 2) - 1] = np.array(vals)
+                h.end_sites[-(stack[-1] + 2) - 1] = np.array(vals)
         elif key == "CHANNELS":
             if not stack or stack[-1] < 0:
                 raise fail(path, f"line {lineno}", "CHANNELS inside a joint block")
@@ -166,16 +181,20 @@ def parse_bvh(path: str | os.PathLike) -> BvhData:
             chans = w[2:]
             if len(chans) != count or any(c not in _CHANNELS for c in chans):
                 raise fail(path, f"line {lineno}", f"{count} channel names from {', '.join(_CHANNELS)}, got {chans}")
-            channels[stack[-1]] = chans
+            h.channels[stack[-1]] = chans
         elif key == "MOTION":
-            if stack or not names:
+            if stack or not h.names:
                 raise fail(path, f"line {lineno}", "MOTION after a complete, balanced HIERARCHY")
-            motion_line = lineno
-            break
+            return h, lineno
         else:
             raise fail(path, f"line {lineno}", f"a HIERARCHY keyword, got {key!r}")
-    if motion_line is None:
-        raise fail(path, f"line {n}", "a MOTION section (file truncated inside the HIERARCHY?)")
+    raise fail(path, f"line {n}", "a MOTION section (file truncated inside the HIERARCHY?)")
+
+
+def _parse_motion(path: str, lines: list[str], i: int, h: _Hierarchy) -> tuple[np.ndarray, float]:
+    """The MOTION section from line index ``i``: (frames, channel values) and the frame time, s;
+    the declared frame count checked against the text and memory before any frame is read."""
+    n = len(lines)
 
     def header(prefix: str) -> str:
         nonlocal i
@@ -194,11 +213,11 @@ def parse_bvh(path: str | os.PathLike) -> BvhData:
         raise fail(path, f"line {i}", "a number after 'Frames:' / 'Frame Time:'") from e
     if nframes < 1 or not frame_time > 0:
         raise fail(path, f"line {i}", f"Frames >= 1 and Frame Time > 0, got {nframes}, {frame_time}")
-    ncols = sum(len(c) for c in channels)
+    ncols = sum(len(c) for c in h.channels)
     text_left = sum(map(len, lines[i:])) + (n - i)  # the characters after 'Frame Time:', line ends included
     check_declared(path, f"line {frames_line}: Frames", nframes, 2 * max(ncols, 1), text_left)
-    check_memory(path, f"line {frames_line}: Frames", float(nframes) * (ncols * VALUE_BYTES + len(names) * JOINT_FRAME_BYTES),
-                 f"{nframes:,} frames of {ncols} channels and {len(names)} joints")
+    check_memory(path, f"line {frames_line}: Frames", float(nframes) * (ncols * VALUE_BYTES + len(h.names) * JOINT_FRAME_BYTES),
+                 f"{nframes:,} frames of {ncols} channels and {len(h.names)} joints")
     rows: list[list[float]] = []
     while i < n and len(rows) < nframes:
         w = lines[i].split()
@@ -210,4 +229,4 @@ def parse_bvh(path: str | os.PathLike) -> BvhData:
     frames = np.array(rows, dtype=np.float64).reshape(nframes, ncols)
     if not np.isfinite(frames).all():
         raise fail(path, "MOTION", "finite channel values (found NaN or inf)")
-    return BvhData(path, names, parents, np.array(offsets), channels, frames, frame_time, end_sites)
+    return frames, frame_time
