@@ -81,7 +81,7 @@ def test_clothed_generation_keeps_the_unclothed_ground_truth(tmp_path, body):
 def test_each_garment_raises_the_silhouette_and_stays_close(body, garment):
     """Every garment adds silhouette area from the front and the side; its surface stays within
     8 cm of the body (coat 6 cm, the skirt's hem bridges the legs: 25 cm)."""
-    from simlidar.sweep.garments import garment_effect
+    from simlidar.studies.garments import garment_effect
 
     naked, dressed = garment_effect(body, "none"), garment_effect(body, garment)
     assert dressed.area_front_m2 > naked.area_front_m2 and dressed.area_side_m2 > naked.area_side_m2

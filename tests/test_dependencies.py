@@ -30,7 +30,7 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("camera", "simulate"),
     ("formats",),
     ("generate", "realscan"),
-    ("sweep", "viz", "bench"),
+    ("studies", "viz", "bench"),
     ("fidelity",),
     ("cli",),
     ("lidarcap",),

@@ -24,7 +24,7 @@ def _known_person_frame(distance_m: float, azimuth_deg: float, heading_deg: floa
     from simlidar.motion import make_action, place_motion
     from simlidar.simulate.people import Person
     from simlidar.simulate.simulator import Simulator
-    from simlidar.sweep.counts import on_the_spot
+    from simlidar.studies.counts import on_the_spot
     from simlidar.body.population import POPULATIONS, draw_bodies
 
     (betas, outfit), = draw_bodies(POPULATIONS["realistic"], body, 1, 1000 + seed, np.random.default_rng(seed))

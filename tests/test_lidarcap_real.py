@@ -17,7 +17,7 @@ from simlidar.scene import load_scene
 from simlidar.sensor import load_sensor
 from simlidar.simulate.people import Person
 from simlidar.simulate.simulator import Simulator
-from simlidar.sweep.counts import on_the_spot
+from simlidar.studies.counts import on_the_spot
 from simlidar.body.population import rest_height
 from lidarcap.checkpoint import save_checkpoint
 from lidarcap.eval_real import evaluate_real

@@ -5,7 +5,7 @@ import pytest
 import trimesh
 
 from simlidar.sensor import list_presets, load_sensor, with_overrides
-from simlidar.sweep import beams_on_body, expected_points, fit_power_law, silhouette
+from simlidar.studies import beams_on_body, expected_points, fit_power_law, silhouette
 
 
 @pytest.mark.parametrize("name", list_presets())
@@ -72,7 +72,7 @@ def test_a_diverging_beam_widens_the_outline_by_the_detectable_share():
     threshold above half of what a full beam reflects widens nothing."""
     from math import erfc, log, sqrt
 
-    from simlidar.sweep.analytic import EDGE_COS, EDGE_REFLECTIVITY, edge_reach
+    from simlidar.studies.analytic import EDGE_COS, EDGE_REFLECTIVITY, edge_reach
 
     thin = load_sensor("lidarhuman26m", beam={"model": "thin"})
     edge = load_sensor("lidarhuman26m")

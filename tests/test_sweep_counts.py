@@ -8,8 +8,8 @@ import pytest
 
 from simlidar.cli import main
 from simlidar.errors import SimlidarError
-from simlidar.sweep import CountSweep, SensorSetting, SweepSetup, run_settings
-from simlidar.sweep.counts import PoseCache
+from simlidar.studies import CountSweep, SensorSetting, SweepSetup, run_settings
+from simlidar.studies.counts import PoseCache
 
 SETUP = SweepSetup(frames=1, orientations=4)
 
@@ -21,7 +21,7 @@ def distance_results():
 
 
 def test_counts_fall_as_inverse_square(distance_results):
-    from simlidar.sweep import fit_power_law
+    from simlidar.studies import fit_power_law
 
     d = np.array([r.distance_m for r in distance_results])
     mean = np.array([r.points.mean() for r in distance_results])

@@ -13,7 +13,7 @@ import torch
 from simlidar.body import load_body
 from simlidar.body.clothing import OUTFITS
 from simlidar.cli import main
-from simlidar.sweep.paper import PAPER_FRAMES, PAPER_POINTS, TABLE2_BINS, summary, table2_mean
+from simlidar.studies.paper import PAPER_FRAMES, PAPER_POINTS, TABLE2_BINS, summary, table2_mean
 from simlidar.body.population import PAPER_CLOTHING, POPULATIONS, betas_for_heights, draw_bodies
 
 PAPER_MEAN = PAPER_POINTS / PAPER_FRAMES  # 143.5 points per frame
@@ -61,11 +61,11 @@ def test_sweep_distance_uses_the_presets_population(tmp_path):
 
 
 def test_lidarhuman26m_analytic_table2_mean_matches_the_paper(body):
-    """The beam table x silhouette-width count (simlidar.sweep.analytic, no ray casting of the
+    """The beam table x silhouette-width count (simlidar.studies.analytic, no ray casting of the
     person) of the paper population's tracks, averaged over Table 2's distances, with thin rays
     (the model the preset's assumption was derived with): 143.5 +- 10 %."""
     from simlidar.sensor import load_sensor
-    from simlidar.sweep import CountSweep, SweepSetup, expected_points, silhouette
+    from simlidar.studies import CountSweep, SweepSetup, expected_points, silhouette
 
     sweep = CountSweep(load_sensor("lidarhuman26m", beam={"model": "thin"}), SweepSetup(frames=1, population="paper"), body=body)
     assert len(sweep.tracks) == 13 * 4
@@ -86,7 +86,7 @@ def test_lidarhuman26m_analytic_table2_mean_matches_the_paper(body):
 @pytest.mark.slow
 def test_lidarhuman26m_sweep_defaults_give_the_papers_points_per_frame(tmp_path):
     """`simlidar sweep distance --sensor lidarhuman26m --beam both` with its defaults (one frame per
-    track instead of ten) and `python -m simlidar.sweep.paper`: thin rays (the model the preset's
+    track instead of ten) and `python -m simlidar.studies.paper`: thin rays (the model the preset's
     assumption was derived with) give 143.5 +- 10 % points per frame; the default beam-edge model
     gives more (docs/VALIDATION.md: 1.26 x, 1.15 x without mixed returns — the paper's points are
     background-erased), its analytic count within 25 %."""

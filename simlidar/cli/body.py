@@ -117,7 +117,7 @@ def _clothing(args: argparse.Namespace) -> int:
     # lazy: loads when the command runs (--help imports only numpy)
     from simlidar.body import load_body
     from simlidar.body.clothing import GARMENTS, OUTFITS, check_clothing_name
-    from simlidar.sweep.garments import effects_table, garment_effect
+    from simlidar.studies.garments import effects_table, garment_effect
 
     print("| garment | thickness (cm) | reflectivity | description |\n|---|---|---|---|")
     for g in GARMENTS.values():

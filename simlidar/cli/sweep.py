@@ -84,7 +84,7 @@ def _setup(args, population: str):
     """The sweep's setup from the options; ``population`` when ``--population`` is not given."""
     # lazy: loads when the command runs (--help imports only numpy)
     from simlidar.schema import validate
-    from simlidar.sweep import SweepSetup
+    from simlidar.studies import SweepSetup
 
     values = {"motion": args.motion, "bodies": args.bodies, "orientations": args.orientations, "frames": args.frames,
               "scene": args.scene, "mount_height_m": args.mount_height, "pitch_deg": args.pitch_deg, "seed": args.seed,
@@ -101,7 +101,7 @@ def _beams(args) -> tuple[str | None, ...]:
 
 def _print(results, out: str) -> None:
     # lazy: loads when the command runs (--help imports only numpy)
-    from simlidar.sweep.report import exponents
+    from simlidar.studies.report import exponents
 
     print(f"{'sensor':>16} {'cols':>5} {'noise':>6} {'dist':>6} {'mean':>8} {'min':>5} {'max':>5} {'analytic':>9} {'parts':>6}")
     for r in results:
@@ -117,7 +117,7 @@ def _print(results, out: str) -> None:
 
 def _distance(args, capture_factory=None) -> int:
     # lazy: loads when the command runs (--help imports only numpy)
-    from simlidar.sweep import distance_sweep
+    from simlidar.studies import distance_sweep
     from simlidar.body.population import dataset_population
 
     distances = parse_numbers(args.distances, "--distances")
@@ -130,7 +130,7 @@ def _distance(args, capture_factory=None) -> int:
 
 def _density(args, capture_factory=None) -> int:
     # lazy: loads when the command runs (--help imports only numpy)
-    from simlidar.sweep import density_sweep
+    from simlidar.studies import density_sweep
 
     sensors = [s.strip() for s in args.sensors.split(",") if s.strip()]
     columns = parse_numbers(args.columns, "--columns", integer=True) if args.columns else None

@@ -31,7 +31,7 @@ from simlidar.scene import load_scene
 from simlidar.schema import Schema
 from simlidar.simulate.people import Person
 from simlidar.simulate.simulator import Simulator
-from simlidar.sweep.counts import on_the_spot
+from simlidar.studies.counts import on_the_spot
 
 SCENE = "open-field"
 STREET_MOTIONS = ("walking", "standing")

@@ -5,7 +5,7 @@ static scene cast once for a sensor on a static mount whose pattern repeats (``c
 or each sweep's own cast for a moving platform or a pattern that continues from frame to frame
 (``prepare_moving`` once, ``cast_moving`` per sweep) — and simulates sweeps through it
 (``simulate_sweep``). ``simlidar generate`` (per shard, ``simlidar.generate.shard``),
-``simlidar scan`` and the count sweeps (``simlidar.sweep.counts``) all go through it.
+``simlidar scan`` and the count sweeps (``simlidar.studies.counts``) all go through it.
 """
 
 from __future__ import annotations

@@ -1,12 +1,12 @@
 """Distance and density sweeps: points on a person per sensor setting, simulated and analytic.
 
-    from simlidar.sweep import SweepSetup, distance_sweep, expected_points
+    from simlidar.studies import SweepSetup, distance_sweep, expected_points
     distance_sweep("lidarhuman26m", [12, 16, 20, 24, 28], SweepSetup(), "out/sweep")
 
 See docs/SWEEP.md (usage) and docs/VALIDATION.md (our numbers beside the LiDARCap paper's).
 """
 
-from simlidar.sweep.analytic import (
+from simlidar.studies.analytic import (
     Silhouette,
     beams_on_body,
     elevation_interval,
@@ -14,8 +14,8 @@ from simlidar.sweep.analytic import (
     fit_power_law,
     silhouette,
 )
-from simlidar.sweep.counts import CountSweep, SettingResult, SweepSetup
-from simlidar.sweep.run import SensorSetting, density_sweep, distance_sweep, run_settings
+from simlidar.studies.counts import CountSweep, SettingResult, SweepSetup
+from simlidar.studies.run import SensorSetting, density_sweep, distance_sweep, run_settings
 
 __all__ = [
     "CountSweep", "SensorSetting", "SettingResult", "Silhouette", "SweepSetup", "beams_on_body", "density_sweep",

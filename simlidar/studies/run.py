@@ -24,8 +24,8 @@ from simlidar.errors import fail
 from simlidar.motion import list_actions
 from simlidar.scene import load_scene
 from simlidar.sensor import load_sensor, with_overrides
-from simlidar.sweep.counts import CountSweep, SettingResult, SweepSetup
-from simlidar.sweep.report import plot_sweep, write_csv
+from simlidar.studies.counts import CountSweep, SettingResult, SweepSetup
+from simlidar.studies.report import plot_sweep, write_csv
 
 
 @dataclass(frozen=True)

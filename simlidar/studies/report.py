@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from simlidar.atomic import write_figure_atomic, write_text_atomic
-from simlidar.sweep.analytic import fit_power_law
+from simlidar.studies.analytic import fit_power_law
 
 FIRST_COLUMNS = ["sensor", "columns", "noise_m", "distance_m", "samples", "points_mean", "points_min", "points_max",
                  "points_std", "points_analytic", "sim_over_analytic", "beams_on_body", "parts_visible_mean",

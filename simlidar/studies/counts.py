@@ -24,7 +24,7 @@ from simlidar.schema import Schema
 from simlidar.sensor import Sensor, world_from_sensor
 from simlidar.simulate.people import Person
 from simlidar.simulate.simulator import Simulator
-from simlidar.sweep.analytic import Silhouette, beams_on_body, expected_points, silhouette
+from simlidar.studies.analytic import Silhouette, beams_on_body, expected_points, silhouette
 
 NUM_PARTS = 24
 

@@ -1,7 +1,7 @@
 """What each garment of the clothing catalogue adds to a person (``simlidar body clothing``,
 docs/BODY.md): how far it stands off the body, the silhouette area it adds and the points it adds
 on a sensor. The person is the mean open body standing (the first frame of the ``standing``
-action); silhouettes are orthographic (``simlidar.sweep.analytic.silhouette``), seen from the
+action); silhouettes are orthographic (``simlidar.studies.analytic.silhouette``), seen from the
 front and from the left side; points come from the distance sweep (``CountSweep``), the body
 facing 4 ways, without noise or drop (the geometric effect; what a dark fabric's weak returns take
 away is the return model's, docs/VALIDATION.md)."""
@@ -16,8 +16,8 @@ from scipy.spatial import cKDTree
 from simlidar.body.clothing import draw_outfit, dress
 from simlidar.motion import make_action, place_motion
 from simlidar.simulate.people import Person
-from simlidar.sweep.analytic import silhouette
-from simlidar.sweep.counts import CountSweep, SweepSetup
+from simlidar.studies.analytic import silhouette
+from simlidar.studies.counts import CountSweep, SweepSetup
 
 
 @dataclass(frozen=True)
