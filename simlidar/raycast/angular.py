@@ -76,7 +76,7 @@ def cast_body(
     """``cast_angular`` addressed by columns: every ray of column c sees pose ``column_block[c]``
     (-1: that column is not cast), or with ``column_alpha`` (C,) the pose interpolated between
     ``verts_w[b]`` and ``verts_w[b + 1]``. ``static`` has ``grid``, ``world_from_sensor`` and the
-    sweep's world rays ``origins_w`` / ``dirs_w`` (a ``simlidar.simulate.scene_scan.StaticScan``)."""
+    sweep's world rays ``origins_w`` / ``dirs_w`` (a ``simlidar.simulate.scene_scan.SceneScan``)."""
     L = static.grid.num_beams
     ray_key = np.repeat(np.asarray(column_block), L)
     ray_alpha = None if column_alpha is None else np.repeat(np.asarray(column_alpha, dtype=np.float64), L)

@@ -181,7 +181,7 @@ class PeopleCasters(Registry):
         return name
 
     def choose(self, name: str, scan) -> type[PosedMeshCaster]:
-        """The kind ``name`` (auto or a registered type) for ``scan`` (a ``StaticScan`` or a
+        """The kind ``name`` (auto or a registered type) for ``scan`` (a ``SceneScan`` or a
         ``MovingScene``); a kind that takes only a fixed rotating grid is refused for other scans."""
         if name == "auto":
             name = self.FIXED_GRID if fixed_grid(scan) else self.ANY_RAYS
@@ -339,14 +339,14 @@ class BVHPosedCaster:
 
 def fixed_grid(scan) -> bool:
     """True when ``scan``'s rays are a rotating (column, laser) grid seen from a fixed pose (a
-    scan posed by a platform, ``StaticScan.platform`` or a ``MovingScene``'s, is not)."""
+    scan posed by a platform, ``SceneScan.platform`` or a ``MovingScene``'s, is not)."""
     return (not getattr(scan, "moving", False) and getattr(scan, "platform", None) is None
             and getattr(scan, "angular_grid", True))
 
 
 def posed_caster_for(scan, prefer: str | type[PosedMeshCaster] | PosedMeshCaster = "auto") -> PosedMeshCaster:
     """The people caster for a sweep ``scan`` (``sensor``, ``world_from_sensor``, ``moving``,
-    ``angular_grid``: a ``simlidar.simulate.scene_scan.StaticScan``), through the one choice,
+    ``angular_grid``: a ``simlidar.simulate.scene_scan.SceneScan``), through the one choice,
     ``PEOPLE_CASTERS.choose``.
 
     ``prefer``: "auto" (default: the compiled angular caster when the rays are a rotating grid

@@ -17,10 +17,10 @@ from simlidar.raycast import PosedMesh, RaySets
 from simlidar.raycast.posed import fixed_grid
 from simlidar.sensor.footprint import reach_rad, vertical_reach_rad
 from simlidar.simulate.bodies import BodyInstance
-from simlidar.simulate.scene_scan import StaticScan
+from simlidar.simulate.scene_scan import SceneScan
 
 
-def angular_window(static: StaticScan, verts_w: np.ndarray, margin_m: float, turn_rad: float = 0.0) -> np.ndarray:
+def angular_window(static: SceneScan, verts_w: np.ndarray, margin_m: float, turn_rad: float = 0.0) -> np.ndarray:
     """Column indices whose rays can reach the body whose vertices (any frames) are ``verts_w``;
     ``turn_rad`` widens the window by how far a moving sensor turns within the sweep."""
     sensor = static.sensor
@@ -36,7 +36,7 @@ def angular_window(static: StaticScan, verts_w: np.ndarray, margin_m: float, tur
     return np.nonzero(diff <= half + 2 * np.pi / sensor.columns)[0]
 
 
-def reaching_rays(static: StaticScan, verts_w: np.ndarray, margin_m: float, turn_rad: tuple[float, float],
+def reaching_rays(static: SceneScan, verts_w: np.ndarray, margin_m: float, turn_rad: tuple[float, float],
                   rays: np.ndarray) -> np.ndarray:
     """(len(rays),) bool: which of the sweep's rays ``rays`` (indices) can reach the body whose
     vertices (any frames) are ``verts_w``, their distance widened by ``margin_m`` and their angles
@@ -57,7 +57,7 @@ def reaching_rays(static: StaticScan, verts_w: np.ndarray, margin_m: float, turn
     return (np.abs(_wrapped(ray_az - centre)) <= half) & (ray_el >= el_lo) & (ray_el <= el_hi)
 
 
-def _body_angles(static: StaticScan, verts_w: np.ndarray) -> tuple[np.ndarray, np.ndarray, float, float]:
+def _body_angles(static: SceneScan, verts_w: np.ndarray) -> tuple[np.ndarray, np.ndarray, float, float]:
     """The body's points ``verts_w`` (world) in the scan's sensor frame: the points (N,3), their
     horizontal distances (N,) (at least 1 mm), their mean azimuth and their largest azimuth from
     it (rad)."""
@@ -96,7 +96,7 @@ class PersonPlan:
         return PosedMesh(body.faces, self.key_verts, self.block_rays, self.key_b, self.alpha_b)
 
 
-def cast_plans(static: StaticScan, bodies: list[BodyInstance], plans: list[list[PersonPlan | None]], caster) -> None:
+def cast_plans(static: SceneScan, bodies: list[BodyInstance], plans: list[list[PersonPlan | None]], caster) -> None:
     """Cast every planned person of every sweep in one ``caster.cast_batch`` call (a batched
     caster, ``simlidar.raycast.batched``), all seen by ``static``; the hits go to ``plan.hits``.
     A beam footprint's sub-ray grids are cast in ``simulate_sweep`` instead (nothing done here)."""
@@ -109,7 +109,7 @@ def cast_plans(static: StaticScan, bodies: list[BodyInstance], plans: list[list[
         plan.hits = h
 
 
-def plan_people(static: StaticScan | list[StaticScan], bodies: list[BodyInstance], t0s, block_columns: int = 1,
+def plan_people(static: SceneScan | list[SceneScan], bodies: list[BodyInstance], t0s, block_columns: int = 1,
                 margin_m: float = 0.3) -> list[list[PersonPlan | None]]:
     """Plan the people of the sweeps starting at ``t0s`` (absolute s), seen by ``static``: one
     scan for all (a static platform's), or a list, each sweep's own (a moving platform's, a
@@ -154,7 +154,7 @@ def plan_people(static: StaticScan | list[StaticScan], bodies: list[BodyInstance
     return plans
 
 
-def _person_plan(scan: StaticScan, t0: float, bound: np.ndarray, pad_m: float, turn_rad: tuple[float, float],
+def _person_plan(scan: SceneScan, t0: float, bound: np.ndarray, pad_m: float, turn_rad: tuple[float, float],
                  block_columns: int) -> PersonPlan | None:
     """One person's plan in the sweep of ``scan`` starting at ``t0`` (absolute s), the body bounded
     by ``bound`` (any points, world) widened by ``pad_m`` and ``turn_rad`` (azimuth, elevation):
@@ -185,7 +185,7 @@ def _person_plan(scan: StaticScan, t0: float, bound: np.ndarray, pad_m: float, t
     return PersonPlan(cols, block_rays, keys, None, key_b, alpha_b, t0 + _window_mid_time(col_time, cols, sensor.columns))
 
 
-def _sweep_scans(static: StaticScan | list[StaticScan], n: int) -> list[StaticScan]:
+def _sweep_scans(static: SceneScan | list[SceneScan], n: int) -> list[SceneScan]:
     """The scan of each of ``n`` sweeps: ``static`` itself for all, or its list (one per sweep)."""
     scans = list(static) if isinstance(static, (list, tuple)) else [static] * n
     if len(scans) != n:
@@ -195,7 +195,7 @@ def _sweep_scans(static: StaticScan | list[StaticScan], n: int) -> list[StaticSc
     return scans
 
 
-def _window_pads(scans: list[StaticScan], t0s: np.ndarray, period: float, margin_m: float) -> tuple[np.ndarray, np.ndarray]:
+def _window_pads(scans: list[SceneScan], t0s: np.ndarray, period: float, margin_m: float) -> tuple[np.ndarray, np.ndarray]:
     """Per sweep, the windows' margin (m) and the sensor's turn (rad): ``margin_m`` and nothing,
     widened on a moving sweep (its windows centred on the mid-sweep pose) by the sensor's travel
     and turn within it."""

@@ -5,8 +5,8 @@ For a sensor on a static mount whose pattern repeats, the static scene is cast o
 platform (``simlidar.platform``), or a pattern that continues from frame to frame (the Risley
 rosette), every ray is posed at its own firing time and the scene is cast once per sweep
 (``prepare_moving`` builds the caster once, ``cast_moving(t0)`` casts one sweep). Either way the
-result is a ``StaticScan``: per-ray tables in the world frame (hits, labels, return intensity),
-plus the beam footprint's other sub-ray grids (``StaticScan.subrays``).
+result is a ``SceneScan``: per-ray tables in the world frame (hits, labels, return intensity),
+plus the beam footprint's other sub-ray grids (``SceneScan.subrays``).
 """
 
 from __future__ import annotations
@@ -30,7 +30,7 @@ from simlidar.sensor.returns import return_intensity, weak_drop_probability
 
 
 @dataclass
-class StaticScan:
+class SceneScan:
     """Static-scene hits for every ray of a sweep (cached across frames), world frame."""
 
     sensor: Sensor
@@ -52,7 +52,7 @@ class StaticScan:
     platform: object | None = None  # a moving simlidar.platform.Platform (None: the sensor stands on world_from_sensor)
     t0: float = 0.0                 # moving: the sweep's start time these world rays were posed for, s
     angular_grid: bool = True       # the rays are the rotating (column, laser) grid (False: any other pattern)
-    subrays: list[StaticScan] = field(default_factory=list)  # the beam footprint's other sub-ray grids (sub-ray 1..N-1)
+    subrays: list[SceneScan] = field(default_factory=list)  # the beam footprint's other sub-ray grids (sub-ray 1..N-1)
 
     @property
     def moving(self) -> bool:
@@ -70,7 +70,7 @@ class StaticScan:
         return self.sensor.beam.people_beam()
 
 
-def cast_static(sensor: Sensor, scene: Scene, mount=None, backend: str = "default", frame_index: int = 0) -> StaticScan:
+def cast_static(sensor: Sensor, scene: Scene, mount=None, backend: str = "default", frame_index: int = 0) -> SceneScan:
     """Cast every ray of one sweep of the sensor's scan pattern (``simlidar.sensor.patterns``) at
     frame ``frame_index`` (a non-repeating pattern's frames differ) against the static scene,
     once. ``mount`` overrides the scene's (x, y, z, roll, pitch, yaw in metres/radians).
@@ -90,7 +90,7 @@ def cast_static(sensor: Sensor, scene: Scene, mount=None, backend: str = "defaul
 
 _FIRING = {f.name for f in dataclasses.fields(Firing)}
 STATIC_SCANS_KEPT = 4  # a scan of a 128 x 2048 sensor holds ~30 MB
-_STATIC_SCANS: OrderedDict[str, StaticScan] = OrderedDict()
+_STATIC_SCANS: OrderedDict[str, SceneScan] = OrderedDict()
 
 
 def _scan_key(sensor: Sensor, scene: Scene, mount, backend: str, frame_index: int) -> str:
@@ -109,7 +109,7 @@ def _scan_key(sensor: Sensor, scene: Scene, mount, backend: str, frame_index: in
     return h.hexdigest()
 
 
-def _cast_static(sensor: Sensor, scene: Scene, mount, backend: str, frame_index: int) -> StaticScan:
+def _cast_static(sensor: Sensor, scene: Scene, mount, backend: str, frame_index: int) -> SceneScan:
     T = world_from_sensor(mount if mount is not None else scene.sensor_mount)
     pattern = make_pattern(sensor, frame_index)
     rays = pattern.frame_rays()
@@ -132,7 +132,7 @@ def _scene_caster(scene: Scene, backend: str):
 
 
 def _static_scan(sensor: Sensor, scene: Scene, T: np.ndarray, origins_w: np.ndarray, dirs_w: np.ndarray, rays,
-                 hits: Hits, **extra) -> StaticScan:
+                 hits: Hits, **extra) -> SceneScan:
     """The per-ray tables of a static-scene cast (world rays ``origins_w``/``dirs_w``)."""
     refl = np.array([m.reflectivity for m in scene.meshes], dtype=np.float32)
     sem = np.array([m.semantic_id for m in scene.meshes], dtype=np.uint8)
@@ -141,7 +141,7 @@ def _static_scan(sensor: Sensor, scene: Scene, T: np.ndarray, origins_w: np.ndar
     # a static hit's return intensity (|cos incidence|, reflectivity as float32), the same every sweep
     ray_cos = np.abs(np.einsum("ij,ij->i", hits.normal, dirs_w.astype(np.float32))).astype(np.float32)
     intensity = return_intensity(sensor, hits.t, ray_cos, np.where(hit, refl[g], 0).astype(np.float32))
-    return StaticScan(sensor, T, origins_w, dirs_w, rays, hits, refl, sem, len(scene.meshes),
+    return SceneScan(sensor, T, origins_w, dirs_w, rays, hits, refl, sem, len(scene.meshes),
                       ray_label=np.where(hit, sem[g], 0).astype(np.uint8),
                       ray_intensity=intensity, ray_pweak=weak_drop_probability(sensor, intensity),
                       column_time=rays.time_s.reshape(-1, sensor.num_beams)[:, 0].copy(),
@@ -179,7 +179,7 @@ def prepare_moving(sensor: Sensor, scene: Scene, platform, backend: str = "defau
                        subrays=[prepare_moving(s, scene, platform, backend, caster) for s in sensor.beam.scene_grids(sensor)])
 
 
-def cast_moving(moving: MovingScene, t0: float) -> StaticScan:
+def cast_moving(moving: MovingScene, t0: float) -> SceneScan:
     """Cast the sweep starting at absolute time ``t0`` (s): every ray posed in the world at its own
     firing time t0 + time_s (``platform.world_from_sensor``, one pose per ray), then cast against
     the static scene. The scan's ``world_from_sensor`` is the pose at mid-sweep (it centres the

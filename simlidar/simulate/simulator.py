@@ -18,7 +18,7 @@ from simlidar.sensor import Sensor, world_from_sensor
 from simlidar.sensor.patterns import make_pattern
 from simlidar.simulate.bodies import BodyInstance
 from simlidar.simulate.points import SweepPoints
-from simlidar.simulate.scene_scan import MovingScene, StaticScan, cast_moving, cast_static, prepare_moving
+from simlidar.simulate.scene_scan import MovingScene, SceneScan, cast_moving, cast_static, prepare_moving
 from simlidar.simulate.sweep import simulate_sweep
 
 
@@ -33,14 +33,14 @@ class Simulator:
             platform = StaticPlatform(world_from_sensor(mount if mount is not None else scene.sensor_mount))
         self.platform = platform
         self.moving: MovingScene | None = None
-        self.static: StaticScan | None = None
+        self.static: SceneScan | None = None
         if platform is not None:
             self.moving = prepare_moving(sensor, scene, platform, backend=backend)
         else:
             self.static = cast_static(sensor, scene, mount=mount, backend=backend)
 
     @property
-    def scene_scan(self) -> StaticScan | MovingScene:
+    def scene_scan(self) -> SceneScan | MovingScene:
         """The cached static scan, or the moving scene that casts each sweep."""
         return self.static if self.static is not None else self.moving
 
@@ -49,11 +49,11 @@ class Simulator:
         """(4,4) the sensor's pose at t = 0."""
         return self.scene_scan.world_from_sensor
 
-    def scan(self, t0: float) -> StaticScan:
+    def scan(self, t0: float) -> SceneScan:
         """The scene scan of the sweep starting at absolute time ``t0`` (s)."""
         return self.static if self.static is not None else cast_moving(self.moving, float(t0))
 
-    def sweep(self, bodies: list[BodyInstance], t0: float, rng: np.random.Generator, scan: StaticScan | None = None,
+    def sweep(self, bodies: list[BodyInstance], t0: float, rng: np.random.Generator, scan: SceneScan | None = None,
               **options) -> SweepPoints:
         """The sweep starting at ``t0`` (s) with people ``bodies`` (``simulate_sweep``; ``options``:
         its ``block_columns``, ``margin_m``, ``body_caster``, ``scope``, ``plans``); ``scan`` a

@@ -1,7 +1,7 @@
 """People cast over every sub-ray grid of a beam footprint, through the ordinary posed-mesh casters.
 
 A footprint of N sub-rays (``simlidar.sensor.footprint``) is N ray grids of the same sweep, each a
-``StaticScan`` (the centre's and ``StaticScan.subrays``). ``SubrayCaster`` casts a posed mesh
+``SceneScan`` (the centre's and ``SceneScan.subrays``). ``SubrayCaster`` casts a posed mesh
 over all of them, one ``simlidar.raycast.posed_caster_for`` caster per grid (the angular caster
 for a rotating pattern from a fixed pose), and numbers the hits of sub-ray s of grid ray r as
 s * R + r (R rays per grid). With one grid it is that grid's caster, unchanged.
@@ -15,7 +15,7 @@ from simlidar.raycast import AngularPosedCaster, PosedHits, PosedMesh, PosedMesh
 
 
 class SubrayCaster:
-    """One posed-mesh caster per sub-ray grid ``scans`` (``simlidar.simulate.scene_scan.StaticScan``,
+    """One posed-mesh caster per sub-ray grid ``scans`` (``simlidar.simulate.scene_scan.SceneScan``,
     the centre first); ``prefer`` as for ``posed_caster_for`` (a caster object serves every grid, so
     it must take any rays: an angular caster inverts one sensor's grid only)."""
 

@@ -12,7 +12,7 @@ in the sensor frame (x forward, y left, z up) of their own firing instant, metre
 
 A sensor with a beam footprint (``sensor.beam.subrays`` > 1, ``simlidar.sensor.footprint``) fires N
 sub-rays per pulse: sub-ray j is the same ray grid from a shifted beam table, so the static scene
-is cast once per sub-ray grid (``StaticScan.subrays``, cached with the scan) and people are cast
+is cast once per sub-ray grid (``SceneScan.subrays``, cached with the scan) and people are cast
 per grid through the same posed-mesh casters; the waveform of each pulse's sub-ray hits gives
 its returns.
 """
@@ -33,12 +33,12 @@ from simlidar.sensor.waveform import reports_return_fields, slots_per_pulse
 from simlidar.simulate.bodies import BodyInstance
 from simlidar.simulate.plan import PersonPlan, plan_people
 from simlidar.simulate.points import SweepPoints, gather_points, nearest_vertex
-from simlidar.simulate.scene_scan import StaticScan
+from simlidar.simulate.scene_scan import SceneScan
 from simlidar.simulate.subrays import SubrayCaster
 
 
 def simulate_sweep(
-    static: StaticScan,
+    static: SceneScan,
     bodies: list[BodyInstance],
     t0: float,
     rng: np.random.Generator,
@@ -86,7 +86,7 @@ def simulate_sweep(
     return _points(state, sensor.beam.sweep_returns(state, caster, rng), person_time)
 
 
-def _window_rays(static: StaticScan, plans: list[PersonPlan | None]) -> np.ndarray:
+def _window_rays(static: SceneScan, plans: list[PersonPlan | None]) -> np.ndarray:
     """(n,) sorted: every ray of the columns inside some person's angular window."""
     sensor = static.sensor
     in_window = np.zeros(sensor.columns, dtype=bool)
@@ -104,8 +104,8 @@ class RayState:
     beam model gets of the sweep (``simlidar.sensor.beams.Sweep``): these tables, ``people``
     ((k, body, plan) of each cast person, k 1-based) and the helpers below."""
 
-    static: StaticScan
-    scans: list[StaticScan]
+    static: SceneScan
+    scans: list[SceneScan]
     sub: np.ndarray | None
     n: int
     t: np.ndarray
@@ -130,7 +130,7 @@ class RayState:
         return self.label, self.instance, self.geom, self.prim, self.part, self.bvert
 
     @classmethod
-    def of(cls, static: StaticScan, sub: np.ndarray | None, people: list | None = None) -> RayState:
+    def of(cls, static: SceneScan, sub: np.ndarray | None, people: list | None = None) -> RayState:
         scans = [static, *static.subrays]  # the scene's other grids (a footprint's sub-ray grids; one for thin rays)
 
         def gather(name: str, value) -> np.ndarray:  # value(scan) -> that scan's per-ray table; all grids, one array

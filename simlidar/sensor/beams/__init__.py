@@ -18,7 +18,7 @@ The loaded ``Sensor.beam`` is an instance of the kind (a frozen dataclass: ``div
   at half maximum: the people's windows), ``reports_return_fields`` (its points carry
   ``return_index`` and ``mixed``);
 - the scene scan: ``scene_grids(sensor)`` (the sensors of the scene's other ray grids, cast with
-  the centre's and kept with the scan: ``StaticScan.subrays``) and ``people_beam()`` (the beam
+  the centre's and kept with the scan: ``SceneScan.subrays``) and ``people_beam()`` (the beam
   the people casters measure, a ``BeamShape``, or None);
 - the people cast and the return step of one sweep, in one call:
   ``sweep_returns(sweep, caster, rng) -> list[ReturnPart]``. ``sweep`` is the sweep's ray state
@@ -69,7 +69,7 @@ class Sweep(Protocol):
     ``instance``, ``part``, ``bvert``; ``tables`` the label tables in that order."""
 
     sensor: Sensor
-    scans: list  # the grids' scene scans (simlidar.simulate.scene_scan.StaticScan), the centre first
+    scans: list  # the grids' scene scans (simlidar.simulate.scene_scan.SceneScan), the centre first
     sub: np.ndarray | None
     n: int
     people: list  # (k, body, plan): person k (1-based), its BodyInstance and PersonPlan
