@@ -39,7 +39,7 @@ class Schema(BaseModel):
     Python keyword)."""
 
     model_config = ConfigDict(extra="forbid", strict=True, frozen=True, allow_inf_nan=False)
-    moved: ClassVar[dict[str, str]] = {}  # keys that used to exist here -> where they went
+    moved: ClassVar[dict[str, str]] = {}  # retired keys -> where their setting lives (the error names it)
 
     @model_validator(mode="before")
     @classmethod

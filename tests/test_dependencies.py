@@ -38,7 +38,7 @@ LAYERS: tuple[tuple[str, ...], ...] = (
 LAYER_OF = {name: i for i, layer in enumerate(LAYERS) for name in layer}
 
 # Files being edited in parallel, whose function-level imports are not yet given a reason
-# (each entry goes once its file is done; empty now: every file gives its reasons)
+# (an entry leaves once its file gives every reason, test_pending_entries_are_still_needed; empty: every file does)
 PENDING_LAZY: set[str] = set()
 
 

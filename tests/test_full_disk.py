@@ -74,7 +74,7 @@ def test_generation_onto_a_full_disk_stops_in_one_line_and_resumes(tmp_path):
         assert leftover_temporaries(out) == [] and list((out / "sequences").glob("*.h5")) == []
         assert json.loads((out / "manifest.json").read_text())["shards"] == []
 
-        r = _generate(cfg, out, "--resume")  # the estimate now refuses before writing
+        r = _generate(cfg, out, "--resume")  # the estimate refuses before writing
         assert r.returncode == 2
         line = _error_line(r.stderr)
         assert "estimated" in line and "free" in line and "--no-space-check" in line

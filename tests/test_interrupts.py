@@ -39,7 +39,7 @@ SIGINT_BIT = 1 << (signal.SIGINT - 1)
 TIMEOUT_S = 120
 # run ``lidarcap`` with the spawn start method (the default on macOS, and forkserver's import window
 # on Python >= 3.14 is the same): its data-loader workers import torch before running any code of
-# ours, the window in which a Ctrl-C used to give a traceback
+# ours, a window in which a Ctrl-C must still end quietly, without a traceback
 LIDARCAP = "import sys; from lidarcap.cli import main; sys.exit(main(sys.argv[1:]))"
 LIDARCAP_SPAWN = "import multiprocessing as mp; mp.set_start_method('spawn'); " + LIDARCAP
 

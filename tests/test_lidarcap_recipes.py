@@ -21,7 +21,7 @@ def test_official_recipe_is_the_released_code_and_the_previous_defaults():
     r = recipes.RECIPES["official"]
     assert (r.variant, r.width, r.dropout) == ("full", 1.0, 0.5)
     assert (r.epochs, r.batch_size, r.lr, r.weight_decay, r.schedule, r.augment) == (200, 8, 1e-4, 1e-4, "plateau", False)
-    # lidarcap train without --recipe trains what it trained before recipes existed
+    # lidarcap train without --recipe trains the official recipe: the defaults are its values
     m, t = ModelConfig(), TrainOptions()
     assert (m.variant, m.width, m.dropout) == (r.variant, r.width, r.dropout)
     assert (t.epochs, t.batch_size, t.lr, t.weight_decay, t.schedule, t.augment) == (

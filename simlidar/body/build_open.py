@@ -181,9 +181,9 @@ def sample_tposed(samples: int, seed: int, ages: tuple[float, float], batch: int
     wt = torch.from_numpy(weights)
     for start in range(0, samples, batch):
         b = min(batch, samples - start)
-        _, ph = dist.sample(b)
+        _, phenotypes = dist.sample(b)
         with torch.no_grad():
-            out = model(pose_parameters=torch.eye(4, dtype=torch.float64).expand(b, len(labels), 4, 4), phenotype_kwargs=ph)
+            out = model(pose_parameters=torch.eye(4, dtype=torch.float64).expand(b, len(labels), 4, 4), phenotype_kwargs=phenotypes)
         v = out["rest_vertices"].numpy() @ to_smpl.T
         j = np.einsum("jb,nbd->njd", jmix, out["rest_bone_heads"].numpy() @ to_smpl.T)
         rot = torch.from_numpy(tpose_rotations(j))

@@ -135,7 +135,7 @@ class Motion:
         return replace(self, poses=poses, trans=trans, fps=float(fps))
 
     def crop(self, t0: float, t1: float) -> Motion:
-        """Frames with time in [t0, t1] seconds (the result starts at time 0, no longer loops)."""
+        """Frames with time in [t0, t1] seconds (the result starts at time 0 and does not loop)."""
         keep = (self.times >= t0 - 1e-9) & (self.times <= t1 + 1e-9)
         if not keep.any():
             raise fail(self.source or self.name or "motion", "crop", f"a window inside [0, {self.duration_s:.3f}] s")

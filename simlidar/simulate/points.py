@@ -43,7 +43,7 @@ class SweepPoints:
 
 @njit(cache=True, nogil=True)
 def gather_points(v, src, range32, origins32, dirs32, ring, laser, column, time32, label, instance, geom, prim, part,
-                   bvert):  # pragma: no cover (compiled)
+                   body_vertex):  # pragma: no cover (compiled)
     """The point fields of the returns (in ``POINT_FIELDS`` order, intensity left as zeros): the
     sensor-frame point beam origin + range * beam direction (float32, as numpy computes it) and
     each field gathered from its per-ray table, ``v`` (the sweep's ray) or ``src`` (the sub-ray
@@ -61,7 +61,7 @@ def gather_points(v, src, range32, origins32, dirs32, ring, laser, column, time3
         z[i] = origins32[r, 2] + d * dirs32[r, 2]
         o_ring[i], o_laser[i], o_col[i], o_time[i] = ring[r], laser[r], column[r], time32[r]
         o_label[i], o_inst[i], o_geom[i], o_prim[i] = label[s], instance[s], geom[s], prim[s]
-        o_part[i], o_vert[i] = part[s], bvert[s]
+        o_part[i], o_vert[i] = part[s], body_vertex[s]
     return (x, y, z, range32, np.zeros(m, np.float32), o_ring, o_laser, o_col, o_time, o_label, o_inst, o_geom,
             o_prim, o_part, o_vert)
 

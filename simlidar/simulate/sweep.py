@@ -98,16 +98,16 @@ def _window_rays(static: SceneScan, plans: list[PersonPlan | None]) -> np.ndarra
 
 @dataclass
 class RayState:
-    """The per-ray state of one sweep's rays ``sub`` (None: every ray), sub-ray s of ray ``sub[i]``
-    at s * n + i: the static hits first, people replace them where nearer. The arrays are copies
+    """The per-ray state of one sweep's rays ``ray_ids`` (None: every ray), sub-ray s of ray ``ray_ids[i]``
+    at s * num_rays + i: the static hits first, people replace them where nearer. The arrays are copies
     (this thread's reused ones for whole sweeps): the cached scans are never written. What a
     beam model gets of the sweep (``simlidar.sensor.beams.Sweep``): these tables, ``people``
     ((k, body, plan) of each cast person, k 1-based) and the helpers below."""
 
     static: SceneScan
     scans: list[SceneScan]
-    sub: np.ndarray | None
-    n: int
+    ray_ids: np.ndarray | None
+    num_rays: int
     t: np.ndarray
     geom: np.ndarray
     prim: np.ndarray
@@ -116,7 +116,7 @@ class RayState:
     p_weak: np.ndarray | None  # thin single returns: each hit's weak-drop probability (its return's)
     instance: np.ndarray
     part: np.ndarray
-    bvert: np.ndarray
+    body_vertex: np.ndarray
     people: list = field(default_factory=list)
     person_class: int = PERSON_CLASS
 
@@ -127,24 +127,24 @@ class RayState:
     @property
     def tables(self) -> tuple:
         """The label tables (label, instance, geom, prim, part, body vertex) of the entries."""
-        return self.label, self.instance, self.geom, self.prim, self.part, self.bvert
+        return self.label, self.instance, self.geom, self.prim, self.part, self.body_vertex
 
     @classmethod
-    def of(cls, static: SceneScan, sub: np.ndarray | None, people: list | None = None) -> RayState:
+    def of(cls, static: SceneScan, ray_ids: np.ndarray | None, people: list | None = None) -> RayState:
         scans = [static, *static.subrays]  # the scene's other grids (a footprint's sub-ray grids; one for thin rays)
 
         def gather(name: str, value) -> np.ndarray:  # value(scan) -> that scan's per-ray table; all grids, one array
-            parts = [value(sc) if sub is None else value(sc)[sub] for sc in scans]
-            return np.concatenate(parts) if len(parts) > 1 else copied(name, parts[0]) if sub is None else parts[0]
+            parts = [value(sc) if ray_ids is None else value(sc)[ray_ids] for sc in scans]
+            return np.concatenate(parts) if len(parts) > 1 else copied(name, parts[0]) if ray_ids is None else parts[0]
 
         t = gather("t", lambda sc: sc.hits.t).astype(np.float32, copy=False)
         geom, prim = gather("geom", lambda sc: sc.hits.geom_id), gather("prim", lambda sc: sc.hits.prim_id)
         label = gather("label", lambda sc: sc.ray_label)
         strength = gather("strength", lambda sc: sc.ray_intensity)
-        n = len(static.hits.t) if sub is None else len(sub)
+        num_rays = len(static.hits.t) if ray_ids is None else len(ray_ids)
         thin = len(scans) == 1 and slots_per_pulse(static.sensor) == 1
         p_weak = gather("p_weak", lambda sc: sc.ray_pweak) if thin else None
-        return cls(static, scans, sub, n, t, geom, prim, label, strength,
+        return cls(static, scans, ray_ids, num_rays, t, geom, prim, label, strength,
                    p_weak, np.zeros(len(t), dtype=np.uint16), np.full(len(t), -1, dtype=np.int8),
                    np.full(len(t), -1, dtype=np.int32), list(people or []))  # fmt: skip
 
@@ -175,7 +175,7 @@ class RayState:
         sensor = self.sensor
         R = len(self.static.hits.t)
         grid, ray = np.divmod(h.ray, R)  # sub-ray s of grid ray r is s * R + r
-        j = grid * self.n + (ray if self.sub is None else np.searchsorted(self.sub, ray))  # sub is sorted
+        j = grid * self.num_rays + (ray if self.ray_ids is None else np.searchsorted(self.ray_ids, ray))  # ray_ids is sorted
         closer = h.t < self.t[j]
         if not closer.any():
             return
@@ -183,7 +183,7 @@ class RayState:
         f = h.prim_id[closer]
         pose = h.pose[closer]
         origins_j, dirs_j = caster.rays(jr)
-        bvert, part = self.body_labels(body, plan, pose, f, origins_j + h.t[closer, None].astype(np.float64) * dirs_j)
+        body_vertex, part = self.body_labels(body, plan, pose, f, origins_j + h.t[closer, None].astype(np.float64) * dirs_j)
         self.t[j] = h.t[closer]
         self.prim[j] = f
         self.geom[j] = self.geom_id(k)
@@ -194,14 +194,14 @@ class RayState:
             self.p_weak[j] = weak_drop_probability(sensor, self.strength[j])
         self.label[j] = self.person_class
         self.instance[j] = k
-        self.bvert[j] = bvert
+        self.body_vertex[j] = body_vertex
         self.part[j] = part
 
 
 def _points(s: RayState, parts: list[ReturnPart], person_time: np.ndarray) -> SweepPoints:
     """The point schema of the beam model's returns ``parts`` (each sorted by pulse, pulses
     disjoint), merged in pulse order."""
-    fields = [_assemble(s, p.returns, p.ray if s.sub is None else s.sub[p.ray], p.returns.source, p.tables) for p in parts]
+    fields = [_assemble(s, p.returns, p.ray if s.ray_ids is None else s.ray_ids[p.ray], p.returns.source, p.tables) for p in parts]
     merged, rays = fields[0], parts[0].ray
     for part, more in zip(parts[1:], fields[1:]):  # each further part's returns slotted into the pulses before it
         slot = np.searchsorted(rays, part.ray) + np.arange(len(part.ray))

@@ -17,7 +17,7 @@ from typing import Callable
 import numpy as np
 
 from simlidar.errors import fail
-from simlidar.motion.library import actions as A
+from simlidar.motion.library import actions
 from simlidar.motion.library.rig import Rig
 from simlidar.motion.motion import Motion
 
@@ -36,28 +36,28 @@ def _walk_period(speed: float) -> float:
 
 
 ACTIONS: dict[str, ActionSpec] = {
-    "walking": ActionSpec(A.walking, 1.11, "walking forward at 1.3 m/s x speed", locomotion=True),
-    "running": ActionSpec(A.running, 0.72, "running forward at 3.0 m/s x speed", locomotion=True, flight=True),
-    "side_stepping": ActionSpec(A.side_stepping, 1.2, "stepping sideways to the left at 0.5 m/s x speed", locomotion=True),
-    "turning_around": ActionSpec(A.turning_around, 4.4, "stepping on the spot through a full turn"),
-    "standing": ActionSpec(A.standing, 6.0, "standing idle, weight shifts and glances"),
-    "looking_around": ActionSpec(A.looking_around, 5.0, "standing, turning head and trunk left and right"),
-    "phoning": ActionSpec(A.phoning, 6.0, "standing with a phone at the right ear, gesturing"),
-    "waving": ActionSpec(A.waving, 1.5, "waving the raised right hand"),
-    "clapping": ActionSpec(A.clapping, 0.5, "clapping hands in front of the chest"),
-    "boxing": ActionSpec(A.boxing, 1.2, "boxing stance, left jab and right cross"),
-    "raising_hands": ActionSpec(A.raising_hands, 3.0, "raising both hands above the head and lowering them"),
-    "arm_circles": ActionSpec(A.arm_circles, 1.2, "arms out to the sides drawing circles"),
-    "stretching": ActionSpec(A.stretching, 6.0, "arms overhead, bending to the left and right"),
-    "swimming": ActionSpec(A.swimming, 1.8, "standing breaststroke arm strokes"),
-    "bowing": ActionSpec(A.bowing, 3.0, "bowing from the hips and straightening up"),
-    "picking_up": ActionSpec(A.picking_up, 3.5, "bending to pick something up from the floor with the right hand"),
-    "squatting": ActionSpec(A.squatting, 2.5, "deep squats, arms forward"),
-    "sitting_down_standing_up": ActionSpec(A.sitting_down_standing_up, 5.0, "sitting down on a 0.45 m seat and standing up"),
-    "lunging": ActionSpec(A.lunging, 4.0, "forward lunges, left then right"),
-    "kicking": ActionSpec(A.kicking, 2.0, "front kick with the right leg"),
-    "jumping": ActionSpec(A.jumping, 1.2, "vertical jumps on the spot", flight=True),
-    "jumping_jacks": ActionSpec(A.jumping_jacks, 1.0, "jumping jacks", flight=True),
+    "walking": ActionSpec(actions.walking, 1.11, "walking forward at 1.3 m/s x speed", locomotion=True),
+    "running": ActionSpec(actions.running, 0.72, "running forward at 3.0 m/s x speed", locomotion=True, flight=True),
+    "side_stepping": ActionSpec(actions.side_stepping, 1.2, "stepping sideways to the left at 0.5 m/s x speed", locomotion=True),
+    "turning_around": ActionSpec(actions.turning_around, 4.4, "stepping on the spot through a full turn"),
+    "standing": ActionSpec(actions.standing, 6.0, "standing idle, weight shifts and glances"),
+    "looking_around": ActionSpec(actions.looking_around, 5.0, "standing, turning head and trunk left and right"),
+    "phoning": ActionSpec(actions.phoning, 6.0, "standing with a phone at the right ear, gesturing"),
+    "waving": ActionSpec(actions.waving, 1.5, "waving the raised right hand"),
+    "clapping": ActionSpec(actions.clapping, 0.5, "clapping hands in front of the chest"),
+    "boxing": ActionSpec(actions.boxing, 1.2, "boxing stance, left jab and right cross"),
+    "raising_hands": ActionSpec(actions.raising_hands, 3.0, "raising both hands above the head and lowering them"),
+    "arm_circles": ActionSpec(actions.arm_circles, 1.2, "arms out to the sides drawing circles"),
+    "stretching": ActionSpec(actions.stretching, 6.0, "arms overhead, bending to the left and right"),
+    "swimming": ActionSpec(actions.swimming, 1.8, "standing breaststroke arm strokes"),
+    "bowing": ActionSpec(actions.bowing, 3.0, "bowing from the hips and straightening up"),
+    "picking_up": ActionSpec(actions.picking_up, 3.5, "bending to pick something up from the floor with the right hand"),
+    "squatting": ActionSpec(actions.squatting, 2.5, "deep squats, arms forward"),
+    "sitting_down_standing_up": ActionSpec(actions.sitting_down_standing_up, 5.0, "sitting down on a 0.45 m seat and standing up"),
+    "lunging": ActionSpec(actions.lunging, 4.0, "forward lunges, left then right"),
+    "kicking": ActionSpec(actions.kicking, 2.0, "front kick with the right leg"),
+    "jumping": ActionSpec(actions.jumping, 1.2, "vertical jumps on the spot", flight=True),
+    "jumping_jacks": ActionSpec(actions.jumping_jacks, 1.0, "jumping jacks", flight=True),
 }
 
 
@@ -100,8 +100,8 @@ def _built_action(name: str, duration_s: float, fps: float, speed: float, amplit
     t = np.arange(n) / fps
     amp = float(np.clip(amplitude * (1.0 + variation * 0.15 * rng.uniform(-1, 1)), 0.0, 2.0))
     phase0 = variation * rng.uniform(0, 1) if not spec.locomotion else 0.0
-    ctx = A.Ctx(ph=t / period + phase0, period=period, amp=amp, speed=speed if spec.locomotion else tempo,
-                rng=rng, variation=variation)  # fmt: skip
+    ctx = actions.ActionContext(phase=t / period + phase0, period=period, amp=amp,
+                                speed=speed if spec.locomotion else tempo, rng=rng, variation=variation)
     rig = Rig(t, betas)
     spec.fn(rig, ctx)
     motion = rig.finish(fps, name)

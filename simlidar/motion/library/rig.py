@@ -14,7 +14,7 @@ from scipy.interpolate import CubicSpline
 from simlidar.motion import kinematics, rot
 from simlidar.motion.motion import Motion
 
-G = 9.81
+GRAVITY_MPS2 = 9.81
 # Wb -> world: body forward (+z) -> +x, body left (+x) -> +y, up (+y) -> +z
 WB_TO_WORLD = np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
 SIDES = {"L": (1, 4, 7, 10, 16, 18, 1.0), "R": (2, 5, 8, 11, 17, 19, -1.0)}  # hip knee ankle foot shoulder elbow sign

@@ -52,7 +52,7 @@ if TYPE_CHECKING:
 
 class ReturnPart(NamedTuple):
     """Returns of a sweep for the point assembler: ``returns`` (sorted by pulse), ``ray`` (each
-    return's index among the sweep's simulated rays, ``Sweep.n``) and ``tables`` (label, instance,
+    return's index among the sweep's simulated rays, ``Sweep.num_rays``) and ``tables`` (label, instance,
     geom, prim, part, body vertex arrays indexed by ``returns.source``)."""
 
     returns: PulseReturns
@@ -62,16 +62,16 @@ class ReturnPart(NamedTuple):
 
 class Sweep(Protocol):
     """What a beam model gets of one sweep (``simlidar.simulate.sweep.RayState``). Per-entry
-    tables (length G x n: grid g's entry of simulated ray i at g * n + i; ``n`` rays, ray i of
-    the sweep's ray ``sub[i]``, or i itself when ``sub`` is None), the static hits first: ``t``
+    tables (length G x num_rays: grid g's entry of simulated ray i at g * num_rays + i; ``num_rays`` rays, ray i
+    of the sweep's ray ``ray_ids[i]``, or i itself when ``ray_ids`` is None), the static hits first: ``t``
     (range, inf: none), ``geom``, ``prim``, ``label``, ``strength`` (return intensity),
     ``p_weak`` (each hit's weak-drop probability, one grid and one slot only, else None),
-    ``instance``, ``part``, ``bvert``; ``tables`` the label tables in that order."""
+    ``instance``, ``part``, ``body_vertex``; ``tables`` the label tables in that order."""
 
     sensor: Sensor
     scans: list  # the grids' scene scans (simlidar.simulate.scene_scan.SceneScan), the centre first
-    sub: np.ndarray | None
-    n: int
+    ray_ids: np.ndarray | None
+    num_rays: int
     people: list  # (k, body, plan): person k (1-based), its BodyInstance and PersonPlan
     person_class: int  # the label of a person's hit
     t: np.ndarray
@@ -82,7 +82,7 @@ class Sweep(Protocol):
     p_weak: np.ndarray | None
     instance: np.ndarray
     part: np.ndarray
-    bvert: np.ndarray
+    body_vertex: np.ndarray
 
     @property
     def tables(self) -> tuple: ...

@@ -84,9 +84,9 @@ def _person_entries(s: Sweep, caster, body, plan, k: int) -> dict:
         only = ~found  # an exact hit the beam grid missed (a back face): it fills its beam
         ray, pose, cover, g, rng_m, prim = (np.concatenate([a_e, a[only]]) for a_e, a in (
             (e.ray, ray), (pose_e, pose), (e.coverage, cover), (e.energy_factor, g), (rng_e, rng_m), (prim_e, prim)))
-    if s.sub is not None:  # only the rays of the people's windows are simulated
-        at_sub = np.minimum(np.searchsorted(s.sub, ray), len(s.sub) - 1)
-        inside = s.sub[at_sub] == ray
+    if s.ray_ids is not None:  # only the rays of the people's windows are simulated
+        at_sub = np.minimum(np.searchsorted(s.ray_ids, ray), len(s.ray_ids) - 1)
+        inside = s.ray_ids[at_sub] == ray
         ray, pose, cover, g, rng_m, prim, j = (a[inside] for a in (ray, pose, cover, g, rng_m, prim, at_sub))
     else:
         j = ray
@@ -95,10 +95,10 @@ def _person_entries(s: Sweep, caster, body, plan, k: int) -> dict:
     refl = s.reflectivity(body, prim)
     energy = return_intensity(sensor, rng_m, g, np.broadcast_to(np.asarray(refl, np.float64), g.shape))
     origins_j, dirs_j = caster.rays(ray)
-    bvert, part = s.body_labels(body, plan, pose, prim, origins_j + rng_m[:, None] * dirs_j)
+    body_vertex, part = s.body_labels(body, plan, pose, prim, origins_j + rng_m[:, None] * dirs_j)
     return {"j": j, "t": rng_m, "prim": prim.astype(np.int32), "geom": np.full(len(j), s.geom_id(k), np.int32),
             "strength": energy, "instance": np.full(len(j), k, np.uint16), "cover": cover,
-            "bvert": bvert.astype(np.int32), "part": part.astype(np.int8)}
+            "body_vertex": body_vertex.astype(np.int32), "part": part.astype(np.int8)}
 
 
 def _exact_entries(h, caster) -> tuple:
@@ -135,7 +135,7 @@ def _edge_returns(s: Sweep, entries: list[dict], rng: np.random.Generator) -> li
         e2 = cat([s.strength[uj] * rest, e["strength"][best]])
         g2 = cat([np.where(gone, -1, s.geom[uj]), e["geom"][best]])
         tables = (cat([s.label[uj], np.full(m, s.person_class, s.label.dtype)]), cat([s.instance[uj], e["instance"][best]]),
-                  g2, cat([s.prim[uj], e["prim"][best]]), cat([s.part[uj], e["part"][best]]), cat([s.bvert[uj], e["bvert"][best]]))
+                  g2, cat([s.prim[uj], e["prim"][best]]), cat([s.part[uj], e["part"][best]]), cat([s.body_vertex[uj], e["body_vertex"][best]]))
         edge = two_entry_returns(sensor, t2, e2, g2, rng)
         parts.append(ReturnPart(edge, uj[edge.ray], tables))
     return parts
