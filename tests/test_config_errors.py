@@ -1,18 +1,29 @@
 """Bad configuration input of every kind (generation configs, sensor YAML, scene YAML): each is
 refused by ``simlidar generate`` with exit 2 and one line naming the file and the field, before
-anything is written; unknown keys get the nearest valid names. Also: the schema and the docs
-stay in step, and ``simlidar config show / schema`` work."""
+anything is written; unknown keys get the nearest valid names. Each refusal names a field path
+of its file's schema (walked from the schema models, ``schema_paths``), or an unknown key whose
+suggestion is one, and every value field of the generation file, walked from its schema, refuses
+a wrong value that way. Also: the schema and the docs stay in step, and ``simlidar config show /
+schema`` work."""
 
 from __future__ import annotations
 
 import copy
 import json
+import re
+import typing
 from pathlib import Path
 
 import pytest
 import yaml
+from pydantic import BaseModel
 
 from simlidar.cli import main
+from simlidar.errors import SimlidarError
+from simlidar.generate.config import load_generation_config
+from simlidar.generate.schema import GenerationFile
+from simlidar.scene.schema import SceneFile
+from simlidar.sensor.schema import SensorFile
 
 BASE = {
     "name": "t", "duration_s": 0.2, "sensors": [{"preset": "vlp-16"}], "scenes": ["open-field"],
@@ -157,7 +168,56 @@ SCENE = {
 }
 
 
-def _refused(tmp_path: Path, config: dict | str, field: str | None, text: str, capsys, named: Path) -> None:
+def _models_in(annotation) -> list[type[BaseModel]]:
+    """The schema models a field's annotation can hold: through unions, lists, ``Annotated`` and a
+    registry field's sections (its validator's declared input type)."""
+    if isinstance(annotation, type) and issubclass(annotation, BaseModel):
+        return [annotation]
+    found = []
+    for meta in getattr(annotation, "__metadata__", ()):
+        if getattr(meta, "json_schema_input_type", None) is not None:
+            found += _models_in(meta.json_schema_input_type)
+    for arg in typing.get_args(annotation):
+        found += _models_in(arg)
+    return found
+
+
+def _holds_list(annotation) -> bool:
+    if typing.get_origin(annotation) is list:
+        return True
+    if typing.get_origin(annotation) in (typing.Union, typing.Annotated) or type(annotation).__name__ == "UnionType":
+        return any(_holds_list(a) for a in typing.get_args(annotation))
+    return False
+
+
+def schema_paths(model: type[BaseModel], prefix: str = "", depth: int = 0) -> set[str]:
+    """Every field path of a schema as its errors spell it (``a.b``, a list's items ``a[]``), the
+    keys it names as moved elsewhere included."""
+    paths = {prefix + key for key in getattr(model, "moved", {})}
+    for name, info in model.model_fields.items():
+        key = prefix + (info.alias or name)
+        is_list = _holds_list(info.annotation)
+        paths |= {key, key + "[]"} if is_list else {key}
+        for sub in _models_in(info.annotation) if depth < 6 else ():
+            paths |= schema_paths(sub, key + ("[]" if is_list else "") + ".", depth + 1)
+    return paths
+
+
+GENERATION_PATHS, SENSOR_PATHS, SCENE_PATHS = schema_paths(GenerationFile), schema_paths(SensorFile), schema_paths(SceneFile)
+
+
+def _names_a_schema_field(path: str, message: str, paths: set[str]) -> bool:
+    """A field path of the schema, or an unknown key under one whose suggestion is one."""
+    norm = re.sub(r"\[\d+\]", "[]", path)
+    if norm in paths:
+        return True
+    parent = norm.rsplit(".", 1)[0] + "." if "." in norm else ""
+    suggestion = re.search(r"did you mean ([A-Za-z_0-9]+)", message)
+    return (parent == "" or parent[:-1] in paths) and suggestion is not None and parent + suggestion.group(1) in paths
+
+
+def _refused(tmp_path: Path, config: dict | str, field: str | None, text: str, capsys, named: Path,
+             paths: set[str] | None = None) -> None:
     cfg_path = tmp_path / "bad.yaml"
     cfg_path.write_text(config if isinstance(config, str) else yaml.safe_dump(config))
     out = tmp_path / "out"
@@ -169,6 +229,9 @@ def _refused(tmp_path: Path, config: dict | str, field: str | None, text: str, c
         assert f": {field}:" in err, err
     assert text in err, err
     assert not out.exists()  # nothing written on failure
+    if paths is not None and field is not None:  # the line names a real field of the file's schema
+        named_path, message = err.strip().split(f"{named}: ", 1)[1].split(": ", 1)
+        assert _names_a_schema_field(named_path, message, paths), err
 
 
 @pytest.mark.parametrize("case", sorted(GENERATION))
@@ -177,7 +240,7 @@ def test_bad_generation_config(tmp_path, capsys, case):
     cfg = copy.deepcopy(BASE)
     patch(cfg)
     body = "- a\n- list\n" if cfg.get("__list__") else cfg
-    _refused(tmp_path, body, field, text, capsys, tmp_path / "bad.yaml")
+    _refused(tmp_path, body, field, text, capsys, tmp_path / "bad.yaml", GENERATION_PATHS)
 
 
 @pytest.mark.parametrize("case", sorted(SENSOR))
@@ -185,7 +248,7 @@ def test_bad_sensor_file(tmp_path, capsys, case):
     bad, field, text = SENSOR[case]
     sensor = tmp_path / "mine.yaml"
     sensor.write_text(yaml.safe_dump({**GOOD_SENSOR, **bad}))
-    _refused(tmp_path, {**BASE, "sensors": [str(sensor)]}, field, text, capsys, sensor)
+    _refused(tmp_path, {**BASE, "sensors": [str(sensor)]}, field, text, capsys, sensor, SENSOR_PATHS)
     assert main(["sensors", str(sensor)]) == 2  # the same line from the sensors command
     assert capsys.readouterr().err.count("\n") == 1
 
@@ -195,11 +258,35 @@ def test_bad_scene_file(tmp_path, capsys, case):
     bad, field, text = SCENE[case]
     scene = tmp_path / "scene.yaml"
     scene.write_text(yaml.safe_dump({**GOOD_SCENE, **bad}))
-    _refused(tmp_path, {**BASE, "scenes": [str(scene)]}, field, text, capsys, scene)
+    _refused(tmp_path, {**BASE, "scenes": [str(scene)]}, field, text, capsys, scene, SCENE_PATHS)
 
 
-def test_the_corpus_is_large():
-    assert len(GENERATION) + len(SENSOR) + len(SCENE) >= 50
+_LISTS = ("sensors", "scenes", "motions", "placements")
+SCALAR_LEAVES = sorted(p for p in GENERATION_PATHS if "[]" not in p and not p.startswith(_LISTS)
+                       and not any(q.startswith(p + ".") for q in GENERATION_PATHS))
+
+
+@pytest.mark.parametrize("path", SCALAR_LEAVES)
+def test_every_field_of_the_generation_schema_refuses_a_mapping_in_one_line_naming_it(path):
+    """Walked from the schema, not listed: a mapping where a field of the generation file holds a
+    value is refused with one line, the file then that field's path."""
+    cfg = copy.deepcopy(BASE)
+    _set(path, {"not": "a value"})(cfg)
+    with pytest.raises(SimlidarError) as refused:
+        load_generation_config(cfg, "bad.yaml")
+    line = str(refused.value)
+    assert "\n" not in line and line.startswith(f"bad.yaml: {path}"), line
+    named = line[len("bad.yaml: "):].split(": ", 1)[0]
+    assert _names_a_schema_field(named, line, GENERATION_PATHS), line
+
+
+def test_the_schema_walk_sees_the_sections():
+    """The walk behind the property tests reaches the nested sections and the registry kinds."""
+    for path in ("simulation.block_columns", "bodies.carried.probability", "placements[].distance", "sensors[].columns",
+                 "export.test_fraction"):
+        assert path in GENERATION_PATHS, path
+    assert {"beam.subrays", "returns.mode", "elevation_deg[]"} <= SENSOR_PATHS
+    assert {"objects[].size", "sensor.mount.pitch_deg"} <= SCENE_PATHS
 
 
 def test_malformed_yaml_names_the_line(tmp_path, capsys):
