@@ -42,7 +42,8 @@ simulation:
   scope: all                  # all: simulate whole sweeps; people: only the columns around people (faster)
   store_vertices: false       # also store posed vertices per frame and person
   reflectivity: [0.3, 0.7]    # band of clothing reflectivity drawn per person
-  people_caster: auto         # auto: the compiled angular caster (static rotating sensor), else the BVH caster; warp: batched Warp caster (GPU if seen)
+  people_caster: auto         # auto: the compiled angular caster (static rotating sensor), else the compiled clustered caster;
+                              # or any registered people caster: angular, angular-numpy, clustered, bvh, warp (batched, GPU if seen)
 
 export:
   lidarcap: true              # write lidarcap_train.hdf5 / lidarcap_test.hdf5
