@@ -169,14 +169,14 @@ def _posed_triangles(verts: np.ndarray, faces: np.ndarray, tri: np.ndarray, bloc
 class SegmentBoxes:
     """Angular boxes of every triangle for the rays of keys ``first..last``: azimuth
     [a_lo, a_hi] and elevation [e_lo, e_hi] (F,) radians, sensor frame, padded so that every ray
-    that can hit the triangle in its key's pose falls inside; ``k`` (L,), ``step``: the ray grid
-    a(c, l) = k_l + step * c (``ray_grid``)."""
+    that can hit the triangle in its key's pose falls inside; ``azimuth0_rad`` (L,), ``step``: the
+    ray grid a(c, l) = azimuth0_rad[l] + step * c (``ray_grid``)."""
 
     a_lo: np.ndarray
     a_hi: np.ndarray
     e_lo: np.ndarray
     e_hi: np.ndarray
-    k: np.ndarray
+    azimuth0_rad: np.ndarray
     step: float
     first: int
     last: int
@@ -243,7 +243,7 @@ def _segment_boxes(
     pad_az = np.where(near, np.pi, 1.5 * eps_par * (sin_off + 2.0 * eps_par) + 1.1 * m / r + _EPS_RAD)
     pad_el = np.where(near, np.pi, 0.75 * eps_par + 1.1 * m / r + edge**2 / (8.0 * r**2) + _EPS_RAD)
     return SegmentBoxes(_min3(fa) - pad_az, _max3(fa) + pad_az, _min3(fe) - pad_el, _max3(fe) + pad_el,
-                        np.ascontiguousarray(grid.k, dtype=np.float64), float(grid.step), first, last)
+                        np.ascontiguousarray(grid.azimuth0_rad, dtype=np.float64), float(grid.step), first, last)
 
 
 def _expand_boxes(grid: RotatingGrid, b: SegmentBoxes, ray_key: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -257,8 +257,8 @@ def _expand_boxes(grid: RotatingGrid, b: SegmentBoxes, ray_key: np.ndarray) -> t
     tri, j = _expand(i0, i1 - i0)
     laser = order[j]
     # columns by inverting a(c, l) = k_l + step * c
-    x0 = (b.a_lo[tri] - b.k[laser]) / b.step
-    x1 = (b.a_hi[tri] - b.k[laser]) / b.step
+    x0 = (b.a_lo[tri] - b.azimuth0_rad[laser]) / b.step
+    x1 = (b.a_hi[tri] - b.azimuth0_rad[laser]) / b.step
     c_lo = np.ceil(np.minimum(x0, x1)).astype(np.int64)
     count = np.floor(np.maximum(x0, x1)).astype(np.int64) - c_lo + 1
     idx, c = _expand(c_lo, np.clip(count, 0, n_cols))

@@ -100,7 +100,7 @@ def _grid_tables(grid) -> tuple[tuple, tuple]:
         return hit[1]
     order = np.argsort(grid.elevation_rad).astype(np.int64)
     el_sorted = np.ascontiguousarray(grid.elevation_rad[order], dtype=np.float64)
-    tables = (np.ascontiguousarray(grid.k, dtype=np.float64), float(grid.step), el_sorted, *_elevation_lookup(el_sorted),
+    tables = (np.ascontiguousarray(grid.azimuth0_rad, dtype=np.float64), float(grid.step), el_sorted, *_elevation_lookup(el_sorted),
               order, int(grid.columns), int(grid.num_beams))
     pads = (float(grid.origin_offset_m), float(np.abs(np.sin(grid.azimuth_offset_rad)).max()),
             _EPS_RAD + _ATAN_ERR_RAD)  # the vertices' angles come from _atan_ratio

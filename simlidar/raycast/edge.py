@@ -74,7 +74,7 @@ def cast_edges(grid, world_from_sensor: np.ndarray, origins: np.ndarray, directi
     rays see poses between keys), for ``beam``. The rays near the person are found by inverting
     the grid. ``segments``: the thin cast's ``segment_keys`` of these vertices, reused."""
     el = np.ascontiguousarray(grid.elevation_rad, dtype=np.float64)
-    tables = (np.ascontiguousarray(grid.k, dtype=np.float64), float(grid.step), el, int(grid.columns))
+    tables = (np.ascontiguousarray(grid.azimuth0_rad, dtype=np.float64), float(grid.step), el, int(grid.columns))
 
     def candidates(raster, first: int, last: int) -> np.ndarray:  # raster: _raster_grid's
         return _grid_candidates(raster[6:10], raster[10], *tables, float(grid.origin_offset_m), *beam.half_width_rad,

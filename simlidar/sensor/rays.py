@@ -52,7 +52,7 @@ def encoder_azimuth(sensor: Sensor, time_s: np.ndarray) -> np.ndarray:
 class RotatingGrid:
     """A rotating sweep's rays as the regular grid a caster inverts (sensor frame, radians,
     metres): ray (column c, laser l), index c * L + l, has elevation ``elevation_rad[l]`` and
-    azimuth ``k[l] + step * c`` (mod 2 pi); its origin lies ``origin_offset_m`` from the axis along
+    azimuth ``azimuth0_rad[l] + step * c`` (mod 2 pi); its origin lies ``origin_offset_m`` from the axis along
     the encoder azimuth (Ouster's beam origin), which is the ray's azimuth minus
     ``azimuth_offset_rad[l]``. What the ray casters know of a rotating sensor (``rotating_grid``)."""
 
@@ -60,7 +60,7 @@ class RotatingGrid:
     azimuth_offset_rad: np.ndarray
     origin_offset_m: float
     columns: int
-    k: np.ndarray
+    azimuth0_rad: np.ndarray  # (L,) each laser's azimuth in column 0
     step: float
 
     @property
