@@ -3,7 +3,7 @@
 setting at a time.
 
 simlidar knows nothing of LiDARCap: its sweeps take a ``capture_factory`` (any callable returning
-an object with ``add`` and ``score``, see ``simlidar.sweep.counts.CountSweep.run``); this module
+an object with ``add`` and ``score``, see ``simlidar.studies.counts.CountSweep.run``); this module
 provides the LiDARCap one and the command that passes it (``sweep_command``).
 
 Each track (body, orientation) is one sequence of consecutive sweeps. Points are the person's
@@ -59,7 +59,7 @@ class CaptureEval:
 
 
 def capture_factory(ckpt: str, seed: int = 0, device: str = "cpu"):
-    """A ``capture_factory`` for ``simlidar.sweep.run_settings``: one fresh ``CaptureEval`` per
+    """A ``capture_factory`` for ``simlidar.studies.run_settings``: one fresh ``CaptureEval`` per
     (setting, distance), all sharing the checkpoint's model and body (loaded once)."""
     proto = CaptureEval.from_checkpoint(ckpt, device=device)
     return lambda: CaptureEval(proto.model, proto.body, seed=seed, device=device)
