@@ -29,13 +29,13 @@ from simlidar.formats import points_in_world
 from simlidar.platform import PLATFORMS, Platform, pose_matrices
 from simlidar.schema import Schema
 from simlidar.sensor.beams import BEAM_MODELS, BeamModel, ReturnPart
-from simlidar.sensor.patterns import PATTERNS
+from simlidar.sensor.patterns import PATTERNS, OneLaser
 from simlidar.sensor.rays import SweepRays
 from simlidar.sensor.waveform import pulse_returns
 from test_moving_sensor import _triangle_distance  # tests/ is on the path (pytest rootdir conftest)
 
 
-class Line2DSection(Schema):
+class Line2DSection(OneLaser, Schema):  # one laser: shot_rate_hz makes the columns
     type: Literal["line2d"]
     fov_deg: float = Field(gt=0.0, le=360.0)
     shot_rate_hz: float = Field(gt=0.0)

@@ -148,14 +148,14 @@ class SensorFile(Schema):
                                                  f"curve belongs to a reflectivity channel), found {self.intensity_gamma}")  # fmt: skip
         if self.max_range_m <= self.min_range_m:
             raise field_error("max_range_m", f"expected more than min_range_m ({self.min_range_m}), found {self.max_range_m}")
-        pattern = self.pattern.model_dump() if self.pattern is not None else {"type": "rotating"}
-        if pattern["type"] != "rotating":
+        shots = self.pattern.shots_per_frame(self.rate_hz) if self.pattern is not None else None
+        if shots is not None:  # a one-laser pattern (simlidar.sensor.patterns.OneLaser)
+            kind = self.pattern.type
             if n != 1:
-                raise field_error("elevation_deg", f"expected one laser ([0.0]) with the {pattern['type']} pattern, found {n}")
+                raise field_error("elevation_deg", f"expected one laser ([0.0]) with the {kind} pattern, found {n}")
             if not (self.beam or BeamSection()).kind.any_pattern:
-                raise field_error("beam", f"expected a thin ray with the {pattern['type']} pattern (a beam footprint needs "
+                raise field_error("beam", f"expected a thin ray with the {kind} pattern (a beam footprint needs "
                                           f"the rotating pattern), found {self.beam.model_dump(exclude_none=True)}")  # fmt: skip
-            shots = pattern.get("shot_rate_hz", self.rate_hz * self.columns) / self.rate_hz  # one-laser scanners' shots
             if abs(shots - self.columns) > 1e-6 * shots:
                 raise field_error("columns", f"expected the shots per frame, pattern.shot_rate_hz / rate_hz = {shots:g}, "
                                              f"found {self.columns}")  # fmt: skip

@@ -22,7 +22,10 @@ A kind is a class with ``type`` and ``Section`` (its schema, validated with the 
 inverts; otherwise people go through the any-ray caster), ``repeats`` (the same rays every frame:
 the static scene is then cast once per sequence), ``frame_period_s``, ``rays_per_frame``,
 ``rays`` and ``frame_rays``, built as ``cls(sensor, frame_index)``; ``@PATTERNS.register`` adds
-it. The section is recorded in every file's ``sensor`` attribute.
+it. The section is recorded in every file's ``sensor`` attribute; it says what the pattern asks of
+the rest of the sensor file through ``shots_per_frame(rate_hz)``: None (the rotating pattern: the
+file's columns and beam table are its own), or, mixing in ``OneLaser``, the shots a frame fires,
+which the file's ``columns`` must equal, with one laser and a thin ray.
 """
 
 from __future__ import annotations
@@ -50,6 +53,17 @@ class ScanPattern(Protocol):
 
 
 PATTERNS: Registry[ScanPattern] = Registry("scan pattern")
+
+
+class OneLaser:
+    """The rule a one-laser pattern's section puts on its sensor file: ``shot_rate_hz`` shots per
+    second make ``shots_per_frame`` columns (mixed into the section: it adds no field). A section
+    without the mixin (the rotating pattern) has ``shots_per_frame`` None: its columns are its own;
+    the sensor file (``simlidar.sensor.schema.SensorFile``) then asks one laser and a beam model
+    that any pattern can drive."""
+
+    def shots_per_frame(self, rate_hz: float) -> float:
+        return self.shot_rate_hz / rate_hz
 
 
 def make_pattern(sensor: Sensor, frame_index: int = 0) -> ScanPattern:

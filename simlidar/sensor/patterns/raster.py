@@ -24,12 +24,12 @@ from pydantic import Field
 
 from simlidar.schema import Schema
 from simlidar.sensor.model import Sensor
-from simlidar.sensor.patterns import PATTERNS
+from simlidar.sensor.patterns import PATTERNS, OneLaser
 from simlidar.sensor.rays import SweepRays
 
 
-class RasterSection(Schema):
-    """A two-axis MEMS raster : a resonant mirror sweeps the beam across
+class RasterSection(OneLaser, Schema):
+    """A two-axis MEMS raster: a resonant mirror sweeps the beam across
     ``fov_deg[0]`` sinusoidally, line after line, while a slow mirror steps it down ``fov_deg[1]``;
     one laser, ``lines`` lines per frame (``columns`` = shots per frame)."""
 

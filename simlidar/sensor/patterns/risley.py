@@ -34,7 +34,7 @@ from pydantic import Field
 
 from simlidar.schema import Schema
 from simlidar.sensor.model import Sensor
-from simlidar.sensor.patterns import PATTERNS
+from simlidar.sensor.patterns import PATTERNS, OneLaser
 from simlidar.sensor.rays import SweepRays
 
 
@@ -69,8 +69,8 @@ class RisleyDesign:
         return abs(self.prism_rpm[0] - self.prism_rpm[1]) / 60.0
 
 
-class RisleySection(Schema):
-    """A Risley-prism rosette : two wedge prisms on the +x axis, one
+class RisleySection(OneLaser, Schema):
+    """A Risley-prism rosette: two wedge prisms on the +x axis, one
     laser; a frame is 1 / rate_hz s of the non-repeating pattern (``columns`` = shots per frame)."""
 
     type: Literal["risley"]

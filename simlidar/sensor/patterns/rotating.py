@@ -18,6 +18,9 @@ class RotatingSection(Schema):
 
     type: Literal["rotating"]
 
+    def shots_per_frame(self, rate_hz: float) -> None:
+        return None  # its columns are the sensor file's own
+
 
 @PATTERNS.register
 class RotatingPattern:
