@@ -140,6 +140,16 @@ def scaled(channels: int, width: float) -> int:
     return max(4, int(round(channels * width)))
 
 
+def _weighted_stats(x: np.ndarray, w: np.ndarray, n: float, gamma: torch.Tensor, eps: float):
+    """BatchNorm's batch mean and biased variance (float64) of rows x weighted by w over n
+    positions, and 1 / sqrt(var + eps) and gamma / sqrt(var + eps) in x's dtype."""
+    sums = rowops.bn_stats(x, w) / n
+    mean, var = sums[0], np.maximum(sums[1] - sums[0] ** 2, 0.0)
+    inv = 1.0 / np.sqrt(var + eps)
+    g = gamma.detach().numpy().astype(np.float64)
+    return mean, var, inv.astype(x.dtype), (inv * g).astype(x.dtype)
+
+
 class _WeightedBatchNormReLU(torch.autograd.Function):
     """relu(BatchNorm(x)) in training mode over rows x (R, C) standing for w (R,) dense positions
     each (weighted batch statistics: mean and biased variance over the n = sum(w) positions), with
@@ -148,14 +158,11 @@ class _WeightedBatchNormReLU(torch.autograd.Function):
     @staticmethod
     def forward(ctx, x, w, n, gamma, beta, eps):
         xn, wn = x.detach().contiguous().numpy(), w.numpy()
-        sums = rowops.bn_stats(xn, wn) / n
-        mean, var = sums[0], np.maximum(sums[1] - sums[0] ** 2, 0.0)
-        inv = 1.0 / np.sqrt(var + eps)
-        g = gamma.detach().numpy().astype(np.float64)
+        mean, var, inv, scale = _weighted_stats(xn, wn, n, gamma, eps)
         y = np.empty_like(xn)
-        rowops.bn_relu_apply(xn, mean.astype(xn.dtype), (inv * g).astype(xn.dtype), beta.detach().numpy(), y)
+        rowops.bn_relu_apply(xn, mean.astype(xn.dtype), scale, beta.detach().numpy(), y)
         ctx.save_for_backward(x, torch.from_numpy(y), w)
-        ctx.stats = (mean.astype(xn.dtype), inv.astype(xn.dtype), n)
+        ctx.stats = (mean.astype(xn.dtype), inv, n)
         ctx.gamma = gamma.detach().numpy()
         return torch.from_numpy(y), torch.from_numpy(mean), torch.from_numpy(var)
 
@@ -172,6 +179,45 @@ class _WeightedBatchNormReLU(torch.autograd.Function):
         return torch.from_numpy(dx), None, None, dgamma, dbeta, None
 
 
+class _WeightedBatchNormReLUMax(torch.autograd.Function):
+    """segment_max(relu(BatchNorm(x))) in training mode: ``_WeightedBatchNormReLU`` and max
+    pooling over runs of rows ``offsets`` in one compiled pass, the normalised rows never stored;
+    the backward runs over the (S, C) maxima and gives the two functions' gradients bit for bit."""
+
+    @staticmethod
+    def forward(ctx, x, w, n, gamma, beta, eps, offsets):
+        xn, wn, on = x.detach().contiguous().numpy(), w.numpy(), offsets.numpy()
+        mean, var, inv, scale = _weighted_stats(xn, wn, n, gamma, eps)
+        best, arg, at = rowops.bn_relu_segment_max(xn, on, mean.astype(xn.dtype), scale, beta.detach().numpy())
+        ctx.save_for_backward(x, w, offsets)
+        ctx.pooled = (best, arg, at)
+        ctx.stats = (mean.astype(xn.dtype), inv, n)
+        ctx.gamma = gamma.detach().numpy()
+        return torch.from_numpy(best), torch.from_numpy(mean), torch.from_numpy(var)
+
+    @staticmethod
+    def backward(ctx, g, _dmean, _dvar):
+        x, w, offsets = (t.detach().numpy() for t in ctx.saved_tensors)
+        best, arg, at = ctx.pooled
+        mean, inv, n = ctx.stats
+        gn = g.contiguous().numpy()
+        sums = rowops.bn_relu_max_grad_sums(gn, best, arg, at, len(x), mean, inv)
+        dx = np.empty_like(x)
+        rowops.bn_relu_max_grad_input(gn, best, arg, x, w, offsets, mean, inv, ctx.gamma, sums[0].astype(x.dtype),
+                                      sums[1].astype(x.dtype), x.dtype.type(n), dx)  # fmt: skip
+        dgamma, dbeta = (torch.from_numpy(sums[i].astype(x.dtype)) for i in (1, 0))
+        return torch.from_numpy(dx), None, None, dgamma, dbeta, None, None
+
+
+def _update_running(bn: nn.BatchNorm2d, mean: torch.Tensor, var: torch.Tensor, n: float) -> None:
+    """BatchNorm's running estimates from a batch's mean and biased variance over n positions."""
+    with torch.no_grad():
+        m = bn.momentum if bn.momentum is not None else 1.0 / float(bn.num_batches_tracked + 1)
+        bn.running_mean.mul_(1 - m).add_(m * mean.to(bn.running_mean.dtype))
+        bn.running_var.mul_(1 - m).add_(m * var.to(bn.running_var.dtype) * n / (n - 1))
+        bn.num_batches_tracked.add_(1)
+
+
 def weighted_batch_norm_relu(x: torch.Tensor, w: torch.Tensor, bn: nn.BatchNorm2d) -> torch.Tensor:
     """relu(``bn``(rows)) for rows x (R, C) that stand for ``w`` (R,) dense positions each: in
     training the batch statistics weigh each row by its count (biased variance for the
@@ -180,22 +226,50 @@ def weighted_batch_norm_relu(x: torch.Tensor, w: torch.Tensor, bn: nn.BatchNorm2
         return F.relu(F.batch_norm(x, bn.running_mean, bn.running_var, bn.weight, bn.bias, False, 0.0, bn.eps))
     n = float(w.sum(dtype=torch.float64))
     y, mean, var = _WeightedBatchNormReLU.apply(x, w, n, bn.weight, bn.bias, bn.eps)
-    with torch.no_grad():
-        m = bn.momentum if bn.momentum is not None else 1.0 / float(bn.num_batches_tracked + 1)
-        bn.running_mean.mul_(1 - m).add_(m * mean.to(bn.running_mean.dtype))
-        bn.running_var.mul_(1 - m).add_(m * var.to(bn.running_var.dtype) * n / (n - 1))
-        bn.num_batches_tracked.add_(1)
+    _update_running(bn, mean, var, n)
     return y
 
 
-def _mlp_rows(layers: nn.Sequential, x: torch.Tensor, w: torch.Tensor) -> torch.Tensor:
-    """A shared MLP (1x1 Conv2d without bias, then BatchNorm2d + ReLU) applied to rows (R, C)."""
-    for layer in layers:
+def _mlp_rows(layers: nn.Sequential, x: torch.Tensor, w: torch.Tensor, segment: torch.Tensor, segments: int
+              ) -> torch.Tensor:
+    """A shared MLP (1x1 Conv2d without bias, then BatchNorm2d + ReLU) applied to rows (R, C), then
+    max-pooled over the runs of rows ``segment`` (R,) (ascending ids, every id in [0, segments))."""
+    *body, last = [layer for layer in layers if isinstance(layer, (nn.Conv2d, nn.BatchNorm2d))]
+    for layer in body:
         if isinstance(layer, nn.Conv2d):
             x = x @ layer.weight.flatten(1).T
-        elif isinstance(layer, nn.BatchNorm2d):
+        else:
             x = weighted_batch_norm_relu(x, w, layer)  # the ReLU that follows is fused here
-    return x
+    if not last.training:
+        return segment_max(weighted_batch_norm_relu(x, w, last), segment, segments)
+    offsets = torch.searchsorted(segment, torch.arange(segments + 1, dtype=segment.dtype))
+    n = float(w.sum(dtype=torch.float64))
+    pooled, mean, var = _WeightedBatchNormReLUMax.apply(x, w, n, last.weight, last.bias, last.eps, offsets)
+    _update_running(last, mean, var, n)
+    return pooled
+
+
+class _GatherDiff(torch.autograd.Function):
+    """a[ia] - b[ib] for rows a (Na, C), b (Nb, C): one compiled pass, and its gradient scattered
+    in one (``lidarcap.rowops``; the same sums, in the same order, as index_select's backward)."""
+
+    @staticmethod
+    def forward(ctx, a, b, ia, ib):
+        ctx.save_for_backward(ia, ib)
+        ctx.sizes = (a.shape[0], b.shape[0])
+        an, bn = a.detach().contiguous().numpy(), b.detach().contiguous().numpy()
+        return torch.from_numpy(rowops.gather_diff(an, bn, ia.numpy(), ib.numpy()))
+
+    @staticmethod
+    def backward(ctx, d):
+        ia, ib = ctx.saved_tensors
+        da, db = rowops.scatter_diff(d.contiguous().numpy(), ia.numpy(), ib.numpy(), *ctx.sizes)
+        return torch.from_numpy(da), torch.from_numpy(db), None, None
+
+
+def gather_diff(a: torch.Tensor, b: torch.Tensor, ia: torch.Tensor, ib: torch.Tensor) -> torch.Tensor:
+    """``a.index_select(0, ia) - b.index_select(0, ib)`` (CPU tensors)."""
+    return _GatherDiff.apply(a, b, ia, ib)
 
 
 class _SegmentMax(torch.autograd.Function):
@@ -266,12 +340,11 @@ class PointNet2Encoder(nn.Module):
         xyz = points.reshape(-1, 3)
         w1 = sa1.mlp[0].weight.flatten(1)  # (C1, 3): the first layer, applied before the gather
         c1 = xyz.index_select(0, plan["u1_point"])  # (U1, 3) distinct level-1 centres
-        rows = (xyz @ w1.T).index_select(0, plan["p1_point"]) - (c1 @ w1.T).index_select(0, plan["p1_centre"])
-        f1 = segment_max(_mlp_rows(sa1.mlp[1:], rows, plan["p1_weight"]), plan["p1_centre"], len(c1))
+        rows = gather_diff(xyz @ w1.T, c1 @ w1.T, plan["p1_point"], plan["p1_centre"])
+        f1 = _mlp_rows(sa1.mlp[1:], rows, plan["p1_weight"], plan["p1_centre"], len(c1))
         w2 = sa2.mlp[0].weight.flatten(1)  # (C1', 3 + C)
         per_centre = c1 @ w2[:, :3].T + f1 @ w2[:, 3:].T
         c2 = c1.index_select(0, plan["u2_row"])  # (U2, 3) distinct level-2 centres
-        rows = per_centre.index_select(0, plan["p2_point"]) - (c2 @ w2[:, :3].T).index_select(0, plan["p2_centre"])
-        f2 = segment_max(_mlp_rows(sa2.mlp[1:], rows, plan["p2_weight"]), plan["p2_centre"], len(c2))
-        h = _mlp_rows(top.mlp, torch.cat([c2, f2], dim=1), plan["u2_weight"])
-        return segment_max(h, plan["u2_frame"], points.shape[0])
+        rows = gather_diff(per_centre, c2 @ w2[:, :3].T, plan["p2_point"], plan["p2_centre"])
+        f2 = _mlp_rows(sa2.mlp[1:], rows, plan["p2_weight"], plan["p2_centre"], len(c2))
+        return _mlp_rows(top.mlp, torch.cat([c2, f2], dim=1), plan["u2_weight"], plan["u2_frame"], points.shape[0])
