@@ -233,18 +233,19 @@ def gather_diff(a: np.ndarray, b: np.ndarray, ia: np.ndarray, ib: np.ndarray) ->
 
 
 @njit(cache=True, nogil=True)
-def _scatter_diff(d, ia, ib, lo, hi, da, db):
+def _scatter_rows(d, idx, sign, out):
     for r in range(d.shape[0]):  # in row order: each sum adds its rows as torch's index_add does
-        dr, ar, br = d[r], da[ia[r]], db[ib[r]]
-        for ch in range(lo, hi):
-            ar[ch] += dr[ch]
-            br[ch] -= dr[ch]
+        dr, o = d[r], out[idx[r]]
+        for ch in range(d.shape[1]):
+            o[ch] += sign * dr[ch]
 
 
 def scatter_diff(d: np.ndarray, ia: np.ndarray, ib: np.ndarray, na: int, nb: int) -> tuple[np.ndarray, np.ndarray]:
     """The gradients (Na, C), (Nb, C) of ``gather_diff`` for the rows' gradient d (R, C): each
-    row added at ia and subtracted at ib, in row order (threads over channels)."""
+    row added at ia and subtracted at ib, in row order (the two on two threads)."""
     c = d.shape[1]
     da, db = np.zeros((na, c), d.dtype), np.zeros((nb, c), d.dtype)
-    thread_map(lambda k: _scatter_diff(d, ia, ib, k.start, k.stop, da, db), runs(c))
+    one = d.dtype.type(1)
+    thread_map(lambda job: _scatter_rows(d, *job), [(ia, one, da), (ib, -one, db)])
     return da, db
+
