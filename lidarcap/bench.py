@@ -11,7 +11,8 @@ with PointNet++'s sampling and grouping done three ways in the same run:
 
 Clouds are the 512-point fill of a person's returns (``n`` points drawn per frame, repeated in
 place as the official fill), so the kernels see the ties real data has. Page faults per step
-(``ru_minflt``) show the allocator's churn.
+(``ru_minflt``) show the allocator's churn; CPU seconds per training step (all of the process's
+threads) compare runs on a shared machine, where windows/s follow the other processes' load.
 """
 
 from __future__ import annotations
@@ -72,7 +73,7 @@ def _groups(mode: str, points: torch.Tensor, cached: dict | None) -> dict[str, t
 
 def run_bench(body: str = "open", device: str = "cpu", batch_size: int = 8, steps: int = 3, variant: str = "full",
               width: float = 1.0, modes: tuple[str, ...] = MODES) -> dict[str, dict[str, float]]:
-    """Per mode: training windows/s, frames/s and page faults per step over ``steps`` steps, and
+    """Per mode: training windows/s, frames/s, page faults and CPU seconds per step over ``steps`` steps, and
     inference frames/s, each after one warm-up step."""
     dev = torch.device(device)
     config = ModelConfig(variant=variant, body=body, width=width)
@@ -94,12 +95,14 @@ def run_bench(body: str = "open", device: str = "cpu", batch_size: int = 8, step
             if i == 1:
                 _sync(dev)
                 t0, faults0 = time.perf_counter(), resource.getrusage(resource.RUSAGE_SELF).ru_minflt
+                cpu0 = time.process_time()
             loss, _ = loss_fn(model(batch["points"], _groups(mode, batch["points"], cached)), batch)
             opt.zero_grad(set_to_none=True)
             loss.backward()
             opt.step()
         _sync(dev)
         train_s = time.perf_counter() - t0
+        cpu_s = (time.process_time() - cpu0) / steps
         faults = (resource.getrusage(resource.RUSAGE_SELF).ru_minflt - faults0) / steps
         model.eval()
         with torch.no_grad():
@@ -112,5 +115,5 @@ def run_bench(body: str = "open", device: str = "cpu", batch_size: int = 8, step
         infer_s = time.perf_counter() - t0
         rate = steps * batch_size / train_s
         results[mode] = {"train_samples_per_s": rate, "train_frames_per_s": rate * SEQLEN, "page_faults_per_step": faults,
-                         "infer_frames_per_s": steps * batch_size * SEQLEN / infer_s}  # fmt: skip
+                         "train_cpu_s_per_step": cpu_s, "infer_frames_per_s": steps * batch_size * SEQLEN / infer_s}  # fmt: skip
     return results

@@ -186,10 +186,11 @@ def _bench(args: argparse.Namespace) -> int:
     print(f"device {args.device}, threads {torch.get_num_threads()}, batch {args.batch_size} x 16 frames x 512 points, "
           f"variant {args.variant}, width {args.width}")  # fmt: skip
     ref = r["reference"]["train_samples_per_s"]
-    print(f"{'grouping':<10} {'train windows/s':>16} {'x reference':>12} {'page faults/step':>17} {'infer frames/s':>15}")
+    print(f"{'grouping':<10} {'train windows/s':>16} {'x reference':>12} {'page faults/step':>17} {'infer frames/s':>15} "
+          f"{'train CPU s/step':>17}")  # fmt: skip
     for mode, m in r.items():
         print(f"{mode:<10} {m['train_samples_per_s']:16.2f} {m['train_samples_per_s'] / ref:12.2f} "
-              f"{m['page_faults_per_step']:17.0f} {m['infer_frames_per_s']:15.1f}")  # fmt: skip
+              f"{m['page_faults_per_step']:17.0f} {m['infer_frames_per_s']:15.1f} {m['train_cpu_s_per_step']:17.3f}")  # fmt: skip
     return 0
 
 

@@ -15,6 +15,8 @@ from simlidar.body import load_body
 from lidarcap import grouping
 from lidarcap.bench import filled_clouds
 from lidarcap.data import LiDARCapWindows
+from lidarcap import pointnet2
+from lidarcap.model import LiDARCap, ModelConfig
 from lidarcap.pointnet2 import PointNet2Encoder, SetAbstraction, gather_points, reference_groups
 from lidarcap.synthetic import write_stick_body, write_synthetic_lidarcap
 
@@ -87,6 +89,60 @@ def test_encoder_on_distinct_rows_equals_the_dense_encoder():
     dense.eval(), rows.eval()
     with torch.no_grad():
         assert torch.allclose(dense(x), rows(x), rtol=1e-9, atol=1e-12)
+
+
+def test_model_on_distinct_rows_equals_the_dense_model():
+    """The whole model (PointNet++ on distinct rows, GRU, ST-GCN) against the dense reference
+    path the CUDA path runs: outputs and every parameter's gradient, float64."""
+    torch.manual_seed(0)
+    dense = LiDARCap(ModelConfig(width=0.125)).double()
+    rows = copy.deepcopy(dense)
+    dense.encoder.dedupe = False
+    assert rows.encoder.dedupe and list(rows.state_dict()) == list(dense.state_dict())
+    x = torch.from_numpy(filled_clouds(32, seed=5)).double().reshape(2, 16, 512, 3)
+    outs = []
+    for model in (dense, rows):
+        torch.manual_seed(1)  # the same dropout masks
+        out = model(x)
+        weights = torch.Generator().manual_seed(2)
+        loss = sum((v * torch.randn(v.shape, generator=weights, dtype=v.dtype)).sum() for v in out.values())
+        outs.append((out, torch.autograd.grad(loss, list(model.parameters()))))
+    (a, ga), (b, gb) = outs
+    # the encoder agrees to ~2e-11; ST-GCN's BatchNorm over 32 frames amplifies that to ~1e-9 in the
+    # rotations and the gradients (relative to each tensor's largest entry), and the biases before a
+    # BatchNorm have a zero gradient (both sides ~1e-13 of rounding)
+    for key in a:
+        assert torch.allclose(a[key], b[key], rtol=1e-7, atol=1e-8), key
+    for (name, _), p, q in zip(dense.named_parameters(), ga, gb):
+        assert (p - q).abs().max() <= 1e-7 * p.abs().max() + 1e-9, name
+
+
+def test_fused_row_kernels_equal_the_functions_they_fuse_bit_for_bit():
+    """The last BatchNorm + ReLU fused with max pooling, and the grouped rows' gather-difference,
+    against the unfused functions (float32: forward and gradients bit for bit)."""
+    torch.manual_seed(3)
+    s, c = 300, 24
+    segment = torch.cat([torch.arange(s), torch.randint(0, s, (5000,))]).sort().values
+    r = len(segment)
+    bn = torch.nn.BatchNorm2d(c)
+    bn.weight.data.uniform_(0.5, 1.5), bn.bias.data.normal_()
+    w = torch.randint(1, 5, (r,)).float()
+    x = torch.randn(r, c, requires_grad=True)
+    g = torch.randn(s, c)
+    want = pointnet2.segment_max(pointnet2.weighted_batch_norm_relu(x, w, bn), segment, s)
+    grads_want = torch.autograd.grad(want, [x, bn.weight, bn.bias], g)
+    got = pointnet2._mlp_rows(torch.nn.Sequential(torch.nn.Identity(), bn), x, w, segment, s)
+    assert torch.equal(got, want)
+    for p, q in zip(grads_want, torch.autograd.grad(got, [x, bn.weight, bn.bias], g)):
+        assert torch.equal(p, q)
+    a, b = torch.randn(700, 16, requires_grad=True), torch.randn(90, 16, requires_grad=True)
+    ia, ib = torch.randint(0, 700, (4000,)), torch.randint(0, 90, (4000,)).sort().values
+    d = torch.randn(4000, 16)
+    want = a.index_select(0, ia) - b.index_select(0, ib)
+    got = pointnet2.gather_diff(a, b, ia, ib)
+    assert torch.equal(got, want)
+    for p, q in zip(torch.autograd.grad(want, [a, b], d), torch.autograd.grad(got, [a, b], d)):
+        assert torch.equal(p, q)
 
 
 def test_first_layer_before_the_gather_equals_the_grouped_formula():
