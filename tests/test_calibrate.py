@@ -50,18 +50,19 @@ REAL = MatchSetup(draws=3, population="mean", motions=["standing"], seed=5)
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("parameter, truth, distances, tolerance", [
-    ("divergence_h", 1.7, NEAR, 0.10),
-    # the counts tell the threshold weakly (~20 % alone); the weakest returns' energy pins it
-    ("weak_drop_intensity", 2.4, NEAR, 0.10),
+@pytest.mark.parametrize("parameter, truth, threshold_from, tolerance", [
+    ("divergence_h", 1.7, "counts", 0.10),
+    # the counts tell the threshold weakly (x2.66 for x2.4 here); the weakest returns' energy pins it (x2.52)
+    ("weak_drop_intensity", 2.4, "energy", 0.10),
+    ("weak_drop_intensity", 2.4, "counts", 0.20),
 ])
-def test_calibration_recovers_a_known_parameter(parameter, truth, distances, tolerance):
+def test_calibration_recovers_a_known_parameter(parameter, truth, threshold_from, tolerance):
     from simlidar.fidelity.calibrate import loss
     from simlidar.sensor import load_sensor
 
     sensor = load_sensor("vlp-16")
-    real = _real_people(apply_factors(sensor, {parameter: truth}), REAL, distances)
-    cal = Calibration(real, sensor, SETUP, free=(parameter,))
+    real = _real_people(apply_factors(sensor, {parameter: truth}), REAL)
+    cal = Calibration(real, sensor, SETUP, free=(parameter,), threshold_from=threshold_from)
     rows = np.arange(len(real))
     fitted = cal.fit(rows)
     assert abs(fitted[parameter] / truth - 1.0) < tolerance, fitted

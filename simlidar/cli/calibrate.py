@@ -26,6 +26,10 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="comma list of the parameters to fit (divergence_h, divergence_v, weak_drop_intensity, "
                         "noise_sigma_a_m), 'all' (the default) or 'none' (only the intensity response: one matched "
                         "simulation, minutes)")
+    p.add_argument("--threshold-from", choices=("counts", "energy"), default="counts",
+                   help="what tells the weak-return threshold: the counts (default) or also the weakest returns' "
+                        "energy read back through the preset's intensity response (pins a simulated threshold to "
+                        "10 %%; biased where that response is off the real one: docs/VALIDATION.md)")
     p.set_defaults(func=run)
 
 
@@ -48,7 +52,7 @@ def run(args: argparse.Namespace) -> int:
     people = real_people(read_frames(args.real, boxes=args.boxes), sensor, setup)
     if len(people) < 2:
         raise fail(str(args.real), "boxes", f"at least two usable person boxes to calibrate on (found {len(people)})")
-    result = calibrate(people, sensor, setup, progress=True, free=free)
+    result = calibrate(people, sensor, setup, progress=True, free=free, threshold_from=args.threshold_from)
     out.parent.mkdir(parents=True, exist_ok=True)
     write_text_atomic(out, sensor_yaml(result, args.sensor, str(args.real)))
     write_text_atomic(out.with_suffix(".json"), json.dumps(result, indent=1, default=float) + "\n")

@@ -7,16 +7,19 @@ and the range noise (the spread of range along the beam). The loss over a set of
 the mean squared log ratio, real over the matched simulation's median (``simlidar.fidelity.match``),
 of four statistics: points, points per ring, rings hit, range spread; each parameter's step
 minimises it over the statistics that tell that parameter (``GOVERNS``: the range spread, noisy
-on a few points, tells only the noise). The threshold has a statistic of its own, the one that sees
-its cut: ``energy_low``, the 10th percentile of the people's returns' raw energy (the reported
-intensity taken back through the channel: the response ``intensity_gamma`` and, on a
-range-compensated reflectivity channel, the fall-off at the point's range), relative to the
-pooled median reported value, pooled over the people (and the draws, on the simulated side); its
-squared log ratio is added to the points' term. The counts tell the threshold weakly (a factor 2.8
-moves the far counts by ~12 % in log); the weakest surviving returns' energy moves with it by
-about half as much in log. Relative to the median it is free of the channel's scale; the
-response is the preset's own, so a response far off the real one biases it (fit the response
-first, ``--free none``, as the presets were). Every evaluation uses the same draws (common random
+on a few points, tells only the noise). The threshold is told by the counts (``threshold_from``
+"counts", the default), or also by a statistic of its own that sees its cut ("energy"):
+``energy_low``, the 10th percentile of the people's returns' raw energy (the reported intensity
+taken back through the channel: the response ``intensity_gamma`` and, on a range-compensated
+reflectivity channel, the fall-off at the point's range), relative to the pooled median reported
+value, pooled over the people (and the draws, on the simulated side); its squared log ratio is
+added to the points' term. The counts tell the threshold weakly (a factor 2.8 moves the far counts
+by ~12 % in log: a known threshold x2.4 is recovered as x2.66 from simulated people, as x2.52
+with "energy"); the weakest surviving returns' energy moves with it by about half as much in log.
+Relative to the median it is free of the channel's scale, but it reads the response through the
+preset's own, so a response off the real one biases it: on KITTI's people it asks for a threshold
+x3 and the counts then for a beam 2.5 times wider, and the held-out loss doubles
+(docs/VALIDATION.md), so it is not the default. Every evaluation uses the same draws (common random
 numbers), so the loss is smooth in the parameters.
 
 The search: coordinate descent over each parameter's grid of factors (``FACTORS``, steps of
@@ -60,7 +63,8 @@ GAMMAS = tuple(round(0.30 + 0.05 * k, 2) for k in range(15))  # 0.30 ... 1.00: t
 HALF_STEP = 2.0 ** 0.25  # the refinement's step between grid factors
 # the statistics that tell each parameter (the loss a coordinate step minimises; energy_low: pooled, module docstring)
 GOVERNS = {"divergence_h": ("points", "points_per_ring"), "divergence_v": ("points", "rings_hit"),
-           "weak_drop_intensity": ("points", "energy_low"), "noise_sigma_a_m": ("range_spread_m",)}
+           "weak_drop_intensity": ("points",), "noise_sigma_a_m": ("range_spread_m",)}
+THRESHOLD_FROM = {"counts": (), "energy": ("energy_low",)}  # what else tells the threshold, beside GOVERNS
 
 
 def apply_factors(sensor, factors: dict[str, float]):
@@ -138,8 +142,10 @@ def loss(real: np.ndarray, sim: np.ndarray, rows: np.ndarray, statistics: tuple[
 class Calibration:
     """The search over factors for one set of real people, each evaluation simulated once and kept."""
 
-    def __init__(self, people, sensor, setup: MatchSetup, progress=None, free: tuple[str, ...] = PARAMETERS):
+    def __init__(self, people, sensor, setup: MatchSetup, progress=None, free: tuple[str, ...] = PARAMETERS,
+                 threshold_from: str = "counts"):
         self.people, self.sensor, self.setup, self.progress = people, sensor, setup, progress
+        self.governs = {**GOVERNS, "weak_drop_intensity": GOVERNS["weak_drop_intensity"] + THRESHOLD_FROM[threshold_from]}
         self.real = real_statistics(people)
         self.free = [p for p in free if self._default(p) > 0]  # a parameter the preset sets to 0 stays 0
         self._cache: dict[tuple, Evaluation] = {}
@@ -159,8 +165,9 @@ class Calibration:
         return self._cache[key]
 
     def step_loss(self, parameter: str, factors: dict[str, float], rows: np.ndarray) -> float:
-        """The loss a step on ``parameter`` minimises: its ``GOVERNS`` statistics over people ``rows``."""
-        statistics = GOVERNS[parameter]
+        """The loss a step on ``parameter`` minimises: its ``GOVERNS`` statistics (and the threshold's
+        ``THRESHOLD_FROM``) over people ``rows``."""
+        statistics = self.governs[parameter]
         ev = self.at(factors)
         total = loss(self.real, ev.sim, rows, tuple(k for k in statistics if k in STATISTICS))
         if "energy_low" in statistics:
@@ -235,13 +242,14 @@ def intensity_ks(people, evaluation: Evaluation, rows: np.ndarray, sensor, respo
     return _ks(intensity_samples(people, evaluation, rows, sensor, response))
 
 
-def calibrate(people, sensor, setup: MatchSetup, progress: bool = False, free: tuple[str, ...] = PARAMETERS) -> dict:
+def calibrate(people, sensor, setup: MatchSetup, progress: bool = False, free: tuple[str, ...] = PARAMETERS,
+              threshold_from: str = "counts") -> dict:
     """Fit on every real person and validate leaving one frame out: the fitted factors of the
     ``free`` parameters (the others stay 1) and values, the intensity response, and the held-out
     losses (default and fitted) per frame."""
     frames = sorted({frame.frame_id for frame, _ in people})
     with tqdm(desc="calibration simulations", unit="setting", disable=not progress) as bar:
-        cal = Calibration(people, sensor, setup, bar, free=free)
+        cal = Calibration(people, sensor, setup, bar, free=free, threshold_from=threshold_from)
         everyone = np.arange(len(people))
         folds, pooled = [], {"default": [], "fitted": []}  # each held-out frame's (real, simulated) intensities
         for held in frames if len(frames) > 1 else []:
@@ -269,7 +277,8 @@ def calibrate(people, sensor, setup: MatchSetup, progress: bool = False, free: t
     for k, samples in pooled.items():  # every frame's people scored by the fit that did not see them, as one set
         held[f"intensity_ks_pooled_{k}"] = _ks(tuple(np.concatenate(v) for v in zip(*samples))) if samples else None
     return {
-        "sensor": sensor.name, "people": len(people), "frames": frames, "free": cal.free, "factors": fitted,
+        "sensor": sensor.name, "people": len(people), "frames": frames, "free": cal.free, "threshold_from": threshold_from,
+        "factors": fitted,
         "values": {
             "divergence_mrad": [round(1e3 * v, 4) for v in fitted_sensor.beam.divergence_rad],
             "weak_drop_intensity": fitted_sensor.return_model.weak_drop_intensity,
