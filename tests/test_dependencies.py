@@ -37,11 +37,6 @@ LAYERS: tuple[tuple[str, ...], ...] = (
 )
 LAYER_OF = {name: i for i, layer in enumerate(LAYERS) for name in layer}
 
-# Files being edited in parallel, whose function-level imports are not yet given a reason
-# (an entry leaves once its file gives every reason, test_pending_entries_are_still_needed; empty: every file does)
-PENDING_LAZY: set[str] = set()
-
-
 def module_name(path: Path) -> str:
     parts = list(path.relative_to(ROOT).with_suffix("").parts)
     return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
@@ -188,14 +183,8 @@ def unreasoned_lazy_imports(path: Path) -> list[str]:
 
 
 def test_function_level_imports_give_a_reason():
-    offenders = [o for p in source_files() if str(p.relative_to(ROOT)) not in PENDING_LAZY for o in unreasoned_lazy_imports(p)]
+    offenders = [o for p in source_files() for o in unreasoned_lazy_imports(p)]
     assert offenders == [], "function-level imports without a '# lazy: <reason>' comment (move them to the top):\n" + "\n".join(offenders)
-
-
-def test_pending_entries_are_still_needed():
-    """The allow-list shrinks: a pending file whose imports all have a reason leaves it."""
-    done = sorted(f for f in PENDING_LAZY if (ROOT / f).is_file() and not unreasoned_lazy_imports(ROOT / f))
-    assert done == [], f"remove from PENDING_LAZY (every function-level import has a reason now): {done}"
 
 
 HELP_SCRIPT = r"""
