@@ -37,7 +37,7 @@ def _shard(preset: str, distance: float, azimuth_deg: float, speed_mps: float | 
 ])
 def test_every_ray_that_hits_the_person_is_planned(preset, distance, azimuth_deg, speed_mps, share):
     src = _shard(preset, distance, azimuth_deg, speed_mps)
-    planned = src.plan(0)
+    planned = src.plan(src.batches[0])
     L = src.sensor.num_beams
     checked = 0
     for scan, plans in zip(planned.scans, planned.plans):
@@ -59,6 +59,6 @@ def test_every_ray_that_hits_the_person_is_planned(preset, distance, azimuth_deg
 
 def test_a_fixed_rotating_grid_keeps_every_ray_of_the_window():
     src = _shard("hdl-64e", 14.0, 8.0, None)
-    plan = src.plan(0).plans[0][0]
+    plan = src.plan(src.batches[0]).plans[0][0]
     L = src.sensor.num_beams
     assert sorted(plan.block_rays.rays.tolist()) == sorted((plan.cols[:, None] * L + np.arange(L)).ravel().tolist())

@@ -105,11 +105,10 @@ class ShardFrames:
             self.instances[wearer].cast = False
         self.caster, self.aside_ok = people_caster(spec, self.sim)
         self.batch = MOVING_BATCH if self.moving is not None else FRAME_BATCH
-        self.firsts = range(0, spec.n_frames, self.batch)
+        self.batches = frame_batches(spec.n_frames, self.batch)
 
-    def plan(self, first: int) -> Planned:
+    def plan(self, frames: range) -> Planned:
         rate, sim = self.sensor.rate_hz, self.spec.simulation
-        frames = range(first, min(first + self.batch, self.spec.n_frames))
         t0s = np.array([f / rate for f in frames])
         if self.moving is not None:  # each sweep its own scan (cast here, aside when prefetched)
             scans = [self.sim.scan(float(t)) for t in t0s]
@@ -132,8 +131,8 @@ class ShardFrames:
             for scan, plans in zip(planned.scans, planned.plans):
                 cast_plans(scan, self.instances, [plans], posed_caster_for(scan, self.caster))
 
-    def planned_and_cast(self, first: int) -> Planned:
-        planned = self.plan(first)
+    def planned_and_cast(self, frames: range) -> Planned:
+        planned = self.plan(frames)
         self.cast(planned)
         return planned
 
@@ -152,8 +151,8 @@ def iter_frames(spec: ShardSpec, built=None):
     """Yield (frame index, sweep start time, SweepPoints, ground truth dict) for every frame."""
     src = ShardFrames(spec, built)
     if not (src.aside_ok and threads() > 1):
-        for first in src.firsts:
-            yield from src.simulate(src.planned_and_cast(first))
+        for frames in src.batches:
+            yield from src.simulate(src.planned_and_cast(frames))
         return
     yield from _with_prefetch(src)
 
@@ -174,20 +173,20 @@ def _with_prefetch(src: ShardFrames):
     order). Whole sweeps (heavy here): the next batch is planned and cast aside; people only
     (light here): it is planned here and cast aside, the compiled kernels needing no GIL.
     Measured on 2 cores (docs/GENERATE.md)."""
-    firsts = src.firsts
+    batches = src.batches
     if src.spec.simulation.scope == "all":
         ahead = MOVING_AHEAD if src.moving is not None else 1
-        pending = deque(_aside(src.planned_and_cast, first) for first in firsts[:ahead])
-        for b in range(len(firsts)):
+        pending = deque(_aside(src.planned_and_cast, frames) for frames in batches[:ahead])
+        for b in range(len(batches)):
             planned = pending.popleft().result()
-            if b + ahead < len(firsts):
-                pending.append(_aside(src.planned_and_cast, firsts[b + ahead]))
+            if b + ahead < len(batches):
+                pending.append(_aside(src.planned_and_cast, batches[b + ahead]))
             yield from src.simulate(planned)
         return
-    planned = src.plan(firsts[0])
+    planned = src.plan(batches[0])
     pending = _aside(src.cast, planned)
-    for b in range(len(firsts)):
-        following = src.plan(firsts[b + 1]) if b + 1 < len(firsts) else None
+    for b in range(len(batches)):
+        following = src.plan(batches[b + 1]) if b + 1 < len(batches) else None
         pending.result()
         if following is not None:
             pending = _aside(src.cast, following)
@@ -199,6 +198,17 @@ _ASIDE = ThreadPoolExecutor(2, thread_name_prefix="simlidar-aside")  # iter_fram
 FRAME_BATCH = 16  # sweeps planned together (a batch's results do not depend on its size)
 MOVING_BATCH = 4  # the same when each sweep has its own scan (its rays and hits: ~10-30 MB each)
 MOVING_AHEAD = 2  # moving batches made ready aside at once (this thread's part of a moving sweep is light)
+FIRST_BATCH = 4  # the first batch's sweeps: the batches double from it (the threads' pipeline fills soon)
+
+
+def frame_batches(n_frames: int, size: int) -> list[range]:
+    """The shard's frames in consecutive batches of ``FIRST_BATCH`` sweeps, doubling up to ``size``
+    (a batch's results never depend on its size: only how soon the aside thread has work)."""
+    out, first, k = [], 0, min(FIRST_BATCH, size)
+    while first < n_frames:
+        out.append(range(first, min(first + k, n_frames)))
+        first, k = first + k, min(2 * k, size)
+    return out
 
 
 
