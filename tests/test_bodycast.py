@@ -9,7 +9,8 @@ from simlidar.raycast import available_backends, make_raycaster
 from simlidar.scene import load_scene
 from simlidar.sensor import load_sensor, sweep_rays, with_overrides
 from simlidar.sensor.rays import ray_grid
-from simlidar.raycast.angular import block_map, cast_body
+from simlidar.raycast.angular import block_map, cast_angular, cast_body
+from simlidar.raycast.compiled import cast_angular_compiled
 from simlidar.simulate.plan import angular_window
 from simlidar.simulate.scene_scan import cast_static
 from simlidar.simulate.sweep import simulate_sweep
@@ -125,6 +126,21 @@ def test_matches_embree(statics, body_zup, name, distance_m):
     verts = place(static, body_zup, distance_m, 25.0, len(block_cols), [0.0, 0.004, 0.001])
     n_hits = compare(static, verts, body_zup[1], block_cols)
     assert n_hits >= {5.0: 40, 12.0: 8, 28.0: 2}[distance_m]
+
+
+@pytest.mark.parametrize("distance_m", [0.45, 1.0, 2.5])
+def test_matches_embree_beside_beam_origins_off_the_axis(body_zup, distance_m):
+    # an Ouster's beam origins lie 15.8 mm off the axis: a body this near is where the parallax
+    # pad of the boxes (n / r of up to a few percent, some triangles nearer than 4 n) is tested
+    static = cast_static(load_sensor("os1-128").noiseless(), load_scene("open-field"), mount=(0.3, -0.2, 1.1, 0.02, 0.05, 0.4))
+    block_cols = blocks_of(static, place(static, body_zup, distance_m, 25.0, 1, np.zeros(3)), 8)
+    verts = place(static, body_zup, distance_m, 25.0, len(block_cols), [0.0, 0.004, 0.001])
+    assert compare(static, verts, body_zup[1], block_cols) >= 500
+    ray_key = np.repeat(block_map(static.sensor.columns, block_cols), static.sensor.num_beams)
+    args = (static.grid, static.world_from_sensor, static.origins_w, static.dirs_w, verts, body_zup[1], ray_key)
+    reference, compiled = cast_angular(*args), cast_angular_compiled(*args)  # its own boxes: the same hits
+    for name in ("ray", "t", "prim_id", "uv", "normal", "block"):
+        assert np.array_equal(getattr(reference, name), getattr(compiled, name)), name
 
 
 def test_body_behind_the_sensor_across_azimuth_pi(statics, body_zup):

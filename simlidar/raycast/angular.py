@@ -241,9 +241,24 @@ def _segment_boxes(
     eps_par = grid.origin_offset_m / r
     sin_off = float(np.abs(np.sin(grid.azimuth_offset_rad)).max())
     pad_az = np.where(near, np.pi, 1.5 * eps_par * (sin_off + 2.0 * eps_par) + 1.1 * m / r + _EPS_RAD)
-    pad_el = np.where(near, np.pi, 0.75 * eps_par + 1.1 * m / r + edge**2 / (8.0 * r**2) + _EPS_RAD)
+    pad_el = 1.1 * m / r + edge**2 / (8.0 * r**2) + _EPS_RAD
+    pad_el = np.where(near, np.pi, pad_el + parallax_el(eps_par, np.maximum(np.abs(_min3(fe)), np.abs(_max3(fe))) + pad_el))
     return SegmentBoxes(_min3(fa) - pad_az, _max3(fa) + pad_az, _min3(fe) - pad_el, _max3(fe) + pad_el,
                         np.ascontiguousarray(grid.azimuth0_rad, dtype=np.float64), float(grid.step), first, last)
+
+
+def parallax_el(eps_par: np.ndarray, reach_el: np.ndarray) -> np.ndarray:
+    """The elevation pad (rad) for the beam origins' parallax (Ouster), per triangle. A ray of
+    elevation E from an origin n off the axis (horizontally, along its encoder azimuth) reaches a
+    point seen from the axis at E' = atan(tan E / (1 + d)), |d| <= x = n / (the ray's horizontal
+    run), so |E - E'| <= k eps |sin E cos E| with ``eps_par`` = n / r (r: a lower bound on the
+    point's horizontal distance; x <= eps / (1 - eps)) and k = (1 - eps) / (1 - 2 eps)^2; with
+    |sin E cos E| <= min(1/2, |E|) and |E'| <= ``reach_el`` (the triangle's largest |elevation|
+    and its other pads), |E| <= reach_el / (1 - k eps). Padded by 1.5 times that: a flat ray
+    stays flat seen from anywhere on its plane, so near the horizon the pad vanishes
+    (``compiled._parallax_el`` is the same formula per triangle, compiled)."""
+    k_eps = eps_par * (1.0 - eps_par) / (1.0 - 2.0 * eps_par) ** 2
+    return 1.5 * k_eps * np.minimum(0.5, reach_el / (1.0 - k_eps))
 
 
 def _expand_boxes(grid: RotatingGrid, b: SegmentBoxes, ray_key: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

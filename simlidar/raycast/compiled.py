@@ -172,6 +172,13 @@ def _vertex_table(verts, ref, first, last, R, p):  # pragma: no cover (compiled)
     return out
 
 
+@njit(cache=True, nogil=True, inline="always")
+def _parallax_el(eps_par, reach_el):  # pragma: no cover (compiled)
+    """``angular.parallax_el`` for one triangle: the elevation pad (rad) of the beam origins' parallax."""
+    k_eps = eps_par * (1.0 - eps_par) / ((1.0 - 2.0 * eps_par) * (1.0 - 2.0 * eps_par))
+    return 1.5 * k_eps * min(0.5, reach_el / (1.0 - k_eps))
+
+
 @njit(cache=True, nogil=True)
 def _cast_faces(table, faces, first, last, pts, nv, off, sin_off, eps, k, step, el_sorted, el_lut, lut_base, lut_scale,
                 order, n_cols, n_lasers,
@@ -196,7 +203,10 @@ def _cast_faces(table, faces, first, last, pts, nv, off, sin_off, eps, k, step, 
             eps_par = off * inv_r
             motion = 1.1 * m * inv_r
             pad_az = 1.5 * eps_par * (sin_off + 2.0 * eps_par) + motion + eps
-            pad_el = 0.75 * eps_par + motion + 0.125 * e2max * inv_r * inv_r + eps
+            pad_el = motion + 0.125 * e2max * inv_r * inv_r + eps
+            reach_el = max(abs(min(table[f0, 1], table[f1, 1], table[f2, 1])),
+                           abs(max(table[f0, 1], table[f1, 1], table[f2, 1]))) + pad_el
+            pad_el += _parallax_el(eps_par, reach_el)
         e_lo = min(table[f0, 1], table[f1, 1], table[f2, 1]) - pad_el
         e_hi = max(table[f0, 1], table[f1, 1], table[f2, 1]) + pad_el
         # searchsorted(el_sorted, e_lo, "left") and (e_hi, "right"): walked from a lookup bin below
