@@ -149,7 +149,8 @@ def _reported(energy, r, channel, r_ref, k, out_scale, gamma):  # pragma: no cov
     out_scale, at most out_scale (energies are >= 0); signal and energy out_scale x E (module
     docstring)."""
     if channel == 0:
-        v = energy / min(1.0, (r_ref / r) ** k)
+        q = r_ref / r
+        v = energy if q >= 1.0 and k >= 0.0 else energy / min(1.0, q**k)  # within r_ref: no fall-off (q^k >= 1), no pow
         if gamma != 1.0:  # linear channels keep their bytes exactly
             v = v ** gamma
         return min(out_scale, out_scale * v)
