@@ -1,7 +1,5 @@
-"""Ray casting through Mitsuba 3 / Dr.Jit: ``Scene.ray_intersect_preliminary`` on the CPU
-(``llvm_ad_rgb``: on the calling thread's share of the cores, ``simlidar.parallel.threads()``,
-so that an aside thread or a generation worker casts on one and Dr.Jit's idle workers do not spin
-beside the other threads) or on the GPU (``cuda_ad_rgb``), one Mitsuba scene per layer."""
+"""Ray casting through Mitsuba 3 / Dr.Jit: ``Scene.ray_intersect_preliminary`` on all cores
+(``llvm_ad_rgb``) or on the GPU (``cuda_ad_rgb``), one Mitsuba scene per layer."""
 
 from __future__ import annotations
 
@@ -13,7 +11,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from simlidar.parallel import threads
 from simlidar.raycast.layered import LayeredCaster, Mesh
 
 
@@ -103,9 +100,6 @@ class MitsubaCaster(LayeredCaster):
         import drjit as dr
         import mitsuba as mi
 
-        n = threads()  # the calling thread's share of the cores (one on an aside thread or in a worker)
-        if dr.thread_count() != n:  # Dr.Jit's pool is the whole machine's by default: idle, its workers spin
-            dr.set_thread_count(n)
         ray = mi.Ray3f(mi.Point3f(*(mi.Float(np.ascontiguousarray(c)) for c in origins.T)),
                        mi.Vector3f(*(mi.Float(np.ascontiguousarray(c)) for c in directions.T)))
         ray.maxt = mi.Float(t_far)
