@@ -173,7 +173,7 @@ def _with_prefetch(src: ShardFrames):
     order). Whole sweeps (heavy here): the next batch is planned and cast aside; people only
     (light here): it is planned here and cast aside, the compiled kernels needing no GIL.
     Measured on 2 cores (docs/GENERATE.md)."""
-    batches = src.batches
+    batches = frame_batches(src.spec.n_frames, src.batch, FIRST_BATCH)  # small first: the aside thread starts soon
     if src.spec.simulation.scope == "all":
         ahead = MOVING_AHEAD if src.moving is not None else 1
         pending = deque(_aside(src.planned_and_cast, frames) for frames in batches[:ahead])
@@ -198,13 +198,14 @@ _ASIDE = ThreadPoolExecutor(2, thread_name_prefix="simlidar-aside")  # iter_fram
 FRAME_BATCH = 16  # sweeps planned together (a batch's results do not depend on its size)
 MOVING_BATCH = 4  # the same when each sweep has its own scan (its rays and hits: ~10-30 MB each)
 MOVING_AHEAD = 2  # moving batches made ready aside at once (this thread's part of a moving sweep is light)
-FIRST_BATCH = 4  # the first batch's sweeps: the batches double from it (the threads' pipeline fills soon)
+FIRST_BATCH = 4  # the first batch's sweeps with an aside thread: the batches double from it (its pipeline fills soon)
 
 
-def frame_batches(n_frames: int, size: int) -> list[range]:
-    """The shard's frames in consecutive batches of ``FIRST_BATCH`` sweeps, doubling up to ``size``
-    (a batch's results never depend on its size: only how soon the aside thread has work)."""
-    out, first, k = [], 0, min(FIRST_BATCH, size)
+def frame_batches(n_frames: int, size: int, first_size: int | None = None) -> list[range]:
+    """The shard's frames in consecutive batches of ``size`` sweeps, or from ``first_size``
+    doubling up to ``size`` (a batch's results never depend on its size: a small first batch only
+    gives an aside thread work sooner, and costs a batch's calls more on one thread)."""
+    out, first, k = [], 0, min(size if first_size is None else first_size, size)
     while first < n_frames:
         out.append(range(first, min(first + k, n_frames)))
         first, k = first + k, min(2 * k, size)
