@@ -12,7 +12,7 @@ from simlidar.atomic import WRITE_ERRNOS
 from simlidar.errors import SimlidarError
 
 # module name -> registers its sub-commands; imported lazily-cheap (heavy imports go inside handlers)
-_COMMAND_MODULES = ["sensors", "scan", "body", "motion", "config", "generate", "validate", "demo", "sweep", "bench", "view", "export", "report", "realscan", "fidelity", "calibrate"]
+_COMMAND_MODULES = ["sensors", "scan", "body", "motion", "config", "generate", "validate", "demo", "sweep", "bench", "view", "export", "report", "realscan", "fidelity", "calibrate", "compile"]
 DESCRIPTION = ("Simulate a rotating LiDAR scanning SMPL-format people in a scene and write labelled datasets "
                "for human motion capture (LiDARCap); view, export and report on them.")
 

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import contextlib
 import json
+import os
 import shutil
 from pathlib import Path
 
@@ -24,6 +25,7 @@ from simlidar.generate.cameras import camera_times
 from simlidar.generate.digest import camera_digest, sha256_file
 from simlidar.generate.shard import run_shard, shard_path
 from simlidar.interrupts import sigint_deferred, worker_context
+from simlidar.kernels import compile_missing
 from simlidar.limits import check_free_space, read_json
 
 MANIFEST = "manifest.json"
@@ -87,25 +89,31 @@ def run_generation(cfg: GenerationConfig, out_dir: str | Path, workers: int = 1,
     write_manifest(out, cfg, done)
     frames_of = _frame_counts(todo)
     images = any(s.cameras for s in todo)  # then the bar counts the cameras' images too
-    bar = tqdm(total=sum(frames_of.values()), unit="step" if images else "frame", disable=quiet, smoothing=0.1,
-               desc=f"generate {len(todo)} shard(s){' (LiDAR frames + camera images)' if images else ''}")
+    with contextlib.ExitStack() as stack:
+        pool = _pool(stack, workers) if engine == "local" and workers > 1 and todo else None
+        if todo and (engine == "local" or not ray_address):  # a first run on this CPU: the kernels once,
+            # on every core (the workers' pool when it has them all), before any worker needs them
+            whole = pool is not None and workers >= (os.cpu_count() or 1)
+            compile_missing(quiet=quiet, pool=pool if whole else None, workers=workers if whole else None)
+        bar = stack.enter_context(tqdm(total=sum(frames_of.values()), unit="step" if images else "frame",
+                                       disable=quiet, smoothing=0.1,
+                                       desc=f"generate {len(todo)} shard(s)"
+                                            f"{' (LiDAR frames + camera images)' if images else ''}"))
 
-    def finished(entry: dict, counted: bool) -> None:
-        done[entry["name"]] = entry
-        write_manifest(out, cfg, done)
-        if not counted:
-            bar.update(frames_of[entry["name"]])
+        def finished(entry: dict, counted: bool) -> None:
+            done[entry["name"]] = entry
+            write_manifest(out, cfg, done)
+            if not counted:
+                bar.update(frames_of[entry["name"]])
 
-    try:
         if engine == "ray":
             _run_ray(todo, out, config_json, workers, ray_address, finished)
-        elif workers == 1:
+        elif pool is None:
             for s in todo:
                 finished(run_shard(s, out, config_json, progress=bar.update), counted=True)
         else:
-            _run_pool(todo, out, config_json, workers, finished)
-    finally:
-        bar.close()
+            for entry in pool.imap_unordered(_pool_shard, [(s, str(out), config_json) for s in todo]):
+                finished(entry, counted=False)
     return read_manifest(out)
 
 
@@ -141,19 +149,13 @@ def _images_intact(out: Path, entry: dict) -> bool:
         return False
 
 
-def _run_pool(todo: list[ShardSpec], out: Path, config_json: str, workers: int, finished) -> None:
-    """The shards on ``workers`` local processes. The workers (replacements of maxtasksperchild
-    included) start with SIGINT blocked and then ignore it, and a Ctrl-C while the pool is created
-    is held back until it exists: Ctrl-C reaches this process alone (simlidar/interrupts.py)."""
-    with contextlib.ExitStack() as stack:
-        with sigint_deferred():
-            pool = stack.enter_context(worker_context("spawn").Pool(workers, maxtasksperchild=8))
-        try:
-            for entry in pool.imap_unordered(_pool_shard, [(s, str(out), config_json) for s in todo]):
-                finished(entry, counted=False)
-        except KeyboardInterrupt:
-            pool.terminate()
-            raise
+def _pool(stack: contextlib.ExitStack, workers: int):
+    """``workers`` local processes, closed (terminated: a Ctrl-C or an error stops them) with
+    ``stack``. The workers (replacements of maxtasksperchild included) start with SIGINT blocked and
+    then ignore it, and a Ctrl-C while the pool is created is held back until it exists: Ctrl-C
+    reaches this process alone (simlidar/interrupts.py)."""
+    with sigint_deferred():
+        return stack.enter_context(worker_context("spawn").Pool(workers, maxtasksperchild=8))
 
 
 def _run_ray(todo: list[ShardSpec], out: Path, config_json: str, workers: int, address: str | None, finished) -> None:
