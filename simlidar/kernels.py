@@ -134,7 +134,9 @@ def dispatcher(k: Kernel) -> Any:
     """The numba dispatcher ``k`` names (its module imported)."""
     obj: Any = importlib.import_module(k.module)
     for part in k.name.split("."):
-        obj = getattr(obj, part)
+        obj = getattr(obj, part, None)
+    if not isinstance(obj, CPUDispatcher):
+        raise ValueError(f"kernels: {k.qualname} is not a numba kernel of this package (the list is older than the code?)")
     return obj
 
 
@@ -186,9 +188,13 @@ def split(kernels: list[Kernel], parts: int) -> list[list[Kernel]]:
     return groups
 
 
+MAX_PROCESSES = 8  # ~210 MB each; past 8 the costliest kernel (~2.7 s here) bounds the wall time anyway
+
+
 def compile_processes(n_kernels: int, workers: int | None = None) -> int:
-    """How many processes a first run uses to compile: every core, at most one per kernel."""
-    return max(1, min(n_kernels, workers or os.cpu_count() or 1))
+    """How many processes compile: ``workers`` (default every core, at most ``MAX_PROCESSES``),
+    at most one per kernel."""
+    return max(1, min(n_kernels, workers or min(os.cpu_count() or 1, MAX_PROCESSES)))
 
 
 def compile_missing(workers: int | None = None, quiet: bool = False, pool: Any = None) -> int:
@@ -213,6 +219,11 @@ def compile_missing(workers: int | None = None, quiet: bool = False, pool: Any =
             with own:
                 for done in own.imap_unordered(compile_group, split(todo, n), chunksize=1):
                     bar.update(done)
+    left = missing(todo)
+    if left:  # numba could not write its cache: every run would compile them again
+        print(f"simlidar: warning: numba's cache did not keep {len(left)} compiled kernel(s) "
+              f"({left[0].qualname}, ...): is {dispatcher(left[0])._cache.cache_path} writable? "
+              f"NUMBA_CACHE_DIR can point elsewhere", file=sys.stderr)
     return len(todo)
 
 
