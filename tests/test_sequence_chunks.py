@@ -5,6 +5,7 @@ shuffle, padding and chunking — at about the same size, whatever the pool's th
 
 from __future__ import annotations
 
+import time
 import zlib
 from concurrent.futures import ThreadPoolExecutor
 
@@ -65,3 +66,46 @@ def test_a_stream_refuses_a_dataset_without_the_filters(tmp_path):
         ds = f.create_dataset("v", shape=(0,), maxshape=(None,), dtype="f4", chunks=(CHUNK,), compression="gzip")
         with pytest.raises(ValueError, match="shuffle then gzip"):
             ChunkStream(ds, pool)
+
+
+class _Shuffled(ThreadPoolExecutor):
+    """A pool whose jobs finish in a seeded random order: each sleeps 0-20 ms before it runs."""
+
+    def __init__(self, seed: int):
+        super().__init__(4)
+        self.rng = np.random.default_rng(seed)
+
+    def submit(self, fn, *args):
+        delay = float(self.rng.uniform(0, 0.02))
+
+        def late():
+            time.sleep(delay)
+            return fn(*args)
+
+        return super().submit(late)
+
+
+def test_the_file_bytes_do_not_depend_on_which_chunk_finished_first(tmp_path):
+    """Three datasets appended in turn, each with many chunks: whatever order the pool's jobs finish
+    in, the file is the same bytes (HDF5 places a chunk where the file ends when it is written, so
+    the order of the writes is the file's layout)."""
+    rng = np.random.default_rng(3)
+    columns = {name: _data(dtype, 40 * CHUNK + 77, rng) for name, dtype in
+               (("x", "float32"), ("ring", "int16"), ("label", "uint8-random"))}
+    files = []
+    for seed in (0, 1, 2):
+        path = tmp_path / f"{seed}.h5"
+        with h5py.File(path, "w", libver=("earliest", "v110"), track_order=False) as f, _Shuffled(seed) as pool:
+            streams = {n: ChunkStream(f.create_dataset(n, shape=(0,), maxshape=(None,), dtype=v.dtype, chunks=(CHUNK,),
+                                                       compression="gzip", compression_opts=1, shuffle=True,
+                                                       track_times=False), pool)
+                       for n, v in columns.items()}
+            for a in range(0, 40 * CHUNK + 77, 3 * CHUNK + 5):  # appends across chunk boundaries, in turn
+                for n, s in streams.items():
+                    s.append(columns[n][a : a + 3 * CHUNK + 5])
+            for s in streams.values():
+                s.close()
+        with h5py.File(path, "r") as f:
+            assert all(np.array_equal(f[n][:], v) for n, v in columns.items())
+        files.append(path.read_bytes())
+    assert files[0] == files[1] == files[2]

@@ -4,7 +4,9 @@ HDF5 compresses a chunk when it leaves the chunk cache, in the calling thread, w
 through zlib: for a sequence file's points that was most of the cost of writing it.
 ``ChunkStream`` applies the dataset's filters itself — HDF5's shuffle (the chunk's bytes regrouped
 by byte position), then deflate in the zlib format HDF5's deflate filter reads — one whole chunk
-at a time on a thread pool, and writes the results in order with ``write_direct_chunk``. The
+at a time on a thread pool, and writes the results in order with ``write_direct_chunk`` — in an
+order that depends only on the appends, never on which thread finished first, so that the file's
+bytes (where HDF5 places each chunk) are the same in every run. The
 deflate is ISA-L's (``isal``, level ``ISAL_LEVEL``): about 7x zlib's level 1 on these chunks for
 the same size (measured on a drive-by's points: 85 vs 625 ms, 26.3 vs 26.0 MB). Any HDF5 reader
 decodes the chunks with its own zlib (the stream is standard deflate); the values are the same,
@@ -65,7 +67,9 @@ class ChunkStream:
         self.tail = data[whole:].copy()
         self.size += len(values)
         self.ds.resize((self.size,))
-        self._write(wait=False)
+        # Written when more than MAX_PENDING wait, never as soon as one is done: HDF5 places a chunk
+        # where the file ends when it is written, so writing in completion order would lay the
+        # datasets' chunks out in the threads' timing (the same values, other file bytes).
         while len(self.pending) > MAX_PENDING:  # memory stays flat when compressing lags behind
             self._write_oldest()
 
@@ -76,16 +80,13 @@ class ChunkStream:
             last[: len(self.tail)] = self.tail
             self.pending.append((self.size - len(self.tail), self.pool.submit(encoded, last)))
             self.tail = self.tail[:0]
-        self._write(wait=True)
+        while self.pending:
+            self._write_oldest()
 
     def drop(self) -> None:
         """Forget the chunks handed over and not yet written (the file is being thrown away)."""
         self.pending.clear()
         self.tail = self.tail[:0]
-
-    def _write(self, wait: bool) -> None:
-        while self.pending and (wait or self.pending[0][1].done()):
-            self._write_oldest()
 
     def _write_oldest(self) -> None:
         offset, job = self.pending.popleft()
