@@ -8,7 +8,7 @@ sensors:                      # preset names, sensor YAML paths, or {preset: ...
   - lidarhuman26m
   - {preset: os1-64, columns: 1024}
 
-scenes: [patio, courtyard]    # scene names (scenes/*.yaml) or scene YAML paths
+scenes: [patio, courtyard]    # scene names (simlidar/scene/data/*.yaml) or scene YAML paths
 
 motions:                      # library actions (simlidar motion list), motion files, or {name: ..., speed/amplitude/variation}
   - walking

@@ -73,7 +73,7 @@ class SceneEntry(Schema):
     """A shipped or user scene with its sensor mount changed: ``{scene: street, mount: {z: 1.73}}``
     (the mount fields given replace the scene's own; the others stay the scene's)."""
 
-    scene: str = Field(min_length=1, description="a scene name (scenes/*.yaml) or a scene YAML path")
+    scene: str = Field(min_length=1, description="a scene name (simlidar/scene/data/*.yaml) or a scene YAML path")
     mount: Mount = Field(description="the sensor's pose in the world, fields given replace the scene's (m, deg)")
     name: str | None = Field(None, min_length=1, description="the scene's name in shard names and labels (default: the scene's)")
 

@@ -23,7 +23,7 @@ from simlidar.scene.mesh_file import check_mesh_header
 from simlidar.scene.schema import Box, Cylinder, Ground, SceneFile, SceneObject, Wall
 from simlidar.schema import read_yaml, validate
 
-SCENES_DIR = Path(__file__).resolve().parents[2] / "scenes"
+SCENES_DIR = Path(__file__).resolve().parent / "data"  # package data: a wheel install has them too
 
 
 @dataclass
@@ -80,7 +80,7 @@ class Scene:
 
 
 def list_scenes() -> list[str]:
-    """Names of the shipped scenes (``scenes/*.yaml``)."""
+    """Names of the shipped scenes (``simlidar/scene/data/*.yaml``)."""
     return sorted(p.stem for p in SCENES_DIR.glob("*.yaml"))
 
 
