@@ -1,10 +1,13 @@
-"""The ``lidarcap`` command line: train, eval, predict, eval-real, stress, sweep, bench, convert-lidarhuman26m."""
+"""The ``lidarcap`` command line: train, eval, predict, eval-real, stress, sweep, bench, compile, convert-lidarhuman26m."""
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
+import subprocess
 import sys
+import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -20,7 +23,25 @@ from lidarcap.metrics import format_table
 from lidarcap.recipes import RECIPES, values
 
 
+def _compile_ahead() -> None:
+    """lidarcap's kernels numba's cache lacks for this CPU, compiled over the cores before a command
+    needs them (``lidarcap/kernels.py``); under torchrun each rank compiles what it meets, as before
+    (the ranks of a node would otherwise all compile the same list at once)."""
+    # lazy: loads numba and the kernel list when the command runs
+    from lidarcap import distributed
+    from lidarcap.kernels import kernels
+    from simlidar.kernels import compile_missing
+
+    if distributed.context().world_size == 1:
+        compile_missing(kernels=kernels())
+
+
 def _train(args: argparse.Namespace) -> int:
+    _compile_ahead()
+    return _run_train(args)
+
+
+def _run_train(args: argparse.Namespace) -> int:
     # lazy: loads torch when the command runs (after main's lidarcap.runtime settings; --help stays light)
     from lidarcap import distributed
     from lidarcap.model import ModelConfig
@@ -53,6 +74,11 @@ def _no_tensorboard() -> bool:
 
 
 def _eval(args: argparse.Namespace) -> int:
+    _compile_ahead()
+    return _run_eval(args)
+
+
+def _run_eval(args: argparse.Namespace) -> int:
     # lazy: loads torch when the command runs (after main's lidarcap.runtime settings; --help stays light)
     from simlidar.body import load_body
     from lidarcap.checkpoint import load_checkpoint, model_from_checkpoint
@@ -333,12 +359,69 @@ def build_parser() -> argparse.ArgumentParser:
     cu.add_argument("--labels", help="comma list of legend labels, one per run (default: the folder names)")
     cu.set_defaults(func=_curves)
 
+    k = sub.add_parser("compile", help="compile lidarcap's and simlidar's kernels for this CPU now (train and eval do it "
+                                       "themselves)")
+    k.add_argument("--workers", type=int, default=None, help="processes (default: every core)")
+    k.add_argument("--check", action="store_true", help="compile nothing: list the missing kernels, exit 1 if any")
+    k.add_argument("--record", action="store_true",
+                   help="(for developers) write lidarcap/kernels.json again from a training epoch of each recipe and an "
+                        "evaluation on a small simulated dataset, with an empty numba cache")
+    k.add_argument("--out", default=None, help="with --record: the list to write (default: the package's own)")
+    k.add_argument("--record-child", action="store_true", help=argparse.SUPPRESS)
+    k.set_defaults(func=_compile)
+
     c = sub.add_parser("convert-lidarhuman26m", help="LiDARHuman26M release folder -> lidarcap_{train,test}.hdf5")
     c.add_argument("--root", required=True, help="the release root (holds labels/3d/...)")
     c.add_argument("--out", required=True, help="output folder")
     c.add_argument("--body", default="open", help="SMPL layer for full_joints (use the real SMPL for official files)")
     c.set_defaults(func=_convert)
     return p
+
+
+def _compile(args: argparse.Namespace) -> int:
+    # lazy: loads numba and the kernel lists when the command runs
+    from lidarcap.kernels import KERNELS_FILE, PACKAGES, kernels
+    from simlidar.cli.compile import compile_or_check
+    from simlidar.kernels import load_kernels
+
+    if args.record:
+        return _record(Path(args.out or KERNELS_FILE), args.record_child, PACKAGES)
+    both = {k.qualname: k for k in [*load_kernels(), *kernels()]}  # simlidar's, then lidarcap's (its own copies win)
+    return compile_or_check("lidarcap compile", list(both.values()), args.workers, args.check)
+
+
+def _record(out: Path, child: bool, packages: tuple[str, ...]) -> int:
+    """The list written again by a child process with an empty numba cache (numba reads
+    NUMBA_CACHE_DIR at import): a small dataset (the demo's config, 1.6 s a shard) generated, one
+    epoch of each recipe trained and evaluated, the kernels of ``packages`` they called kept."""
+    # lazy: loads numba when the command runs
+    from simlidar.cli.demo import DEMO_CONFIG
+    from simlidar.kernels import record, write_kernels
+
+    if not child:
+        with tempfile.TemporaryDirectory() as cache:
+            rc = subprocess.call([sys.executable, "-c", "import sys; from lidarcap.cli import main; sys.exit(main(sys.argv[1:]))",
+                                  "compile", "--record", "--record-child", "--out", str(out)],
+                                 env={**os.environ, "NUMBA_CACHE_DIR": cache})
+        if rc == 0:
+            print(f"wrote {out}")
+        return rc
+
+    def run() -> None:
+        with tempfile.TemporaryDirectory() as tmp:
+            config, data = Path(tmp) / "data.json", Path(tmp) / "data"
+            config.write_text(json.dumps({**DEMO_CONFIG, "duration_s": 1.6}))
+            # in its own process: only what training and evaluation call is recorded here
+            subprocess.run([sys.executable, "-m", "simlidar", "generate", str(config), "--out", str(data), "--workers", "1"],
+                           check=True, stdout=subprocess.DEVNULL)
+            for recipe in sorted(RECIPES):
+                run_dir = Path(tmp) / recipe
+                _run_train(build_parser().parse_args(["train", "--data", str(data), "--out", str(run_dir), "--epochs", "1",
+                                                      "--recipe", recipe]))
+                _run_eval(build_parser().parse_args(["eval", "--ckpt", str(run_dir / "last.pt"), "--data", str(data)]))
+
+    write_kernels(record(run, packages), out)
+    return 0
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -21,6 +21,7 @@ arrays of them, tuples), kernels only from this package's modules.
 
 from __future__ import annotations
 
+import dataclasses
 import importlib
 import json
 import os
@@ -45,13 +46,16 @@ PACKAGES = ("simlidar.",)  # the modules a listed kernel may come from
 
 @dataclass(frozen=True)
 class Kernel:
-    """One numba kernel: ``module.name``, the argument-type tuples it is compiled for, and the seconds
-    its compilation took when recorded (one core; only used to start the costliest first)."""
+    """One numba kernel: ``module.name``, the argument-type tuples it is compiled for, the seconds
+    its own compilation took when recorded (one core, its callees' taken out; only used to balance
+    the processes) and the listed kernels it calls (``calls``: compiled with it, before it, in one
+    process — numba compiles a callee inside its caller's compilation)."""
 
     module: str
     name: str
     signatures: tuple[tuple, ...]
     seconds: float
+    calls: tuple[str, ...] = ()
 
     @property
     def qualname(self) -> str:
@@ -69,15 +73,17 @@ _ARRAY = re.compile(r"^(\w+)\[([1-8])d,([CFA])(,readonly)?\]$")
 
 def encode_type(t: Any) -> Any:
     """A numba argument type as JSON: a scalar's name (``"float64"``), an array as
-    ``"float64[2d,C]"`` (``",readonly"`` before the bracket's end for a read-only one) or a tuple as
-    ``{"tuple": [...]}``."""
+    ``"float64[2d,C]"`` (``",readonly"`` before the bracket's end for a read-only one), a tuple as
+    ``{"tuple": [...]}``, ``"omitted"`` for an argument left at its default None."""
     if isinstance(t, types.Array) and str(t.dtype) in _scalars():
         return f"{t.dtype}[{t.ndim}d,{t.layout}{'' if t.mutable else ',readonly'}]"
     if isinstance(t, types.BaseTuple):
         return {"tuple": [encode_type(x) for x in t.types]}
+    if isinstance(t, types.Omitted) and t.value is None:  # an argument left at its default None
+        return "omitted"
     if str(t) in _scalars():
         return str(t)
-    raise ValueError(f"kernels: argument type {t} is not one the list can hold (numbers, booleans, arrays, tuples)")
+    raise ValueError(f"kernels: argument type {t} is not one the list can hold (numbers, booleans, arrays, tuples, an omitted None)")
 
 
 def decode_type(v: Any, where: str) -> Any:
@@ -85,6 +91,8 @@ def decode_type(v: Any, where: str) -> Any:
     scalars = _scalars()
     if isinstance(v, str) and v in scalars:
         return scalars[v]
+    if v == "omitted":
+        return types.Omitted(None)
     m = _ARRAY.match(v) if isinstance(v, str) else None
     if m and m.group(1) in scalars:
         return types.Array(scalars[m.group(1)], int(m.group(2)), m.group(3), readonly=bool(m.group(4)))
@@ -96,9 +104,10 @@ def decode_type(v: Any, where: str) -> Any:
 
 # ---- the list ----------------------------------------------------------------------------------
 
-def load_kernels(path: str | Path = KERNELS_FILE) -> list[Kernel]:
-    """The kernels of a list written by ``write_kernels`` (a one-line ValueError naming the file and
-    the entry on anything else)."""
+def load_kernels(path: str | Path = KERNELS_FILE, packages: tuple[str, ...] = PACKAGES) -> list[Kernel]:
+    """The kernels of a list written by ``write_kernels``, each of a module of ``packages`` (another
+    package's own list: ``lidarcap/kernels.json``); a one-line ValueError naming the file and the
+    entry on anything else."""
     path = Path(path)
     try:
         doc = json.loads(path.read_text())
@@ -111,18 +120,19 @@ def load_kernels(path: str | Path = KERNELS_FILE) -> list[Kernel]:
     for i, e in enumerate(entries):
         where = f"{path}: kernels[{i}]"
         if not (isinstance(e, dict) and isinstance(e.get("module"), str) and isinstance(e.get("name"), str)
-                and isinstance(e.get("signatures"), list) and isinstance(e.get("seconds"), (int, float))):
-            raise ValueError(f"{where}: expected module, name, signatures (a list) and seconds")
-        if not e["module"].startswith(PACKAGES) or not all(p.isidentifier() for p in e["name"].split(".")):
-            raise ValueError(f"{where}: expected a kernel of {', '.join(p.rstrip('.') for p in PACKAGES)}, got "
+                and isinstance(e.get("signatures"), list) and isinstance(e.get("seconds"), (int, float))
+                and isinstance(e.get("calls", []), list) and all(isinstance(c, str) for c in e.get("calls", []))):
+            raise ValueError(f"{where}: expected module, name, signatures (a list), seconds and calls (names)")
+        if not e["module"].startswith(packages) or not all(p.isidentifier() for p in e["name"].split(".")):
+            raise ValueError(f"{where}: expected a kernel of {', '.join(p.rstrip('.') for p in packages)}, got "
                              f"{e['module']}.{e['name']}")
         sigs = tuple(tuple(decode_type(a, f"{where} ({e['name']})") for a in s) for s in e["signatures"])
-        out.append(Kernel(e["module"], e["name"], sigs, float(e["seconds"])))
+        out.append(Kernel(e["module"], e["name"], sigs, float(e["seconds"]), tuple(e.get("calls", []))))
     return out
 
 
 def write_kernels(kernels: Iterable[Kernel], path: str | Path = KERNELS_FILE) -> None:
-    entries = [json.dumps({"module": k.module, "name": k.name, "seconds": round(k.seconds, 2),
+    entries = [json.dumps({"module": k.module, "name": k.name, "seconds": round(k.seconds, 2), "calls": list(k.calls),
                            "signatures": [[encode_type(a) for a in s] for s in k.signatures]})
                for k in sorted(kernels, key=lambda k: k.qualname)]
     # a kernel a line: a change of one kernel's arguments is a one-line diff
@@ -176,15 +186,49 @@ def compile_group(kernels: list[Kernel]) -> int:
 
 
 def split(kernels: list[Kernel], parts: int) -> list[list[Kernel]]:
-    """``kernels`` in at most ``parts`` groups of about equal recorded seconds (the costliest first,
-    each to the group with the least so far): one task per process, so a pool's per-worker task
-    count (``maxtasksperchild``) is not spent on them."""
-    groups: list[list[Kernel]] = [[] for _ in range(max(1, min(parts, len(kernels))))]
+    """``kernels`` in at most ``parts`` groups of about equal recorded seconds, one task per process
+    (so a pool's per-worker task count, ``maxtasksperchild``, is not spent on them). Kernels joined
+    by ``calls`` stay in one group, callees first: compiled apart, each process would compile the
+    callee again inside its caller. The costliest cluster goes to the group with the least so far."""
+    names = {k.qualname: k for k in kernels}
+    root = {q: q for q in names}
+
+    def find(q: str) -> str:
+        while root[q] != q:
+            q = root[q]
+        return q
+
+    for k in kernels:
+        for c in k.calls:
+            if c in names:
+                root[find(c)] = find(k.qualname)
+    clusters: dict[str, list[Kernel]] = {}
+    for k in sorted(kernels, key=lambda k: k.qualname):
+        clusters.setdefault(find(k.qualname), []).append(k)
+
+    def callees_first(group: list[Kernel]) -> list[Kernel]:
+        done: list[Kernel] = []
+        seen: set[str] = set()
+
+        def visit(k: Kernel) -> None:
+            if k.qualname in seen:
+                return
+            seen.add(k.qualname)
+            for c in k.calls:
+                if c in names:
+                    visit(names[c])
+            done.append(k)
+
+        for k in group:
+            visit(k)
+        return done
+
+    groups: list[list[Kernel]] = [[] for _ in range(max(1, min(parts, len(clusters))))]
     load = [0.0] * len(groups)
-    for k in sorted(kernels, key=lambda k: (-k.seconds, k.qualname)):
+    for c in sorted(clusters.values(), key=lambda c: (-sum(k.seconds for k in c), c[0].qualname)):
         i = load.index(min(load))
-        groups[i].append(k)
-        load[i] += max(k.seconds, 0.01)
+        groups[i] += callees_first(c)
+        load[i] += max(sum(k.seconds for k in c), 0.01)
     return groups
 
 
@@ -197,12 +241,13 @@ def compile_processes(n_kernels: int, workers: int | None = None) -> int:
     return max(1, min(n_kernels, workers or min(os.cpu_count() or 1, MAX_PROCESSES)))
 
 
-def compile_missing(workers: int | None = None, quiet: bool = False, pool: Any = None) -> int:
-    """Compiles the listed kernels numba's cache lacks for this CPU (nothing when it has them all):
-    on ``pool`` (a multiprocessing pool of ``workers`` processes, e.g. the generation workers before
-    their first shard) or on a pool of ``compile_processes`` spawned processes made for it.
-    Returns how many it compiled."""
-    todo = missing()
+def compile_missing(workers: int | None = None, quiet: bool = False, pool: Any = None,
+                    kernels: list[Kernel] | None = None) -> int:
+    """Compiles the kernels of ``kernels`` (default: this package's list) that numba's cache lacks
+    for this CPU (nothing when it has them all): on ``pool`` (a multiprocessing pool of ``workers``
+    processes, e.g. the generation workers before their first shard) or on a pool of
+    ``compile_processes`` spawned processes made for it. Returns how many it compiled."""
+    todo = missing(kernels)
     if not todo:
         return 0
     n = compile_processes(len(todo), workers)
@@ -229,19 +274,27 @@ def compile_missing(workers: int | None = None, quiet: bool = False, pool: Any =
 
 # ---- recording the list ---------------------------------------------------------------------------
 
-def record(run: Callable[[], Any]) -> list[Kernel]:
-    """The package's kernels that ``run()`` called, with their signatures and compile seconds (run
-    with an empty cache, e.g. ``NUMBA_CACHE_DIR`` at a new folder, for the seconds to mean anything)."""
+def record(run: Callable[[], Any], packages: tuple[str, ...] = PACKAGES) -> list[Kernel]:
+    """The kernels of ``packages`` that ``run()`` called in this process, with their signatures and
+    compile seconds (run with an empty cache, e.g. ``NUMBA_CACHE_DIR`` at a new folder, for the
+    seconds to mean anything)."""
     seconds: dict[int, float] = {}
-    started: dict[int, list[float]] = {}
+    calls: dict[int, set[int]] = {}
+    open_: list[list] = []  # [dispatcher id, start, seconds of callees], innermost last
 
     class _Timer(event.Listener):
         def on_start(self, ev):
-            started.setdefault(id(ev.data["dispatcher"]), []).append(time.perf_counter())
+            i = id(ev.data["dispatcher"])
+            if open_:
+                calls.setdefault(open_[-1][0], set()).add(i)
+            open_.append([i, time.perf_counter(), 0.0])
 
         def on_end(self, ev):
-            i = id(ev.data["dispatcher"])
-            seconds[i] = seconds.get(i, 0.0) + time.perf_counter() - started[i].pop()
+            i, t0, inner = open_.pop()
+            took = time.perf_counter() - t0
+            seconds[i] = seconds.get(i, 0.0) + took - inner  # its own part: the callees' taken out
+            if open_:
+                open_[-1][2] += took
 
     timer = _Timer()
     event.register("numba:compile", timer)
@@ -251,14 +304,15 @@ def record(run: Callable[[], Any]) -> list[Kernel]:
         event.unregister("numba:compile", timer)
     found: dict[int, Kernel] = {}
     for mod in list(sys.modules.values()):
-        if not getattr(mod, "__name__", "").startswith(PACKAGES):
+        if not getattr(mod, "__name__", "").startswith(packages):
             continue
         for v in vars(mod).values():
             if isinstance(v, CPUDispatcher) and v.signatures and id(v) not in found \
                     and v.py_func.__module__ == mod.__name__:
                 found[id(v)] = Kernel(mod.__name__, v.py_func.__qualname__, tuple(tuple(s) for s in v.signatures),
                                       seconds.get(id(v), 0.0))
-    return list(found.values())
+    return [dataclasses.replace(k, calls=tuple(sorted(found[c].qualname for c in calls.get(i, ()) if c in found)))
+            for i, k in found.items()]
 
 
 def merged(lists: list[list[Kernel]]) -> list[Kernel]:
@@ -270,5 +324,5 @@ def merged(lists: list[list[Kernel]]) -> list[Kernel]:
             old = by.get(k.qualname)
             by[k.qualname] = k if old is None else Kernel(
                 k.module, k.name, old.signatures + tuple(s for s in k.signatures if s not in old.signatures),
-                max(old.seconds, k.seconds))
+                max(old.seconds, k.seconds), tuple(sorted(set(old.calls) | set(k.calls))))
     return list(by.values())

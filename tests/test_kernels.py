@@ -1,4 +1,4 @@
-"""The kernel list (``simlidar/kernels.json``) and compiling it ahead of the first call.
+"""The kernel lists (``simlidar/kernels.json``, ``lidarcap/kernels.json``) and compiling them ahead of the first call.
 
 - every listed kernel is one of the package's numba dispatchers, cached (``cache=True``), and its
   argument types survive the JSON both ways;
@@ -29,9 +29,14 @@ ROOT = Path(__file__).resolve().parents[1]
 GOLDEN = ROOT / "tests" / "data" / "golden"
 
 
-def test_every_listed_kernel_is_a_cached_dispatcher_of_the_package():
-    kernels = load_kernels()
+@pytest.mark.parametrize("which", ["simlidar", "lidarcap"])
+def test_every_listed_kernel_is_a_cached_dispatcher_of_the_package(which):
+    from lidarcap.kernels import kernels as lidarcap_kernels
+
+    kernels = load_kernels() if which == "simlidar" else lidarcap_kernels()
     assert len(kernels) >= 15 and len({k.qualname for k in kernels}) == len(kernels)
+    names = {k.qualname for k in kernels}
+    assert all(c in names for k in kernels for c in k.calls)
     for k in kernels:
         d = dispatcher(k)
         assert isinstance(d, CPUDispatcher) and d._cache is not None and d.py_func.__module__ == k.module, k.qualname
@@ -41,7 +46,7 @@ def test_every_listed_kernel_is_a_cached_dispatcher_of_the_package():
 @pytest.mark.parametrize("t", [types.float64, types.int32, types.uint8, types.boolean, types.float32[:, ::1],
                                types.Array(types.float64, 1, "C", readonly=True), types.int64[::1, :],
                                types.float64[:, :, :], types.UniTuple(types.float64, 4),
-                               types.Tuple((types.int64, types.float32[::1]))])
+                               types.Tuple((types.int64, types.float32[::1])), types.Omitted(None)])
 def test_argument_types_survive_the_json(t):
     back = decode_type(json.loads(json.dumps(encode_type(t))), "here")
     assert back == t and type(back) is type(t)
@@ -74,6 +79,11 @@ def test_groups_balance_the_recorded_seconds_and_merging_keeps_every_signature()
     assert sorted(k.name for g in groups for k in g) == sorted(k.name for k in ks)
     assert [sum(k.seconds for k in g) for g in groups] == [5.0, 5.0]
     assert len(split(ks[:1], 4)) == 1
+    # a caller and its callee stay in one group, the callee first (numba compiles it inside the caller)
+    chain = [Kernel("simlidar.m", "outer", ((types.int64,),), 1.0, ("simlidar.m.inner",)),
+             Kernel("simlidar.m", "inner", ((types.int64,),), 4.0), Kernel("simlidar.m", "alone", ((types.int64,),), 4.0)]
+    groups = split(chain, 2)
+    assert sorted([k.name for k in g] for g in groups) == [["alone"], ["inner", "outer"]]
     a = Kernel("simlidar.m", "k", ((types.int64,),), 1.0)
     b = Kernel("simlidar.m", "k", ((types.int64,), (types.float64,)), 2.0)
     (m,) = merged([[a], [b]])

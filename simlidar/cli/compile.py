@@ -35,26 +35,34 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     # lazy: loads when the command runs (--help imports only numpy)
-    from simlidar.kernels import KERNELS_FILE, compile_missing, dispatcher, load_kernels, missing
+    from simlidar.kernels import KERNELS_FILE, load_kernels
 
-    if args.workers is not None and args.workers < 1:
-        raise fail("--workers", str(args.workers), "expected a positive number of processes")
     if args.record is not None:
         return _record(args.record, Path(args.out or KERNELS_FILE), args.record_child)
-    kernels = load_kernels()
+    return compile_or_check("simlidar compile", load_kernels(), args.workers, args.check)
+
+
+def compile_or_check(prog: str, kernels: list, workers: int | None, check: bool) -> int:
+    """``simlidar compile`` (and ``lidarcap compile``) on ``kernels``: list what numba's cache lacks
+    for this CPU (``check``: exit 1 if anything), or compile it and say where it went."""
+    # lazy: loads numba when the command runs
+    from simlidar.kernels import compile_missing, dispatcher, missing
+
+    if workers is not None and workers < 1:
+        raise fail("--workers", str(workers), "expected a positive number of processes")
     where = os.path.commonpath([str(dispatcher(k)._cache.cache_path) for k in kernels])
     todo = missing(kernels)
-    if args.check:
+    if check:
         for k in todo:
             print(f"missing: {k.qualname} ({len(k.signatures)} signature(s))")
         print(f"{len(kernels) - len(todo)} of {len(kernels)} kernels compiled for this CPU, under {where}")
         return 1 if todo else 0
     t = time.perf_counter()
-    n = compile_missing(args.workers)
+    n = compile_missing(workers, kernels=kernels)
     left = missing(kernels)
     if left:
-        raise fail("simlidar compile", None, f"numba's cache still lacks {', '.join(k.qualname for k in left)} "
-                                              f"(a read-only cache folder? set NUMBA_CACHE_DIR)")
+        raise fail(prog, None, f"numba's cache still lacks {', '.join(k.qualname for k in left)} "
+                               f"(a read-only cache folder? set NUMBA_CACHE_DIR)")
     print(f"compiled {n} kernel(s) in {time.perf_counter() - t:.1f} s; {len(kernels)} of {len(kernels)} ready "
           f"for this CPU, under {where}")
     return 0
