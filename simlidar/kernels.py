@@ -7,16 +7,18 @@ or ``NUMBA_CACHE_DIR``); later runs load it in milliseconds. Left to themselves,
 first run each compile the same kernels, one after another, each as it first meets them.
 
 ``kernels.json`` (beside this module) lists each kernel by module and name with the argument types
-it is called with (recorded from real runs by ``python -m simlidar compile --record``) and what its
-compilation cost there. ``missing()`` reads numba's cache index for this CPU and names the kernels
-not yet in it; ``compile_kernels`` compiles them, the costliest first, spread over processes, so a
-first run's compilation is shared among the cores instead of repeated on each. A kernel called
-with types the list does not have still compiles on its first call, as before: the list only
-decides what is ready ahead. The compiled code is what the first call would have compiled, so
-nothing of a run's output depends on it.
+it is called with, the seconds of its own compilation and the listed kernels it calls (recorded
+from real runs by ``simlidar compile --record``; ``lidarcap`` keeps a list of its own).
+``missing()`` reads numba's cache index for this CPU and names the kernels not yet in it;
+``compile_missing`` compiles them in groups of about equal cost, one per process (a caller with
+its callees, callees first), so that a first run's compilation is shared among the cores instead
+of repeated on each. A kernel called with types the list does not have still compiles on its
+first call, as before: the list only decides what is ready ahead. The compiled code is what the
+first call would have compiled, so nothing of a run's output depends on it.
 
-The file is data: JSON, argument types from a closed set (numba's number and boolean scalars,
-arrays of them, tuples), kernels only from this package's modules.
+A list is data: JSON, argument types from a closed set (numba's number and boolean scalars,
+arrays of them, tuples, an omitted None), kernels only from the modules of the packages its
+reader names.
 """
 
 from __future__ import annotations

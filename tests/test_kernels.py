@@ -131,3 +131,32 @@ for i, (name, config) in enumerate(configs):
     r = subprocess.run([sys.executable, "-c", script], env=env, cwd=ROOT, capture_output=True, text=True, timeout=600)
     assert r.returncode == 0, f"{r.stderr[-2000:]}; record the list again (python -m simlidar compile --record ...)"
     assert "compile kernels" not in r.stderr  # nothing was missing: no run compiled ahead again
+
+
+@pytest.mark.slow
+def test_compiled_ahead_lidarcap_trains_and_evaluates_without_compiling(tmp_path):
+    """lidarcap's list: after ``lidarcap compile`` into an empty cache, an epoch of each recipe and
+    an evaluation compile nothing more (and ``lidarcap compile --check`` says so first)."""
+    cache = tmp_path / "numba-cache"
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(cache)}
+    lidarcap = [sys.executable, "-c", "import sys; from lidarcap.cli import main; sys.exit(main(sys.argv[1:]))"]
+
+    def run(*argv: str) -> subprocess.CompletedProcess:
+        return subprocess.run(list(argv), env=env, cwd=ROOT, capture_output=True, text=True, timeout=600)
+
+    data = tmp_path / "data"
+    r = run(sys.executable, "-m", "simlidar", "generate", str(GOLDEN / "lidarcap.yaml"), "--out", str(data))
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert run(*lidarcap, "compile", "--check").returncode == 1
+    r = run(*lidarcap, "compile")
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert run(*lidarcap, "compile", "--check").returncode == 0
+    ready = _cache_files(cache)
+    for recipe in ("official", "cpu"):
+        r = run(*lidarcap, "train", "--data", str(data), "--out", str(tmp_path / recipe), "--epochs", "1", "--recipe", recipe)
+        assert r.returncode == 0, r.stderr[-2000:]
+        r = run(*lidarcap, "eval", "--ckpt", str(tmp_path / recipe / "last.pt"), "--data", str(data / "lidarcap_train.hdf5"))
+        assert r.returncode == 0, r.stderr[-2000:]
+        assert "compile kernels" not in r.stderr
+        assert _cache_files(cache) == ready, (f"the {recipe} recipe compiled kernels lidarcap's list lacks: "
+                                              f"{sorted(_cache_files(cache) - ready)}; lidarcap compile --record")
