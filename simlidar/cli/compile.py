@@ -4,8 +4,8 @@ writes the kernel list they come from (``simlidar/kernels.py``)."""
 from __future__ import annotations
 
 import argparse
+import copy
 import os
-import pickle
 import subprocess
 import sys
 import tempfile
@@ -98,8 +98,8 @@ def _record(configs: list[str], out: Path, child: str | None) -> int:
 def _recorded(configs: list[str], as_worker: bool) -> list:
     """The kernels called by the shards of the demo's config (cut to three frames a shard) and of
     each of ``configs``, run in a scratch folder in this process with every kernel thread or, with
-    ``as_worker``, as a pool's worker gets them: unpickled (arrays read-only here come writable,
-    another argument type to numba), one kernel thread."""
+    ``as_worker``, as a pool's worker gets them: a copy (arrays read-only here arrive writable in a
+    worker, as in a deep copy — another argument type to numba), one kernel thread."""
     # lazy: loads when the command runs
     from simlidar.cli.demo import DEMO_CONFIG
     from simlidar.generate.config import load_generation_config
@@ -113,7 +113,7 @@ def _recorded(configs: list[str], as_worker: bool) -> list:
             for i, cfg in enumerate(cfgs):
                 for s in cfg.shards:
                     if as_worker:
-                        run_shard(pickle.loads(pickle.dumps(s)), Path(tmp) / str(i), threads=1)
+                        run_shard(copy.deepcopy(s), Path(tmp) / str(i), threads=1)
                     else:
                         run_shard(s, Path(tmp) / str(i))
 
