@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import subprocess
 import sys
 import tempfile
@@ -382,12 +381,12 @@ def _compile(args: argparse.Namespace) -> int:
     # lazy: loads numba and the kernel lists when the command runs
     from lidarcap.kernels import KERNELS_FILE, PACKAGES, kernels
     from simlidar.cli.compile import compile_or_check
-    from simlidar.kernels import load_kernels
+    from simlidar.kernels import load_kernels, merged
 
     if args.record:
         return _record(Path(args.out or KERNELS_FILE), args.record_child, PACKAGES)
-    both = {k.qualname: k for k in [*load_kernels(), *kernels()]}  # simlidar's, then lidarcap's (its own copies win)
-    return compile_or_check("lidarcap compile", list(both.values()), args.workers, args.check)
+    # a simlidar kernel in both lists (the body's skinning) keeps the signatures of both
+    return compile_or_check("lidarcap compile", merged([load_kernels(), kernels()]), args.workers, args.check)
 
 
 def _record(out: Path, child: bool, packages: tuple[str, ...]) -> int:
@@ -396,13 +395,11 @@ def _record(out: Path, child: bool, packages: tuple[str, ...]) -> int:
     epoch of each recipe trained and evaluated, the kernels of ``packages`` they called kept."""
     # lazy: loads numba when the command runs
     from simlidar.cli.demo import DEMO_CONFIG
-    from simlidar.kernels import record, write_kernels
+    from simlidar.kernels import record, record_in_child, write_kernels
 
     if not child:
-        with tempfile.TemporaryDirectory() as cache:
-            rc = subprocess.call([sys.executable, "-c", "import sys; from lidarcap.cli import main; sys.exit(main(sys.argv[1:]))",
-                                  "compile", "--record", "--record-child", "--out", str(out)],
-                                 env={**os.environ, "NUMBA_CACHE_DIR": cache})
+        rc = record_in_child([sys.executable, "-c", "import sys; from lidarcap.cli import main; sys.exit(main(sys.argv[1:]))",
+                              "compile", "--record", "--record-child", "--out", str(out)])
         if rc == 0:
             print(f"wrote {out}")
         return rc

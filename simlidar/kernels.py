@@ -28,7 +28,9 @@ import importlib
 import json
 import os
 import re
+import subprocess
 import sys
+import tempfile
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -156,7 +158,9 @@ def dispatcher(k: Kernel) -> Any:
 
 def _cached(disp: Any, sig: tuple) -> bool:
     """Whether numba's cache holds ``disp`` compiled for ``sig`` on this CPU (numba's own index key:
-    the signature, the CPU and its features, the function's bytecode), without loading it. Read
+    the signature, the CPU and its features, the function's bytecode), without loading it. The
+    index is numba's own file, read by numba's own reader, as numba reads it before loading any
+    cached kernel (nothing is read here that numba would not read anyway). Read
     through numba's cache internals (numba pinned in pyproject); if they change, every kernel counts as
     missing and compiling only loads what is there."""
     try:
@@ -315,6 +319,14 @@ def record(run: Callable[[], Any], packages: tuple[str, ...] = PACKAGES) -> list
                                       seconds.get(id(v), 0.0))
     return [dataclasses.replace(k, calls=tuple(sorted(found[c].qualname for c in calls.get(i, ()) if c in found)))
             for i, k in found.items()]
+
+
+def record_in_child(argv: list[str]) -> int:
+    """Runs ``argv`` (a recorder) in a child process whose numba cache starts empty (numba reads
+    NUMBA_CACHE_DIR at import, so this process cannot empty its own): every kernel it calls is
+    compiled there, and timed. Its exit status."""
+    with tempfile.TemporaryDirectory() as cache:
+        return subprocess.call(argv, env={**os.environ, "NUMBA_CACHE_DIR": cache})
 
 
 def merged(lists: list[list[Kernel]]) -> list[Kernel]:

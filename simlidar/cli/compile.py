@@ -6,7 +6,6 @@ from __future__ import annotations
 import argparse
 import copy
 import os
-import subprocess
 import sys
 import tempfile
 import time
@@ -73,7 +72,7 @@ def _record(configs: list[str], out: Path, child: str | None) -> int:
     starts with an empty one), one running the shards as ``--workers 1`` does, one as a pool's
     worker gets them; their kernels merged."""
     # lazy: loads when the command runs
-    from simlidar.kernels import load_kernels, merged, write_kernels
+    from simlidar.kernels import load_kernels, merged, record_in_child, write_kernels
 
     if child:
         write_kernels(_recorded(configs, child == "worker"), out)
@@ -82,9 +81,8 @@ def _record(configs: list[str], out: Path, child: str | None) -> int:
     with tempfile.TemporaryDirectory() as tmp:
         for kind in ("main", "worker"):
             part = Path(tmp) / f"{kind}.json"
-            rc = subprocess.call([sys.executable, "-m", "simlidar", "compile", "--record", *configs,
-                                  "--record-child", kind, "--out", str(part)],
-                                 env={**os.environ, "NUMBA_CACHE_DIR": str(Path(tmp) / f"cache-{kind}")})
+            rc = record_in_child([sys.executable, "-m", "simlidar", "compile", "--record", *configs,
+                                  "--record-child", kind, "--out", str(part)])
             if rc:
                 return rc
             parts.append(load_kernels(part))
